@@ -128,7 +128,7 @@ Status measure_body_take(const std::string& file, BodyMeasures* m) {
 
 struct HandMeasures {
   // Right hand, SMPL-X axes, metres, relative to the wrist; averaged over files.
-  std::array<Vector3d, 4> knuckle{}, proximal{}, middle{};  // index, middle, ring, pinky
+  std::array<Vector3d, 4> knuckle, proximal, middle;  // index, middle, ring, pinky
   Vector3d thumb_base = Vector3d::Zero();
   Vector3d thumb_direction = Vector3d::Zero();
   double thumb_metacarpal = 0, thumb_proximal = 0;
@@ -248,6 +248,12 @@ Result<DefaultBodyDerivation> derive_default_body(const DefaultBodyDerivationPar
 
   // Hand measures from every ManipNet hand file.
   HandMeasures hm;
+  // Eigen leaves vectors uninitialised: zero the sums.
+  for (int f = 0; f < 4; ++f) {
+    hm.knuckle[f].setZero();
+    hm.proximal[f].setZero();
+    hm.middle[f].setZero();
+  }
   std::vector<fs::path> sessions;
   std::error_code ec;
   for (const auto& entry : fs::directory_iterator(params.manipnet_dir, ec))

@@ -1,0 +1,3 @@
+fusion_module(NAME motion TORCH
+  SOURCES features.cc normalization.cc
+  DEPS fusion::body fusion::core)

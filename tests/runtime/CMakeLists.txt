@@ -1,3 +1,21 @@
 fusion_test(NAME core_test
   SOURCES core/status_test.cc core/rotation_test.cc core/rotation_torch_test.cc core/npz_test.cc
   DEPS fusion::core)
+
+add_library(fusion_test_support STATIC ../support/test_smplx.cc)
+target_include_directories(fusion_test_support PUBLIC ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(fusion_test_support PUBLIC fusion::body)
+fusion_warnings(fusion_test_support)
+
+fusion_test(NAME body_test
+  SOURCES body/skeleton_test.cc body/body_model_test.cc body/kinematics_test.cc
+          body/smplx_model_test.cc
+  DEPS fusion::body fusion_test_support)
+
+fusion_test(NAME motion_test
+  SOURCES motion/features_test.cc motion/normalization_test.cc
+  DEPS fusion::motion)
+
+fusion_test(NAME data_test
+  SOURCES data/bvh_test.cc data/default_body_derivation_test.cc
+  DEPS fusion::data)

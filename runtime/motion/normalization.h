@@ -1,0 +1,58 @@
+// Per-dimension feature normalisation: x' = (x - mean) / std, with statistics from the training
+// split, stored with the model as an .npz ("mean", "std", both (D,) float32).
+//
+// Normalizer is immutable after fit/load and may be shared between threads; NormalizerFit
+// accumulates statistics on one thread.
+#pragma once
+
+#include <ATen/core/Tensor.h>
+
+#include <string>
+
+#include "core/status.h"
+
+namespace fusion::motion {
+
+class Normalizer {
+ public:
+  // Dimensions whose standard deviation is below this are scaled by it instead (constant
+  // features such as the frame-0 velocity would otherwise blow up).
+  static constexpr double kMinStd = 1e-4;
+
+  Normalizer() = default;
+  // mean, std: (D,) float.
+  Normalizer(at::Tensor mean, at::Tensor std);
+
+  // (..., D) -> (..., D), any float dtype.
+  at::Tensor normalize(const at::Tensor& x) const;
+  at::Tensor denormalize(const at::Tensor& x) const;
+
+  const at::Tensor& mean() const { return mean_; }
+  const at::Tensor& std() const { return std_; }
+  int64_t dim() const { return mean_.defined() ? mean_.size(0) : 0; }
+
+  Status save(const std::string& path) const;
+  // Errors name the file and the array; D must match `expected_dim` when it is > 0.
+  static Result<Normalizer> load(const std::string& path, int64_t expected_dim = 0);
+
+ private:
+  at::Tensor mean_;  // (D,) float32
+  at::Tensor std_;   // (D,) float32, >= kMinStd
+};
+
+// Accumulates mean and standard deviation over batches of (..., D) features, in float64.
+class NormalizerFit {
+ public:
+  explicit NormalizerFit(int64_t dim);
+  void add(const at::Tensor& features);
+  int64_t count() const { return count_; }
+  // Fails when nothing was added.
+  Result<Normalizer> finish() const;
+
+ private:
+  int64_t dim_;
+  int64_t count_ = 0;
+  at::Tensor sum_, sum_sq_;  // (D,) float64
+};
+
+}  // namespace fusion::motion

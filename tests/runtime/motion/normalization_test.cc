@@ -1,0 +1,79 @@
+#include "motion/normalization.h"
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <filesystem>
+
+#include "core/npz.h"
+
+namespace fusion::motion {
+namespace {
+
+namespace fs = std::filesystem;
+
+class NormalizationTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    torch::manual_seed(9);
+    path_ = (fs::temp_directory_path() /
+             (std::string("fusion_norm_") +
+              ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".npz"))
+                .string();
+  }
+  void TearDown() override { fs::remove(path_); }
+  std::string path_;
+};
+
+TEST_F(NormalizationTest, FitGivesZeroMeanUnitStd) {
+  const auto data = torch::randn({4, 250, 8}) * torch::arange(1, 9) + torch::arange(8);
+  NormalizerFit fit(8);
+  fit.add(data.narrow(0, 0, 2));
+  fit.add(data.narrow(0, 2, 2));
+  EXPECT_EQ(fit.count(), 1000);
+  const auto norm = fit.finish().value();
+  const auto x = norm.normalize(data).reshape({-1, 8});
+  EXPECT_LT(x.mean(0).abs().max().item<float>(), 1e-4f);
+  EXPECT_LT((x.std(0, false) - 1).abs().max().item<float>(), 1e-3f);
+  EXPECT_LT((norm.denormalize(norm.normalize(data)) - data).abs().max().item<float>(), 1e-4f);
+}
+
+TEST_F(NormalizationTest, ConstantDimensionsStayFinite) {
+  NormalizerFit fit(3);
+  fit.add(torch::ones({10, 3}));
+  const auto norm = fit.finish().value();
+  EXPECT_TRUE(torch::isfinite(norm.normalize(torch::ones({2, 3}) * 2)).all().item<bool>());
+  EXPECT_GE(norm.std().min().item<float>(), static_cast<float>(Normalizer::kMinStd));
+}
+
+TEST_F(NormalizationTest, SaveLoadRoundTrip) {
+  const Normalizer norm(torch::randn({508}), torch::rand({508}) + 0.1);
+  ASSERT_TRUE(norm.save(path_).ok());
+  const auto loaded = Normalizer::load(path_, 508);
+  ASSERT_TRUE(loaded.ok()) << loaded.status().to_string();
+  EXPECT_TRUE(torch::equal(loaded->mean(), norm.mean()));
+  EXPECT_TRUE(torch::equal(loaded->std(), norm.std()));
+}
+
+TEST_F(NormalizationTest, LoadRejectsWrongDimensionAndBadStd) {
+  ASSERT_TRUE(Normalizer(torch::zeros({10}), torch::ones({10})).save(path_).ok());
+  const auto wrong = Normalizer::load(path_, 508);
+  ASSERT_FALSE(wrong.ok());
+  EXPECT_NE(wrong.status().message().find("array 'mean' has shape (10,), expected (508,)"),
+            std::string::npos)
+      << wrong.status().message();
+
+  NpzArchive npz;
+  const std::vector<float> mean = {0, 0}, std = {1, -1};
+  npz.set("mean", NpyArray::from_float({2}, mean));
+  npz.set("std", NpyArray::from_float({2}, std));
+  ASSERT_TRUE(npz.write(path_).ok());
+  const auto bad = Normalizer::load(path_);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("dimension 1"), std::string::npos);
+}
+
+TEST_F(NormalizationTest, EmptyFitFails) { EXPECT_FALSE(NormalizerFit(4).finish().ok()); }
+
+}  // namespace
+}  // namespace fusion::motion
