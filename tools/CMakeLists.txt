@@ -1,3 +1,10 @@
 add_executable(fusion-derive-body derive_default_body.cc)
 target_link_libraries(fusion-derive-body PRIVATE fusion::data)
 fusion_warnings(fusion-derive-body)
+
+if(FUSION_BUILD_BENCH)
+  add_executable(fusion-bench bench/fusion_bench.cc)
+  target_link_libraries(fusion-bench PRIVATE fusion::motion fusion::body benchmark::benchmark)
+  fusion_warnings(fusion-bench)
+  fusion_use_torch_pch(fusion-bench)
+endif()

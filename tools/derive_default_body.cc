@@ -56,8 +56,9 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::cerr << derived->report;
-  const std::string command = "fusion-derive-body --bandai <bandai2> --manipnet <manipnet> --takes " +
-                              std::to_string(params.derivation.max_body_takes);
+  const std::string command =
+      "fusion-derive-body --bandai <bandai2> --manipnet <manipnet> --takes " +
+      std::to_string(params.derivation.max_body_takes);
   const std::string source = fusion::data::default_body_source(*derived, command);
   if (params.out.empty()) {
     std::cout << source;

@@ -53,17 +53,17 @@ Result<std::shared_ptr<const BodyModel>> BodyModel::from_smplx(
   }
   for (int f = 0; f < kNumFingertips; ++f) {
     if (fingertip_vertices[f] < 0 || fingertip_vertices[f] >= v) {
-      return Status::error(ErrorCode::kOutOfRange,
-                           cat("'", model->path, "': fingertip ", keypoint_names()[kNumJoints + f],
-                               " vertex ", fingertip_vertices[f], " is not among its ", v,
-                               " vertices"));
+      return Status::error(
+          ErrorCode::kOutOfRange,
+          cat("'", model->path, "': fingertip ", keypoint_names()[kNumJoints + f], " vertex ",
+              fingertip_vertices[f], " is not among its ", v, " vertices"));
     }
   }
 
   // Shape: vertices, then joints by the regressor, then fingertips at their vertices.
   const auto beta_tensor = at::tensor(std::vector<float>(betas.begin(), betas.end()), at::kFloat);
   const auto vertices = body::shaped_vertices(*model, beta_tensor).contiguous();  // (V, 3)
-  const auto joints = at::matmul(model->j_regressor, vertices).contiguous();  // (55, 3)
+  const auto joints = at::matmul(model->j_regressor, vertices).contiguous();      // (55, 3)
   auto va = vertices.accessor<float, 2>();
   auto ja = joints.accessor<float, 2>();
   std::array<Eigen::Vector3f, kNumKeypoints> rest;
@@ -82,7 +82,8 @@ Result<std::shared_ptr<const BodyModel>> BodyModel::from_smplx(
   const float scale = body->height_m() / defaults.height_m();
   const auto& parents = keypoint_parents();
   for (auto& site : body->sites_) {
-    const auto& default_site = defaults.contact_sites()[static_cast<size_t>(&site - &body->sites_[0])];
+    const auto& default_site =
+        defaults.contact_sites()[static_cast<size_t>(&site - &body->sites_[0])];
     const Eigen::Vector3f target = rest[site.joint] + scale * default_site.offset;
     const int carrier = site.joint < kNumJoints ? site.joint : parents[site.joint];
     int best = -1, best_any = 0;

@@ -60,24 +60,37 @@ constexpr Side kSides[2] = {
      kLeftElbow, kLeftWrist, kLeftThumb1, kLeftIndex1, kLeftMiddle1, kLeftRing1, kLeftPinky1,
      kLeftThumbTip},
     {"right", -1.f, kRightHip, kRightKnee, kRightAnkle, kRightFoot, kRightCollar, kRightShoulder,
-     kRightElbow, kRightWrist, kRightThumb1, kRightIndex1, kRightMiddle1, kRightRing1,
-     kRightPinky1, kRightThumbTip},
+     kRightElbow, kRightWrist, kRightThumb1, kRightIndex1, kRightMiddle1, kRightRing1, kRightPinky1,
+     kRightThumbTip},
 };
 
 void add_head(SiteBuilder& b) {
   const Vector3f center = b.at(kHead) + Vector3f(0, 0.075f, 0.015f);
-  struct Dir { const char* name; Vector3f dir; float extra; };
-  const Dir dirs[] = {
-      {"top_of_head", {0, 1, 0}, 0},          {"forehead", {0, 0.45f, 0.9f}, 0},
-      {"back_of_head", {0, 0.2f, -1}, 0},     {"nose", {0, 0, 1}, 0.02f},
-      {"mouth", {0, -0.4f, 0.92f}, 0},        {"chin", {0, -0.8f, 0.6f}, 0},
-      {"left_cheek", {0.6f, -0.15f, 0.78f}, 0}, {"right_cheek", {-0.6f, -0.15f, 0.78f}, 0},
-      {"left_ear", {1, 0, 0}, 0},             {"right_ear", {-1, 0, 0}, 0},
-      {"left_eye", {0.35f, 0.2f, 0.92f}, 0},  {"right_eye", {-0.35f, 0.2f, 0.92f}, 0},
-      {"left_temple", {0.8f, 0.35f, 0.45f}, 0}, {"right_temple", {-0.8f, 0.35f, 0.45f}, 0},
-      {"left_jaw", {0.7f, -0.55f, 0.45f}, 0}, {"right_jaw", {-0.7f, -0.55f, 0.45f}, 0},
+  struct Dir {
+    const char* name;
+    Vector3f dir;
+    float extra;
   };
-  for (const auto& d : dirs) b.add(d.name, kHead, center + (kHeadRadius + d.extra) * d.dir.normalized());
+  const Dir dirs[] = {
+      {"top_of_head", {0, 1, 0}, 0},
+      {"forehead", {0, 0.45f, 0.9f}, 0},
+      {"back_of_head", {0, 0.2f, -1}, 0},
+      {"nose", {0, 0, 1}, 0.02f},
+      {"mouth", {0, -0.4f, 0.92f}, 0},
+      {"chin", {0, -0.8f, 0.6f}, 0},
+      {"left_cheek", {0.6f, -0.15f, 0.78f}, 0},
+      {"right_cheek", {-0.6f, -0.15f, 0.78f}, 0},
+      {"left_ear", {1, 0, 0}, 0},
+      {"right_ear", {-1, 0, 0}, 0},
+      {"left_eye", {0.35f, 0.2f, 0.92f}, 0},
+      {"right_eye", {-0.35f, 0.2f, 0.92f}, 0},
+      {"left_temple", {0.8f, 0.35f, 0.45f}, 0},
+      {"right_temple", {-0.8f, 0.35f, 0.45f}, 0},
+      {"left_jaw", {0.7f, -0.55f, 0.45f}, 0},
+      {"right_jaw", {-0.7f, -0.55f, 0.45f}, 0},
+  };
+  for (const auto& d : dirs)
+    b.add(d.name, kHead, center + (kHeadRadius + d.extra) * d.dir.normalized());
   b.on_segment("neck_front", kNeck, kHead, 0.5f, kFront, kNeckRadius);
   b.on_segment("neck_back", kNeck, kHead, 0.5f, kBack, kNeckRadius);
   b.on_segment("left_neck", kNeck, kHead, 0.5f, Vector3f::UnitX(), kNeckRadius);
@@ -87,7 +100,10 @@ void add_head(SiteBuilder& b) {
 
 void add_torso(SiteBuilder& b) {
   // Elliptic cross-sections at each spine joint: (half width, half depth) in metres.
-  struct Ring { int joint; float half_width, half_depth; };
+  struct Ring {
+    int joint;
+    float half_width, half_depth;
+  };
   auto on_ring = [&](const std::string& name, const Ring& r, float x, float y, float z_sign) {
     // x in [-1, 1] across the width; the depth follows the ellipse.
     const float z = z_sign * r.half_depth * std::sqrt(std::max(0.f, 1.f - x * x));
@@ -176,15 +192,22 @@ void add_hand(SiteBuilder& b, const Side& s) {
   b.on_segment(n + "_palm_heel", s.wrist, s.middle1, 0.2f, kDown, kPalmHalfThickness);
   b.add(n + "_palm_thumb_side", s.wrist,
         b.lerp(s.wrist, s.middle1, 0.5f) + Vector3f(0, -kPalmHalfThickness * 0.6f, kPalmHalfWidth));
-  b.add(n + "_palm_pinky_side", s.wrist,
-        b.lerp(s.wrist, s.middle1, 0.5f) + Vector3f(0, -kPalmHalfThickness * 0.6f, -kPalmHalfWidth));
+  b.add(
+      n + "_palm_pinky_side", s.wrist,
+      b.lerp(s.wrist, s.middle1, 0.5f) + Vector3f(0, -kPalmHalfThickness * 0.6f, -kPalmHalfWidth));
   b.on_segment(n + "_back_of_hand", s.wrist, s.middle1, 0.5f, kUp, kPalmHalfThickness);
   b.on_segment(n + "_back_of_hand_upper", s.wrist, s.middle1, 0.85f, kUp, kPalmHalfThickness);
   b.on_segment(n + "_back_of_hand_lower", s.wrist, s.middle1, 0.2f, kUp, kPalmHalfThickness);
 
-  struct Finger { const char* name; int base; int tip; };
-  const Finger fingers[] = {{"thumb", s.thumb1, s.tips},          {"index", s.index1, s.tips + 1},
-                            {"middle", s.middle1, s.tips + 2},    {"ring", s.ring1, s.tips + 3},
+  struct Finger {
+    const char* name;
+    int base;
+    int tip;
+  };
+  const Finger fingers[] = {{"thumb", s.thumb1, s.tips},
+                            {"index", s.index1, s.tips + 1},
+                            {"middle", s.middle1, s.tips + 2},
+                            {"ring", s.ring1, s.tips + 3},
                             {"pinky", s.pinky1, s.tips + 4}};
   for (const auto& f : fingers) {
     const std::string fn = n + "_" + f.name;
@@ -235,7 +258,7 @@ void add_leg(SiteBuilder& b, const Side& s) {
 std::vector<Capsule> make_capsules(const Rest& rest) {
   (void)rest;
   std::vector<Capsule> caps = {
-      {"head", kHead, kHead, kHeadRadius}, {"neck", kNeck, kHead, kNeckRadius},
+      {"head", kHead, kHead, kHeadRadius},    {"neck", kNeck, kHead, kNeckRadius},
       {"pelvis", kLeftHip, kRightHip, 0.10f}, {"belly", kPelvis, kSpine2, 0.12f},
       {"chest", kSpine2, kNeck, 0.12f},
   };
@@ -245,8 +268,11 @@ std::vector<Capsule> make_capsules(const Rest& rest) {
     caps.push_back({n + "_forearm", s.elbow, s.wrist, (kElbowRadius + kWristRadius) / 2});
     caps.push_back({n + "_palm", s.wrist, s.middle1, kPalmHalfThickness * 1.5f});
     for (int f = 0; f < 5; ++f) {
-      const int base = f == 0 ? s.thumb1 : (f == 1 ? s.index1 : f == 2 ? s.middle1
-                                                              : f == 3 ? s.ring1 : s.pinky1);
+      const int base = f == 0 ? s.thumb1
+                              : (f == 1   ? s.index1
+                                 : f == 2 ? s.middle1
+                                 : f == 3 ? s.ring1
+                                          : s.pinky1);
       static constexpr const char* kFingerNames[] = {"thumb", "index", "middle", "ring", "pinky"};
       caps.push_back({n + "_" + kFingerNames[f] + "_proximal", base, base + 1, kFingerRadius});
       caps.push_back({n + "_" + kFingerNames[f] + "_middle", base + 1, base + 2, kFingerRadius});

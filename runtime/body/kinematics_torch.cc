@@ -67,7 +67,8 @@ FkTensors forward_kinematics(const TorchBody& body, const at::Tensor& local_rota
   positions.push_back((body.rest_offsets()[0] + translation).unsqueeze(-2));
   for (size_t d = 1; d < levels.size(); ++d) {
     const auto& level = levels[d];
-    const auto parent_rot = rotations.back().index_select(-3, level.parent_slots);  // (..., n, 3, 3)
+    const auto parent_rot =
+        rotations.back().index_select(-3, level.parent_slots);  // (..., n, 3, 3)
     const auto parent_pos = positions.back().index_select(-2, level.parent_slots);  // (..., n, 3)
     const auto offsets = body.rest_offsets().index_select(0, level.joints);         // (n, 3)
     rotations.push_back(at::matmul(parent_rot, local.index_select(-3, level.joints)));

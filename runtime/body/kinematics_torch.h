@@ -28,8 +28,8 @@ class TorchBody {
   c10::ScalarType dtype() const { return dtype_; }
 
   struct Level {
-    at::Tensor joints;         // (n,) int64 keypoints at this depth
-    at::Tensor parent_slots;   // (n,) int64 index of each parent within the previous level
+    at::Tensor joints;        // (n,) int64 keypoints at this depth
+    at::Tensor parent_slots;  // (n,) int64 index of each parent within the previous level
   };
   const std::vector<Level>& levels() const { return levels_; }
   // (65,) int64: position of each keypoint in the concatenation of all levels.

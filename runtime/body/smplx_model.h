@@ -42,7 +42,8 @@ struct SkinnedMesh {
 };
 
 // Linear blend skinning with pose blend shapes, batched over leading dimensions and
-// differentiable in the pose (not in betas). betas (B,); local_rotations (..., 55, 3, 3); translation (..., 3).
+// differentiable in the pose (not in betas). betas (B,); local_rotations (..., 55, 3, 3);
+// translation (..., 3).
 SkinnedMesh skin(const SmplxModel& model, const at::Tensor& betas,
                  const at::Tensor& local_rotations, const at::Tensor& translation);
 

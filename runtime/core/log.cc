@@ -29,11 +29,16 @@ std::mutex& output_mutex() {
 
 const char* level_tag(Level level) {
   switch (level) {
-    case Level::kDebug: return "D";
-    case Level::kInfo: return "I";
-    case Level::kWarning: return "W";
-    case Level::kError: return "E";
-    case Level::kOff: return "-";
+    case Level::kDebug:
+      return "D";
+    case Level::kInfo:
+      return "I";
+    case Level::kWarning:
+      return "W";
+    case Level::kError:
+      return "E";
+    case Level::kOff:
+      return "-";
   }
   return "?";
 }
@@ -45,9 +50,11 @@ Level level() { return current_level().load(std::memory_order_relaxed); }
 bool enabled(Level level) { return level >= current_level().load(std::memory_order_relaxed); }
 
 bool parse_level(std::string_view text, Level* level) {
-  static constexpr std::pair<std::string_view, Level> kNames[] = {
-      {"debug", Level::kDebug}, {"info", Level::kInfo}, {"warning", Level::kWarning},
-      {"error", Level::kError}, {"off", Level::kOff}};
+  static constexpr std::pair<std::string_view, Level> kNames[] = {{"debug", Level::kDebug},
+                                                                  {"info", Level::kInfo},
+                                                                  {"warning", Level::kWarning},
+                                                                  {"error", Level::kError},
+                                                                  {"off", Level::kOff}};
   for (const auto& [name, value] : kNames) {
     if (text == name) {
       *level = value;
@@ -70,8 +77,8 @@ void write(Level level, std::string_view component, std::string_view text) {
 
   const std::lock_guard<std::mutex> lock(output_mutex());
   std::fprintf(stderr, "%s.%03d %s [%.*s] %.*s\n", stamp, millis, level_tag(level),
-               static_cast<int>(component.size()), component.data(),
-               static_cast<int>(text.size()), text.data());
+               static_cast<int>(component.size()), component.data(), static_cast<int>(text.size()),
+               text.data());
 }
 
 }  // namespace fusion::log

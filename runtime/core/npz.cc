@@ -66,21 +66,42 @@ Result<std::vector<Out>> convert(const NpyArray& a) {
     }
   };
   switch (a.dtype) {
-    case DType::kFloat32: copy(float{}); break;
-    case DType::kFloat64: copy(double{}); break;
-    case DType::kInt8: copy(int8_t{}); break;
-    case DType::kInt16: copy(int16_t{}); break;
-    case DType::kInt32: copy(int32_t{}); break;
-    case DType::kInt64: copy(int64_t{}); break;
-    case DType::kUInt8: copy(uint8_t{}); break;
-    case DType::kUInt16: copy(uint16_t{}); break;
-    case DType::kUInt32: copy(uint32_t{}); break;
-    case DType::kUInt64: copy(uint64_t{}); break;
-    case DType::kBool: copy(uint8_t{}); break;
+    case DType::kFloat32:
+      copy(float{});
+      break;
+    case DType::kFloat64:
+      copy(double{});
+      break;
+    case DType::kInt8:
+      copy(int8_t{});
+      break;
+    case DType::kInt16:
+      copy(int16_t{});
+      break;
+    case DType::kInt32:
+      copy(int32_t{});
+      break;
+    case DType::kInt64:
+      copy(int64_t{});
+      break;
+    case DType::kUInt8:
+      copy(uint8_t{});
+      break;
+    case DType::kUInt16:
+      copy(uint16_t{});
+      break;
+    case DType::kUInt32:
+      copy(uint32_t{});
+      break;
+    case DType::kUInt64:
+      copy(uint64_t{});
+      break;
+    case DType::kBool:
+      copy(uint8_t{});
+      break;
     case DType::kUnicode:
     case DType::kUnsupported:
-      return Status::error(ErrorCode::kUnsupported,
-                           cat("dtype '", a.descr, "' holds no numbers"));
+      return Status::error(ErrorCode::kUnsupported, cat("dtype '", a.descr, "' holds no numbers"));
   }
   return out;
 }
@@ -103,13 +124,13 @@ Result<std::string_view> header_value(std::string_view header, std::string_view 
   const std::string quoted = cat("'", key, "'");
   const size_t at = header.find(quoted);
   if (at == std::string_view::npos) {
-    return Status::error(ErrorCode::kParseError, cat(what, ": npy header has no '", key,
-                                                     "' field: ", header));
+    return Status::error(ErrorCode::kParseError,
+                         cat(what, ": npy header has no '", key, "' field: ", header));
   }
   size_t colon = header.find(':', at + quoted.size());
   if (colon == std::string_view::npos) {
-    return Status::error(ErrorCode::kParseError, cat(what, ": npy header field '", key,
-                                                     "' has no value"));
+    return Status::error(ErrorCode::kParseError,
+                         cat(what, ": npy header field '", key, "' has no value"));
   }
   std::string_view rest = header.substr(colon + 1);
   while (!rest.empty() && rest.front() == ' ') rest.remove_prefix(1);
@@ -189,9 +210,8 @@ Result<std::vector<int64_t>> NpyArray::to_int64() const { return convert<int64_t
 
 Result<std::string> NpyArray::to_string() const {
   if (dtype != DType::kUnicode || numel() != 1) {
-    return Status::error(ErrorCode::kUnsupported,
-                         cat("expected one unicode string, found dtype '", descr, "' with shape ",
-                             shape_string()));
+    return Status::error(ErrorCode::kUnsupported, cat("expected one unicode string, found dtype '",
+                                                      descr, "' with shape ", shape_string()));
   }
   std::string text;
   for (size_t i = 0; i + 4 <= bytes.size(); i += 4) {
@@ -263,8 +283,8 @@ Result<NpyArray> parse_npy(std::span<const uint8_t> image, std::string_view what
                  (static_cast<size_t>(image[10]) << 16) | (static_cast<size_t>(image[11]) << 24);
     offset = 12;
   } else {
-    return Status::error(ErrorCode::kUnsupported, cat(what, ": .npy version ", major,
-                                                      " is not supported (1 to 3 are)"));
+    return Status::error(ErrorCode::kUnsupported,
+                         cat(what, ": .npy version ", major, " is not supported (1 to 3 are)"));
   }
   if (offset + header_len > image.size()) {
     return Status::error(ErrorCode::kParseError, cat(what, ": truncated .npy header"));
@@ -287,7 +307,8 @@ Result<NpyArray> parse_npy(std::span<const uint8_t> image, std::string_view what
     a.dtype = DType::kUnsupported;
   }
 
-  FUSION_ASSIGN_OR_RETURN(std::string_view fortran_text, header_value(header, "fortran_order", what));
+  FUSION_ASSIGN_OR_RETURN(std::string_view fortran_text,
+                          header_value(header, "fortran_order", what));
   const bool fortran = fortran_text.starts_with("True");
 
   FUSION_ASSIGN_OR_RETURN(std::string_view shape_text, header_value(header, "shape", what));
@@ -331,8 +352,8 @@ Result<NpyArray> parse_npy(std::span<const uint8_t> image, std::string_view what
 }
 
 std::vector<uint8_t> serialize_npy(const NpyArray& array) {
-  std::string header = cat("{'descr': '", array.descr, "', 'fortran_order': False, 'shape': ",
-                           array.shape_string(), ", }");
+  std::string header = cat("{'descr': '", array.descr,
+                           "', 'fortran_order': False, 'shape': ", array.shape_string(), ", }");
   // Pad with spaces so that magic + length + header + '\n' is a multiple of 64 bytes.
   const size_t unpadded = 10 + header.size() + 1;
   header.append((64 - unpadded % 64) % 64, ' ');
@@ -352,8 +373,8 @@ Result<NpzArchive> NpzArchive::read(const std::string& path) {
     const ErrorCode code = open_error == ZIP_ER_NOENT || open_error == ZIP_ER_OPEN
                                ? ErrorCode::kNotFound
                                : ErrorCode::kParseError;
-    return Status::error(code, cat("'", path, "': cannot open as .npz (zip): ",
-                                   zip_open_error(open_error)));
+    return Status::error(
+        code, cat("'", path, "': cannot open as .npz (zip): ", zip_open_error(open_error)));
   }
   NpzArchive result;
   result.path_ = path;
@@ -419,7 +440,9 @@ Status NpzArchive::write(const std::string& path, bool compress) const {
   return ok_status();
 }
 
-bool NpzArchive::contains(std::string_view name) const { return arrays_.find(name) != arrays_.end(); }
+bool NpzArchive::contains(std::string_view name) const {
+  return arrays_.find(name) != arrays_.end();
+}
 
 void NpzArchive::erase(std::string_view name) {
   if (auto it = arrays_.find(name); it != arrays_.end()) arrays_.erase(it);
@@ -447,8 +470,9 @@ Result<const NpyArray*> NpzArchive::get(std::string_view name,
                              ", expected ", expected_text));
   }
   if (!dtype_is_numeric(array->dtype)) {
-    return Status::error(ErrorCode::kUnsupported, cat("'", path_, "': array '", name,
-                                                      "' has non-numeric dtype '", array->descr, "'"));
+    return Status::error(
+        ErrorCode::kUnsupported,
+        cat("'", path_, "': array '", name, "' has non-numeric dtype '", array->descr, "'"));
   }
   return array;
 }

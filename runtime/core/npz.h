@@ -20,7 +20,17 @@
 namespace fusion {
 
 enum class DType {
-  kFloat32, kFloat64, kInt8, kInt16, kInt32, kInt64, kUInt8, kUInt16, kUInt32, kUInt64, kBool,
+  kFloat32,
+  kFloat64,
+  kInt8,
+  kInt16,
+  kInt32,
+  kInt64,
+  kUInt8,
+  kUInt16,
+  kUInt32,
+  kUInt64,
+  kBool,
   kUnicode,      // fixed-width UTF-32 text ('<U<n>'), e.g. AMASS's 'gender'
   kUnsupported,  // anything else ('|O' pickled objects, big-endian, ...): kept as raw bytes
 };
@@ -31,9 +41,9 @@ bool dtype_is_numeric(DType dtype);
 
 struct NpyArray {
   DType dtype = DType::kFloat64;
-  std::string descr;             // numpy descr as read or to be written, e.g. "<f8", "<U6"
-  std::vector<int64_t> shape;    // empty for a scalar
-  std::vector<uint8_t> bytes;    // C order, numel() * item_size() bytes
+  std::string descr;           // numpy descr as read or to be written, e.g. "<f8", "<U6"
+  std::vector<int64_t> shape;  // empty for a scalar
+  std::vector<uint8_t> bytes;  // C order, numel() * item_size() bytes
 
   int64_t numel() const;
   size_t item_size() const;
@@ -66,7 +76,8 @@ class NpzArchive {
   // Reads every member. Errors name the file and, where one is at fault, the member.
   static Result<NpzArchive> read(const std::string& path);
 
-  // Writes all arrays; deflate-compressed unless `compress` is false (np.savez vs savez_compressed).
+  // Writes all arrays; deflate-compressed unless `compress` is false (np.savez vs
+  // savez_compressed).
   Status write(const std::string& path, bool compress = true) const;
 
   bool contains(std::string_view name) const;

@@ -6,9 +6,7 @@ namespace fusion {
 namespace {
 
 // Below this squared angle the closed forms are replaced by their Taylor series.
-double small_angle2(const at::Tensor& t) {
-  return t.scalar_type() == at::kDouble ? 1e-12 : 1e-6;
-}
+double small_angle2(const at::Tensor& t) { return t.scalar_type() == at::kDouble ? 1e-12 : 1e-6; }
 
 // (..., 3) -> (..., 3, 3) cross-product matrix.
 at::Tensor skew(const at::Tensor& v) {
@@ -20,13 +18,10 @@ at::Tensor skew(const at::Tensor& v) {
 // sqrt(max(x, 0)) with a zero (not NaN) gradient where x <= 0.
 at::Tensor sqrt_positive(const at::Tensor& x) {
   const auto positive = x > 0;
-  return at::where(positive, at::sqrt(at::where(positive, x, at::ones_like(x))),
-                   at::zeros_like(x));
+  return at::where(positive, at::sqrt(at::where(positive, x, at::ones_like(x))), at::zeros_like(x));
 }
 
-at::Tensor normalize(const at::Tensor& v) {
-  return v / v.norm(2, -1, true).clamp_min(1e-12);
-}
+at::Tensor normalize(const at::Tensor& v) { return v / v.norm(2, -1, true).clamp_min(1e-12); }
 
 }  // namespace
 
@@ -49,16 +44,15 @@ at::Tensor matrix_to_quaternion(const at::Tensor& rotation) {
   const auto m10 = m.select(-1, 3), m11 = m.select(-1, 4), m12 = m.select(-1, 5);
   const auto m20 = m.select(-1, 6), m21 = m.select(-1, 7), m22 = m.select(-1, 8);
   // 2|q_i| for i in (w, x, y, z); every candidate is exact, the largest is best conditioned.
-  const auto q_abs =
-      sqrt_positive(at::stack({1 + m00 + m11 + m22, 1 + m00 - m11 - m22,
-                               1 - m00 + m11 - m22, 1 - m00 - m11 + m22}, -1));
+  const auto q_abs = sqrt_positive(at::stack(
+      {1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22}, -1));
   const auto sq = q_abs * q_abs;
-  const auto candidates = at::stack(
-      {at::stack({sq.select(-1, 0), m21 - m12, m02 - m20, m10 - m01}, -1),
-       at::stack({m21 - m12, sq.select(-1, 1), m10 + m01, m02 + m20}, -1),
-       at::stack({m02 - m20, m10 + m01, sq.select(-1, 2), m12 + m21}, -1),
-       at::stack({m10 - m01, m20 + m02, m21 + m12, sq.select(-1, 3)}, -1)},
-      -2);  // (..., 4, 4) rows: candidate from (w, x, y, z)
+  const auto candidates =
+      at::stack({at::stack({sq.select(-1, 0), m21 - m12, m02 - m20, m10 - m01}, -1),
+                 at::stack({m21 - m12, sq.select(-1, 1), m10 + m01, m02 + m20}, -1),
+                 at::stack({m02 - m20, m10 + m01, sq.select(-1, 2), m12 + m21}, -1),
+                 at::stack({m10 - m01, m20 + m02, m21 + m12, sq.select(-1, 3)}, -1)},
+                -2);  // (..., 4, 4) rows: candidate from (w, x, y, z)
   const auto scaled = candidates / (2 * q_abs.unsqueeze(-1).clamp_min(0.1));
   // Pick, per rotation, the candidate row with the largest |q_i|.
   auto index_shape = scaled.sizes().vec();

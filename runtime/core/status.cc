@@ -6,16 +6,26 @@ namespace fusion {
 
 std::string_view error_code_name(ErrorCode code) {
   switch (code) {
-    case ErrorCode::kOk: return "ok";
-    case ErrorCode::kInvalidArgument: return "invalid argument";
-    case ErrorCode::kNotFound: return "not found";
-    case ErrorCode::kParseError: return "parse error";
-    case ErrorCode::kIoError: return "i/o error";
-    case ErrorCode::kUnsupported: return "unsupported";
-    case ErrorCode::kFailedPrecondition: return "failed precondition";
-    case ErrorCode::kOutOfRange: return "out of range";
-    case ErrorCode::kResourceExhausted: return "resource exhausted";
-    case ErrorCode::kInternal: return "internal";
+    case ErrorCode::kOk:
+      return "ok";
+    case ErrorCode::kInvalidArgument:
+      return "invalid argument";
+    case ErrorCode::kNotFound:
+      return "not found";
+    case ErrorCode::kParseError:
+      return "parse error";
+    case ErrorCode::kIoError:
+      return "i/o error";
+    case ErrorCode::kUnsupported:
+      return "unsupported";
+    case ErrorCode::kFailedPrecondition:
+      return "failed precondition";
+    case ErrorCode::kOutOfRange:
+      return "out of range";
+    case ErrorCode::kResourceExhausted:
+      return "resource exhausted";
+    case ErrorCode::kInternal:
+      return "internal";
   }
   return "unknown";
 }

@@ -66,11 +66,11 @@ namespace detail {
 }  // namespace detail
 
 // Aborts with file, line and condition when an invariant of the program does not hold.
-#define FUSION_CHECK(condition, message)                                        \
-  do {                                                                          \
-    if (!(condition)) [[unlikely]] {                                            \
-      ::fusion::detail::check_failed(__FILE__, __LINE__, #condition, message);  \
-    }                                                                           \
+#define FUSION_CHECK(condition, message)                                       \
+  do {                                                                         \
+    if (!(condition)) [[unlikely]] {                                           \
+      ::fusion::detail::check_failed(__FILE__, __LINE__, #condition, message); \
+    }                                                                          \
   } while (false)
 
 template <typename T>
@@ -78,7 +78,7 @@ class [[nodiscard]] Result {
   static_assert(!std::is_same_v<std::decay_t<T>, Status>, "Result<Status> makes no sense");
 
  public:
-  Result(T value) : state_(std::in_place_index<0>, std::move(value)) {}  // NOLINT: implicit
+  Result(T value) : state_(std::in_place_index<0>, std::move(value)) {}        // NOLINT: implicit
   Result(Status status) : state_(std::in_place_index<1>, std::move(status)) {  // NOLINT
     FUSION_CHECK(!std::get<1>(state_).ok(), "a Result built from a Status must hold an error");
   }
@@ -100,11 +100,13 @@ class [[nodiscard]] Result {
 
  private:
   std::variant<T, Status>& checked() {
-    if (!ok()) detail::check_failed(__FILE__, __LINE__, "result.ok()", std::get<1>(state_).to_string());
+    if (!ok())
+      detail::check_failed(__FILE__, __LINE__, "result.ok()", std::get<1>(state_).to_string());
     return state_;
   }
   const std::variant<T, Status>& checked() const {
-    if (!ok()) detail::check_failed(__FILE__, __LINE__, "result.ok()", std::get<1>(state_).to_string());
+    if (!ok())
+      detail::check_failed(__FILE__, __LINE__, "result.ok()", std::get<1>(state_).to_string());
     return state_;
   }
 
@@ -117,10 +119,10 @@ class [[nodiscard]] Result {
 #define FUSION_CONCAT(a, b) FUSION_CONCAT_INNER(a, b)
 
 // Returns the Status of `expr` from the enclosing function when it is an error.
-#define FUSION_RETURN_IF_ERROR(expr)                       \
-  do {                                                     \
-    ::fusion::Status fusion_status_ = (expr);              \
-    if (!fusion_status_.ok()) return fusion_status_;       \
+#define FUSION_RETURN_IF_ERROR(expr)                 \
+  do {                                               \
+    ::fusion::Status fusion_status_ = (expr);        \
+    if (!fusion_status_.ok()) return fusion_status_; \
   } while (false)
 
 // `lhs = value of expr`, or returns the error from the enclosing function.

@@ -201,12 +201,11 @@ Result<BvhMotion> BvhMotion::parse(std::string_view text, std::string_view name)
     const std::string_view extra = tokens.next();
     if (tokens.token_line() == expected_line) {
       return Status::error(ErrorCode::kParseError,
-                           cat(name, ":", expected_line, ": frame ", frames - 1,
-                               " has more than ", motion.num_channels_, " values"));
+                           cat(name, ":", expected_line, ": frame ", frames - 1, " has more than ",
+                               motion.num_channels_, " values"));
     }
-    return Status::error(ErrorCode::kParseError,
-                         cat(name, ":", line, ": data after the last of ", frames, " frames: '",
-                             extra, "'"));
+    return Status::error(ErrorCode::kParseError, cat(name, ":", line, ": data after the last of ",
+                                                     frames, " frames: '", extra, "'"));
   }
   return motion;
 }
@@ -223,10 +222,17 @@ Eigen::Matrix3d BvhMotion::local_rotation(int frame, int joint) const {
   for (size_t c = 0; c < j.channels.size(); ++c) {
     const double radians = value(frame, j.first_channel + static_cast<int>(c)) * M_PI / 180.0;
     switch (j.channels[c]) {
-      case BvhChannel::kXrotation: r = r * Eigen::AngleAxisd(radians, Eigen::Vector3d::UnitX()); break;
-      case BvhChannel::kYrotation: r = r * Eigen::AngleAxisd(radians, Eigen::Vector3d::UnitY()); break;
-      case BvhChannel::kZrotation: r = r * Eigen::AngleAxisd(radians, Eigen::Vector3d::UnitZ()); break;
-      default: break;
+      case BvhChannel::kXrotation:
+        r = r * Eigen::AngleAxisd(radians, Eigen::Vector3d::UnitX());
+        break;
+      case BvhChannel::kYrotation:
+        r = r * Eigen::AngleAxisd(radians, Eigen::Vector3d::UnitY());
+        break;
+      case BvhChannel::kZrotation:
+        r = r * Eigen::AngleAxisd(radians, Eigen::Vector3d::UnitZ());
+        break;
+      default:
+        break;
     }
   }
   return r;
@@ -238,10 +244,17 @@ Eigen::Vector3d BvhMotion::local_translation(int frame, int joint) const {
   for (size_t c = 0; c < j.channels.size(); ++c) {
     const double v = value(frame, j.first_channel + static_cast<int>(c));
     switch (j.channels[c]) {
-      case BvhChannel::kXposition: t.x() = v; break;
-      case BvhChannel::kYposition: t.y() = v; break;
-      case BvhChannel::kZposition: t.z() = v; break;
-      default: break;
+      case BvhChannel::kXposition:
+        t.x() = v;
+        break;
+      case BvhChannel::kYposition:
+        t.y() = v;
+        break;
+      case BvhChannel::kZposition:
+        t.z() = v;
+        break;
+      default:
+        break;
     }
   }
   return t;

@@ -40,11 +40,11 @@ Result<int> joint_index(const BvhMotion& m, std::string_view name, const std::st
 
 struct BodyMeasures {
   // Averaged over takes, metres.
-  Vector3d hip_in_hips = Vector3d::Zero();       // left hip joint from the pelvis, SMPL-X axes
-  Vector3d collar_in_chest = Vector3d::Zero();   // left collar from the chest joint, SMPL-X axes
+  Vector3d hip_in_hips = Vector3d::Zero();      // left hip joint from the pelvis, SMPL-X axes
+  Vector3d collar_in_chest = Vector3d::Zero();  // left collar from the chest joint, SMPL-X axes
   double spine = 0, chest = 0, neck = 0, head = 0;
   double clavicle = 0, upper_arm = 0, forearm = 0, thigh = 0, shin = 0, foot = 0;
-  std::vector<double> foot_pitch;  // radians, planted-foot frames
+  std::vector<double> foot_pitch;     // radians, planted-foot frames
   std::vector<double> shoulder_span;  // metres between the shoulder joints, every frame
   int takes = 0;
 };
@@ -109,8 +109,8 @@ Status measure_body_take(const std::string& file, BodyMeasures* m) {
     FUSION_ASSIGN_OR_RETURN(const int arm_r, joint_index(bvh, "UpperArm_R", file));
     for (int f = 0; f < bvh.num_frames(); ++f) {
       bvh.world_transforms(f, &world);
-      m->shoulder_span.push_back(
-          (world[arm_l].translation() - world[arm_r].translation()).norm() * kCentimetre);
+      m->shoulder_span.push_back((world[arm_l].translation() - world[arm_r].translation()).norm() *
+                                 kCentimetre);
       if (f > 0) {
         const double va = (world[ankle].translation() - previous[ankle].translation()).norm();
         const double vt = (world[toe].translation() - previous[toe].translation()).norm();
@@ -134,7 +134,7 @@ struct HandMeasures {
   double thumb_metacarpal = 0, thumb_proximal = 0;
   double flexion_y = 0;  // mean index curl height over the knuckle: < 0 when palm faces -Y
   int files = 0;
-  int reflected = 0;     // files whose coordinates were left-handed
+  int reflected = 0;  // files whose coordinates were left-handed
 };
 
 Status measure_hand_file(const std::string& file, bool left, HandMeasures* h) {
@@ -204,7 +204,8 @@ Status measure_hand_file(const std::string& file, bool left, HandMeasures* h) {
     const Vector3d p_ip = inv * world[j_ip].translation();
     direction += map(p_ip - p_cmc).normalized();
     metacarpal += (p_mcp - p_cmc).norm() * kDecimetre;
-    flexion += map((inv * world[j_index3].translation()) - (inv * world[j_index1].translation())).y();
+    flexion +=
+        map((inv * world[j_index3].translation()) - (inv * world[j_index1].translation())).y();
   }
   h->thumb_direction += direction.normalized();
   h->thumb_metacarpal += metacarpal / bvh.num_frames();
@@ -294,7 +295,8 @@ Result<DefaultBodyDerivation> derive_default_body(const DefaultBodyDerivationPar
   p[kNeck] = p[kSpine3] + bm.neck / n * up;
   p[kHead] = p[kNeck] + bm.head / n * up;
   p[kJaw] = p[kHead] + kJawFromHead;
-  p[kRightEye] = p[kHead] + Vector3d(-kLeftEyeFromHead.x(), kLeftEyeFromHead.y(), kLeftEyeFromHead.z());
+  p[kRightEye] =
+      p[kHead] + Vector3d(-kLeftEyeFromHead.x(), kLeftEyeFromHead.y(), kLeftEyeFromHead.z());
   // Right side: -X. Legs straight down, arms straight out (T-pose), feet forward at the
   // measured pitch.
   const Vector3d right(-1, 0, 0);
@@ -322,8 +324,7 @@ Result<DefaultBodyDerivation> derive_default_body(const DefaultBodyDerivationPar
   p[kRightThumb1] = p[kRightWrist] + hm.thumb_base / nh;
   p[kRightThumb2] = p[kRightThumb1] + hm.thumb_metacarpal / nh * thumb_dir;
   p[kRightThumb3] = p[kRightThumb2] + hm.thumb_proximal / nh * thumb_dir;
-  p[kRightThumbTip] =
-      p[kRightThumb3] + kDistalToMiddleRatio * hm.thumb_proximal / nh * thumb_dir;
+  p[kRightThumbTip] = p[kRightThumb3] + kDistalToMiddleRatio * hm.thumb_proximal / nh * thumb_dir;
 
   const auto& mirror = mirrored_keypoints();
   const auto& names = keypoint_names();
@@ -346,8 +347,8 @@ Result<DefaultBodyDerivation> derive_default_body(const DefaultBodyDerivationPar
          << "left hip from pelvis (" << hip.x() << ", " << hip.y() << ", " << hip.z() << ") m\n"
          << "left collar from chest (" << collar.x() << ", " << collar.y() << ", " << collar.z()
          << ") m\n"
-         << "clavicle " << bm.clavicle / n << " m, upper arm " << bm.upper_arm / n
-         << " m, forearm " << bm.forearm / n << " m\n"
+         << "clavicle " << bm.clavicle / n << " m, upper arm " << bm.upper_arm / n << " m, forearm "
+         << bm.forearm / n << " m\n"
          << "thigh " << bm.thigh / n << " m, shin " << bm.shin / n << " m, foot " << bm.foot / n
          << " m, foot pitch " << pitch * 180 / M_PI << " deg over " << bm.foot_pitch.size()
          << " planted frames\n"
@@ -363,7 +364,8 @@ Result<DefaultBodyDerivation> derive_default_body(const DefaultBodyDerivationPar
 std::string default_body_source(const DefaultBodyDerivation& derivation,
                                 const std::string& command) {
   std::ostringstream s;
-  s << "// Generated by `" << command << "`; do not edit.\n"
+  s << "// clang-format off\n"
+    << "// Generated by `" << command << "`; do not edit.\n"
     << "// Rest keypoints of the default body (model frame: Y up, facing +Z, T-pose, metres),\n"
     << "// derived from the shipped captures as runtime/body/README.md describes:\n";
   std::istringstream lines(derivation.report);

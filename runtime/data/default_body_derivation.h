@@ -19,9 +19,9 @@ struct DefaultBodyDerivation {
 };
 
 struct DefaultBodyDerivationParams {
-  std::string bandai_dir;       // unpacked bandai2-bvh: holds data/*.bvh
-  std::string manipnet_dir;     // unpacked manipnet-hands: holds <object>/{left,right}Hand.bvh
-  int max_body_takes = 40;      // takes read, in sorted file-name order
+  std::string bandai_dir;    // unpacked bandai2-bvh: holds data/*.bvh
+  std::string manipnet_dir;  // unpacked manipnet-hands: holds <object>/{left,right}Hand.bvh
+  int max_body_takes = 40;   // takes read, in sorted file-name order
 };
 
 Result<DefaultBodyDerivation> derive_default_body(const DefaultBodyDerivationParams& params);

@@ -22,53 +22,56 @@ at::Tensor cumsum_time(const at::Tensor& x) { return at::cumsum(x, -2); }
 
 }  // namespace
 
-Encoded encode(const body::TorchBody& body, const WorldMotion& motion, const FeatureParams& params) {
-  const auto& trans = motion.translation;         // (..., T, 3)
-  const auto& local = motion.local_rotations;     // (..., T, 55, 3, 3)
+Encoded encode(const body::TorchBody& body, const WorldMotion& motion,
+               const FeatureParams& params) {
+  const auto& trans = motion.translation;      // (..., T, 3)
+  const auto& local = motion.local_rotations;  // (..., T, 55, 3, 3)
   const int64_t t_len = trans.size(-2);
   FUSION_CHECK(t_len >= 2, "encode needs at least two frames");
   const auto j0 = body.rest_offsets()[0].to(trans.dtype());  // rest pelvis position (3,)
 
   // Canonical frame: the first frame's heading removed, its pelvis's ground point at the origin.
-  const auto root = local.select(-3, 0);                       // (..., T, 3, 3)
-  const auto yaw0 = heading_angle(root.select(-3, 0));          // (...)
-  const auto canon = yaw_matrix(-yaw0);                         // (..., 3, 3)
-  const auto pelvis0 = trans.select(-2, 0) + j0;                // (..., 3)
+  const auto root = local.select(-3, 0);                // (..., T, 3, 3)
+  const auto yaw0 = heading_angle(root.select(-3, 0));  // (...)
+  const auto canon = yaw_matrix(-yaw0);                 // (..., 3, 3)
+  const auto pelvis0 = trans.select(-2, 0) + j0;        // (..., 3)
   auto origin = pelvis0.clone();
   origin.select(-1, 1).fill_(params.floor_height_m);
 
-  const auto root_c = at::matmul(canon.unsqueeze(-3), root);                    // (..., T, 3, 3)
-  const auto pelvis_c = rotate(canon, trans + j0 - origin.unsqueeze(-2), 1);    // (..., T, 3)
+  const auto root_c = at::matmul(canon.unsqueeze(-3), root);                  // (..., T, 3, 3)
+  const auto pelvis_c = rotate(canon, trans + j0 - origin.unsqueeze(-2), 1);  // (..., T, 3)
   const auto trans_c = pelvis_c - j0;
 
   // Root velocity in the previous frame's root frame; zero at frame 0.
   const auto dtrans = trans_c.narrow(-2, 1, t_len - 1) - trans_c.narrow(-2, 0, t_len - 1);
-  const auto vel = at::matmul(root_c.narrow(-3, 0, t_len - 1).transpose(-1, -2),
-                              dtrans.unsqueeze(-1)).squeeze(-1);
+  const auto vel =
+      at::matmul(root_c.narrow(-3, 0, t_len - 1).transpose(-1, -2), dtrans.unsqueeze(-1))
+          .squeeze(-1);
   const auto root_velocity = at::cat({at::zeros_like(trans_c.narrow(-2, 0, 1)), vel}, -2);
 
   // Heading per frame, orientation without heading, heading change.
-  const auto yaw = heading_angle(root_c);                        // (..., T)
-  const auto heading = yaw_matrix(yaw);                          // (..., T, 3, 3)
+  const auto yaw = heading_angle(root_c);  // (..., T)
+  const auto heading = yaw_matrix(yaw);    // (..., T, 3, 3)
   const auto tilt = at::matmul(heading.transpose(-1, -2), root_c);
   const auto dyaw = at::cat({at::zeros_like(yaw.narrow(-1, 0, 1)),
-                             yaw.narrow(-1, 1, t_len - 1) - yaw.narrow(-1, 0, t_len - 1)}, -1);
+                             yaw.narrow(-1, 1, t_len - 1) - yaw.narrow(-1, 0, t_len - 1)},
+                            -1);
 
   // Joint positions from world forward kinematics, relative to the pelvis, heading removed.
   const auto fk = body::forward_kinematics(body, local, trans);
-  const auto joints_w = fk.positions.narrow(-2, 0, kNumJoints);                 // (..., T, 55, 3)
+  const auto joints_w = fk.positions.narrow(-2, 0, kNumJoints);  // (..., T, 55, 3)
   const auto rel = joints_w - joints_w.narrow(-2, 0, 1);
-  const auto heading_t = heading.transpose(-1, -2).unsqueeze(-3);               // (..., T, 1, 3, 3)
-  const auto canon_t = canon.unsqueeze(-3).unsqueeze(-3);                       // (..., 1, 1, 3, 3)
+  const auto heading_t = heading.transpose(-1, -2).unsqueeze(-3);  // (..., T, 1, 3, 3)
+  const auto canon_t = canon.unsqueeze(-3).unsqueeze(-3);          // (..., 1, 1, 3, 3)
   auto joints_local = at::matmul(at::matmul(heading_t, canon_t), rel.unsqueeze(-1)).squeeze(-1);
   joints_local = at::cat({pelvis_c.unsqueeze(-2), joints_local.narrow(-2, 1, kNumJoints - 1)}, -2);
 
   // Foot contacts: slow and near the floor.
   std::vector<at::Tensor> contacts;
   for (size_t c = 0; c < body::kContactJoints.size(); ++c) {
-    const auto p = joints_w.select(-2, body::kContactJoints[c]);                 // (..., T, 3)
+    const auto p = joints_w.select(-2, body::kContactJoints[c]);  // (..., T, 3)
     auto speed = (p.narrow(-2, 1, t_len - 1) - p.narrow(-2, 0, t_len - 1)).norm(2, -1);
-    speed = at::cat({speed.narrow(-1, 0, 1), speed}, -1);                       // frame 0: next
+    speed = at::cat({speed.narrow(-1, 0, 1), speed}, -1);  // frame 0: next
     const double limit = c < 2 ? params.ankle_contact_height_m : params.foot_contact_height_m;
     const auto height = p.select(-1, 1) - params.floor_height_m;
     contacts.push_back(((speed < params.contact_speed_m) & (height < limit)).to(trans.dtype()));
@@ -76,10 +79,10 @@ Encoded encode(const body::TorchBody& body, const WorldMotion& motion, const Fea
 
   const auto local_6d = matrix_to_rotation_6d(local.narrow(-3, 1, kNumJoints - 1)).flatten(-2);
   Encoded out;
-  out.features = at::cat({root_velocity, matrix_to_rotation_6d(tilt),
-                          matrix_to_rotation_6d(yaw_matrix(dyaw)), local_6d,
-                          joints_local.flatten(-2), at::stack(contacts, -1)},
-                         -1);
+  out.features =
+      at::cat({root_velocity, matrix_to_rotation_6d(tilt), matrix_to_rotation_6d(yaw_matrix(dyaw)),
+               local_6d, joints_local.flatten(-2), at::stack(contacts, -1)},
+              -1);
   out.canonicalization = {yaw0, origin};
   return out;
 }
@@ -90,13 +93,14 @@ Decoded decode(const body::TorchBody& body, const at::Tensor& features,
   const auto j0 = body.rest_offsets()[0].to(features.dtype());
 
   // Rotations: local joints, tilt, and the heading integrated from its changes.
-  const auto local_rest = rotation_6d_to_matrix(
-      features.narrow(-1, kLocalRotations, (kNumJoints - 1) * 6).unflatten(-1, {kNumJoints - 1, 6}));
+  const auto local_rest =
+      rotation_6d_to_matrix(features.narrow(-1, kLocalRotations, (kNumJoints - 1) * 6)
+                                .unflatten(-1, {kNumJoints - 1, 6}));
   const auto tilt = rotation_6d_to_matrix(features.narrow(-1, kRootOrientation, 6));
   auto dyaw = heading_angle(rotation_6d_to_matrix(features.narrow(-1, kHeadingChange, 6)));
   dyaw = at::cat({at::zeros_like(dyaw.narrow(-1, 0, 1)), dyaw.narrow(-1, 1, t_len - 1)}, -1);
-  const auto yaw = at::cumsum(dyaw, -1);                                    // (..., T)
-  const auto root_c = at::matmul(yaw_matrix(yaw), tilt);                    // (..., T, 3, 3)
+  const auto yaw = at::cumsum(dyaw, -1);                  // (..., T)
+  const auto root_c = at::matmul(yaw_matrix(yaw), tilt);  // (..., T, 3, 3)
 
   // Translation: frame 0 from the pelvis entry, then the velocities in the previous root frame.
   const auto pelvis0 = features.narrow(-1, kJointPositions, 3).select(-2, 0);  // (..., 3)
@@ -106,7 +110,7 @@ Decoded decode(const body::TorchBody& body, const at::Tensor& features,
                        cumsum_time(at::cat({at::zeros_like(step.narrow(-2, 0, 1)), step}, -2));
 
   // Back to the world.
-  const auto uncanon = yaw_matrix(canonicalization.yaw);                    // (..., 3, 3)
+  const auto uncanon = yaw_matrix(canonicalization.yaw);  // (..., 3, 3)
   const auto root_w = at::matmul(uncanon.unsqueeze(-3), root_c);
   const auto trans_w =
       rotate(uncanon, trans_c + j0, 1) + canonicalization.origin.unsqueeze(-2) - j0;

@@ -43,10 +43,10 @@ struct Canonicalization {
 };
 
 struct FeatureParams {
-  double floor_height_m = 0.0;          // world height of the floor
-  double contact_speed_m = 0.01;        // per frame: slower than this may be a contact
-  double ankle_contact_height_m = 0.12; // ankles below this (above the floor) may be in contact
-  double foot_contact_height_m = 0.08;  // feet (toe joints) below this may be in contact
+  double floor_height_m = 0.0;           // world height of the floor
+  double contact_speed_m = 0.01;         // per frame: slower than this may be a contact
+  double ankle_contact_height_m = 0.12;  // ankles below this (above the floor) may be in contact
+  double foot_contact_height_m = 0.08;   // feet (toe joints) below this may be in contact
 };
 
 struct Encoded {
@@ -59,8 +59,8 @@ Encoded encode(const body::TorchBody& body, const WorldMotion& motion,
                const FeatureParams& params = {});
 
 struct Decoded {
-  WorldMotion motion;     // world frame
-  body::FkTensors fk;     // (..., T, 65, ...) world keypoints of the decoded motion
+  WorldMotion motion;  // world frame
+  body::FkTensors fk;  // (..., T, 65, ...) world keypoints of the decoded motion
 };
 
 // Features -> world motion: rotations from 6D (Gram-Schmidt), heading integrated from the

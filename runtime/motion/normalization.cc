@@ -24,8 +24,10 @@ at::Tensor Normalizer::denormalize(const at::Tensor& x) const {
 Status Normalizer::save(const std::string& path) const {
   NpzArchive npz;
   const int64_t d = dim();
-  npz.set("mean", NpyArray::from_float({d}, std::span(mean_.data_ptr<float>(), static_cast<size_t>(d))));
-  npz.set("std", NpyArray::from_float({d}, std::span(std_.data_ptr<float>(), static_cast<size_t>(d))));
+  npz.set("mean",
+          NpyArray::from_float({d}, std::span(mean_.data_ptr<float>(), static_cast<size_t>(d))));
+  npz.set("std",
+          NpyArray::from_float({d}, std::span(std_.data_ptr<float>(), static_cast<size_t>(d))));
   return npz.write(path);
 }
 

@@ -20,7 +20,8 @@ NpzArchive make_test_smplx(const TestSmplxSpec& spec) {
   std::vector<double> v_template(static_cast<size_t>(v) * 3);
   for (int i = 0; i < v; ++i) {
     for (int c = 0; c < 3; ++c) {
-      const double base = i < kNumJoints ? rest[i][c] : rest[i % kNumJoints][c] + 0.05 * normal(rng);
+      const double base =
+          i < kNumJoints ? rest[i][c] : rest[i % kNumJoints][c] + 0.05 * normal(rng);
       v_template[static_cast<size_t>(i) * 3 + c] = base;
     }
   }
@@ -28,7 +29,8 @@ NpzArchive make_test_smplx(const TestSmplxSpec& spec) {
   for (auto& x : shapedirs) x = 0.002 * normal(rng);
   std::vector<double> posedirs(static_cast<size_t>(v) * 3 * 486, 0.0);
   for (int i = kNumJoints; i < v; ++i)
-    for (int k = 0; k < 3 * 486; ++k) posedirs[static_cast<size_t>(i) * 3 * 486 + k] = 0.001 * normal(rng);
+    for (int k = 0; k < 3 * 486; ++k)
+      posedirs[static_cast<size_t>(i) * 3 * 486 + k] = 0.001 * normal(rng);
   std::vector<double> j_regressor(static_cast<size_t>(kNumJoints) * v, 0.0);
   for (int j = 0; j < kNumJoints; ++j) j_regressor[static_cast<size_t>(j) * v + j] = 1.0;
   std::vector<double> weights(static_cast<size_t>(v) * kNumJoints, 0.0);

@@ -44,11 +44,13 @@ TEST_F(KinematicsTest, TorchMatchesEigenOnRandomPoses) {
     forward_kinematics(*body_, pose, &frame);
     for (int k = 0; k < kNumKeypoints; ++k)
       for (int c = 0; c < 3; ++c)
-        worst = std::max(worst, std::abs(fk.positions[f][k][c].item<double>() - frame.positions[k][c]));
+        worst =
+            std::max(worst, std::abs(fk.positions[f][k][c].item<double>() - frame.positions[k][c]));
     for (size_t s = 0; s < body_->contact_sites().size(); ++s) {
       const Eigen::Vector3f p = site_position(body_->contact_sites()[s], frame);
       for (int c = 0; c < 3; ++c)
-        worst_site = std::max(worst_site, std::abs(sites[f][static_cast<int64_t>(s)][c].item<double>() - p[c]));
+        worst_site = std::max(worst_site,
+                              std::abs(sites[f][static_cast<int64_t>(s)][c].item<double>() - p[c]));
     }
   }
   EXPECT_LT(worst, 1e-5);

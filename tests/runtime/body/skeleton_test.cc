@@ -21,7 +21,8 @@ TEST(SkeletonTest, FingertipsHangOffDistalJoints) {
   const auto& names = keypoint_names();
   for (int k = kNumJoints; k < kNumKeypoints; ++k) {
     std::string tip(names[k]);
-    const std::string distal = tip.substr(0, tip.size() - 4) + "3";  // "left_thumb_tip" -> "left_thumb3"
+    const std::string distal =
+        tip.substr(0, tip.size() - 4) + "3";  // "left_thumb_tip" -> "left_thumb3"
     EXPECT_EQ(names[keypoint_parents()[k]], distal);
   }
 }

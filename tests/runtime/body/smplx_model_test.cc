@@ -112,7 +112,8 @@ TEST_F(SmplxModelTest, BodyFromSmplxRegressesJointsAndSnapsSites) {
     ASSERT_LT(site.vertex, model->num_vertices());
     const auto v = shaped[site.vertex];
     for (int c = 0; c < 3; ++c)
-      EXPECT_NEAR((*body)->rest_positions()[site.joint][c] + site.offset[c], v[c].item<float>(), 1e-5f);
+      EXPECT_NEAR((*body)->rest_positions()[site.joint][c] + site.offset[c], v[c].item<float>(),
+                  1e-5f);
   }
   // The default fingertip ids do not exist on this small mesh.
   const auto bad = BodyModel::from_smplx(model, betas);

@@ -111,11 +111,12 @@ TEST_F(RotationTorchTest, GradientIsFiniteAtIdentity) {
   const auto zero = torch::zeros({2, 3}, torch::kFloat64);
   EXPECT_LT(gradient_error([](const torch::Tensor& x) { return axis_angle_to_matrix(x); }, zero),
             1e-6);
-  EXPECT_LT(
-      gradient_error([](const torch::Tensor& x) { return quaternion_to_axis_angle(
-                                                      axis_angle_to_quaternion(x)); },
-                     zero),
-      1e-6);
+  EXPECT_LT(gradient_error(
+                [](const torch::Tensor& x) {
+                  return quaternion_to_axis_angle(axis_angle_to_quaternion(x));
+                },
+                zero),
+            1e-6);
   auto eye = torch::eye(3, torch::kFloat64).expand({2, 3, 3}).clone().requires_grad_(true);
   matrix_to_axis_angle(eye).sum().backward();
   EXPECT_TRUE(torch::isfinite(eye.grad()).all().item<bool>());

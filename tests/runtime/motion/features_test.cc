@@ -16,7 +16,7 @@ using body::kNumJoints;
 // A long, smooth, walking-and-turning motion: every joint swings on its own sinusoid, the root
 // turns a full circle and travels.
 WorldMotion smooth_motion(int64_t frames, torch::Dtype dtype) {
-  const auto t = torch::arange(frames, dtype).unsqueeze(-1) / 30.0;           // (T, 1) seconds
+  const auto t = torch::arange(frames, dtype).unsqueeze(-1) / 30.0;  // (T, 1) seconds
   const auto phase = torch::rand({1, kNumJoints * 3}, dtype) * 6.28;
   const auto freq = 0.3 + torch::rand({1, kNumJoints * 3}, dtype) * 1.5;
   auto aa = (0.4 * torch::sin(freq * t + phase)).view({frames, kNumJoints, 3});
@@ -26,8 +26,9 @@ WorldMotion smooth_motion(int64_t frames, torch::Dtype dtype) {
   auto root = torch::matmul(yaw_matrix(yaw), axis_angle_to_matrix(aa.select(1, 0) * 0.3));
   auto rotations = axis_angle_to_matrix(aa);
   rotations.select(1, 0).copy_(root);
-  auto trans = torch::stack({1.5 * torch::sin(0.4 * t.squeeze(-1)), 0.9 + 0.03 * torch::sin(3 * t.squeeze(-1)),
-                             0.8 * t.squeeze(-1)}, -1);
+  auto trans = torch::stack({1.5 * torch::sin(0.4 * t.squeeze(-1)),
+                             0.9 + 0.03 * torch::sin(3 * t.squeeze(-1)), 0.8 * t.squeeze(-1)},
+                            -1);
   return {trans, rotations};
 }
 
@@ -72,12 +73,12 @@ TEST_F(FeaturesTest, FeaturesIgnoreWhereAndWhichWayTheWindowStarts) {
   WorldMotion moved = motion;
   const auto turn = yaw_matrix(torch::tensor(1.1, torch::kFloat64));
   moved.local_rotations = motion.local_rotations.clone();
-  moved.local_rotations.select(1, 0).copy_(torch::matmul(turn, motion.local_rotations.select(1, 0)));
+  moved.local_rotations.select(1, 0).copy_(
+      torch::matmul(turn, motion.local_rotations.select(1, 0)));
   // Rotate the pelvis trajectory about the vertical through the origin and shift it.
   const auto j0 = tb.rest_offsets()[0];
-  moved.translation =
-      torch::matmul(turn, (motion.translation + j0).unsqueeze(-1)).squeeze(-1) - j0 +
-      torch::tensor({3.0, 0.0, -2.0}, torch::kFloat64);
+  moved.translation = torch::matmul(turn, (motion.translation + j0).unsqueeze(-1)).squeeze(-1) -
+                      j0 + torch::tensor({3.0, 0.0, -2.0}, torch::kFloat64);
   const auto a = encode(tb, motion).features;
   const auto b = encode(tb, moved).features;
   EXPECT_LT((a - b).abs().max().item<double>(), 1e-9);
