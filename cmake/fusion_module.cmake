@@ -41,6 +41,7 @@ function(fusion_test)
   cmake_parse_arguments(T "" "NAME" "SOURCES;DEPS" ${ARGN})
   add_executable(${T_NAME} ${T_SOURCES})
   target_link_libraries(${T_NAME} PRIVATE ${T_DEPS} GTest::gtest GTest::gtest_main)
+  target_include_directories(${T_NAME} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   target_compile_definitions(${T_NAME} PRIVATE
     FUSION_SOURCE_DIR="${PROJECT_SOURCE_DIR}" FUSION_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
   fusion_warnings(${T_NAME})

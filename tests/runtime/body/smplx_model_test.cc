@@ -8,6 +8,7 @@
 #include "body/body_model.h"
 #include "body/kinematics_torch.h"
 #include "core/rotation_torch.h"
+#include "support/temp_dir.h"
 #include "support/test_smplx.h"
 
 namespace fusion::body {
@@ -19,14 +20,9 @@ class SmplxModelTest : public ::testing::Test {
  protected:
   void SetUp() override {
     torch::manual_seed(5);
-    dir_ = fs::temp_directory_path() /
-           (std::string("fusion_smplx_test_") +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::create_directories(dir_);
-    path_ = (dir_ / "SMPLX_TEST.npz").string();
+    path_ = dir_.file("SMPLX_TEST.npz");
     ASSERT_TRUE(fusion::testing::make_test_smplx().write(path_).ok());
   }
-  void TearDown() override { fs::remove_all(dir_); }
 
   // Rewrites the model with one array replaced.
   void replace(const std::string& name, NpyArray array) {
@@ -35,7 +31,7 @@ class SmplxModelTest : public ::testing::Test {
     ASSERT_TRUE(npz.write(path_).ok());
   }
 
-  fs::path dir_;
+  fusion::testing::ScopedTempDir dir_;
   std::string path_;
 };
 

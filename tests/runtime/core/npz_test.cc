@@ -5,6 +5,8 @@
 #include <filesystem>
 #include <fstream>
 
+#include "support/temp_dir.h"
+
 namespace fusion {
 namespace {
 
@@ -12,16 +14,8 @@ namespace fs = std::filesystem;
 
 class NpzTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("fusion_npz_test_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
-            "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-
-  fs::path dir_;
+  std::string path(const std::string& name) const { return dir_.file(name); }
+  fusion::testing::ScopedTempDir dir_;
 };
 
 NpzArchive sample_archive() {

@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "core/npz.h"
+#include "support/temp_dir.h"
 
 namespace fusion::motion {
 namespace {
@@ -16,12 +17,9 @@ class NormalizationTest : public ::testing::Test {
  protected:
   void SetUp() override {
     torch::manual_seed(9);
-    path_ = (fs::temp_directory_path() /
-             (std::string("fusion_norm_") +
-              ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".npz"))
-                .string();
+    path_ = dir_.file("normalizer.npz");
   }
-  void TearDown() override { fs::remove(path_); }
+  fusion::testing::ScopedTempDir dir_;
   std::string path_;
 };
 
