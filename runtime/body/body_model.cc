@@ -15,7 +15,7 @@ BodyModel::BodyModel(const std::array<Eigen::Vector3f, kNumKeypoints>& rest_posi
   for (int k = 0; k < kNumKeypoints; ++k) {
     offsets_[k] = parents[k] < 0 ? rest_[k] : Eigen::Vector3f(rest_[k] - rest_[parents[k]]);
   }
-  capsules_ = make_capsules(rest_);
+  capsules_ = make_capsules();
   sites_ = make_contact_sites(rest_);
 
   // Height from the lowest foot site to the top of the head.
@@ -81,9 +81,9 @@ Result<std::shared_ptr<const BodyModel>> BodyModel::from_smplx(
   const auto& defaults = *default_body();
   const float scale = body->height_m() / defaults.height_m();
   const auto& parents = keypoint_parents();
-  for (auto& site : body->sites_) {
-    const auto& default_site =
-        defaults.contact_sites()[static_cast<size_t>(&site - &body->sites_[0])];
+  for (size_t s = 0; s < body->sites_.size(); ++s) {
+    ContactSite& site = body->sites_[s];
+    const ContactSite& default_site = defaults.contact_sites()[s];
     const Eigen::Vector3f target = rest[site.joint] + scale * default_site.offset;
     const int carrier = site.joint < kNumJoints ? site.joint : parents[site.joint];
     int best = -1, best_any = 0;

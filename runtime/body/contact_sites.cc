@@ -150,7 +150,6 @@ void add_torso(SiteBuilder& b) {
 
 void add_arm(SiteBuilder& b, const Side& s) {
   const std::string n = s.name;
-  const Vector3f out = s.out * Vector3f::UnitX();
   b.add(n + "_shoulder", s.shoulder, b.at(s.shoulder) + Vector3f(0, 0.05f, 0));
   b.add(n + "_shoulder_front", s.shoulder, b.at(s.shoulder) + Vector3f(0, 0.01f, 0.05f));
   b.add(n + "_shoulder_back", s.shoulder, b.at(s.shoulder) + Vector3f(0, 0.01f, -0.05f));
@@ -181,7 +180,6 @@ void add_arm(SiteBuilder& b, const Side& s) {
   b.on_segment(n + "_wrist_bottom", s.wrist, s.middle1, 0.0f, kDown, kWristRadius * 0.8f);
   b.on_segment(n + "_wrist_thumb_side", s.wrist, s.middle1, 0.0f, kFront, kWristRadius);
   b.on_segment(n + "_wrist_pinky_side", s.wrist, s.middle1, 0.0f, kBack, kWristRadius);
-  (void)out;
 }
 
 void add_hand(SiteBuilder& b, const Side& s) {
@@ -255,28 +253,24 @@ void add_leg(SiteBuilder& b, const Side& s) {
 
 }  // namespace
 
-std::vector<Capsule> make_capsules(const Rest& rest) {
-  (void)rest;
+std::vector<Capsule> make_capsules() {
   std::vector<Capsule> caps = {
       {"head", kHead, kHead, kHeadRadius},    {"neck", kNeck, kHead, kNeckRadius},
       {"pelvis", kLeftHip, kRightHip, 0.10f}, {"belly", kPelvis, kSpine2, 0.12f},
       {"chest", kSpine2, kNeck, 0.12f},
   };
+  static constexpr const char* kFingerNames[] = {"thumb", "index", "middle", "ring", "pinky"};
   for (const Side& s : kSides) {
     const std::string n = s.name;
     caps.push_back({n + "_upper_arm", s.shoulder, s.elbow, kUpperArmRadius});
     caps.push_back({n + "_forearm", s.elbow, s.wrist, (kElbowRadius + kWristRadius) / 2});
     caps.push_back({n + "_palm", s.wrist, s.middle1, kPalmHalfThickness * 1.5f});
+    const int bases[] = {s.thumb1, s.index1, s.middle1, s.ring1, s.pinky1};
     for (int f = 0; f < 5; ++f) {
-      const int base = f == 0 ? s.thumb1
-                              : (f == 1   ? s.index1
-                                 : f == 2 ? s.middle1
-                                 : f == 3 ? s.ring1
-                                          : s.pinky1);
-      static constexpr const char* kFingerNames[] = {"thumb", "index", "middle", "ring", "pinky"};
-      caps.push_back({n + "_" + kFingerNames[f] + "_proximal", base, base + 1, kFingerRadius});
-      caps.push_back({n + "_" + kFingerNames[f] + "_middle", base + 1, base + 2, kFingerRadius});
-      caps.push_back({n + "_" + kFingerNames[f] + "_distal", base + 2, s.tips + f, kFingerRadius});
+      const std::string fn = n + "_" + kFingerNames[f];
+      caps.push_back({fn + "_proximal", bases[f], bases[f] + 1, kFingerRadius});
+      caps.push_back({fn + "_middle", bases[f] + 1, bases[f] + 2, kFingerRadius});
+      caps.push_back({fn + "_distal", bases[f] + 2, s.tips + f, kFingerRadius});
     }
     caps.push_back({n + "_thigh", s.hip, s.knee, (kThighRadius + kKneeRadius) / 2});
     caps.push_back({n + "_lower_leg", s.knee, s.ankle, (kKneeRadius + kAnkleRadius) / 2});

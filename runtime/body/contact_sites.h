@@ -9,7 +9,8 @@
 
 namespace fusion::body {
 
-std::vector<Capsule> make_capsules(const std::array<Eigen::Vector3f, kNumKeypoints>& rest);
+// Capsules are defined by keypoint pairs and radii, so they need no rest positions.
+std::vector<Capsule> make_capsules();
 std::vector<ContactSite> make_contact_sites(const std::array<Eigen::Vector3f, kNumKeypoints>& rest);
 
 }  // namespace fusion::body

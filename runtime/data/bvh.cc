@@ -31,7 +31,7 @@ class Tokenizer {
   }
   int token_line() const { return token_line_; }
 
-  // The rest of the current line, for "Frame Time:" style keys.
+  // A parse error at the line of the last token read.
   Status error(std::string_view what) const {
     return Status::error(ErrorCode::kParseError, cat(name_, ":", token_line_, ": ", what));
   }
