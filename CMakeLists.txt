@@ -26,6 +26,8 @@ find_package(Torch REQUIRED)
 find_package(PkgConfig REQUIRED)
 # Debian's libzip CMake config names the zipcmp tools of another package: use pkg-config.
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
+pkg_check_modules(LIBARCHIVE REQUIRED IMPORTED_TARGET libarchive)
+find_package(nlohmann_json 3.10 REQUIRED)
 find_package(Threads REQUIRED)
 if(FUSION_BUILD_TESTS)
   find_package(GTest REQUIRED)

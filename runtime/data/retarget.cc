@@ -1,0 +1,477 @@
+#include "data/retarget.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/rotation.h"
+#include "core/strings.h"
+
+namespace fusion::data {
+namespace {
+
+using namespace body;
+using Eigen::Matrix3d;
+using Eigen::Vector3d;
+
+// SMPL-X joint whose bone a joint's rest direction follows; -1 for the joints that end a chain.
+int primary_child(int j) {
+  switch (j) {
+    case kPelvis: return kSpine1;
+    case kSpine1: return kSpine2;
+    case kSpine2: return kSpine3;
+    case kSpine3: return kNeck;
+    case kNeck: return kHead;
+    case kLeftWrist: return kLeftMiddle1;
+    case kRightWrist: return kRightMiddle1;
+    case kLeftHip: case kRightHip: case kLeftKnee: case kRightKnee: case kLeftAnkle:
+    case kRightAnkle: case kLeftCollar: case kRightCollar:
+      return j + 3;  // legs and collars: SMPL-X numbers the next joint three further on
+    case kLeftShoulder: case kRightShoulder: case kLeftElbow: case kRightElbow:
+      return j + 2;
+    default: break;
+  }
+  if (j >= kLeftIndex1) {
+    const int k = (j - kLeftIndex1) % 3;
+    if (k < 2) return j + 1;
+    // Distal joints: their fingertip.
+    static constexpr int kTipOf[] = {1, 2, 4, 3, 0};  // index, middle, pinky, ring, thumb
+    const int finger = ((j - kLeftIndex1) / 3) % 5;
+    const bool left = j < kRightIndex1;
+    return (left ? kLeftThumbTip : kRightThumbTip) + kTipOf[finger];
+  }
+  return -1;
+}
+
+// Rotation taking the frame (u, v) to (d, e): u onto d exactly, v onto e as nearly as it can.
+Matrix3d two_vector_alignment(const Vector3d& u, const Vector3d& v, const Vector3d& d,
+                              const Vector3d& e) {
+  auto frame = [](const Vector3d& a, const Vector3d& b) {
+    const Vector3d x = a.normalized();
+    const Vector3d y = (b - b.dot(x) * x).normalized();
+    Matrix3d m;
+    m << x, y, x.cross(y);
+    return m;
+  };
+  return frame(d, e) * frame(u, v).transpose();
+}
+
+// The smallest rotation taking direction a onto direction b.
+Matrix3d swing(const Vector3d& a, const Vector3d& b) {
+  return Eigen::Quaterniond::FromTwoVectors(a, b).toRotationMatrix();
+}
+
+Vector3d rest(const BodyModel& model, int k) { return model.rest_positions()[k].cast<double>(); }
+
+// Candidate metres-per-unit scales for guessing a file's units.
+constexpr double kUnits[] = {1.0, 0.1, 0.01, 0.001, 0.0254};
+
+double guess_units(double source_length, double body_length_m) {
+  double best = 1, best_error = 1e30;
+  for (double u : kUnits) {
+    const double error = std::abs(std::log(source_length * u / body_length_m));
+    if (error < best_error) best = u, best_error = error;
+  }
+  return best;
+}
+
+// Bones within this angle of the body's rest bones count as a T-pose.
+constexpr double kTPoseTolerance = 3 * M_PI / 180;
+
+bool is_ancestor(const BvhMotion& bvh, int ancestor, int joint) {
+  for (int j = bvh.joints()[joint].parent; j >= 0; j = bvh.joints()[j].parent)
+    if (j == ancestor) return true;
+  return false;
+}
+
+}  // namespace
+
+Retargeter::Retargeter(const BvhMotion& bvh, std::shared_ptr<const BodyModel> model)
+    : bvh_(&bvh),
+      model_(std::move(model)),
+      alignment_(bvh.joints().size(), Matrix3d::Identity()),
+      aligned_(bvh.joints().size(), false) {}
+
+Result<Retargeter> Retargeter::body(const BvhMotion& bvh, const JointMap& map,
+                                    std::shared_ptr<const BodyModel> model,
+                                    const RetargetParams& params, std::string_view file) {
+  if (bvh.num_frames() < 1) return Status::error(ErrorCode::kInvalidArgument, cat(file, ": no frames"));
+  Retargeter r(bvh, std::move(model));
+  r.fps_ = params.fps;
+  for (int j = 0; j < kNumJoints; ++j) r.drivers_[j].source = map.source[j];
+  // The spine: every source joint between pelvis and neck, spread over spine1..3.
+  const auto& s = map.spine;
+  const int n = static_cast<int>(s.size());
+  if (n >= 3) {
+    r.drivers_[kSpine1].source = s[0];
+    r.drivers_[kSpine2].source = s[n - 2];
+    r.drivers_[kSpine3].source = s[n - 1];
+  } else if (n == 2) {
+    r.drivers_[kSpine1] = {-1, kSpine2, 0.5};
+    r.drivers_[kSpine2].source = s[0];
+    r.drivers_[kSpine3].source = s[1];
+  } else if (n == 1) {
+    r.drivers_[kSpine1] = {-1, kSpine3, 1.0 / 3};
+    r.drivers_[kSpine2] = {-1, kSpine3, 2.0 / 3};
+    r.drivers_[kSpine3].source = s[0];
+  }
+
+  // Units: the map's, the caller's, or the one that gives the legs the body's length.
+  const auto& joints = bvh.joints();
+  auto length = [&](int j) { return joints[static_cast<size_t>(map.source[j])].offset.norm(); };
+  const double source_leg = length(kLeftKnee) + length(kLeftAnkle);
+  const double body_leg = (rest(*r.model_, kLeftKnee) - rest(*r.model_, kLeftHip)).norm() +
+                          (rest(*r.model_, kLeftAnkle) - rest(*r.model_, kLeftKnee)).norm();
+  r.units_m_ = params.units_m > 0 ? params.units_m
+               : map.units_m > 0  ? map.units_m
+                                  : guess_units(source_leg, body_leg);
+
+  // Up axis: the spine of the first frame points up.
+  std::vector<Eigen::Isometry3d> world;
+  bvh.world_transforms(0, &world);
+  const Vector3d spine = world[map.source[kNeck]].translation() - world[map.source[kPelvis]].translation();
+  if (std::abs(spine.z()) > std::abs(spine.y())) {
+    r.z_up_ = true;
+    r.up_ = Eigen::AngleAxisd(-M_PI / 2, Vector3d::UnitX()).toRotationMatrix();
+  }
+  FUSION_RETURN_IF_ERROR(r.align(file));
+  return r;
+}
+
+Result<Retargeter> Retargeter::hand(const BvhMotion& bvh, Side side,
+                                    std::shared_ptr<const BodyModel> model,
+                                    const RetargetParams& params, std::string_view file) {
+  if (bvh.num_frames() < 1) return Status::error(ErrorCode::kInvalidArgument, cat(file, ": no frames"));
+  Retargeter r(bvh, std::move(model));
+  r.fps_ = params.fps;
+  r.hand_only_ = true;
+  r.side_ = side;
+  // ManipNet names; SMPL-X orders the fingers index, middle, pinky, ring, thumb.
+  static constexpr const char* kFingers[] = {"INDEX", "MIDDLE", "PINKY", "RING"};
+  const int first = first_finger_joint(side);
+  const int wrist = side == Side::kLeft ? kLeftWrist : kRightWrist;
+  std::vector<std::string> missing;
+  auto find = [&](const std::string& name) {
+    const int j = bvh.find(name);
+    if (j < 0) missing.push_back(name);
+    return j;
+  };
+  r.drivers_[wrist].source = find("WRIST");
+  for (int f = 0; f < 4; ++f) {
+    const std::string n = kFingers[f];
+    r.drivers_[first + 3 * f].source = find(n + "_MCP");
+    r.drivers_[first + 3 * f + 1].source = find(n + "_PIP_FE");
+    r.drivers_[first + 3 * f + 2].source = find(n + "_DIP_FE");
+  }
+  // The carpometacarpal joint comes as flexion then abduction; thumb1 takes both (the world
+  // rotation of the second includes the first).
+  find("THUMB_CMC_FE");
+  r.drivers_[first + 12].source = find("THUMB_CMC_AA");
+  r.drivers_[first + 13].source = find("THUMB_MCP_FE");
+  r.drivers_[first + 14].source = find("THUMB_IP_FE");
+  if (!missing.empty()) {
+    std::string list;
+    for (const auto& m : missing) list += (list.empty() ? "" : ", ") + m;
+    return Status::error(ErrorCode::kUnsupported,
+                         cat(file, ": not a ManipNet-style hand skeleton: no joint ", list));
+  }
+  auto length = [&](int j) {
+    return bvh.joints()[static_cast<size_t>(r.drivers_[j].source)].offset.norm();
+  };
+  const double body_index = (rest(*r.model_, first) - rest(*r.model_, wrist)).norm();
+  r.units_m_ = params.units_m > 0 ? params.units_m : guess_units(length(first), body_index);
+
+  // Handedness: in right-handed coordinates the fingers curl towards the palm, which faces -Y
+  // in the axes built here (fingers along the body's x, index towards +z, as in the T-pose).
+  std::vector<Eigen::Isometry3d> world;
+  const int j_wrist = r.drivers_[wrist].source;
+  double curl = 0;
+  for (int f = 0; f < bvh.num_frames(); ++f) {
+    bvh.world_transforms(f, &world);
+    const Eigen::Isometry3d inv = world[j_wrist].inverse();
+    Vector3d knuckles = Vector3d::Zero();
+    for (int k = 0; k < 4; ++k) knuckles += inv * world[r.drivers_[first + 3 * k].source].translation();
+    const Vector3d along = knuckles.normalized();
+    const Vector3d index = inv * world[r.drivers_[first].source].translation();
+    const Vector3d pinky = inv * world[r.drivers_[first + 6].source].translation();
+    Vector3d lateral = index - pinky;
+    lateral = (lateral - lateral.dot(along) * along).normalized();
+    const Vector3d x = side == Side::kLeft ? along : Vector3d(-along);
+    const Vector3d y = lateral.cross(x);
+    const Vector3d tip = inv * world[r.drivers_[first + 2].source].translation();
+    curl += (tip - index).dot(y);
+  }
+  if (curl > 0) r.reflect_ = Eigen::Vector3d(1, 1, -1).asDiagonal();
+  FUSION_RETURN_IF_ERROR(r.align(file));
+  return r;
+}
+
+void Retargeter::source_world(int frame, std::vector<Eigen::Isometry3d>* out) const {
+  bvh_->world_transforms(frame, out);
+  const Matrix3d to_world = up_ * reflect_;
+  for (auto& t : *out) {
+    const Matrix3d rotation = to_world * t.linear() * reflect_ * up_.transpose();
+    const Vector3d position = to_world * t.translation() * units_m_;
+    t.linear() = rotation;
+    t.translation() = position;
+  }
+}
+
+Status Retargeter::align(std::string_view file) {
+  const auto& joints = bvh_->joints();
+  const BodyModel& model = *model_;
+  // A descendant b of joint a in a's frame when every rotation is zero (the BVH bind pose, in
+  // which every joint's frame is the root's): the sum of the offsets on the way down.
+  const Matrix3d to_world = up_ * reflect_;
+  auto local = [&](int a, int b) -> Vector3d {
+    Vector3d v = Vector3d::Zero();
+    for (int k = b; k >= 0 && k != a; k = joints[k].parent) v += joints[k].offset;
+    return to_world * v;
+  };
+  auto driver = [&](int j) { return j >= 0 && j < kNumJoints ? drivers_[j].source : -1; };
+
+  // Bending axes of the knees and elbows, from the motion: the mean over frames of
+  // (upper bone x lower bone), in the frames of the upper and lower joints.
+  struct Hinge {
+    int top, mid, bottom;
+    Vector3d flexion;  // direction the lower bone swings to when the joint bends (T-pose)
+  };
+  std::vector<Hinge> hinges;
+  if (!hand_only_) {
+    hinges = {{kLeftHip, kLeftKnee, kLeftAnkle, -Vector3d::UnitZ()},
+              {kRightHip, kRightKnee, kRightAnkle, -Vector3d::UnitZ()},
+              {kLeftShoulder, kLeftElbow, kLeftWrist, Vector3d::UnitZ()},
+              {kRightShoulder, kRightElbow, kRightWrist, Vector3d::UnitZ()}};
+  }
+  std::array<Vector3d, kNumJoints> hinge_axis;  // per SMPL-X joint, in its driver's frame
+  std::array<bool, kNumJoints> has_hinge{};
+  {
+    std::vector<Eigen::Isometry3d> w;
+    std::vector<std::array<Vector3d, 2>> sums(hinges.size(), {Vector3d::Zero(), Vector3d::Zero()});
+    const int stride = std::max(1, bvh_->num_frames() / 400);
+    int count = 0;
+    for (int f = 0; f < bvh_->num_frames(); f += stride, ++count) {
+      source_world(f, &w);
+      for (size_t h = 0; h < hinges.size(); ++h) {
+        const int a = driver(hinges[h].top), b = driver(hinges[h].mid), c = driver(hinges[h].bottom);
+        const Vector3d upper = (w[b].translation() - w[a].translation()).normalized();
+        const Vector3d lower = (w[c].translation() - w[b].translation()).normalized();
+        const Vector3d n = upper.cross(lower);
+        sums[h][0] += w[a].linear().transpose() * n;
+        sums[h][1] += w[b].linear().transpose() * n;
+      }
+    }
+    for (size_t h = 0; h < hinges.size(); ++h) {
+      // Less than about 3 degrees of mean bend says nothing about the axis: carry the parent's.
+      for (int k = 0; k < 2; ++k) {
+        const int j = k == 0 ? hinges[h].top : hinges[h].mid;
+        if (sums[h][k].norm() / count > 0.05) {
+          hinge_axis[j] = sums[h][k].normalized();
+          has_hinge[j] = true;
+        }
+      }
+    }
+  }
+
+  bool bind_is_tpose = !hand_only_;
+  for (int j = 0; j < kNumJoints; ++j) {
+    const int s = drivers_[j].source;
+    if (s < 0) continue;
+    const int parent_j = keypoint_parents()[j];
+    // Primary direction: towards the next driven joint down SMPL-X's chain.
+    Vector3d u = Vector3d::Zero(), d = Vector3d::Zero();
+    for (int c = primary_child(j); c >= 0; c = c < kNumJoints ? primary_child(c) : -1) {
+      const int sc = c < kNumJoints ? drivers_[c].source : -1;
+      if (sc >= 0 && is_ancestor(*bvh_, s, sc) && local(s, sc).norm() > 1e-6) {
+        u = local(s, sc);
+        d = rest(model, c) - rest(model, j);
+        break;
+      }
+      if (c >= kNumJoints || drivers_[c].spread_to < 0) break;
+    }
+    if (u.norm() == 0) {
+      // No driven child: the source's own first child bone, else the joint's own bone extended.
+      const int c = primary_child(j);
+      d = Vector3d::UnitY();
+      if (c >= 0) d = rest(model, c) - rest(model, j);
+      for (size_t k = 0; k < joints.size(); ++k) {
+        if (joints[k].parent == s && joints[k].offset.norm() > 1e-9) {
+          u = to_world * joints[k].offset;
+          break;
+        }
+      }
+      if (u.norm() == 0) u = to_world * joints[s].offset;
+      if (u.norm() == 0) {
+        return Status::error(ErrorCode::kInvalidArgument,
+                             cat(file, ": joint '", joints[s].name, "' has no bone to align"));
+      }
+      if (c < 0 && parent_j >= 0) d = rest(model, j) - rest(model, parent_j);
+    }
+
+    // Secondary direction.
+    Vector3d v = Vector3d::Zero(), e = Vector3d::Zero();
+    auto lateral = [&](int left, int right) {
+      const int sl = driver(left), sr = driver(right);
+      if (sl < 0 || sr < 0) return;
+      v = local(s, sl) - local(s, sr);
+      e = rest(model, left) - rest(model, right);
+    };
+    if (j == kPelvis) lateral(kLeftHip, kRightHip);
+    if (j == kSpine3) lateral(kLeftCollar, kRightCollar);
+    if (j == kLeftWrist) lateral(kLeftIndex1, kLeftPinky1);
+    if (j == kRightWrist) lateral(kRightIndex1, kRightPinky1);
+    if (has_hinge[j]) {
+      const bool leg = j == kLeftHip || j == kRightHip || j == kLeftKnee || j == kRightKnee;
+      v = hinge_axis[j];
+      e = d.normalized().cross(Vector3d(0, 0, leg ? -1 : 1));
+    }
+
+    Matrix3d a;
+    if (v.norm() > 1e-9 && std::abs(v.normalized().dot(u.normalized())) < 0.95) {
+      a = two_vector_alignment(u, v, d, e);
+    } else {
+      // Carry the nearest aligned source ancestor's alignment down, then swing onto the bone.
+      Matrix3d inherited = Matrix3d::Identity();
+      for (int p = joints[s].parent; p >= 0; p = joints[p].parent) {
+        if (aligned_[p]) {
+          inherited = alignment_[p];
+          break;
+        }
+      }
+      a = swing(inherited * u, d) * inherited;
+    }
+    alignment_[s] = a;
+    aligned_[s] = true;
+    bind_is_tpose = bind_is_tpose && u.normalized().dot(d.normalized()) > std::cos(kTPoseTolerance);
+  }
+  // A skeleton whose bind pose already is SMPL-X's T-pose (an SMPL-X BVH, most T-posed rigs):
+  // BVH frames coincide at zero rotation, so the identity is the exact alignment.
+  if (bind_is_tpose) {
+    for (size_t k = 0; k < alignment_.size(); ++k) alignment_[k].setIdentity();
+  }
+  return ok_status();
+}
+
+void Retargeter::world_rotations(const std::vector<Eigen::Isometry3d>& source,
+                                 std::array<Matrix3d, kNumJoints>* out) const {
+  auto& g = *out;
+  const auto& parents = keypoint_parents();
+  for (int j = 0; j < kNumJoints; ++j) {
+    const Driver& dr = drivers_[j];
+    if (dr.source >= 0) {
+      g[j] = source[dr.source].linear() * alignment_[dr.source].transpose();
+    } else {
+      g[j] = parents[j] >= 0 ? g[parents[j]] : Matrix3d::Identity();
+    }
+  }
+  // Spread joints: a share of the rotation from their parent to the joint they spread towards.
+  for (int j = 0; j < kNumJoints; ++j) {
+    const Driver& dr = drivers_[j];
+    if (dr.spread_to < 0) continue;
+    const Matrix3d& base = g[parents[j]];
+    const Eigen::Quaterniond q(Matrix3d(base.transpose() * g[dr.spread_to]));
+    g[j] = base * Eigen::Quaterniond::Identity().slerp(dr.fraction, q).toRotationMatrix();
+  }
+}
+
+body::Pose Retargeter::pose(int frame) const {
+  std::vector<Eigen::Isometry3d> w;
+  source_world(frame, &w);
+  std::array<Matrix3d, kNumJoints> g;
+  world_rotations(w, &g);
+  const auto& parents = keypoint_parents();
+  body::Pose pose = body::Pose::rest();
+  for (int j = 0; j < kNumJoints; ++j) {
+    const Matrix3d l = parents[j] < 0 ? g[j] : Matrix3d(g[parents[j]].transpose() * g[j]);
+    pose.axis_angle[j] = matrix_to_axis_angle<double>(l).cast<float>();
+  }
+  if (!hand_only_) {
+    const Vector3d pelvis = w[drivers_[kPelvis].source].translation();
+    pose.translation = (pelvis - rest(*model_, kPelvis)).cast<float>();
+  }
+  return pose;
+}
+
+Sequence Retargeter::sequence(std::string name, std::string source) const {
+  Sequence seq;
+  seq.name = std::move(name);
+  seq.source = std::move(source);
+  seq.fps = 1.0 / bvh_->frame_time_s();
+  for (int f = 0; f < bvh_->num_frames(); ++f) seq.frames.push_back(pose(f));
+  seq.has_hands = drivers_[kLeftIndex1].source >= 0 && drivers_[kRightIndex1].source >= 0;
+  return fps_ > 0 ? resampled(seq, fps_) : seq;
+}
+
+HandClip Retargeter::hand_clip(std::string name, std::string source) const {
+  HandClip clip;
+  clip.name = std::move(name);
+  clip.source = std::move(source);
+  clip.fps = 1.0 / bvh_->frame_time_s();
+  clip.side = side_;
+  const int first = first_finger_joint(side_);
+  for (int f = 0; f < bvh_->num_frames(); ++f) {
+    const body::Pose p = pose(f);
+    HandClip::Fingers fingers;
+    for (int k = 0; k < kNumHandJoints; ++k) fingers[k] = p.axis_angle[first + k];
+    clip.frames.push_back(fingers);
+  }
+  return fps_ > 0 ? resampled(clip, fps_) : clip;
+}
+
+RetargetFidelity Retargeter::fidelity() const {
+  struct GroupDef {
+    const char* name;
+    std::vector<int> joints;
+  };
+  const std::vector<GroupDef> defs = {
+      {"legs", {kLeftHip, kRightHip, kLeftKnee, kRightKnee, kLeftAnkle, kRightAnkle, kLeftFoot,
+                kRightFoot}},
+      {"spine and head", {kSpine1, kSpine2, kSpine3, kNeck, kHead}},
+      {"arms", {kLeftCollar, kRightCollar, kLeftShoulder, kRightShoulder, kLeftElbow, kRightElbow,
+                kLeftWrist, kRightWrist}},
+      {"fingers", [] {
+         std::vector<int> f;
+         for (int j = kLeftIndex1; j < kNumJoints; ++j) f.push_back(j);
+         return f;
+       }()}};
+  RetargetFidelity out;
+  std::vector<Eigen::Isometry3d> w;
+  FkFrame fk;
+  // Hand retargets compare relative to the wrist: its world position is not retargeted.
+  const int wrist = side_ == Side::kLeft ? kLeftWrist : kRightWrist;
+  std::vector<double> sum(defs.size(), 0), max(defs.size(), 0);
+  std::vector<int> joints(defs.size(), 0);
+  double total = 0;
+  long count = 0;
+  for (int f = 0; f < bvh_->num_frames(); ++f) {
+    source_world(f, &w);
+    const body::Pose p = pose(f);
+    forward_kinematics(*model_, p, &fk);
+    for (size_t g = 0; g < defs.size(); ++g) {
+      int n = 0;
+      for (int j : defs[g].joints) {
+        const int s = drivers_[j].source;
+        if (s < 0) continue;
+        Vector3d src = w[s].translation(), got = fk.positions[j].cast<double>();
+        if (hand_only_) {
+          src -= w[drivers_[wrist].source].translation();
+          got -= fk.positions[wrist].cast<double>();
+        }
+        const double e = (src - got).norm();
+        sum[g] += e;
+        max[g] = std::max(max[g], e);
+        total += e;
+        ++count;
+        ++n;
+      }
+      joints[g] = n;
+    }
+  }
+  for (size_t g = 0; g < defs.size(); ++g) {
+    if (joints[g] == 0) continue;
+    out.groups.push_back({defs[g].name, joints[g], sum[g] / (joints[g] * bvh_->num_frames()), max[g]});
+  }
+  out.mean_m = count > 0 ? total / count : 0;
+  return out;
+}
+
+}  // namespace fusion::data

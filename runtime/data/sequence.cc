@@ -1,0 +1,104 @@
+#include "data/sequence.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+
+#include "core/rotation.h"
+
+namespace fusion::data {
+namespace {
+
+using Eigen::Vector3f;
+
+Vector3f slerp_axis_angle(const Vector3f& a, const Vector3f& b, float t) {
+  const Eigen::Quaternionf qa(Eigen::AngleAxisf(axis_angle_to_matrix<float>(a)));
+  const Eigen::Quaternionf qb(Eigen::AngleAxisf(axis_angle_to_matrix<float>(b)));
+  return matrix_to_axis_angle<float>(qa.slerp(t, qb).toRotationMatrix());
+}
+
+// Source frame pairs and weights for resampling n frames from `from` to `to` frames per second.
+struct Sample {
+  int a, b;
+  float t;
+};
+std::vector<Sample> resample_plan(int n, double from, double to) {
+  std::vector<Sample> plan;
+  if (n == 0) return plan;
+  const int out = static_cast<int>(std::floor((n - 1) * to / from + 1e-9)) + 1;
+  for (int i = 0; i < out; ++i) {
+    const double x = i * from / to;
+    const int a = std::min(static_cast<int>(std::floor(x)), n - 1);
+    const int b = std::min(a + 1, n - 1);
+    plan.push_back({a, b, static_cast<float>(x - a)});
+  }
+  return plan;
+}
+
+}  // namespace
+
+Sequence mirrored(const Sequence& sequence) {
+  Sequence out = sequence;
+  const auto& mirror = body::mirrored_keypoints();
+  for (size_t f = 0; f < sequence.frames.size(); ++f) {
+    const body::Pose& in = sequence.frames[f];
+    body::Pose& pose = out.frames[f];
+    pose.translation = {-in.translation.x(), in.translation.y(), in.translation.z()};
+    for (int j = 0; j < body::kNumJoints; ++j)
+      pose.axis_angle[mirror[j]] = mirror_axis_angle(in.axis_angle[j]);
+  }
+  return out;
+}
+
+HandClip mirrored(const HandClip& clip) {
+  HandClip out = clip;
+  out.side = clip.side == Side::kLeft ? Side::kRight : Side::kLeft;
+  for (auto& frame : out.frames)
+    for (auto& aa : frame) aa = mirror_axis_angle(aa);
+  return out;
+}
+
+Sequence time_reversed(const Sequence& sequence) {
+  Sequence out = sequence;
+  std::reverse(out.frames.begin(), out.frames.end());
+  return out;
+}
+
+HandClip time_reversed(const HandClip& clip) {
+  HandClip out = clip;
+  std::reverse(out.frames.begin(), out.frames.end());
+  return out;
+}
+
+Sequence resampled(const Sequence& sequence, double fps) {
+  if (std::abs(sequence.fps - fps) < 1e-9) return sequence;
+  Sequence out = sequence;
+  out.fps = fps;
+  out.frames.clear();
+  for (const Sample& s : resample_plan(sequence.num_frames(), sequence.fps, fps)) {
+    const body::Pose& a = sequence.frames[s.a];
+    const body::Pose& b = sequence.frames[s.b];
+    body::Pose pose;
+    pose.translation = a.translation + s.t * (b.translation - a.translation);
+    for (int j = 0; j < body::kNumJoints; ++j)
+      pose.axis_angle[j] = slerp_axis_angle(a.axis_angle[j], b.axis_angle[j], s.t);
+    out.frames.push_back(pose);
+  }
+  return out;
+}
+
+HandClip resampled(const HandClip& clip, double fps) {
+  if (std::abs(clip.fps - fps) < 1e-9) return clip;
+  HandClip out = clip;
+  out.fps = fps;
+  out.frames.clear();
+  for (const Sample& s : resample_plan(clip.num_frames(), clip.fps, fps)) {
+    HandClip::Fingers fingers;
+    for (int j = 0; j < body::kNumHandJoints; ++j)
+      fingers[j] = slerp_axis_angle(clip.frames[s.a][j], clip.frames[s.b][j], s.t);
+    out.frames.push_back(fingers);
+  }
+  return out;
+}
+
+}  // namespace fusion::data
