@@ -8,3 +8,8 @@ if(FUSION_BUILD_BENCH)
   fusion_warnings(fusion-bench)
   fusion_use_torch_pch(fusion-bench)
 endif()
+
+add_executable(fusion-data data/fusion_data.cc data/stick_figure.cc)
+target_link_libraries(fusion-data PRIVATE fusion::data)
+target_include_directories(fusion-data PRIVATE data)
+fusion_warnings(fusion-data)

@@ -288,7 +288,8 @@ Status Retargeter::align(std::string_view file) {
       }
       if (c >= kNumJoints || drivers_[c].spread_to < 0) break;
     }
-    if (u.norm() == 0) {
+    const bool driven_child = u.norm() > 0;
+    if (!driven_child) {
       // No driven child: the source's own first child bone, else the joint's own bone extended.
       const int c = primary_child(j);
       d = Vector3d::UnitY();
@@ -341,7 +342,7 @@ Status Retargeter::align(std::string_view file) {
     }
     alignment_[s] = a;
     aligned_[s] = true;
-    bind_is_tpose = bind_is_tpose && u.normalized().dot(d.normalized()) > std::cos(kTPoseTolerance);
+    if (driven_child) bind_is_tpose = bind_is_tpose && u.normalized().dot(d.normalized()) > std::cos(kTPoseTolerance);
   }
   // A skeleton whose bind pose already is SMPL-X's T-pose (an SMPL-X BVH, most T-posed rigs):
   // BVH frames coincide at zero rotation, so the identity is the exact alignment.

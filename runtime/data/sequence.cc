@@ -2,6 +2,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 
 #include "core/rotation.h"
@@ -37,6 +38,19 @@ std::vector<Sample> resample_plan(int n, double from, double to) {
 
 }  // namespace
 
+bool hand_file_side(std::string_view filename, Side* side) {
+  std::string n;
+  for (char c : filename) {
+    if (c == '_' || c == '-' || c == ' ') continue;
+    n.push_back(static_cast<char>(std::tolower(static_cast<unsigned char>(c))));
+  }
+  const bool left = n.find("lefthand") != std::string::npos;
+  const bool right = n.find("righthand") != std::string::npos;
+  if (left == right) return false;
+  *side = left ? Side::kLeft : Side::kRight;
+  return true;
+}
+
 Sequence mirrored(const Sequence& sequence) {
   Sequence out = sequence;
   const auto& mirror = body::mirrored_keypoints();
@@ -70,8 +84,24 @@ HandClip time_reversed(const HandClip& clip) {
   return out;
 }
 
+Sequence window_of(const Sequence& sequence, int start, int frames) {
+  Sequence out = sequence;
+  out.frames.clear();
+  const int last = sequence.num_frames() - 1;
+  for (int f = start; f < start + frames; ++f)
+    out.frames.push_back(sequence.frames[static_cast<size_t>(std::clamp(f, 0, last))]);
+  return out;
+}
+
+// Rates this close count as equal: BVH frame times are written rounded (0.0333333).
+bool same_rate(double a, double b) { return std::abs(a - b) < 1e-4 * b; }
+
 Sequence resampled(const Sequence& sequence, double fps) {
-  if (std::abs(sequence.fps - fps) < 1e-9) return sequence;
+  if (same_rate(sequence.fps, fps)) {
+    Sequence out = sequence;
+    out.fps = fps;
+    return out;
+  }
   Sequence out = sequence;
   out.fps = fps;
   out.frames.clear();
@@ -88,7 +118,11 @@ Sequence resampled(const Sequence& sequence, double fps) {
 }
 
 HandClip resampled(const HandClip& clip, double fps) {
-  if (std::abs(clip.fps - fps) < 1e-9) return clip;
+  if (same_rate(clip.fps, fps)) {
+    HandClip out = clip;
+    out.fps = fps;
+    return out;
+  }
   HandClip out = clip;
   out.fps = fps;
   out.frames.clear();

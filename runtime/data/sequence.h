@@ -9,6 +9,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "body/kinematics.h"
@@ -44,6 +45,10 @@ struct HandClip {
   int num_frames() const { return static_cast<int>(frames.size()); }
 };
 
+// The side of a hand-only capture from its file name ("leftHand.bvh", "right_hand.bvh"); false
+// when the name does not say it is a hand file.
+bool hand_file_side(std::string_view filename, Side* side);
+
 // First SMPL-X joint of a hand (kLeftIndex1 or kRightIndex1).
 inline int first_finger_joint(Side side) {
   return side == Side::kLeft ? body::kLeftIndex1 : body::kRightIndex1;
@@ -61,8 +66,13 @@ HandClip mirrored(const HandClip& clip);
 Sequence time_reversed(const Sequence& sequence);
 HandClip time_reversed(const HandClip& clip);
 
+// Frames [start, start + frames) of a sequence; frames before its start or past its end hold its
+// first or last frame (padding).
+Sequence window_of(const Sequence& sequence, int start, int frames);
+
 // Resampled to `fps`: rotations by quaternion slerp, translation linearly, between the two
-// nearest source frames. Returns the input unchanged when the rates already agree.
+// nearest source frames. Rates within 0.01% count as equal (BVH frame times are rounded): the
+// frames are kept and the rate set to `fps`.
 Sequence resampled(const Sequence& sequence, double fps);
 HandClip resampled(const HandClip& clip, double fps);
 

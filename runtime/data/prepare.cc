@@ -1,0 +1,399 @@
+#include "data/prepare.h"
+
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <cctype>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <numeric>
+#include <random>
+
+#include "body/kinematics_torch.h"
+#include "core/rotation.h"
+#include "core/strings.h"
+#include "data/amass.h"
+#include "data/bvh.h"
+#include "data/dataset.h"
+#include "data/joint_map.h"
+#include "data/retarget.h"
+#include "data/sources.h"
+#include "motion/features.h"
+#include "motion/normalization.h"
+
+namespace fusion::data {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+constexpr int kMaxFailuresKept = 20;
+constexpr int kEncodeBatch = 64;  // windows per feature-encoding pass
+
+std::string lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+struct Source {
+  std::string path;
+  std::string kind;  // "body" or "hands"
+  SourceInfo info;
+  int files = 0;
+};
+
+struct Window {
+  int clip;     // index into the split's clips
+  int start;    // first frame; negative when padded in front
+  int padded;   // frames held at the ends (half before, half after)
+};
+
+void note_failure(PrepareReport* report, const std::string& what) {
+  ++report->failed_files;
+  if (static_cast<int>(report->failures.size()) < kMaxFailuresKept) report->failures.push_back(what);
+}
+
+// Windows of one clip; empty when it is too short (or too short and not at rest).
+std::vector<Window> cut(const Sequence& s, int clip, const PrepareParams& p) {
+  std::vector<Window> out;
+  const int n = s.num_frames();
+  if (n >= p.window) {
+    int start = 0;
+    for (; start + p.window <= n; start += p.stride) out.push_back({clip, start, 0});
+    if (out.back().start + p.window < n) out.push_back({clip, n - p.window, 0});
+    return out;
+  }
+  if (n < p.min_frames || n < 6) return out;
+  // Padded on both sides by holding the end frames, so both ends must be at rest.
+  auto speed = [&](int a, int b) {
+    return (s.frames[static_cast<size_t>(b)].translation - s.frames[static_cast<size_t>(a)].translation)
+               .norm() / (b - a) * s.fps;
+  };
+  if (speed(0, 5) < p.pad_speed_m_s && speed(n - 6, n - 1) < p.pad_speed_m_s) {
+    const int pad = p.window - n;
+    out.push_back({clip, -(pad / 2), pad});
+  }
+  return out;
+}
+
+// Writes one split's windows as features; adds training windows to `fit`.
+class SplitWriter {
+ public:
+  SplitWriter(const std::string& path, const body::TorchBody& body, int frames)
+      : out_(path, std::ios::binary), body_(body), frames_(frames) {}
+  bool ok() const { return static_cast<bool>(out_); }
+
+  // One window: exactly `frames` frames.
+  void add(const Sequence& s) {
+    std::vector<float> rot(static_cast<size_t>(frames_) * body::kNumJoints * 9);
+    std::vector<float> trans(static_cast<size_t>(frames_) * 3);
+    for (int f = 0; f < frames_; ++f) {
+      const body::Pose& pose = s.frames[static_cast<size_t>(f)];
+      for (int j = 0; j < body::kNumJoints; ++j) {
+        const Eigen::Matrix3f r = axis_angle_to_matrix<float>(pose.axis_angle[j]);
+        float* dst = &rot[(static_cast<size_t>(f) * body::kNumJoints + j) * 9];
+        for (int a = 0; a < 3; ++a)
+          for (int b = 0; b < 3; ++b) dst[a * 3 + b] = r(a, b);
+      }
+      for (int k = 0; k < 3; ++k) trans[static_cast<size_t>(f) * 3 + k] = pose.translation[k];
+    }
+    rotations_.push_back(torch::from_blob(rot.data(), {frames_, body::kNumJoints, 3, 3}).clone());
+    translations_.push_back(torch::from_blob(trans.data(), {frames_, 3}).clone());
+    if (static_cast<int>(rotations_.size()) >= kEncodeBatch) flush();
+  }
+
+  // Encodes and writes what is pending; returns the features of the batch for statistics.
+  void flush() {
+    if (rotations_.empty()) return;
+    torch::NoGradGuard no_grad;
+    motion::WorldMotion m{torch::stack(translations_), torch::stack(rotations_)};
+    const at::Tensor features = motion::encode(body_, m).features.contiguous();
+    out_.write(reinterpret_cast<const char*>(features.data_ptr<float>()),
+               static_cast<std::streamsize>(features.numel() * sizeof(float)));
+    if (fit_ != nullptr) fit_->add(features);
+    windows_ += features.size(0);
+    rotations_.clear();
+    translations_.clear();
+  }
+
+  void fit_into(motion::NormalizerFit* fit) { fit_ = fit; }
+  int64_t windows() const { return windows_; }
+
+ private:
+  std::ofstream out_;
+  const body::TorchBody& body_;
+  int frames_;
+  std::vector<at::Tensor> rotations_, translations_;
+  motion::NormalizerFit* fit_ = nullptr;
+  int64_t windows_ = 0;
+};
+
+}  // namespace
+
+Result<PrepareReport> prepare_dataset(const PrepareParams& params,
+                                      std::shared_ptr<const body::BodyModel> model) {
+  const auto t0 = std::chrono::steady_clock::now();
+  auto say = [&](const std::string& line) {
+    if (params.progress) params.progress(line);
+  };
+  if (params.body_paths.empty())
+    return Status::error(ErrorCode::kInvalidArgument, "prepare: no --body source given");
+  if (params.hand_paths.empty())
+    return Status::error(ErrorCode::kInvalidArgument, "prepare: no --hands source given");
+  if (params.window < 2 || params.stride < 1)
+    return Status::error(ErrorCode::kInvalidArgument, "prepare: window must be >= 2, stride >= 1");
+  int split_all = -1;
+  if (!params.split_all.empty()) {
+    for (int s = 0; s < 3; ++s)
+      if (params.split_all == kSplitNames[s]) split_all = s;
+    if (split_all < 0)
+      return Status::error(ErrorCode::kInvalidArgument,
+                           cat("prepare: --split-all '", params.split_all, "': expected train, val or test"));
+  }
+  std::error_code ec;
+  fs::create_directories(fs::path(params.out_dir) / "splits", ec);
+  if (ec) return Status::error(ErrorCode::kIoError, cat("'", params.out_dir, "': ", ec.message()));
+
+  PrepareReport report;
+  std::vector<Source> sources;
+  RetargetParams retarget;
+  retarget.fps = params.fps;
+
+  // 1. Hands, all in right-hand form, forwards and backwards.
+  std::vector<HandClip> pool;
+  for (const std::string& path : params.hand_paths) {
+    Source source{path, "hands", {}, 0};
+    std::string first_member, licence;
+    const std::string_view suffixes[] = {".bvh", "LICENSE", "LICENSE.txt", "LICENSE.md"};
+    FUSION_RETURN_IF_ERROR(for_each_source_file(path, suffixes, [&](SourceFile&& f) {
+      const std::string name = lower(fs::path(f.member).filename().string());
+      if (name.starts_with("license")) {
+        licence = f.content;
+        return ok_status();
+      }
+      Side side = Side::kRight;
+      if (!hand_file_side(name, &side)) return ok_status();  // object trajectories
+      if (params.limit > 0 && source.files >= params.limit) return ok_status();
+      if (first_member.empty()) first_member = f.member;
+      auto bvh = BvhMotion::parse(f.content, f.display);
+      if (!bvh.ok()) return note_failure(&report, bvh.status().message()), ok_status();
+      auto r = Retargeter::hand(*bvh, side, model, retarget, f.display);
+      if (!r.ok()) return note_failure(&report, r.status().message()), ok_status();
+      HandClip clip = r->hand_clip(fs::path(f.member).parent_path().string() + "/" + name, f.display);
+      if (clip.side == Side::kLeft) clip = mirrored(clip);
+      pool.push_back(time_reversed(clip));
+      pool.push_back(std::move(clip));
+      ++source.files;
+      ++report.hand_files;
+      return ok_status();
+    }));
+    source.info = identify_source(first_member, licence);
+    sources.push_back(source);
+    say(cat("hands: ", path, ": ", source.files, " files"));
+  }
+  report.hand_clips = static_cast<int>(pool.size());
+  if (pool.empty()) {
+    return Status::error(ErrorCode::kNotFound,
+                         "prepare: no hand clips read (expected *Hand*.bvh files in --hands)");
+  }
+
+  // 2. Bodies.
+  std::vector<Sequence> bodies;
+  for (const std::string& path : params.body_paths) {
+    Source source{path, "body", {}, 0};
+    std::string first_member, licence;
+    const std::string_view suffixes[] = {".bvh", ".npz", "LICENSE", "LICENSE.txt", "LICENSE.md"};
+    FUSION_RETURN_IF_ERROR(for_each_source_file(path, suffixes, [&](SourceFile&& f) {
+      const std::string name = fs::path(f.member).filename().string();
+      if (lower(name).starts_with("license")) {
+        licence = f.content;
+        return ok_status();
+      }
+      if (params.limit > 0 && source.files >= params.limit) return ok_status();
+      if (first_member.empty()) first_member = f.member;
+      Result<Sequence> seq = Status::error(ErrorCode::kInternal, "unread");
+      if (lower(name).ends_with(".npz")) {
+        // The npz reader takes a path: archive members go through a temporary file.
+        std::string file = f.display;
+        const bool temporary = !fs::exists(file);
+        if (temporary) {
+          file = (fs::path(params.out_dir) / "member.tmp.npz").string();
+          std::ofstream(file, std::ios::binary) << f.content;
+        }
+        AmassOptions amass;
+        amass.fps = params.fps;
+        seq = read_amass(file, amass);
+        if (temporary) fs::remove(file, ec);
+        if (seq.ok()) seq->source = f.display;
+      } else {
+        auto bvh = BvhMotion::parse(f.content, f.display);
+        if (!bvh.ok()) return note_failure(&report, bvh.status().message()), ok_status();
+        auto map = params.joint_map.empty() ? guess_joint_map(*bvh, f.display)
+                                            : load_joint_map(params.joint_map, *bvh, f.display);
+        if (!map.ok()) return note_failure(&report, map.status().message()), ok_status();
+        auto r = Retargeter::body(*bvh, *map, model, retarget, f.display);
+        if (!r.ok()) return note_failure(&report, r.status().message()), ok_status();
+        seq = r->sequence(fs::path(name).stem().string(), f.display);
+      }
+      if (!seq.ok()) return note_failure(&report, seq.status().message()), ok_status();
+      bodies.push_back(std::move(*seq));
+      ++source.files;
+      ++report.body_files;
+      if (report.body_files % 250 == 0) say(cat("bodies: ", report.body_files, " read"));
+      return ok_status();
+    }));
+    source.info = identify_source(first_member, licence);
+    sources.push_back(source);
+    say(cat("bodies: ", path, ": ", source.files, " files"));
+  }
+  if (bodies.empty()) return Status::error(ErrorCode::kNotFound, "prepare: no body clips read");
+
+  // 3. Split by take.
+  std::vector<std::string> takes;
+  for (const auto& b : bodies) takes.push_back(b.name);
+  std::sort(takes.begin(), takes.end());
+  takes.erase(std::unique(takes.begin(), takes.end()), takes.end());
+  std::mt19937_64 rng(params.seed);
+  std::vector<std::string> shuffled = takes;
+  std::shuffle(shuffled.begin(), shuffled.end(), rng);
+  std::map<std::string, int> split_of;
+  const auto count_of = [&](double fraction) {
+    if (fraction <= 0) return size_t{0};
+    return std::max<size_t>(shuffled.size() >= 3 ? 1 : 0,
+                            static_cast<size_t>(std::llround(fraction * shuffled.size())));
+  };
+  const size_t n_val = count_of(params.val_fraction), n_test = count_of(params.test_fraction);
+  for (size_t i = 0; i < shuffled.size(); ++i) {
+    int s = i < n_val ? 1 : i < n_val + n_test ? 2 : 0;
+    if (split_all >= 0) s = split_all;
+    split_of[shuffled[i]] = s;
+  }
+  for (int s = 0; s < 3; ++s) {
+    std::ofstream list(fs::path(params.out_dir) / "splits" / cat(kSplitNames[s], ".txt"));
+    for (const auto& t : takes)
+      if (split_of[t] == s) {
+        list << t << "\n";
+        ++report.splits[s].takes;
+      }
+  }
+
+  // 4-6. Per split: mirror, merge hands, cut windows, encode.
+  const body::TorchBody torch_body(*model);
+  const PenetrationTest penetration(model);
+  motion::NormalizerFit fit(motion::kFeatureDim);
+  json split_json = json::object();
+  for (int s = 0; s < 3; ++s) {
+    const std::string name(kSplitNames[s]);
+    SplitWriter writer((fs::path(params.out_dir) / (name + ".f32")).string(), torch_body,
+                       params.window);
+    if (!writer.ok()) return Status::error(ErrorCode::kIoError, cat("'", params.out_dir, "': cannot write ", name, ".f32"));
+    if (s == 0) writer.fit_into(&fit);
+    std::ofstream csv(fs::path(params.out_dir) / (name + "_windows.csv"));
+    csv << "window,take,mirrored,start,padded,right_hand,right_start,left_hand,left_start\n";
+    auto& counts = report.splits[s];
+    int64_t window_index = 0;
+    int64_t next_report = 1000;
+    for (const Sequence& body : bodies) {
+      if (split_of[body.name] != s) continue;
+      for (const bool mirror : {false, true}) {
+        if (mirror && !params.mirror) continue;
+        const Sequence clip = mirror ? mirrored(body) : body;
+        const std::vector<Window> windows = cut(clip, 0, params);
+        if (windows.empty()) {
+          ++report.dropped_short;
+          continue;
+        }
+        ++counts.clips;
+        counts.frames += clip.num_frames();
+        // Hands are merged per window, as the reference curation does: each window draws its
+        // own clips, and a rejection costs one window's draw, not a whole take's.
+        for (const Window& w : windows) {
+          Sequence window = window_of(clip, w.start, params.window);
+          MergeOutcome merge;
+          if (!clip.has_hands) {
+            merge = merge_random_hands(window, pool, penetration, params.merge, rng);
+            window = std::move(merge.sequence);
+            report.merges_rejected += merge.rejected;
+            (merge.forced ? report.merges_forced : report.merges_accepted) += 1;
+          }
+          writer.add(window);
+          counts.padded_windows += w.padded > 0 ? 1 : 0;
+          const auto hand = [&](int i) {
+            return i >= 0 ? pool[static_cast<size_t>(i)].name : std::string("captured");
+          };
+          csv << window_index++ << "," << body.name << "," << (mirror ? 1 : 0) << "," << w.start
+              << "," << w.padded << "," << hand(merge.right_clip) << "," << merge.right_start
+              << "," << hand(merge.left_clip) << "," << merge.left_start << "\n";
+        }
+      }
+      if (counts.clips >= next_report) {
+        say(cat(name, ": ", counts.clips, " clips"));
+        next_report += 1000;
+      }
+    }
+    writer.flush();
+    counts.windows = writer.windows();
+    say(cat(name, ": ", counts.takes, " takes, ", counts.clips, " clips, ", counts.windows, " windows"));
+    split_json[name] = {{"file", name + ".f32"},
+                        {"windows_csv", name + "_windows.csv"},
+                        {"takes_file", "splits/" + name + ".txt"},
+                        {"takes", counts.takes},
+                        {"clips", counts.clips},
+                        {"windows", counts.windows},
+                        {"clip_frames", counts.frames},
+                        {"window_frames", counts.windows * params.window},
+                        {"padded_windows", counts.padded_windows}};
+  }
+  if (fit.count() > 0) {
+    FUSION_ASSIGN_OR_RETURN(const motion::Normalizer normalizer, fit.finish());
+    FUSION_RETURN_IF_ERROR(normalizer.save((fs::path(params.out_dir) / "normalization.npz").string()));
+  }
+  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  json source_json = json::array();
+  for (const Source& src : sources) {
+    source_json.push_back({{"path", src.path}, {"kind", src.kind}, {"files", src.files},
+                           {"dataset", src.info.dataset}, {"licence", src.info.licence}});
+  }
+  const motion::FeatureParams features;
+  json header = {
+      {"format", "fusion-dataset"},
+      {"version", kDatasetFormatVersion},
+      {"created_by", "fusion-data prepare"},
+      {"window", {{"frames", params.window}, {"fps", params.fps}, {"feature_dim", motion::kFeatureDim},
+                  {"dtype", "float32"}, {"layout", "C order (windows, frames, feature_dim), little-endian, raw (not normalised)"},
+                  {"stride", params.stride}, {"min_frames", params.min_frames},
+                  {"pad_speed_m_s", params.pad_speed_m_s}}},
+      {"splits", split_json},
+      {"normalization", fit.count() > 0 ? json("normalization.npz") : json(nullptr)},
+      {"split", {{"by", "take"}, {"val_fraction", params.val_fraction},
+                 {"test_fraction", params.test_fraction},
+                 {"all_in", params.split_all.empty() ? json(nullptr) : json(params.split_all)}}},
+      {"curation", {{"mirror", params.mirror}, {"hand_clips", report.hand_clips},
+                    {"hand_files", report.hand_files},
+                    {"merges_accepted", report.merges_accepted},
+                    {"merges_rejected_draws", report.merges_rejected},
+                    {"merges_forced", report.merges_forced},
+                    {"penetration_tolerance_m", params.merge.tolerance_m},
+                    {"max_draws", params.merge.max_draws},
+                    {"dropped_short_clips", report.dropped_short}}},
+      {"contacts", {{"floor_height_m", features.floor_height_m},
+                    {"speed_m_per_frame", features.contact_speed_m},
+                    {"ankle_height_m", features.ankle_contact_height_m},
+                    {"foot_height_m", features.foot_contact_height_m}}},
+      {"sources", source_json},
+      {"body_files", report.body_files},
+      {"failed_files", report.failed_files},
+      {"failures", report.failures},
+      {"seed", params.seed},
+      {"limit", params.limit},
+      {"joint_map", params.joint_map.empty() ? json(nullptr) : json(params.joint_map)},
+      {"seconds", report.seconds},
+  };
+  std::ofstream(fs::path(params.out_dir) / "dataset.json") << header.dump(2) << "\n";
+  return report;
+}
+
+}  // namespace fusion::data

@@ -1,0 +1,270 @@
+// fusion-data: preparing datasets and converting motion files.
+//
+//   fusion-data prepare --body PATH... --hands PATH... --out DIR [--limit N] [--seed S]
+//                       [--split-all train|val|test] [--window N] [--stride N] [--no-mirror]
+//                       [--joint-map FILE]
+//   fusion-data convert IN --out OUT [--joint-map FILE] [--fps F]
+//   fusion-data fidelity FILE... [--joint-map FILE]
+//   fusion-data render IN --out FILE.svg [--frames A,B,...] [--joint-map FILE]
+//
+// PATH: a folder or a .tar.xz of .bvh (or AMASS-style .npz) files. IN/OUT: .bvh or .npz.
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "core/strings.h"
+#include "data/amass.h"
+#include "data/bvh.h"
+#include "data/bvh_export.h"
+#include "data/joint_map.h"
+#include "data/prepare.h"
+#include "data/retarget.h"
+#include "stick_figure.h"
+
+namespace fs = std::filesystem;
+using namespace fusion;
+using namespace fusion::data;
+
+namespace {
+
+constexpr const char* kUsage =
+    "usage:\n"
+    "  fusion-data prepare --body PATH... --hands PATH... --out DIR [--limit N] [--seed S]\n"
+    "                      [--split-all train|val|test] [--window N] [--stride N] [--no-mirror]\n"
+    "                      [--joint-map FILE]\n"
+    "  fusion-data convert IN --out OUT [--joint-map FILE] [--fps F]\n"
+    "  fusion-data fidelity FILE... [--joint-map FILE]\n"
+    "  fusion-data render IN --out FILE.svg [--frames A,B,...] [--joint-map FILE]\n"
+    "PATH: a folder or .tar.xz of .bvh / AMASS-style .npz files; IN, OUT: .bvh or .npz\n";
+
+// Flags with their values; positional arguments; values of repeated multi-value flags append.
+struct Args {
+  std::vector<std::string> positional;
+  std::map<std::string, std::vector<std::string>> flags;
+
+  bool has(const std::string& f) const { return flags.count(f) > 0; }
+  std::string one(const std::string& f, std::string fallback = "") const {
+    auto it = flags.find(f);
+    return it == flags.end() || it->second.empty() ? fallback : it->second.back();
+  }
+};
+
+Result<Args> parse_args(int argc, char** argv, const std::vector<std::string>& known,
+                        const std::vector<std::string>& switches) {
+  Args args;
+  std::string current;
+  for (int i = 2; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a.starts_with("--")) {
+      const bool is_switch = std::find(switches.begin(), switches.end(), a) != switches.end();
+      if (!is_switch && std::find(known.begin(), known.end(), a) == known.end())
+        return Status::error(ErrorCode::kInvalidArgument, cat("unknown option '", a, "'"));
+      args.flags[a];
+      current = is_switch ? "" : a;
+    } else if (!current.empty()) {
+      args.flags[current].push_back(a);
+      if (current != "--body" && current != "--hands") current.clear();
+    } else {
+      args.positional.push_back(a);
+    }
+  }
+  return args;
+}
+
+Result<long> to_long(const std::string& flag, const std::string& text) {
+  char* end = nullptr;
+  const long v = std::strtol(text.c_str(), &end, 10);
+  if (text.empty() || *end != '\0')
+    return Status::error(ErrorCode::kInvalidArgument, cat(flag, ": '", text, "' is not an integer"));
+  return v;
+}
+
+std::string lower_ext(const std::string& path) {
+  std::string e = fs::path(path).extension().string();
+  for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return e;
+}
+
+// A body motion file (BVH of any recognised skeleton, or AMASS-style .npz) as a Sequence.
+Result<Sequence> load_motion(const std::string& path, const std::string& joint_map, double fps,
+                             std::shared_ptr<const body::BodyModel> model) {
+  if (lower_ext(path) == ".npz") {
+    AmassOptions options;
+    options.fps = fps;
+    return read_amass(path, options);
+  }
+  if (lower_ext(path) != ".bvh")
+    return Status::error(ErrorCode::kInvalidArgument, cat("'", path, "': expected a .bvh or .npz file"));
+  FUSION_ASSIGN_OR_RETURN(const BvhMotion bvh, BvhMotion::read(path));
+  FUSION_ASSIGN_OR_RETURN(const JointMap map, joint_map.empty()
+                                                  ? guess_joint_map(bvh, path)
+                                                  : load_joint_map(joint_map, bvh, path));
+  RetargetParams params;
+  params.fps = fps;
+  FUSION_ASSIGN_OR_RETURN(const Retargeter r, Retargeter::body(bvh, map, model, params, path));
+  return r.sequence(fs::path(path).stem().string(), path);
+}
+
+Status run_prepare(const Args& a) {
+  PrepareParams p;
+  if (a.has("--body")) p.body_paths = a.flags.at("--body");
+  if (a.has("--hands")) p.hand_paths = a.flags.at("--hands");
+  p.out_dir = a.one("--out");
+  if (p.out_dir.empty()) return Status::error(ErrorCode::kInvalidArgument, "prepare: --out DIR is required");
+  p.joint_map = a.one("--joint-map");
+  p.split_all = a.one("--split-all");
+  p.mirror = !a.has("--no-mirror");
+  auto integer = [&](const char* flag, long fallback) -> Result<long> {
+    return a.has(flag) ? to_long(flag, a.one(flag)) : Result<long>(fallback);
+  };
+  FUSION_ASSIGN_OR_RETURN(const long limit, integer("--limit", p.limit));
+  FUSION_ASSIGN_OR_RETURN(const long seed, integer("--seed", static_cast<long>(p.seed)));
+  FUSION_ASSIGN_OR_RETURN(const long window, integer("--window", p.window));
+  FUSION_ASSIGN_OR_RETURN(const long stride, integer("--stride", p.stride));
+  p.limit = static_cast<int>(limit);
+  p.seed = static_cast<uint64_t>(seed);
+  p.window = static_cast<int>(window);
+  p.stride = static_cast<int>(stride);
+  p.progress = [](const std::string& line) { std::fprintf(stderr, "prepare: %s\n", line.c_str()); };
+  FUSION_ASSIGN_OR_RETURN(const PrepareReport r, prepare_dataset(p, body::BodyModel::default_body()));
+  std::printf("prepared %s in %.1f s\n", p.out_dir.c_str(), r.seconds);
+  std::printf("  body files %d, hand files %d (%d clips with time reversal), failed %d\n",
+              r.body_files, r.hand_files, r.hand_clips, r.failed_files);
+  for (const auto& f : r.failures) std::printf("    %s\n", f.c_str());
+  static constexpr const char* kNames[] = {"train", "val", "test"};
+  for (int s = 0; s < 3; ++s) {
+    const auto& c = r.splits[s];
+    std::printf("  %-5s takes %5lld clips %5lld windows %6lld (padded %lld) clip frames %lld\n",
+                kNames[s], static_cast<long long>(c.takes), static_cast<long long>(c.clips),
+                static_cast<long long>(c.windows), static_cast<long long>(c.padded_windows),
+                static_cast<long long>(c.frames));
+  }
+  std::printf("  merges accepted %d, draws rejected %d, forced %d; short clips dropped %d\n",
+              r.merges_accepted, r.merges_rejected, r.merges_forced, r.dropped_short);
+  return ok_status();
+}
+
+Status run_convert(const Args& a) {
+  if (a.positional.size() != 1 || a.one("--out").empty())
+    return Status::error(ErrorCode::kInvalidArgument, "convert: expected IN --out OUT");
+  const std::string in = a.positional[0], out = a.one("--out");
+  double fps = 30;
+  if (a.has("--fps")) fps = std::atof(a.one("--fps").c_str());
+  auto model = body::BodyModel::default_body();
+  FUSION_ASSIGN_OR_RETURN(const Sequence seq, load_motion(in, a.one("--joint-map"), fps, model));
+  if (lower_ext(out) == ".npz") {
+    FUSION_RETURN_IF_ERROR(write_amass(seq, out));
+  } else if (lower_ext(out) == ".bvh") {
+    FUSION_RETURN_IF_ERROR(write_smplx_bvh(seq, *model, out));
+  } else {
+    return Status::error(ErrorCode::kInvalidArgument, cat("'", out, "': expected a .bvh or .npz output"));
+  }
+  std::printf("%s -> %s: %d frames at %g fps\n", in.c_str(), out.c_str(), seq.num_frames(), seq.fps);
+  return ok_status();
+}
+
+Status run_fidelity(const Args& a) {
+  if (a.positional.empty()) return Status::error(ErrorCode::kInvalidArgument, "fidelity: expected FILE...");
+  auto model = body::BodyModel::default_body();
+  std::map<std::string, std::pair<double, double>> sums;  // group -> (sum of means, max)
+  std::map<std::string, int> counts;
+  RetargetParams params;
+  params.fps = 0;
+  for (const std::string& path : a.positional) {
+    FUSION_ASSIGN_OR_RETURN(const BvhMotion bvh, BvhMotion::read(path));
+    Result<Retargeter> r = Status::error(ErrorCode::kInternal, "");
+    Side side = Side::kRight;
+    if (hand_file_side(fs::path(path).filename().string(), &side)) {
+      r = Retargeter::hand(bvh, side, model, params, path);
+    } else {
+      FUSION_ASSIGN_OR_RETURN(const JointMap map, a.one("--joint-map").empty()
+                                                      ? guess_joint_map(bvh, path)
+                                                      : load_joint_map(a.one("--joint-map"), bvh, path));
+      r = Retargeter::body(bvh, map, model, params, path);
+    }
+    FUSION_RETURN_IF_ERROR(r.status());
+    const RetargetFidelity f = r->fidelity();
+    for (const auto& g : f.groups) {
+      auto& s = sums[g.name];
+      s.first += g.mean_m;
+      s.second = std::max(s.second, g.max_m);
+      ++counts[g.name];
+    }
+  }
+  std::printf("retargeting fidelity over %zu files (joint position error, cm)\n", a.positional.size());
+  std::printf("  %-16s %10s %10s\n", "group", "mean", "max");
+  for (const auto& [name, s] : sums)
+    std::printf("  %-16s %10.3f %10.3f\n", name.c_str(), 100 * s.first / counts[name], 100 * s.second);
+  return ok_status();
+}
+
+Status run_render(const Args& a) {
+  if (a.positional.size() != 1 || a.one("--out").empty())
+    return Status::error(ErrorCode::kInvalidArgument, "render: expected IN --out FILE.svg");
+  auto model = body::BodyModel::default_body();
+  FUSION_ASSIGN_OR_RETURN(const Sequence seq, load_motion(a.positional[0], a.one("--joint-map"), 30, model));
+  std::vector<int> frames;
+  std::string list = a.one("--frames");
+  if (list.empty()) {
+    for (int k = 0; k < 4; ++k) frames.push_back(k * (seq.num_frames() - 1) / 3);
+  } else {
+    size_t pos = 0;
+    while (pos < list.size()) {
+      const size_t comma = list.find(',', pos);
+      const std::string item = list.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
+      FUSION_ASSIGN_OR_RETURN(const long f, to_long("--frames", item));
+      if (f < 0 || f >= seq.num_frames())
+        return Status::error(ErrorCode::kOutOfRange, cat("--frames: ", f, " not in 0..", seq.num_frames() - 1));
+      frames.push_back(static_cast<int>(f));
+      if (comma == std::string::npos) break;
+      pos = comma + 1;
+    }
+  }
+  const std::string svg = tools::stick_figure_svg(*model, seq, frames, a.positional[0]);
+  FILE* f = std::fopen(a.one("--out").c_str(), "w");
+  if (f == nullptr) return Status::error(ErrorCode::kIoError, cat("'", a.one("--out"), "': cannot write"));
+  std::fwrite(svg.data(), 1, svg.size(), f);
+  std::fclose(f);
+  std::printf("%s: %zu frames drawn\n", a.one("--out").c_str(), frames.size());
+  return ok_status();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::fputs(kUsage, stderr);
+    return 2;
+  }
+  const std::string command = argv[1];
+  const std::vector<std::string> known = {"--body", "--hands", "--out", "--limit", "--seed",
+                                          "--split-all", "--window", "--stride", "--joint-map",
+                                          "--fps", "--frames"};
+  auto args = parse_args(argc, argv, known, {"--no-mirror"});
+  if (!args.ok()) {
+    std::fprintf(stderr, "fusion-data: %s\n%s", args.status().message().c_str(), kUsage);
+    return 2;
+  }
+  Status status = ok_status();
+  if (command == "prepare") {
+    status = run_prepare(*args);
+  } else if (command == "convert") {
+    status = run_convert(*args);
+  } else if (command == "fidelity") {
+    status = run_fidelity(*args);
+  } else if (command == "render") {
+    status = run_render(*args);
+  } else {
+    std::fprintf(stderr, "fusion-data: unknown command '%s'\n%s", command.c_str(), kUsage);
+    return 2;
+  }
+  if (!status.ok()) {
+    std::fprintf(stderr, "fusion-data %s: %s\n", command.c_str(), status.message().c_str());
+    return 1;
+  }
+  return 0;
+}
