@@ -14,6 +14,8 @@ packages=(
   libgtest-dev libgmock-dev googletest      # unit tests
   libbenchmark-dev      # fusion-bench
   libzip-dev zlib1g-dev # .npz (zip of .npy) reading and writing
+  libarchive-dev        # reading .tar.xz captures without unpacking them (fusion-data)
+  nlohmann-json3-dev    # JSON: dataset headers, joint-map files
   xz-utils              # unpacking the shared captures
 )
 

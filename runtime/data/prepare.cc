@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <numeric>
 #include <random>
+#include <set>
 
 #include "body/kinematics_torch.h"
 #include "core/rotation.h"
@@ -49,6 +50,8 @@ struct Window {
   int start;    // first frame; negative when padded in front
   int padded;   // frames held at the ends (half before, half after)
 };
+
+std::set<std::string> to_set(const std::vector<std::string>& v) { return {v.begin(), v.end()}; }
 
 void note_failure(PrepareReport* report, const std::string& what) {
   ++report->failed_files;
@@ -167,6 +170,12 @@ Result<PrepareReport> prepare_dataset(const PrepareParams& params,
     Source source{path, "hands", {}, 0};
     std::string first_member, licence;
     const std::string_view suffixes[] = {".bvh", "LICENSE", "LICENSE.txt", "LICENSE.md"};
+    FUSION_ASSIGN_OR_RETURN(std::vector<std::string> members, list_source_files(path, suffixes));
+    std::erase_if(members, [](const std::string& m) {
+      Side side;
+      return !hand_file_side(fs::path(m).filename().string(), &side);  // object trajectories
+    });
+    const std::set<std::string> chosen = to_set(spread_evenly(members, params.limit));
     FUSION_RETURN_IF_ERROR(for_each_source_file(path, suffixes, [&](SourceFile&& f) {
       const std::string name = lower(fs::path(f.member).filename().string());
       if (name.starts_with("license")) {
@@ -174,8 +183,7 @@ Result<PrepareReport> prepare_dataset(const PrepareParams& params,
         return ok_status();
       }
       Side side = Side::kRight;
-      if (!hand_file_side(name, &side)) return ok_status();  // object trajectories
-      if (params.limit > 0 && source.files >= params.limit) return ok_status();
+      if (!chosen.count(f.member) || !hand_file_side(name, &side)) return ok_status();
       if (first_member.empty()) first_member = f.member;
       auto bvh = BvhMotion::parse(f.content, f.display);
       if (!bvh.ok()) return note_failure(&report, bvh.status().message()), ok_status();
@@ -205,13 +213,19 @@ Result<PrepareReport> prepare_dataset(const PrepareParams& params,
     Source source{path, "body", {}, 0};
     std::string first_member, licence;
     const std::string_view suffixes[] = {".bvh", ".npz", "LICENSE", "LICENSE.txt", "LICENSE.md"};
+    FUSION_ASSIGN_OR_RETURN(std::vector<std::string> members, list_source_files(path, suffixes));
+    std::erase_if(members, [](const std::string& m) {
+      return lower(fs::path(m).filename().string()).starts_with("license");
+    });
+    // --limit takes an even spread, so a quick run still sees every kind of take.
+    const std::set<std::string> chosen = to_set(spread_evenly(members, params.limit));
     FUSION_RETURN_IF_ERROR(for_each_source_file(path, suffixes, [&](SourceFile&& f) {
       const std::string name = fs::path(f.member).filename().string();
       if (lower(name).starts_with("license")) {
         licence = f.content;
         return ok_status();
       }
-      if (params.limit > 0 && source.files >= params.limit) return ok_status();
+      if (!chosen.count(f.member)) return ok_status();
       if (first_member.empty()) first_member = f.member;
       Result<Sequence> seq = Status::error(ErrorCode::kInternal, "unread");
       if (lower(name).ends_with(".npz")) {

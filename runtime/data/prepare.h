@@ -32,7 +32,7 @@ struct PrepareParams {
   std::vector<std::string> hand_paths;  // folders or .tar.xz of hand-only .bvh
   std::string out_dir;
   std::string joint_map;  // optional JSON joint map for body BVH files (data/joint_map.h)
-  int limit = 0;          // at most this many clips per source; 0: all
+  int limit = 0;          // at most this many files per source, spread evenly; 0: all
   uint64_t seed = 1;
   std::string split_all;  // "train", "val" or "test": every take there; "" splits
   double val_fraction = 0.1;

@@ -451,7 +451,7 @@ RetargetFidelity Retargeter::fidelity() const {
       int n = 0;
       for (int j : defs[g].joints) {
         const int s = drivers_[j].source;
-        if (s < 0) continue;
+        if (s < 0 || (hand_only_ && j == wrist)) continue;
         Vector3d src = w[s].translation(), got = fk.positions[j].cast<double>();
         if (hand_only_) {
           src -= w[drivers_[wrist].source].translation();

@@ -39,14 +39,17 @@ std::vector<Sample> resample_plan(int n, double from, double to) {
 }  // namespace
 
 bool hand_file_side(std::string_view filename, Side* side) {
+  // The stem must end in "lefthand" or "righthand": "raise-up-left-hand_001" is a body take.
+  const size_t dot = filename.rfind('.');
+  if (dot != std::string_view::npos) filename = filename.substr(0, dot);
   std::string n;
   for (char c : filename) {
     if (c == '_' || c == '-' || c == ' ') continue;
     n.push_back(static_cast<char>(std::tolower(static_cast<unsigned char>(c))));
   }
-  const bool left = n.find("lefthand") != std::string::npos;
-  const bool right = n.find("righthand") != std::string::npos;
-  if (left == right) return false;
+  const bool left = n.ends_with("lefthand");
+  const bool right = n.ends_with("righthand");
+  if (!left && !right) return false;
   *side = left ? Side::kLeft : Side::kRight;
   return true;
 }

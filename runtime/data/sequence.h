@@ -45,8 +45,8 @@ struct HandClip {
   int num_frames() const { return static_cast<int>(frames.size()); }
 };
 
-// The side of a hand-only capture from its file name ("leftHand.bvh", "right_hand.bvh"); false
-// when the name does not say it is a hand file.
+// The side of a hand-only capture from its file name, whose stem ends in "left hand" or "right
+// hand" in any case and spelling ("leftHand.bvh", "take2_Right_Hand.bvh"); false otherwise.
 bool hand_file_side(std::string_view filename, Side* side);
 
 // First SMPL-X joint of a hand (kLeftIndex1 or kRightIndex1).

@@ -113,6 +113,53 @@ Status for_each_source_file(const std::string& path, std::span<const std::string
   return ok_status();
 }
 
+Result<std::vector<std::string>> list_source_files(const std::string& path,
+                                                   std::span<const std::string_view> suffixes) {
+  std::vector<std::string> members;
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) {
+    FUSION_RETURN_IF_ERROR(for_each_source_file(path, suffixes, [&](SourceFile&& f) {
+      members.push_back(std::move(f.member));
+      return ok_status();
+    }));
+    return members;
+  }
+  if (!fs::exists(path, ec) || !is_archive(path)) {
+    // Let the reader give its message.
+    FUSION_RETURN_IF_ERROR(for_each_source_file(path, suffixes, [](SourceFile&&) { return ok_status(); }));
+  }
+  std::unique_ptr<archive, ArchiveCloser> a(archive_read_new());
+  archive_read_support_filter_all(a.get());
+  archive_read_support_format_tar(a.get());
+  if (archive_read_open_filename(a.get(), path.c_str(), 1 << 20) != ARCHIVE_OK) {
+    return Status::error(ErrorCode::kIoError,
+                         cat("'", path, "': cannot open archive: ", archive_error_string(a.get())));
+  }
+  archive_entry* entry = nullptr;
+  while (true) {
+    const int r = archive_read_next_header(a.get(), &entry);
+    if (r == ARCHIVE_EOF) break;
+    if (r != ARCHIVE_OK && r != ARCHIVE_WARN) {
+      return Status::error(ErrorCode::kIoError,
+                           cat("'", path, "': corrupt archive: ", archive_error_string(a.get())));
+    }
+    std::string member = archive_entry_pathname(entry);
+    if (member.starts_with("./")) member.erase(0, 2);
+    if (archive_entry_filetype(entry) == AE_IFREG && wanted(fs::path(member).filename().string(), suffixes))
+      members.push_back(member);
+    archive_read_data_skip(a.get());
+  }
+  return members;
+}
+
+std::vector<std::string> spread_evenly(const std::vector<std::string>& members, int count) {
+  if (count <= 0 || static_cast<size_t>(count) >= members.size()) return members;
+  std::vector<std::string> out;
+  for (int i = 0; i < count; ++i)
+    out.push_back(members[static_cast<size_t>(i) * members.size() / static_cast<size_t>(count)]);
+  return out;
+}
+
 std::string first_line(std::string_view text) {
   std::istringstream in{std::string(text)};
   for (std::string line; std::getline(in, line);) {

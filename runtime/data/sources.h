@@ -6,6 +6,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "core/status.h"
 
@@ -22,6 +23,13 @@ struct SourceFile {
 // or is neither a folder nor a readable archive.
 Status for_each_source_file(const std::string& path, std::span<const std::string_view> suffixes,
                             const std::function<Status(SourceFile&&)>& visit);
+
+// The members for_each_source_file() would visit, in its order, without reading their contents.
+Result<std::vector<std::string>> list_source_files(const std::string& path,
+                                                   std::span<const std::string_view> suffixes);
+
+// `count` of `members` spread evenly over them (all of them when count <= 0 or >= their number).
+std::vector<std::string> spread_evenly(const std::vector<std::string>& members, int count);
 
 // What a source is and under which licence, from what it contains: the Bandai-Namco and ManipNet
 // captures are recognised by their file names, anything else by a LICENSE file when it has one.

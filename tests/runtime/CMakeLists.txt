@@ -17,5 +17,7 @@ fusion_test(NAME motion_test
   DEPS fusion::motion)
 
 fusion_test(NAME data_test
-  SOURCES data/bvh_test.cc data/default_body_derivation_test.cc
+  SOURCES data/amass_test.cc data/bvh_test.cc data/curation_test.cc
+          data/default_body_derivation_test.cc data/joint_map_test.cc data/prepare_test.cc
+          data/retarget_test.cc data/sequence_test.cc
   DEPS fusion::data)

@@ -27,6 +27,7 @@ class ScopedTempDir {
   ScopedTempDir(const ScopedTempDir&) = delete;
   ScopedTempDir& operator=(const ScopedTempDir&) = delete;
 
+  const std::filesystem::path& path() const { return path_; }
   // A path inside the directory.
   std::string file(const std::string& name) const { return (path_ / name).string(); }
 

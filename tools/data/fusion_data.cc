@@ -5,7 +5,7 @@
 //                       [--joint-map FILE]
 //   fusion-data convert IN --out OUT [--joint-map FILE] [--fps F]
 //   fusion-data fidelity FILE... [--joint-map FILE]
-//   fusion-data render IN --out FILE.svg [--frames A,B,...] [--joint-map FILE]
+//   fusion-data render IN --out FILE.svg [--frames A,B,...] [--hands HAND.bvh] [--joint-map FILE]
 //
 // PATH: a folder or a .tar.xz of .bvh (or AMASS-style .npz) files. IN/OUT: .bvh or .npz.
 #include <cstdio>
@@ -20,6 +20,7 @@
 #include "data/amass.h"
 #include "data/bvh.h"
 #include "data/bvh_export.h"
+#include "data/curation.h"
 #include "data/joint_map.h"
 #include "data/prepare.h"
 #include "data/retarget.h"
@@ -38,7 +39,7 @@ constexpr const char* kUsage =
     "                      [--joint-map FILE]\n"
     "  fusion-data convert IN --out OUT [--joint-map FILE] [--fps F]\n"
     "  fusion-data fidelity FILE... [--joint-map FILE]\n"
-    "  fusion-data render IN --out FILE.svg [--frames A,B,...] [--joint-map FILE]\n"
+    "  fusion-data render IN --out FILE.svg [--frames A,B,...] [--hands HAND.bvh] [--joint-map FILE]\n"
     "PATH: a folder or .tar.xz of .bvh / AMASS-style .npz files; IN, OUT: .bvh or .npz\n";
 
 // Flags with their values; positional arguments; values of repeated multi-value flags append.
@@ -206,7 +207,22 @@ Status run_render(const Args& a) {
   if (a.positional.size() != 1 || a.one("--out").empty())
     return Status::error(ErrorCode::kInvalidArgument, "render: expected IN --out FILE.svg");
   auto model = body::BodyModel::default_body();
-  FUSION_ASSIGN_OR_RETURN(const Sequence seq, load_motion(a.positional[0], a.one("--joint-map"), 30, model));
+  FUSION_ASSIGN_OR_RETURN(Sequence seq, load_motion(a.positional[0], a.one("--joint-map"), 30, model));
+  std::string title = a.positional[0];
+  if (a.has("--hands")) {
+    // Fingers from a hand capture, merged as the curation merges them: the right hand from the
+    // clip, the left from its mirror image, half a clip later.
+    const std::string hand_path = a.one("--hands");
+    Side side = Side::kRight;
+    if (!hand_file_side(fs::path(hand_path).filename().string(), &side))
+      return Status::error(ErrorCode::kInvalidArgument, cat("'", hand_path, "': not a *Hand*.bvh file"));
+    FUSION_ASSIGN_OR_RETURN(const BvhMotion hand_bvh, BvhMotion::read(hand_path));
+    FUSION_ASSIGN_OR_RETURN(const Retargeter r, Retargeter::hand(hand_bvh, side, model, {}, hand_path));
+    HandClip clip = r.hand_clip(hand_path, hand_path);
+    if (clip.side == Side::kLeft) clip = mirrored(clip);
+    seq = merge_hands(seq, clip, 0, clip, clip.num_frames() / 2);
+    title += " + fingers from " + hand_path;
+  }
   std::vector<int> frames;
   std::string list = a.one("--frames");
   if (list.empty()) {
@@ -224,7 +240,7 @@ Status run_render(const Args& a) {
       pos = comma + 1;
     }
   }
-  const std::string svg = tools::stick_figure_svg(*model, seq, frames, a.positional[0]);
+  const std::string svg = tools::stick_figure_svg(*model, seq, frames, title);
   FILE* f = std::fopen(a.one("--out").c_str(), "w");
   if (f == nullptr) return Status::error(ErrorCode::kIoError, cat("'", a.one("--out"), "': cannot write"));
   std::fwrite(svg.data(), 1, svg.size(), f);

@@ -1,0 +1,214 @@
+#include "data/prepare.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "data/dataset.h"
+#include "data/sources.h"
+#include "motion/features.h"
+#include "motion/normalization.h"
+#include "support/data_paths.h"
+#include "support/temp_dir.h"
+
+namespace fusion::data {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::set<std::string> lines(const fs::path& file) {
+  std::set<std::string> out;
+  std::ifstream in(file);
+  for (std::string line; std::getline(in, line);) out.insert(line);
+  return out;
+}
+
+PrepareParams small(const testing::ScopedTempDir& dir) {
+  PrepareParams p;
+  p.body_paths = {(testing::data_dir() / "bandai2").string()};
+  p.hand_paths = {(testing::data_dir() / "manipnet").string()};
+  p.out_dir = dir.file("ds");
+  p.limit = 24;
+  p.seed = 3;
+  p.val_fraction = 0.2;
+  p.test_fraction = 0.2;
+  return p;
+}
+
+TEST(PrepareTest, SmallDatasetIsConsistentAndReadable) {
+  FUSION_REQUIRE_CAPTURES();
+  testing::ScopedTempDir dir;
+  const PrepareParams params = small(dir);
+  const auto report = prepare_dataset(params, body::BodyModel::default_body());
+  ASSERT_TRUE(report.ok()) << report.status().to_string();
+  EXPECT_EQ(report->body_files, 24);
+  EXPECT_EQ(report->hand_files, 12);
+  EXPECT_EQ(report->hand_clips, 24);  // with time reversal
+  EXPECT_EQ(report->failed_files, 0);
+  EXPECT_GT(report->merges_accepted, 0);
+
+  const auto dataset = Dataset::open(params.out_dir);
+  ASSERT_TRUE(dataset.ok()) << dataset.status().to_string();
+  EXPECT_EQ(dataset->frames(), 120);
+  EXPECT_EQ(dataset->feature_dim(), motion::kFeatureDim);
+  int64_t windows = 0;
+  std::set<std::string> seen;
+  for (int s = 0; s < 3; ++s) {
+    const auto split = dataset->split(kSplitNames[s]);
+    ASSERT_TRUE(split.ok());
+    EXPECT_EQ((*split)->windows, report->splits[s].windows);
+    windows += (*split)->windows;
+    // Every value finite; contacts are 0 or 1.
+    for (int64_t w = 0; w < (*split)->windows; ++w) {
+      const float* x = dataset->window(**split, w);
+      for (int64_t i = 0; i < 120 * motion::kFeatureDim; ++i) ASSERT_TRUE(std::isfinite(x[i]));
+      const float c = x[motion::kContacts];
+      EXPECT_TRUE(c == 0.0f || c == 1.0f);
+    }
+    // Splits by take: no take in two splits; the CSV has one row per window.
+    const auto takes = lines(fs::path(params.out_dir) / "splits" / (std::string(kSplitNames[s]) + ".txt"));
+    EXPECT_EQ(static_cast<int64_t>(takes.size()), report->splits[s].takes);
+    for (const auto& t : takes) EXPECT_TRUE(seen.insert(t).second) << t << " in two splits";
+    const auto rows = lines(fs::path(params.out_dir) / (std::string(kSplitNames[s]) + "_windows.csv"));
+    EXPECT_EQ(static_cast<int64_t>(rows.size()), 1 + (*split)->windows);
+  }
+  EXPECT_GT(windows, 0);
+  EXPECT_EQ(seen.size(), 24u);
+  const auto normalizer = motion::Normalizer::load(dataset->normalization_path(), motion::kFeatureDim);
+  ASSERT_TRUE(normalizer.ok()) << normalizer.status().to_string();
+
+  // The header carries provenance.
+  std::ifstream in(fs::path(params.out_dir) / "dataset.json");
+  const auto header = nlohmann::json::parse(in);
+  EXPECT_EQ(header["seed"], 3);
+  ASSERT_EQ(header["sources"].size(), 2u);
+  for (const auto& source : header["sources"]) EXPECT_EQ(source["licence"], "CC BY-NC 4.0");
+  EXPECT_EQ(header["curation"]["merges_accepted"], report->merges_accepted);
+}
+
+TEST(PrepareTest, SameSeedSameDataset) {
+  FUSION_REQUIRE_CAPTURES();
+  testing::ScopedTempDir dir;
+  PrepareParams a = small(dir), b = small(dir);
+  a.limit = b.limit = 6;
+  b.out_dir = dir.file("ds2");
+  ASSERT_TRUE(prepare_dataset(a, body::BodyModel::default_body()).ok());
+  ASSERT_TRUE(prepare_dataset(b, body::BodyModel::default_body()).ok());
+  for (const char* f : {"train.f32", "train_windows.csv", "splits/train.txt"}) {
+    std::ifstream x(fs::path(a.out_dir) / f, std::ios::binary), y(fs::path(b.out_dir) / f, std::ios::binary);
+    const std::string sx((std::istreambuf_iterator<char>(x)), {}), sy((std::istreambuf_iterator<char>(y)), {});
+    EXPECT_EQ(sx, sy) << f;
+  }
+}
+
+TEST(PrepareTest, SplitAllPutsEveryTakeInOneSplit) {
+  FUSION_REQUIRE_CAPTURES();
+  testing::ScopedTempDir dir;
+  PrepareParams p = small(dir);
+  p.limit = 6;
+  p.split_all = "test";
+  const auto report = prepare_dataset(p, body::BodyModel::default_body());
+  ASSERT_TRUE(report.ok()) << report.status().to_string();
+  EXPECT_EQ(report->splits[0].windows, 0);
+  EXPECT_EQ(report->splits[1].windows, 0);
+  EXPECT_EQ(report->splits[2].takes, 6);
+  p.split_all = "holdout";
+  const auto bad = prepare_dataset(p, body::BodyModel::default_body());
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("'holdout': expected train, val or test"), std::string::npos);
+}
+
+TEST(PrepareTest, ArchiveAndFolderGiveTheSameFiles) {
+  FUSION_REQUIRE_CAPTURES();
+  const fs::path archive = testing::shared_data_dir() / "manipnet-hands.tar.xz";
+  if (!fs::exists(archive)) GTEST_SKIP() << archive << " not present";
+  const std::string_view suffixes[] = {".bvh"};
+  std::map<std::string, size_t> from_folder, from_archive;
+  ASSERT_TRUE(for_each_source_file((testing::data_dir() / "manipnet").string(), suffixes,
+                                   [&](SourceFile&& f) {
+                                     from_folder[f.member] = f.content.size();
+                                     return ok_status();
+                                   }).ok());
+  ASSERT_TRUE(for_each_source_file(archive.string(), suffixes, [&](SourceFile&& f) {
+                from_archive[f.member] = f.content.size();
+                EXPECT_NE(f.display.find("manipnet-hands.tar.xz:"), std::string::npos);
+                return ok_status();
+              }).ok());
+  EXPECT_EQ(from_folder.size(), 18u);  // 6 sessions x (left, right, object)
+  EXPECT_EQ(from_folder, from_archive);
+}
+
+TEST(PrepareTest, BadSourcesSayWhatIsWrong) {
+  testing::ScopedTempDir dir;
+  const std::string_view suffixes[] = {".bvh"};
+  const Status missing = for_each_source_file("/nonexistent/bodies", suffixes,
+                                              [](SourceFile&&) { return ok_status(); });
+  ASSERT_FALSE(missing.ok());
+  EXPECT_NE(missing.message().find("'/nonexistent/bodies': no such file or folder"), std::string::npos);
+  std::ofstream(dir.file("notes.txt")) << "hello";
+  const Status not_archive = for_each_source_file(dir.file("notes.txt"), suffixes,
+                                                  [](SourceFile&&) { return ok_status(); });
+  ASSERT_FALSE(not_archive.ok());
+  EXPECT_NE(not_archive.message().find("not a folder or a .tar.xz"), std::string::npos);
+  std::ofstream(dir.file("broken.tar.xz")) << "not xz at all";
+  const Status corrupt = for_each_source_file(dir.file("broken.tar.xz"), suffixes,
+                                              [](SourceFile&&) { return ok_status(); });
+  ASSERT_FALSE(corrupt.ok());
+  EXPECT_NE(corrupt.message().find("broken.tar.xz"), std::string::npos) << corrupt.message();
+
+  PrepareParams p;
+  p.out_dir = dir.file("ds");
+  p.body_paths = {dir.path().string()};
+  const auto no_hands = prepare_dataset(p, body::BodyModel::default_body());
+  ASSERT_FALSE(no_hands.ok());
+  EXPECT_NE(no_hands.status().message().find("no --hands"), std::string::npos);
+}
+
+TEST(PrepareTest, ABadFileIsReportedAndSkipped) {
+  FUSION_REQUIRE_CAPTURES();
+  testing::ScopedTempDir dir;
+  const fs::path bodies = dir.file("bodies");
+  fs::create_directories(bodies);
+  fs::copy_file(testing::data_dir() / "bandai2" / "data" / "dataset-2_walk_normal_001.bvh",
+                bodies / "good.bvh");
+  std::ofstream(bodies / "bad.bvh") << "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 x\n";
+  PrepareParams p;
+  p.body_paths = {bodies.string()};
+  p.hand_paths = {(testing::data_dir() / "manipnet").string()};
+  p.out_dir = dir.file("ds");
+  const auto report = prepare_dataset(p, body::BodyModel::default_body());
+  ASSERT_TRUE(report.ok()) << report.status().to_string();
+  EXPECT_EQ(report->body_files, 1);
+  EXPECT_EQ(report->failed_files, 1);
+  ASSERT_EQ(report->failures.size(), 1u);
+  EXPECT_NE(report->failures[0].find("bad.bvh:4: expected a number, found 'x'"), std::string::npos)
+      << report->failures[0];
+}
+
+TEST(DatasetTest, OpenErrorsNameTheFile) {
+  testing::ScopedTempDir dir;
+  const auto missing = Dataset::open(dir.file("none"));
+  ASSERT_FALSE(missing.ok());
+  EXPECT_NE(missing.status().message().find("run fusion-data prepare first"), std::string::npos);
+  fs::create_directories(dir.file("ds"));
+  std::ofstream(dir.file("ds/dataset.json"))
+      << R"({"format": "fusion-dataset", "version": 1, "window": {"frames": 120, "feature_dim": 508,
+             "fps": 30}, "splits": {"train": {"file": "train.f32", "windows": 2},
+             "val": {"file": "val.f32", "windows": 0}, "test": {"file": "test.f32", "windows": 0}}})";
+  std::ofstream(dir.file("ds/train.f32")) << "short";
+  const auto truncated = Dataset::open(dir.file("ds"));
+  ASSERT_FALSE(truncated.ok());
+  EXPECT_NE(truncated.status().message().find("train.f32': 5 bytes, expected 487680"), std::string::npos)
+      << truncated.status().message();
+  std::ofstream(dir.file("ds/dataset.json")) << R"({"format": "fusion-dataset", "version": 1})";
+  const auto incomplete = Dataset::open(dir.file("ds"));
+  ASSERT_FALSE(incomplete.ok());
+  EXPECT_NE(incomplete.status().message().find("dataset.json"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace fusion::data
