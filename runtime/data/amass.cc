@@ -53,9 +53,11 @@ Result<Sequence> read_amass(const std::string& path, const AmassOptions& options
   FUSION_ASSIGN_OR_RETURN(const std::vector<float> poses, poses_array->to_float());
   FUSION_ASSIGN_OR_RETURN(const std::vector<float> trans, trans_array->to_float());
   for (float v : poses)
-    if (!std::isfinite(v)) return Status::error(ErrorCode::kInvalidArgument, cat(path, ": 'poses' is not finite"));
+    if (!std::isfinite(v))
+      return Status::error(ErrorCode::kInvalidArgument, cat(path, ": 'poses' is not finite"));
   for (float v : trans)
-    if (!std::isfinite(v)) return Status::error(ErrorCode::kInvalidArgument, cat(path, ": 'trans' is not finite"));
+    if (!std::isfinite(v))
+      return Status::error(ErrorCode::kInvalidArgument, cat(path, ": 'trans' is not finite"));
 
   Sequence seq;
   seq.name = std::filesystem::path(path).stem().string();
@@ -76,8 +78,8 @@ Result<Sequence> read_amass(const std::string& path, const AmassOptions& options
       pose.axis_angle[width == 165 ? j : smplh_to_smplx(j)] = Vector3f(v[0], v[1], v[2]);
     }
     // The body turns about the pelvis: the global orientation and the pelvis's path both turn.
-    pose.axis_angle[0] = matrix_to_axis_angle<float>(
-        Matrix3f(up * axis_angle_to_matrix<float>(pose.axis_angle[0])));
+    pose.axis_angle[0] =
+        matrix_to_axis_angle<float>(Matrix3f(up * axis_angle_to_matrix<float>(pose.axis_angle[0])));
     const Vector3f t(trans[f * 3], trans[f * 3 + 1], trans[f * 3 + 2]);
     pose.translation = up * (t + p0) - p0;
   }
@@ -89,8 +91,7 @@ Result<Sequence> read_amass(const std::string& path, const AmassOptions& options
   return seq;
 }
 
-Status write_amass(const Sequence& sequence, const std::string& path,
-                   const AmassOptions& options) {
+Status write_amass(const Sequence& sequence, const std::string& path, const AmassOptions& options) {
   const int64_t n = sequence.num_frames();
   const Matrix3f down = z_up_to_y_up().transpose();
   const Vector3f& p0 = options.pelvis_rest_m;
@@ -100,7 +101,8 @@ Status write_amass(const Sequence& sequence, const std::string& path,
     const body::Pose& pose = sequence.frames[static_cast<size_t>(f)];
     for (int j = 0; j < body::kNumJoints; ++j) {
       Vector3f aa = pose.axis_angle[j];
-      if (j == 0) aa = matrix_to_axis_angle<float>(Matrix3f(down * axis_angle_to_matrix<float>(aa)));
+      if (j == 0)
+        aa = matrix_to_axis_angle<float>(Matrix3f(down * axis_angle_to_matrix<float>(aa)));
       for (int k = 0; k < 3; ++k) poses[static_cast<size_t>(f * 165 + 3 * j + k)] = aa[k];
     }
     const Vector3f t = down * (pose.translation + p0) - p0;

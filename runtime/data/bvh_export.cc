@@ -14,14 +14,16 @@ namespace {
 using namespace body;
 using Eigen::Vector3f;
 
-void write_joint(std::ostream& out, const BodyModel& model, const std::vector<std::vector<int>>& kids,
-                 int k, int depth) {
+void write_joint(std::ostream& out, const BodyModel& model,
+                 const std::vector<std::vector<int>>& kids, int k, int depth) {
   const std::string pad(static_cast<size_t>(depth), '\t');
   const auto& names = keypoint_names();
   const Vector3f& offset = model.rest_offsets()[k];
   if (k >= kNumJoints) {  // a fingertip
-    out << pad << "End Site\n" << pad << "{\n" << pad << "\tOFFSET " << offset.x() << " "
-        << offset.y() << " " << offset.z() << "\n" << pad << "}\n";
+    out << pad << "End Site\n"
+        << pad << "{\n"
+        << pad << "\tOFFSET " << offset.x() << " " << offset.y() << " " << offset.z() << "\n"
+        << pad << "}\n";
     return;
   }
   out << pad << (k == 0 ? "ROOT " : "JOINT ") << names[k] << "\n" << pad << "{\n";
@@ -32,8 +34,10 @@ void write_joint(std::ostream& out, const BodyModel& model, const std::vector<st
   if (kids[k].empty()) {
     // Chain ends (head, jaw, eyes, feet): an End Site continuing the joint's own bone.
     const Vector3f tip = 0.5f * offset;
-    out << pad << "\tEnd Site\n" << pad << "\t{\n" << pad << "\t\tOFFSET " << tip.x() << " "
-        << tip.y() << " " << tip.z() << "\n" << pad << "\t}\n";
+    out << pad << "\tEnd Site\n"
+        << pad << "\t{\n"
+        << pad << "\t\tOFFSET " << tip.x() << " " << tip.y() << " " << tip.z() << "\n"
+        << pad << "\t}\n";
   }
   for (int c : kids[k]) write_joint(out, model, kids, c, depth + 1);
   out << pad << "}\n";
@@ -49,8 +53,8 @@ std::string smplx_bvh_text(const Sequence& sequence, const BodyModel& model) {
   out << std::setprecision(7);
   out << "HIERARCHY\n";
   write_joint(out, model, kids, 0, 0);
-  out << "MOTION\nFrames: " << sequence.num_frames() << "\nFrame Time: "
-      << std::setprecision(9) << 1.0 / sequence.fps << std::setprecision(7) << "\n";
+  out << "MOTION\nFrames: " << sequence.num_frames() << "\nFrame Time: " << std::setprecision(9)
+      << 1.0 / sequence.fps << std::setprecision(7) << "\n";
   // Joints in the order the hierarchy declared them (depth first).
   std::vector<int> order;
   std::vector<int> stack = {0};

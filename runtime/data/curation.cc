@@ -42,7 +42,8 @@ Sequence merge_hands(const Sequence& body, const HandClip& right, int right_star
   out.has_hands = true;
   for (int f = 0; f < out.num_frames(); ++f) {
     Pose& pose = out.frames[static_cast<size_t>(f)];
-    const auto& r = right.frames[static_cast<size_t>(ping_pong(right_start + f, right.num_frames()))];
+    const auto& r =
+        right.frames[static_cast<size_t>(ping_pong(right_start + f, right.num_frames()))];
     const auto& l = left.frames[static_cast<size_t>(ping_pong(left_start + f, left.num_frames()))];
     for (int k = 0; k < kNumHandJoints; ++k) {
       pose.axis_angle[kRightIndex1 + k] = r[k];
@@ -52,7 +53,8 @@ Sequence merge_hands(const Sequence& body, const HandClip& right, int right_star
   return out;
 }
 
-PenetrationTest::PenetrationTest(std::shared_ptr<const BodyModel> model) : model_(std::move(model)) {
+PenetrationTest::PenetrationTest(std::shared_ptr<const BodyModel> model)
+    : model_(std::move(model)) {
   const auto& capsules = model_->capsules();
   for (const bool left : {true, false}) {
     std::vector<int> points;
@@ -63,7 +65,8 @@ PenetrationTest::PenetrationTest(std::shared_ptr<const BodyModel> model) : model
       if (k % 3 != 0) points.push_back(first + k);
     for (int t = 0; t < 5; ++t) points.push_back(tips + t);
     for (size_t c = 0; c < capsules.size(); ++c) {
-      if (on_hand_or_forearm(capsules[c].a, left) || on_hand_or_forearm(capsules[c].b, left)) continue;
+      if (on_hand_or_forearm(capsules[c].a, left) || on_hand_or_forearm(capsules[c].b, left))
+        continue;
       for (int p : points) pairs_.push_back({p, static_cast<int>(c)});
     }
   }
@@ -78,8 +81,8 @@ std::vector<float> PenetrationTest::depths(const Sequence& sequence, int stride)
     float deepest = 0;
     for (const Pair& pair : pairs_) {
       const Capsule& c = capsules[static_cast<size_t>(pair.capsule)];
-      const float depth = c.radius_m - segment_distance(fk.positions[pair.point],
-                                                        fk.positions[c.a], fk.positions[c.b]);
+      const float depth = c.radius_m - segment_distance(fk.positions[pair.point], fk.positions[c.a],
+                                                        fk.positions[c.b]);
       deepest = std::max(deepest, depth);
     }
     out.push_back(deepest);

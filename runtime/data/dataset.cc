@@ -39,9 +39,9 @@ Result<Dataset> Dataset::open(const std::string& dir) {
   try {
     if (header.at("format").get<std::string>() != "fusion-dataset" ||
         header.at("version").get<int>() != kDatasetFormatVersion) {
-      return Status::error(ErrorCode::kUnsupported,
-                           cat(header_path, ": not a fusion-dataset version ",
-                               kDatasetFormatVersion));
+      return Status::error(
+          ErrorCode::kUnsupported,
+          cat(header_path, ": not a fusion-dataset version ", kDatasetFormatVersion));
     }
     d.frames_ = header.at("window").at("frames").get<int>();
     d.feature_dim_ = header.at("window").at("feature_dim").get<int>();
@@ -62,8 +62,8 @@ Result<Dataset> Dataset::open(const std::string& dir) {
           ::close(fd);
           return Status::error(ErrorCode::kInvalidArgument,
                                cat("'", file, "': ", st.st_size, " bytes, expected ", bytes, " (",
-                                   split.windows, " windows of ", d.frames_, " x ",
-                                   d.feature_dim_, " float32) as dataset.json says"));
+                                   split.windows, " windows of ", d.frames_, " x ", d.feature_dim_,
+                                   " float32) as dataset.json says"));
         }
         auto mapping = std::make_shared<Mapping>();
         mapping->size = static_cast<size_t>(bytes);

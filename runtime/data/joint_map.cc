@@ -15,7 +15,7 @@ using namespace body;
 
 // Alias stems per SMPL-X joint; sides expand to left<stem>, l<stem>, <stem>l, <stem>left.
 struct Aliases {
-  int left;   // SMPL-X joint of the left side (the right one is its mirror) or a midline joint
+  int left;  // SMPL-X joint of the left side (the right one is its mirror) or a midline joint
   bool sided;
   std::vector<std::string> stems;
 };
@@ -99,10 +99,10 @@ Status finish(const BvhMotion& bvh, std::string_view file, JointMap* map) {
   if (!missing.empty()) {
     std::string list;
     for (const auto& m : missing) list += (list.empty() ? "" : ", ") + m;
-    return Status::error(ErrorCode::kUnsupported,
-                         cat(file, ": skeleton not recognised (naming '", map->naming,
-                             "'): no source joint for SMPL-X ", list,
-                             "; give a JSON joint map (--joint-map)"));
+    return Status::error(
+        ErrorCode::kUnsupported,
+        cat(file, ": skeleton not recognised (naming '", map->naming,
+            "'): no source joint for SMPL-X ", list, "; give a JSON joint map (--joint-map)"));
   }
   return ok_status();
 }
@@ -111,10 +111,9 @@ Status finish(const BvhMotion& bvh, std::string_view file, JointMap* map) {
 
 const std::vector<int>& required_body_joints() {
   static const std::vector<int> kRequired = {
-      kPelvis,      kLeftHip,      kRightHip,     kLeftKnee,      kRightKnee,
-      kLeftAnkle,   kRightAnkle,   kNeck,         kHead,          kLeftCollar,
-      kRightCollar, kLeftShoulder, kRightShoulder, kLeftElbow,    kRightElbow,
-      kLeftWrist,   kRightWrist};
+      kPelvis,        kLeftHip,   kRightHip,   kLeftKnee,   kRightKnee,   kLeftAnkle,
+      kRightAnkle,    kNeck,      kHead,       kLeftCollar, kRightCollar, kLeftShoulder,
+      kRightShoulder, kLeftElbow, kRightElbow, kLeftWrist,  kRightWrist};
   return kRequired;
 }
 
@@ -134,11 +133,13 @@ static JointMap guess_names(const BvhMotion& bvh) {
   JointMap map;
   map.naming = naming_of(bvh);
   std::vector<std::string> names;
-  for (const auto& j : bvh.joints()) names.push_back(j.end_site ? "" : normalized_joint_name(j.name));
+  for (const auto& j : bvh.joints())
+    names.push_back(j.end_site ? "" : normalized_joint_name(j.name));
   // SMPL-X's own names (what fusion-data convert writes) are taken as they are.
   int exact = 0;
   for (int k = 0; k < kNumJoints; ++k) {
-    const auto it = std::find(names.begin(), names.end(), normalized_joint_name(keypoint_names()[k]));
+    const auto it =
+        std::find(names.begin(), names.end(), normalized_joint_name(keypoint_names()[k]));
     map.source[k] = it == names.end() ? -1 : static_cast<int>(it - names.begin());
     exact += map.source[k] >= 0 ? 1 : 0;
   }
@@ -195,7 +196,8 @@ Result<JointMap> load_joint_map(const std::string& json_path, const BvhMotion& b
   // The file overrides the name-based guess, so it may complete any skeleton.
   JointMap map = guess_names(bvh);
   map.naming += cat("+", json_path);
-  if (!doc.is_object()) return Status::error(ErrorCode::kParseError, cat(json_path, ": not an object"));
+  if (!doc.is_object())
+    return Status::error(ErrorCode::kParseError, cat(json_path, ": not an object"));
   for (const auto& [key, value] : doc.items()) {
     if (key == "units_m") {
       if (!value.is_number() || value.get<double>() <= 0)
@@ -225,9 +227,8 @@ Result<JointMap> load_joint_map(const std::string& json_path, const BvhMotion& b
                              cat(json_path, ": joints.", key, ": expected a joint name or null"));
       const int s = bvh.find(value.get<std::string>());
       if (s < 0)
-        return Status::error(ErrorCode::kNotFound,
-                             cat(json_path, ": joints.", key, ": no joint '",
-                                 value.get<std::string>(), "' in ", file));
+        return Status::error(ErrorCode::kNotFound, cat(json_path, ": joints.", key, ": no joint '",
+                                                       value.get<std::string>(), "' in ", file));
       map.source[j] = s;
     }
   }

@@ -24,10 +24,10 @@
 namespace fusion::data {
 
 struct JointMap {
-  std::string naming;                            // what recognised it, for reports
-  std::array<int, body::kNumJoints> source;      // BVH joint per SMPL-X joint, -1 where none
-  std::vector<int> spine;                        // BVH joints from pelvis to neck, bottom first
-  double units_m = 0;                            // metres per file unit; 0: guess from the legs
+  std::string naming;                        // what recognised it, for reports
+  std::array<int, body::kNumJoints> source;  // BVH joint per SMPL-X joint, -1 where none
+  std::vector<int> spine;                    // BVH joints from pelvis to neck, bottom first
+  double units_m = 0;                        // metres per file unit; 0: guess from the legs
 
   JointMap() { source.fill(-1); }
 };

@@ -46,16 +46,17 @@ struct Source {
 };
 
 struct Window {
-  int clip;     // index into the split's clips
-  int start;    // first frame; negative when padded in front
-  int padded;   // frames held at the ends (half before, half after)
+  int clip;    // index into the split's clips
+  int start;   // first frame; negative when padded in front
+  int padded;  // frames held at the ends (half before, half after)
 };
 
 std::set<std::string> to_set(const std::vector<std::string>& v) { return {v.begin(), v.end()}; }
 
 void note_failure(PrepareReport* report, const std::string& what) {
   ++report->failed_files;
-  if (static_cast<int>(report->failures.size()) < kMaxFailuresKept) report->failures.push_back(what);
+  if (static_cast<int>(report->failures.size()) < kMaxFailuresKept)
+    report->failures.push_back(what);
 }
 
 // Windows of one clip; empty when it is too short (or too short and not at rest).
@@ -71,8 +72,10 @@ std::vector<Window> cut(const Sequence& s, int clip, const PrepareParams& p) {
   if (n < p.min_frames || n < 6) return out;
   // Padded on both sides by holding the end frames, so both ends must be at rest.
   auto speed = [&](int a, int b) {
-    return (s.frames[static_cast<size_t>(b)].translation - s.frames[static_cast<size_t>(a)].translation)
-               .norm() / (b - a) * s.fps;
+    return (s.frames[static_cast<size_t>(b)].translation -
+            s.frames[static_cast<size_t>(a)].translation)
+               .norm() /
+           (b - a) * s.fps;
   };
   if (speed(0, 5) < p.pad_speed_m_s && speed(n - 6, n - 1) < p.pad_speed_m_s) {
     const int pad = p.window - n;
@@ -152,8 +155,9 @@ Result<PrepareReport> prepare_dataset(const PrepareParams& params,
     for (int s = 0; s < 3; ++s)
       if (params.split_all == kSplitNames[s]) split_all = s;
     if (split_all < 0)
-      return Status::error(ErrorCode::kInvalidArgument,
-                           cat("prepare: --split-all '", params.split_all, "': expected train, val or test"));
+      return Status::error(
+          ErrorCode::kInvalidArgument,
+          cat("prepare: --split-all '", params.split_all, "': expected train, val or test"));
   }
   std::error_code ec;
   fs::create_directories(fs::path(params.out_dir) / "splits", ec);
@@ -189,7 +193,8 @@ Result<PrepareReport> prepare_dataset(const PrepareParams& params,
       if (!bvh.ok()) return note_failure(&report, bvh.status().message()), ok_status();
       auto r = Retargeter::hand(*bvh, side, model, retarget, f.display);
       if (!r.ok()) return note_failure(&report, r.status().message()), ok_status();
-      HandClip clip = r->hand_clip(fs::path(f.member).parent_path().string() + "/" + name, f.display);
+      HandClip clip =
+          r->hand_clip(fs::path(f.member).parent_path().string() + "/" + name, f.display);
       if (clip.side == Side::kLeft) clip = mirrored(clip);
       pool.push_back(time_reversed(clip));
       pool.push_back(std::move(clip));
@@ -302,7 +307,9 @@ Result<PrepareReport> prepare_dataset(const PrepareParams& params,
     const std::string name(kSplitNames[s]);
     SplitWriter writer((fs::path(params.out_dir) / (name + ".f32")).string(), torch_body,
                        params.window);
-    if (!writer.ok()) return Status::error(ErrorCode::kIoError, cat("'", params.out_dir, "': cannot write ", name, ".f32"));
+    if (!writer.ok())
+      return Status::error(ErrorCode::kIoError,
+                           cat("'", params.out_dir, "': cannot write ", name, ".f32"));
     if (s == 0) writer.fit_into(&fit);
     std::ofstream csv(fs::path(params.out_dir) / (name + "_windows.csv"));
     csv << "window,take,mirrored,start,padded,right_hand,right_start,left_hand,left_start\n";
@@ -338,8 +345,8 @@ Result<PrepareReport> prepare_dataset(const PrepareParams& params,
             return i >= 0 ? pool[static_cast<size_t>(i)].name : std::string("captured");
           };
           csv << window_index++ << "," << body.name << "," << (mirror ? 1 : 0) << "," << w.start
-              << "," << w.padded << "," << hand(merge.right_clip) << "," << merge.right_start
-              << "," << hand(merge.left_clip) << "," << merge.left_start << "\n";
+              << "," << w.padded << "," << hand(merge.right_clip) << "," << merge.right_start << ","
+              << hand(merge.left_clip) << "," << merge.left_start << "\n";
         }
       }
       if (counts.clips >= next_report) {
@@ -349,7 +356,8 @@ Result<PrepareReport> prepare_dataset(const PrepareParams& params,
     }
     writer.flush();
     counts.windows = writer.windows();
-    say(cat(name, ": ", counts.takes, " takes, ", counts.clips, " clips, ", counts.windows, " windows"));
+    say(cat(name, ": ", counts.takes, " takes, ", counts.clips, " clips, ", counts.windows,
+            " windows"));
     split_json[name] = {{"file", name + ".f32"},
                         {"windows_csv", name + "_windows.csv"},
                         {"takes_file", "splits/" + name + ".txt"},
@@ -362,41 +370,55 @@ Result<PrepareReport> prepare_dataset(const PrepareParams& params,
   }
   if (fit.count() > 0) {
     FUSION_ASSIGN_OR_RETURN(const motion::Normalizer normalizer, fit.finish());
-    FUSION_RETURN_IF_ERROR(normalizer.save((fs::path(params.out_dir) / "normalization.npz").string()));
+    FUSION_RETURN_IF_ERROR(
+        normalizer.save((fs::path(params.out_dir) / "normalization.npz").string()));
   }
   report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   json source_json = json::array();
   for (const Source& src : sources) {
-    source_json.push_back({{"path", src.path}, {"kind", src.kind}, {"files", src.files},
-                           {"dataset", src.info.dataset}, {"licence", src.info.licence}});
+    source_json.push_back({{"path", src.path},
+                           {"kind", src.kind},
+                           {"files", src.files},
+                           {"dataset", src.info.dataset},
+                           {"licence", src.info.licence}});
   }
   const motion::FeatureParams features;
   json header = {
       {"format", "fusion-dataset"},
       {"version", kDatasetFormatVersion},
       {"created_by", "fusion-data prepare"},
-      {"window", {{"frames", params.window}, {"fps", params.fps}, {"feature_dim", motion::kFeatureDim},
-                  {"dtype", "float32"}, {"layout", "C order (windows, frames, feature_dim), little-endian, raw (not normalised)"},
-                  {"stride", params.stride}, {"min_frames", params.min_frames},
-                  {"pad_speed_m_s", params.pad_speed_m_s}}},
+      {"window",
+       {{"frames", params.window},
+        {"fps", params.fps},
+        {"feature_dim", motion::kFeatureDim},
+        {"dtype", "float32"},
+        {"layout", "C order (windows, frames, feature_dim), little-endian, raw (not normalised)"},
+        {"stride", params.stride},
+        {"min_frames", params.min_frames},
+        {"pad_speed_m_s", params.pad_speed_m_s}}},
       {"splits", split_json},
       {"normalization", fit.count() > 0 ? json("normalization.npz") : json(nullptr)},
-      {"split", {{"by", "take"}, {"val_fraction", params.val_fraction},
-                 {"test_fraction", params.test_fraction},
-                 {"all_in", params.split_all.empty() ? json(nullptr) : json(params.split_all)}}},
-      {"curation", {{"mirror", params.mirror}, {"hand_clips", report.hand_clips},
-                    {"hand_files", report.hand_files},
-                    {"merges_accepted", report.merges_accepted},
-                    {"merges_rejected_draws", report.merges_rejected},
-                    {"merges_forced", report.merges_forced},
-                    {"penetration_tolerance_m", params.merge.tolerance_m},
-                    {"max_draws", params.merge.max_draws},
-                    {"dropped_short_clips", report.dropped_short}}},
-      {"contacts", {{"floor_height_m", features.floor_height_m},
-                    {"speed_m_per_frame", features.contact_speed_m},
-                    {"ankle_height_m", features.ankle_contact_height_m},
-                    {"foot_height_m", features.foot_contact_height_m}}},
+      {"split",
+       {{"by", "take"},
+        {"val_fraction", params.val_fraction},
+        {"test_fraction", params.test_fraction},
+        {"all_in", params.split_all.empty() ? json(nullptr) : json(params.split_all)}}},
+      {"curation",
+       {{"mirror", params.mirror},
+        {"hand_clips", report.hand_clips},
+        {"hand_files", report.hand_files},
+        {"merges_accepted", report.merges_accepted},
+        {"merges_rejected_draws", report.merges_rejected},
+        {"merges_forced", report.merges_forced},
+        {"penetration_tolerance_m", params.merge.tolerance_m},
+        {"max_draws", params.merge.max_draws},
+        {"dropped_short_clips", report.dropped_short}}},
+      {"contacts",
+       {{"floor_height_m", features.floor_height_m},
+        {"speed_m_per_frame", features.contact_speed_m},
+        {"ankle_height_m", features.ankle_contact_height_m},
+        {"foot_height_m", features.foot_contact_height_m}}},
       {"sources", source_json},
       {"body_files", report.body_files},
       {"failed_files", report.failed_files},

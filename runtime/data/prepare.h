@@ -39,8 +39,8 @@ struct PrepareParams {
   double test_fraction = 0.1;
   double fps = 30;
   int window = 120;
-  int stride = 120;      // window starts; the tail of a clip always gets a window too
-  int min_frames = 45;   // shorter clips are dropped
+  int stride = 120;            // window starts; the tail of a clip always gets a window too
+  int min_frames = 45;         // shorter clips are dropped
   double pad_speed_m_s = 0.3;  // a short clip is padded only if its pelvis is slower at both ends
   bool mirror = true;
   MergeParams merge;

@@ -16,19 +16,36 @@ using Eigen::Vector3d;
 // SMPL-X joint whose bone a joint's rest direction follows; -1 for the joints that end a chain.
 int primary_child(int j) {
   switch (j) {
-    case kPelvis: return kSpine1;
-    case kSpine1: return kSpine2;
-    case kSpine2: return kSpine3;
-    case kSpine3: return kNeck;
-    case kNeck: return kHead;
-    case kLeftWrist: return kLeftMiddle1;
-    case kRightWrist: return kRightMiddle1;
-    case kLeftHip: case kRightHip: case kLeftKnee: case kRightKnee: case kLeftAnkle:
-    case kRightAnkle: case kLeftCollar: case kRightCollar:
+    case kPelvis:
+      return kSpine1;
+    case kSpine1:
+      return kSpine2;
+    case kSpine2:
+      return kSpine3;
+    case kSpine3:
+      return kNeck;
+    case kNeck:
+      return kHead;
+    case kLeftWrist:
+      return kLeftMiddle1;
+    case kRightWrist:
+      return kRightMiddle1;
+    case kLeftHip:
+    case kRightHip:
+    case kLeftKnee:
+    case kRightKnee:
+    case kLeftAnkle:
+    case kRightAnkle:
+    case kLeftCollar:
+    case kRightCollar:
       return j + 3;  // legs and collars: SMPL-X numbers the next joint three further on
-    case kLeftShoulder: case kRightShoulder: case kLeftElbow: case kRightElbow:
+    case kLeftShoulder:
+    case kRightShoulder:
+    case kLeftElbow:
+    case kRightElbow:
       return j + 2;
-    default: break;
+    default:
+      break;
   }
   if (j >= kLeftIndex1) {
     const int k = (j - kLeftIndex1) % 3;
@@ -94,7 +111,8 @@ Retargeter::Retargeter(const BvhMotion& bvh, std::shared_ptr<const BodyModel> mo
 Result<Retargeter> Retargeter::body(const BvhMotion& bvh, const JointMap& map,
                                     std::shared_ptr<const BodyModel> model,
                                     const RetargetParams& params, std::string_view file) {
-  if (bvh.num_frames() < 1) return Status::error(ErrorCode::kInvalidArgument, cat(file, ": no frames"));
+  if (bvh.num_frames() < 1)
+    return Status::error(ErrorCode::kInvalidArgument, cat(file, ": no frames"));
   Retargeter r(bvh, std::move(model));
   r.fps_ = params.fps;
   for (int j = 0; j < kNumJoints; ++j) r.drivers_[j].source = map.source[j];
@@ -128,7 +146,8 @@ Result<Retargeter> Retargeter::body(const BvhMotion& bvh, const JointMap& map,
   // Up axis: the spine of the first frame points up.
   std::vector<Eigen::Isometry3d> world;
   bvh.world_transforms(0, &world);
-  const Vector3d spine = world[map.source[kNeck]].translation() - world[map.source[kPelvis]].translation();
+  const Vector3d spine =
+      world[map.source[kNeck]].translation() - world[map.source[kPelvis]].translation();
   if (std::abs(spine.z()) > std::abs(spine.y())) {
     r.z_up_ = true;
     r.up_ = Eigen::AngleAxisd(-M_PI / 2, Vector3d::UnitX()).toRotationMatrix();
@@ -140,7 +159,8 @@ Result<Retargeter> Retargeter::body(const BvhMotion& bvh, const JointMap& map,
 Result<Retargeter> Retargeter::hand(const BvhMotion& bvh, Side side,
                                     std::shared_ptr<const BodyModel> model,
                                     const RetargetParams& params, std::string_view file) {
-  if (bvh.num_frames() < 1) return Status::error(ErrorCode::kInvalidArgument, cat(file, ": no frames"));
+  if (bvh.num_frames() < 1)
+    return Status::error(ErrorCode::kInvalidArgument, cat(file, ": no frames"));
   Retargeter r(bvh, std::move(model));
   r.fps_ = params.fps;
   r.hand_only_ = true;
@@ -189,7 +209,8 @@ Result<Retargeter> Retargeter::hand(const BvhMotion& bvh, Side side,
     bvh.world_transforms(f, &world);
     const Eigen::Isometry3d inv = world[j_wrist].inverse();
     Vector3d knuckles = Vector3d::Zero();
-    for (int k = 0; k < 4; ++k) knuckles += inv * world[r.drivers_[first + 3 * k].source].translation();
+    for (int k = 0; k < 4; ++k)
+      knuckles += inv * world[r.drivers_[first + 3 * k].source].translation();
     const Vector3d along = knuckles.normalized();
     const Vector3d index = inv * world[r.drivers_[first].source].translation();
     const Vector3d pinky = inv * world[r.drivers_[first + 6].source].translation();
@@ -252,7 +273,8 @@ Status Retargeter::align(std::string_view file) {
     for (int f = 0; f < bvh_->num_frames(); f += stride, ++count) {
       source_world(f, &w);
       for (size_t h = 0; h < hinges.size(); ++h) {
-        const int a = driver(hinges[h].top), b = driver(hinges[h].mid), c = driver(hinges[h].bottom);
+        const int a = driver(hinges[h].top), b = driver(hinges[h].mid),
+                  c = driver(hinges[h].bottom);
         const Vector3d upper = (w[b].translation() - w[a].translation()).normalized();
         const Vector3d lower = (w[c].translation() - w[b].translation()).normalized();
         const Vector3d n = upper.cross(lower);
@@ -342,7 +364,9 @@ Status Retargeter::align(std::string_view file) {
     }
     alignment_[s] = a;
     aligned_[s] = true;
-    if (driven_child) bind_is_tpose = bind_is_tpose && u.normalized().dot(d.normalized()) > std::cos(kTPoseTolerance);
+    if (driven_child)
+      bind_is_tpose =
+          bind_is_tpose && u.normalized().dot(d.normalized()) > std::cos(kTPoseTolerance);
   }
   // A skeleton whose bind pose already is SMPL-X's T-pose (an SMPL-X BVH, most T-posed rigs):
   // BVH frames coincide at zero rotation, so the identity is the exact alignment.
@@ -423,17 +447,19 @@ RetargetFidelity Retargeter::fidelity() const {
     const char* name;
     std::vector<int> joints;
   };
-  const std::vector<GroupDef> defs = {
-      {"legs", {kLeftHip, kRightHip, kLeftKnee, kRightKnee, kLeftAnkle, kRightAnkle, kLeftFoot,
-                kRightFoot}},
-      {"spine and head", {kSpine1, kSpine2, kSpine3, kNeck, kHead}},
-      {"arms", {kLeftCollar, kRightCollar, kLeftShoulder, kRightShoulder, kLeftElbow, kRightElbow,
-                kLeftWrist, kRightWrist}},
-      {"fingers", [] {
-         std::vector<int> f;
-         for (int j = kLeftIndex1; j < kNumJoints; ++j) f.push_back(j);
-         return f;
-       }()}};
+  const std::vector<GroupDef> defs = {{"legs",
+                                       {kLeftHip, kRightHip, kLeftKnee, kRightKnee, kLeftAnkle,
+                                        kRightAnkle, kLeftFoot, kRightFoot}},
+                                      {"spine and head", {kSpine1, kSpine2, kSpine3, kNeck, kHead}},
+                                      {"arms",
+                                       {kLeftCollar, kRightCollar, kLeftShoulder, kRightShoulder,
+                                        kLeftElbow, kRightElbow, kLeftWrist, kRightWrist}},
+                                      {"fingers", [] {
+                                         std::vector<int> f;
+                                         for (int j = kLeftIndex1; j < kNumJoints; ++j)
+                                           f.push_back(j);
+                                         return f;
+                                       }()}};
   RetargetFidelity out;
   std::vector<Eigen::Isometry3d> w;
   FkFrame fk;
@@ -469,7 +495,8 @@ RetargetFidelity Retargeter::fidelity() const {
   }
   for (size_t g = 0; g < defs.size(); ++g) {
     if (joints[g] == 0) continue;
-    out.groups.push_back({defs[g].name, joints[g], sum[g] / (joints[g] * bvh_->num_frames()), max[g]});
+    out.groups.push_back(
+        {defs[g].name, joints[g], sum[g] / (joints[g] * bvh_->num_frames()), max[g]});
   }
   out.mean_m = count > 0 ? total / count : 0;
   return out;

@@ -87,8 +87,8 @@ class Retargeter {
                        std::array<Eigen::Matrix3d, body::kNumJoints>* out) const;
 
   struct Driver {
-    int source = -1;       // BVH joint whose world rotation this SMPL-X joint takes
-    int spread_to = -1;    // or: a fraction of the rotation from the parent to this SMPL-X joint
+    int source = -1;     // BVH joint whose world rotation this SMPL-X joint takes
+    int spread_to = -1;  // or: a fraction of the rotation from the parent to this SMPL-X joint
     double fraction = 0;
   };
 

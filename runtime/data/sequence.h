@@ -55,7 +55,9 @@ inline int first_finger_joint(Side side) {
 }
 
 // A rotation's mirror image across the x = 0 plane: axis-angle (x, y, z) -> (x, -y, -z).
-inline Eigen::Vector3f mirror_axis_angle(const Eigen::Vector3f& aa) { return {aa.x(), -aa.y(), -aa.z()}; }
+inline Eigen::Vector3f mirror_axis_angle(const Eigen::Vector3f& aa) {
+  return {aa.x(), -aa.y(), -aa.z()};
+}
 
 // Left and right swapped, rotations and translation mirrored across x = 0. mirror(mirror(s)) == s.
 Sequence mirrored(const Sequence& sequence);

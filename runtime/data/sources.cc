@@ -53,8 +53,8 @@ Status for_each_source_file(const std::string& path, std::span<const std::string
   }
   if (fs::is_directory(path, ec)) {
     std::vector<fs::path> files;
-    for (auto it = fs::recursive_directory_iterator(path, ec); it != fs::recursive_directory_iterator();
-         it.increment(ec)) {
+    for (auto it = fs::recursive_directory_iterator(path, ec);
+         it != fs::recursive_directory_iterator(); it.increment(ec)) {
       if (ec) break;
       if (it->is_regular_file() && wanted(it->path().filename().string(), suffixes))
         files.push_back(it->path());
@@ -101,8 +101,9 @@ Status for_each_source_file(const std::string& path, std::span<const std::string
     while (true) {
       const la_ssize_t n = archive_read_data(a.get(), buffer, sizeof buffer);
       if (n < 0) {
-        return Status::error(ErrorCode::kIoError, cat("'", path, ":", member,
-                                                      "': read failed: ", archive_error_string(a.get())));
+        return Status::error(
+            ErrorCode::kIoError,
+            cat("'", path, ":", member, "': read failed: ", archive_error_string(a.get())));
       }
       if (n == 0) break;
       content.append(buffer, static_cast<size_t>(n));
@@ -126,7 +127,8 @@ Result<std::vector<std::string>> list_source_files(const std::string& path,
   }
   if (!fs::exists(path, ec) || !is_archive(path)) {
     // Let the reader give its message.
-    FUSION_RETURN_IF_ERROR(for_each_source_file(path, suffixes, [](SourceFile&&) { return ok_status(); }));
+    FUSION_RETURN_IF_ERROR(
+        for_each_source_file(path, suffixes, [](SourceFile&&) { return ok_status(); }));
   }
   std::unique_ptr<archive, ArchiveCloser> a(archive_read_new());
   archive_read_support_filter_all(a.get());
@@ -145,7 +147,8 @@ Result<std::vector<std::string>> list_source_files(const std::string& path,
     }
     std::string member = archive_entry_pathname(entry);
     if (member.starts_with("./")) member.erase(0, 2);
-    if (archive_entry_filetype(entry) == AE_IFREG && wanted(fs::path(member).filename().string(), suffixes))
+    if (archive_entry_filetype(entry) == AE_IFREG &&
+        wanted(fs::path(member).filename().string(), suffixes))
       members.push_back(member);
     archive_read_data_skip(a.get());
   }

@@ -19,12 +19,12 @@ inline std::filesystem::path shared_data_dir() {
 }  // namespace fusion::testing
 
 // Skips the test with a message when the unpacked captures are missing.
-#define FUSION_REQUIRE_CAPTURES()                                                          \
-  do {                                                                                     \
-    const auto dir = ::fusion::testing::data_dir();                                        \
-    if (!std::filesystem::exists(dir / "bandai2" / "data") ||                              \
-        !std::filesystem::exists(dir / "manipnet")) {                                      \
-      GTEST_SKIP() << "captures not unpacked under " << dir                                \
-                   << " (tools/test.sh unpacks ../shared/data there)";                     \
-    }                                                                                      \
+#define FUSION_REQUIRE_CAPTURES()                                      \
+  do {                                                                 \
+    const auto dir = ::fusion::testing::data_dir();                    \
+    if (!std::filesystem::exists(dir / "bandai2" / "data") ||          \
+        !std::filesystem::exists(dir / "manipnet")) {                  \
+      GTEST_SKIP() << "captures not unpacked under " << dir            \
+                   << " (tools/test.sh unpacks ../shared/data there)"; \
+    }                                                                  \
   } while (0)

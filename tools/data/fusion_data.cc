@@ -39,7 +39,8 @@ constexpr const char* kUsage =
     "                      [--joint-map FILE]\n"
     "  fusion-data convert IN --out OUT [--joint-map FILE] [--fps F]\n"
     "  fusion-data fidelity FILE... [--joint-map FILE]\n"
-    "  fusion-data render IN --out FILE.svg [--frames A,B,...] [--hands HAND.bvh] [--joint-map FILE]\n"
+    "  fusion-data render IN --out FILE.svg [--frames A,B,...] [--hands HAND.bvh] [--joint-map "
+    "FILE]\n"
     "PATH: a folder or .tar.xz of .bvh / AMASS-style .npz files; IN, OUT: .bvh or .npz\n";
 
 // Flags with their values; positional arguments; values of repeated multi-value flags append.
@@ -80,7 +81,8 @@ Result<long> to_long(const std::string& flag, const std::string& text) {
   char* end = nullptr;
   const long v = std::strtol(text.c_str(), &end, 10);
   if (text.empty() || *end != '\0')
-    return Status::error(ErrorCode::kInvalidArgument, cat(flag, ": '", text, "' is not an integer"));
+    return Status::error(ErrorCode::kInvalidArgument,
+                         cat(flag, ": '", text, "' is not an integer"));
   return v;
 }
 
@@ -99,7 +101,8 @@ Result<Sequence> load_motion(const std::string& path, const std::string& joint_m
     return read_amass(path, options);
   }
   if (lower_ext(path) != ".bvh")
-    return Status::error(ErrorCode::kInvalidArgument, cat("'", path, "': expected a .bvh or .npz file"));
+    return Status::error(ErrorCode::kInvalidArgument,
+                         cat("'", path, "': expected a .bvh or .npz file"));
   FUSION_ASSIGN_OR_RETURN(const BvhMotion bvh, BvhMotion::read(path));
   FUSION_ASSIGN_OR_RETURN(const JointMap map, joint_map.empty()
                                                   ? guess_joint_map(bvh, path)
@@ -115,7 +118,8 @@ Status run_prepare(const Args& a) {
   if (a.has("--body")) p.body_paths = a.flags.at("--body");
   if (a.has("--hands")) p.hand_paths = a.flags.at("--hands");
   p.out_dir = a.one("--out");
-  if (p.out_dir.empty()) return Status::error(ErrorCode::kInvalidArgument, "prepare: --out DIR is required");
+  if (p.out_dir.empty())
+    return Status::error(ErrorCode::kInvalidArgument, "prepare: --out DIR is required");
   p.joint_map = a.one("--joint-map");
   p.split_all = a.one("--split-all");
   p.mirror = !a.has("--no-mirror");
@@ -131,7 +135,8 @@ Status run_prepare(const Args& a) {
   p.window = static_cast<int>(window);
   p.stride = static_cast<int>(stride);
   p.progress = [](const std::string& line) { std::fprintf(stderr, "prepare: %s\n", line.c_str()); };
-  FUSION_ASSIGN_OR_RETURN(const PrepareReport r, prepare_dataset(p, body::BodyModel::default_body()));
+  FUSION_ASSIGN_OR_RETURN(const PrepareReport r,
+                          prepare_dataset(p, body::BodyModel::default_body()));
   std::printf("prepared %s in %.1f s\n", p.out_dir.c_str(), r.seconds);
   std::printf("  body files %d, hand files %d (%d clips with time reversal), failed %d\n",
               r.body_files, r.hand_files, r.hand_clips, r.failed_files);
@@ -162,14 +167,17 @@ Status run_convert(const Args& a) {
   } else if (lower_ext(out) == ".bvh") {
     FUSION_RETURN_IF_ERROR(write_smplx_bvh(seq, *model, out));
   } else {
-    return Status::error(ErrorCode::kInvalidArgument, cat("'", out, "': expected a .bvh or .npz output"));
+    return Status::error(ErrorCode::kInvalidArgument,
+                         cat("'", out, "': expected a .bvh or .npz output"));
   }
-  std::printf("%s -> %s: %d frames at %g fps\n", in.c_str(), out.c_str(), seq.num_frames(), seq.fps);
+  std::printf("%s -> %s: %d frames at %g fps\n", in.c_str(), out.c_str(), seq.num_frames(),
+              seq.fps);
   return ok_status();
 }
 
 Status run_fidelity(const Args& a) {
-  if (a.positional.empty()) return Status::error(ErrorCode::kInvalidArgument, "fidelity: expected FILE...");
+  if (a.positional.empty())
+    return Status::error(ErrorCode::kInvalidArgument, "fidelity: expected FILE...");
   auto model = body::BodyModel::default_body();
   std::map<std::string, std::pair<double, double>> sums;  // group -> (sum of means, max)
   std::map<std::string, int> counts;
@@ -182,9 +190,10 @@ Status run_fidelity(const Args& a) {
     if (hand_file_side(fs::path(path).filename().string(), &side)) {
       r = Retargeter::hand(bvh, side, model, params, path);
     } else {
-      FUSION_ASSIGN_OR_RETURN(const JointMap map, a.one("--joint-map").empty()
-                                                      ? guess_joint_map(bvh, path)
-                                                      : load_joint_map(a.one("--joint-map"), bvh, path));
+      FUSION_ASSIGN_OR_RETURN(const JointMap map,
+                              a.one("--joint-map").empty()
+                                  ? guess_joint_map(bvh, path)
+                                  : load_joint_map(a.one("--joint-map"), bvh, path));
       r = Retargeter::body(bvh, map, model, params, path);
     }
     FUSION_RETURN_IF_ERROR(r.status());
@@ -196,10 +205,12 @@ Status run_fidelity(const Args& a) {
       ++counts[g.name];
     }
   }
-  std::printf("retargeting fidelity over %zu files (joint position error, cm)\n", a.positional.size());
+  std::printf("retargeting fidelity over %zu files (joint position error, cm)\n",
+              a.positional.size());
   std::printf("  %-16s %10s %10s\n", "group", "mean", "max");
   for (const auto& [name, s] : sums)
-    std::printf("  %-16s %10.3f %10.3f\n", name.c_str(), 100 * s.first / counts[name], 100 * s.second);
+    std::printf("  %-16s %10.3f %10.3f\n", name.c_str(), 100 * s.first / counts[name],
+                100 * s.second);
   return ok_status();
 }
 
@@ -207,7 +218,8 @@ Status run_render(const Args& a) {
   if (a.positional.size() != 1 || a.one("--out").empty())
     return Status::error(ErrorCode::kInvalidArgument, "render: expected IN --out FILE.svg");
   auto model = body::BodyModel::default_body();
-  FUSION_ASSIGN_OR_RETURN(Sequence seq, load_motion(a.positional[0], a.one("--joint-map"), 30, model));
+  FUSION_ASSIGN_OR_RETURN(Sequence seq,
+                          load_motion(a.positional[0], a.one("--joint-map"), 30, model));
   std::string title = a.positional[0];
   if (a.has("--hands")) {
     // Fingers from a hand capture, merged as the curation merges them: the right hand from the
@@ -215,9 +227,11 @@ Status run_render(const Args& a) {
     const std::string hand_path = a.one("--hands");
     Side side = Side::kRight;
     if (!hand_file_side(fs::path(hand_path).filename().string(), &side))
-      return Status::error(ErrorCode::kInvalidArgument, cat("'", hand_path, "': not a *Hand*.bvh file"));
+      return Status::error(ErrorCode::kInvalidArgument,
+                           cat("'", hand_path, "': not a *Hand*.bvh file"));
     FUSION_ASSIGN_OR_RETURN(const BvhMotion hand_bvh, BvhMotion::read(hand_path));
-    FUSION_ASSIGN_OR_RETURN(const Retargeter r, Retargeter::hand(hand_bvh, side, model, {}, hand_path));
+    FUSION_ASSIGN_OR_RETURN(const Retargeter r,
+                            Retargeter::hand(hand_bvh, side, model, {}, hand_path));
     HandClip clip = r.hand_clip(hand_path, hand_path);
     if (clip.side == Side::kLeft) clip = mirrored(clip);
     seq = merge_hands(seq, clip, 0, clip, clip.num_frames() / 2);
@@ -231,10 +245,12 @@ Status run_render(const Args& a) {
     size_t pos = 0;
     while (pos < list.size()) {
       const size_t comma = list.find(',', pos);
-      const std::string item = list.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
+      const std::string item =
+          list.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
       FUSION_ASSIGN_OR_RETURN(const long f, to_long("--frames", item));
       if (f < 0 || f >= seq.num_frames())
-        return Status::error(ErrorCode::kOutOfRange, cat("--frames: ", f, " not in 0..", seq.num_frames() - 1));
+        return Status::error(ErrorCode::kOutOfRange,
+                             cat("--frames: ", f, " not in 0..", seq.num_frames() - 1));
       frames.push_back(static_cast<int>(f));
       if (comma == std::string::npos) break;
       pos = comma + 1;
@@ -242,7 +258,8 @@ Status run_render(const Args& a) {
   }
   const std::string svg = tools::stick_figure_svg(*model, seq, frames, title);
   FILE* f = std::fopen(a.one("--out").c_str(), "w");
-  if (f == nullptr) return Status::error(ErrorCode::kIoError, cat("'", a.one("--out"), "': cannot write"));
+  if (f == nullptr)
+    return Status::error(ErrorCode::kIoError, cat("'", a.one("--out"), "': cannot write"));
   std::fwrite(svg.data(), 1, svg.size(), f);
   std::fclose(f);
   std::printf("%s: %zu frames drawn\n", a.one("--out").c_str(), frames.size());
@@ -257,9 +274,9 @@ int main(int argc, char** argv) {
     return 2;
   }
   const std::string command = argv[1];
-  const std::vector<std::string> known = {"--body", "--hands", "--out", "--limit", "--seed",
-                                          "--split-all", "--window", "--stride", "--joint-map",
-                                          "--fps", "--frames"};
+  const std::vector<std::string> known = {"--body",      "--hands",     "--out",    "--limit",
+                                          "--seed",      "--split-all", "--window", "--stride",
+                                          "--joint-map", "--fps",       "--frames"};
   auto args = parse_args(argc, argv, known, {"--no-mirror"});
   if (!args.ok()) {
     std::fprintf(stderr, "fusion-data: %s\n%s", args.status().message().c_str(), kUsage);

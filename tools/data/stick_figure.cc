@@ -26,9 +26,7 @@ const char* colour(int k) {
   return "#555";
 }
 
-bool is_hand(int k) {
-  return (k >= kLeftIndex1 && k < kNumJoints) || k >= kNumJoints;
-}
+bool is_hand(int k) { return (k >= kLeftIndex1 && k < kNumJoints) || k >= kNumJoints; }
 
 }  // namespace
 
@@ -59,8 +57,8 @@ std::string stick_figure_svg(const BodyModel& model, const data::Sequence& seque
     }
     const float x0 = kPanelWidth * (static_cast<float>(i) + 0.5f);
     const float floor_y = 30 + kBodyHeight - 10;
-    svg << "<text x=\"" << x0 - 30 << "\" y=\"" << 40 << "\" font-size=\"11\">frame "
-        << frames[i] << "</text>\n";
+    svg << "<text x=\"" << x0 - 30 << "\" y=\"" << 40 << "\" font-size=\"11\">frame " << frames[i]
+        << "</text>\n";
     svg << "<line x1=\"" << x0 - 100 << "\" y1=\"" << floor_y << "\" x2=\"" << x0 + 100
         << "\" y2=\"" << floor_y << "\" stroke=\"#bbb\"/>\n";
     for (int k = 1; k < kNumKeypoints; ++k) {
@@ -80,7 +78,8 @@ std::string stick_figure_svg(const BodyModel& model, const data::Sequence& seque
       const int middle = left ? kLeftMiddle1 : kRightMiddle1;
       const Vector3f c = 0.5f * (p[wrist] + p[middle + 2]);
       for (int k = 0; k < kNumKeypoints; ++k) {
-        if (!is_hand(k) || (k < kNumJoints && k >= kLeftIndex1 && (k < kRightIndex1) != left)) continue;
+        if (!is_hand(k) || (k < kNumJoints && k >= kLeftIndex1 && (k < kRightIndex1) != left))
+          continue;
         if (k >= kNumJoints && (k < kRightThumbTip) != left) continue;
         const Vector3f a = p[parents[k]] - c, b = p[k] - c;
         svg << "<line x1=\"" << cx + a.x() * kHandScale << "\" y1=\"" << hy - a.y() * kHandScale
@@ -93,8 +92,8 @@ std::string stick_figure_svg(const BodyModel& model, const data::Sequence& seque
     }
   }
   svg << "<text x=\"8\" y=\"" << height - 8 << "\" font-size=\"10\" fill=\"#777\">"
-      << "front view, heading removed; bottom: the hands (wrist dot), "
-      << kHandScale / kBodyScale << "x</text>\n</svg>\n";
+      << "front view, heading removed; bottom: the hands (wrist dot), " << kHandScale / kBodyScale
+      << "x</text>\n</svg>\n";
   return svg.str();
 }
 

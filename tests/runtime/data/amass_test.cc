@@ -112,7 +112,8 @@ TEST(AmassTest, BadFilesNameTheField) {
   };
   for (const auto& c : cases) {
     const std::string path = dir.file(c.name);
-    write_file(path, 2, c.width, c.rate, std::vector<double>(2 * c.width, 0.0), std::vector<double>(6, 0.0));
+    write_file(path, 2, c.width, c.rate, std::vector<double>(2 * c.width, 0.0),
+               std::vector<double>(6, 0.0));
     const auto s = read_amass(path);
     ASSERT_FALSE(s.ok());
     EXPECT_NE(s.status().message().find(path), std::string::npos) << s.status().message();
@@ -124,12 +125,14 @@ TEST(AmassTest, BadFilesNameTheField) {
   ASSERT_TRUE(npz.write(dir.file("noposes.npz")).ok());
   const auto no_poses = read_amass(dir.file("noposes.npz"));
   ASSERT_FALSE(no_poses.ok());
-  EXPECT_NE(no_poses.status().message().find("'poses'"), std::string::npos) << no_poses.status().message();
+  EXPECT_NE(no_poses.status().message().find("'poses'"), std::string::npos)
+      << no_poses.status().message();
   npz.set("poses", NpyArray::from_double({2, 165}, std::vector<double>(330, 0.0)));
   ASSERT_TRUE(npz.write(dir.file("short.npz")).ok());
   const auto short_trans = read_amass(dir.file("short.npz"));
   ASSERT_FALSE(short_trans.ok());
-  EXPECT_NE(short_trans.status().message().find("'trans'"), std::string::npos) << short_trans.status().message();
+  EXPECT_NE(short_trans.status().message().find("'trans'"), std::string::npos)
+      << short_trans.status().message();
 }
 
 }  // namespace

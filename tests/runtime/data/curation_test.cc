@@ -60,7 +60,8 @@ TEST(CurationTest, MergedClipKeepsTheBodysWristsExactly) {
     for (int j = 0; j < kLeftIndex1; ++j) EXPECT_EQ(m.axis_angle[j], b.axis_angle[j]) << j;
     for (int k = 0; k < kNumHandJoints; ++k) {
       EXPECT_EQ(m.axis_angle[kRightIndex1 + k], right.frames[ping_pong(3 + f, 7)][k]);
-      EXPECT_EQ(m.axis_angle[kLeftIndex1 + k], mirror_axis_angle(left.frames[ping_pong(5 + f, 9)][k]));
+      EXPECT_EQ(m.axis_angle[kLeftIndex1 + k],
+                mirror_axis_angle(left.frames[ping_pong(5 + f, 9)][k]));
     }
   }
 }
@@ -102,8 +103,10 @@ TEST(CurationTest, RandomMergesRejectPenetratingDraws) {
   for (auto& f : curled.frames)
     for (int k = 0; k < kNumHandJoints; ++k) f[k] = Vector3f(0, 0, k % 3 == 0 ? 1.2f : 1.5f);
   const std::vector<HandClip> pool = {curled, flat};
-  const auto curled_depth = test.check(merge_hands(body, curled, 0, flat, 0), test.depths(body), 0.01f);
-  ASSERT_GT(curled_depth.frames, 0) << "the curled clip must penetrate for this test to mean anything";
+  const auto curled_depth =
+      test.check(merge_hands(body, curled, 0, flat, 0), test.depths(body), 0.01f);
+  ASSERT_GT(curled_depth.frames, 0)
+      << "the curled clip must penetrate for this test to mean anything";
   std::mt19937_64 rng(5);
   MergeParams params;
   int rejected = 0;

@@ -32,8 +32,8 @@ BvhMotion parse(const std::vector<TestJoint>& joints) {
   return *bvh;
 }
 
-std::vector<std::pair<std::string, std::string>> cmu_names(const std::string& prefix, bool three_spine,
-                                                           const std::string& toe,
+std::vector<std::pair<std::string, std::string>> cmu_names(const std::string& prefix,
+                                                           bool three_spine, const std::string& toe,
                                                            bool fingers = false) {
   const std::string p = prefix;
   std::vector<std::pair<std::string, std::string>> n = {{p + "Hips", ""}};
@@ -68,7 +68,9 @@ std::vector<std::pair<std::string, std::string>> cmu_names(const std::string& pr
 }
 
 void expect_body_mapped(const BvhMotion& bvh, const JointMap& map) {
-  auto name = [&](int j) { return map.source[j] < 0 ? std::string("-") : bvh.joints()[map.source[j]].name; };
+  auto name = [&](int j) {
+    return map.source[j] < 0 ? std::string("-") : bvh.joints()[map.source[j]].name;
+  };
   EXPECT_NE(name(kPelvis).find("Hips"), std::string::npos);
   EXPECT_NE(name(kLeftHip).find("LeftUpLeg"), std::string::npos);
   EXPECT_NE(name(kLeftKnee).find("LeftLeg"), std::string::npos);
@@ -125,13 +127,11 @@ TEST(JointMapTest, UnknownSkeletonListsTheMissingSmplxJoints) {
 
 // Blender-style names the guess does not know, completed by a JSON map.
 std::vector<std::pair<std::string, std::string>> blender_names() {
-  return {{"Hips", ""},          {"Spine", "Hips"},         {"Chest", "Spine"},
-          {"Neck", "Chest"},     {"Head", "Neck"},          {"Clav.L", "Chest"},
-          {"Up.L", "Clav.L"},    {"Low.L", "Up.L"},         {"Paw.L", "Low.L"},
-          {"Clav.R", "Chest"},   {"Up.R", "Clav.R"},        {"Low.R", "Up.R"},
-          {"Paw.R", "Low.R"},    {"Thigh.L", "Hips"},       {"Shin.L", "Thigh.L"},
-          {"Sole.L", "Shin.L"},  {"Thigh.R", "Hips"},       {"Shin.R", "Thigh.R"},
-          {"Sole.R", "Shin.R"}};
+  return {{"Hips", ""},        {"Spine", "Hips"},     {"Chest", "Spine"},    {"Neck", "Chest"},
+          {"Head", "Neck"},    {"Clav.L", "Chest"},   {"Up.L", "Clav.L"},    {"Low.L", "Up.L"},
+          {"Paw.L", "Low.L"},  {"Clav.R", "Chest"},   {"Up.R", "Clav.R"},    {"Low.R", "Up.R"},
+          {"Paw.R", "Low.R"},  {"Thigh.L", "Hips"},   {"Shin.L", "Thigh.L"}, {"Sole.L", "Shin.L"},
+          {"Thigh.R", "Hips"}, {"Shin.R", "Thigh.R"}, {"Sole.R", "Shin.R"}};
 }
 
 std::string write(const testing::ScopedTempDir& dir, const std::string& text) {

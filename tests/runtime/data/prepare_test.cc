@@ -70,15 +70,18 @@ TEST(PrepareTest, SmallDatasetIsConsistentAndReadable) {
       EXPECT_TRUE(c == 0.0f || c == 1.0f);
     }
     // Splits by take: no take in two splits; the CSV has one row per window.
-    const auto takes = lines(fs::path(params.out_dir) / "splits" / (std::string(kSplitNames[s]) + ".txt"));
+    const auto takes =
+        lines(fs::path(params.out_dir) / "splits" / (std::string(kSplitNames[s]) + ".txt"));
     EXPECT_EQ(static_cast<int64_t>(takes.size()), report->splits[s].takes);
     for (const auto& t : takes) EXPECT_TRUE(seen.insert(t).second) << t << " in two splits";
-    const auto rows = lines(fs::path(params.out_dir) / (std::string(kSplitNames[s]) + "_windows.csv"));
+    const auto rows =
+        lines(fs::path(params.out_dir) / (std::string(kSplitNames[s]) + "_windows.csv"));
     EXPECT_EQ(static_cast<int64_t>(rows.size()), 1 + (*split)->windows);
   }
   EXPECT_GT(windows, 0);
   EXPECT_EQ(seen.size(), 24u);
-  const auto normalizer = motion::Normalizer::load(dataset->normalization_path(), motion::kFeatureDim);
+  const auto normalizer =
+      motion::Normalizer::load(dataset->normalization_path(), motion::kFeatureDim);
   ASSERT_TRUE(normalizer.ok()) << normalizer.status().to_string();
 
   // The header carries provenance.
@@ -99,8 +102,10 @@ TEST(PrepareTest, SameSeedSameDataset) {
   ASSERT_TRUE(prepare_dataset(a, body::BodyModel::default_body()).ok());
   ASSERT_TRUE(prepare_dataset(b, body::BodyModel::default_body()).ok());
   for (const char* f : {"train.f32", "train_windows.csv", "splits/train.txt"}) {
-    std::ifstream x(fs::path(a.out_dir) / f, std::ios::binary), y(fs::path(b.out_dir) / f, std::ios::binary);
-    const std::string sx((std::istreambuf_iterator<char>(x)), {}), sy((std::istreambuf_iterator<char>(y)), {});
+    std::ifstream x(fs::path(a.out_dir) / f, std::ios::binary),
+        y(fs::path(b.out_dir) / f, std::ios::binary);
+    const std::string sx((std::istreambuf_iterator<char>(x)), {}),
+        sy((std::istreambuf_iterator<char>(y)), {});
     EXPECT_EQ(sx, sy) << f;
   }
 }
@@ -119,7 +124,8 @@ TEST(PrepareTest, SplitAllPutsEveryTakeInOneSplit) {
   p.split_all = "holdout";
   const auto bad = prepare_dataset(p, body::BodyModel::default_body());
   ASSERT_FALSE(bad.ok());
-  EXPECT_NE(bad.status().message().find("'holdout': expected train, val or test"), std::string::npos);
+  EXPECT_NE(bad.status().message().find("'holdout': expected train, val or test"),
+            std::string::npos);
 }
 
 TEST(PrepareTest, ArchiveAndFolderGiveTheSameFiles) {
@@ -132,7 +138,8 @@ TEST(PrepareTest, ArchiveAndFolderGiveTheSameFiles) {
                                    [&](SourceFile&& f) {
                                      from_folder[f.member] = f.content.size();
                                      return ok_status();
-                                   }).ok());
+                                   })
+                  .ok());
   ASSERT_TRUE(for_each_source_file(archive.string(), suffixes, [&](SourceFile&& f) {
                 from_archive[f.member] = f.content.size();
                 EXPECT_NE(f.display.find("manipnet-hands.tar.xz:"), std::string::npos);
@@ -148,7 +155,8 @@ TEST(PrepareTest, BadSourcesSayWhatIsWrong) {
   const Status missing = for_each_source_file("/nonexistent/bodies", suffixes,
                                               [](SourceFile&&) { return ok_status(); });
   ASSERT_FALSE(missing.ok());
-  EXPECT_NE(missing.message().find("'/nonexistent/bodies': no such file or folder"), std::string::npos);
+  EXPECT_NE(missing.message().find("'/nonexistent/bodies': no such file or folder"),
+            std::string::npos);
   std::ofstream(dir.file("notes.txt")) << "hello";
   const Status not_archive = for_each_source_file(dir.file("notes.txt"), suffixes,
                                                   [](SourceFile&&) { return ok_status(); });
@@ -202,7 +210,8 @@ TEST(DatasetTest, OpenErrorsNameTheFile) {
   std::ofstream(dir.file("ds/train.f32")) << "short";
   const auto truncated = Dataset::open(dir.file("ds"));
   ASSERT_FALSE(truncated.ok());
-  EXPECT_NE(truncated.status().message().find("train.f32': 5 bytes, expected 487680"), std::string::npos)
+  EXPECT_NE(truncated.status().message().find("train.f32': 5 bytes, expected 487680"),
+            std::string::npos)
       << truncated.status().message();
   std::ofstream(dir.file("ds/dataset.json")) << R"({"format": "fusion-dataset", "version": 1})";
   const auto incomplete = Dataset::open(dir.file("ds"));

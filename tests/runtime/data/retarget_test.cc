@@ -154,7 +154,8 @@ TEST(RetargetTest, StraightLineRestPoseIsAlignedThroughWorldSpace) {
       if (tpose[k].parent == static_cast<int>(i) && child < 0) child = static_cast<int>(k);
     const Eigen::Vector3d bone = child >= 0 ? Eigen::Vector3d(tpose[child].offset.data())
                                             : Eigen::Vector3d(tpose[i].offset.data());
-    frame[i] = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitX(), bone).toRotationMatrix();
+    frame[i] =
+        Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitX(), bone).toRotationMatrix();
   }
   std::vector<double> row(3 + 3 * tpose.size(), 0.0);
   row[1] = 95;
@@ -175,13 +176,16 @@ TEST(RetargetTest, StraightLineRestPoseIsAlignedThroughWorldSpace) {
   EXPECT_LT(r->fidelity().mean_m, 1e-4);
   FkFrame fk;
   forward_kinematics(*model(), r->pose(0), &fk);
-  EXPECT_LT((fk.positions[kLeftWrist] - model()->rest_positions()[kLeftWrist] -
-             Vector3f(0, 0.95f, 0)).norm(), 1e-3f);
+  EXPECT_LT(
+      (fk.positions[kLeftWrist] - model()->rest_positions()[kLeftWrist] - Vector3f(0, 0.95f, 0))
+          .norm(),
+      1e-3f);
 }
 
 TEST(RetargetTest, RealBandaiTakeWithinOneCentimetre) {
   FUSION_REQUIRE_CAPTURES();
-  const auto path = (testing::data_dir() / "bandai2" / "data" / "dataset-2_walk_normal_001.bvh").string();
+  const auto path =
+      (testing::data_dir() / "bandai2" / "data" / "dataset-2_walk_normal_001.bvh").string();
   const auto bvh = BvhMotion::read(path);
   ASSERT_TRUE(bvh.ok()) << bvh.status().to_string();
   const auto map = guess_joint_map(*bvh, path);
@@ -220,11 +224,13 @@ TEST(RetargetTest, RealManipNetHandIsReflectedAndWithinOneCentimetre) {
 
 TEST(RetargetTest, HandSkeletonMissingJointsIsReported) {
   const std::vector<TestJoint> joints = {{"WRIST", -1, {0, 0, 0}}, {"INDEX_MCP", 0, {1, 0, 0}}};
-  const auto bvh = BvhMotion::parse(testing::bvh_text(joints, {{0, 0, 0, 0, 0, 0, 0, 0, 0}}), "h.bvh");
+  const auto bvh =
+      BvhMotion::parse(testing::bvh_text(joints, {{0, 0, 0, 0, 0, 0, 0, 0, 0}}), "h.bvh");
   ASSERT_TRUE(bvh.ok());
   const auto r = Retargeter::hand(*bvh, Side::kRight, model(), {}, "h.bvh");
   ASSERT_FALSE(r.ok());
-  EXPECT_NE(r.status().message().find("h.bvh: not a ManipNet-style hand skeleton"), std::string::npos);
+  EXPECT_NE(r.status().message().find("h.bvh: not a ManipNet-style hand skeleton"),
+            std::string::npos);
   EXPECT_NE(r.status().message().find("THUMB_CMC_AA"), std::string::npos);
 }
 

@@ -43,7 +43,8 @@ void expect_equal(const Sequence& a, const Sequence& b) {
   ASSERT_EQ(a.num_frames(), b.num_frames());
   for (int f = 0; f < a.num_frames(); ++f) {
     EXPECT_EQ(a.frames[f].translation, b.frames[f].translation);
-    for (int j = 0; j < kNumJoints; ++j) EXPECT_EQ(a.frames[f].axis_angle[j], b.frames[f].axis_angle[j]);
+    for (int j = 0; j < kNumJoints; ++j)
+      EXPECT_EQ(a.frames[f].axis_angle[j], b.frames[f].axis_angle[j]);
   }
 }
 
