@@ -1,2 +1,7 @@
 include(GoogleTest)
 add_subdirectory(runtime)
+
+# Command-line tools, end to end.
+add_test(NAME fusion_data_cli
+  COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/fusion_data_cli.sh $<TARGET_FILE:fusion-data>
+          ${PROJECT_SOURCE_DIR}/build/data)

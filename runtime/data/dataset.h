@@ -6,6 +6,7 @@
 //                             features (motion/features.h), one file per split: train, val, test
 //   DIR/<split>_windows.csv   one row per window: take, mirrored, first frame, padded frames,
 //                             hand clips merged into it
+//   DIR/source_files.txt      every file read (path, or archive:member), one per line
 //   DIR/splits/<split>.txt    the takes of each split, one per line (split by take, never by
 //                             window)
 //   DIR/normalization.npz     mean and std of the training split's features (motion/

@@ -165,6 +165,8 @@ Result<PrepareReport> prepare_dataset(const PrepareParams& params,
 
   PrepareReport report;
   std::vector<Source> sources;
+  // Every file that went into the dataset, hands first.
+  std::ofstream source_files(fs::path(params.out_dir) / "source_files.txt");
   RetargetParams retarget;
   retarget.fps = params.fps;
 
@@ -196,6 +198,7 @@ Result<PrepareReport> prepare_dataset(const PrepareParams& params,
       HandClip clip =
           r->hand_clip(fs::path(f.member).parent_path().string() + "/" + name, f.display);
       if (clip.side == Side::kLeft) clip = mirrored(clip);
+      source_files << f.display << "\n";
       pool.push_back(time_reversed(clip));
       pool.push_back(std::move(clip));
       ++source.files;
@@ -257,6 +260,7 @@ Result<PrepareReport> prepare_dataset(const PrepareParams& params,
         seq = r->sequence(fs::path(name).stem().string(), f.display);
       }
       if (!seq.ok()) return note_failure(&report, seq.status().message()), ok_status();
+      source_files << f.display << "\n";
       bodies.push_back(std::move(*seq));
       ++source.files;
       ++report.body_files;
@@ -420,6 +424,7 @@ Result<PrepareReport> prepare_dataset(const PrepareParams& params,
         {"ankle_height_m", features.ankle_contact_height_m},
         {"foot_height_m", features.foot_contact_height_m}}},
       {"sources", source_json},
+      {"source_files", "source_files.txt"},
       {"body_files", report.body_files},
       {"failed_files", report.failed_files},
       {"failures", report.failures},

@@ -91,6 +91,7 @@ TEST(PrepareTest, SmallDatasetIsConsistentAndReadable) {
   ASSERT_EQ(header["sources"].size(), 2u);
   for (const auto& source : header["sources"]) EXPECT_EQ(source["licence"], "CC BY-NC 4.0");
   EXPECT_EQ(header["curation"]["merges_accepted"], report->merges_accepted);
+  EXPECT_EQ(lines(fs::path(params.out_dir) / "source_files.txt").size(), 24u + 12u);
 }
 
 TEST(PrepareTest, SameSeedSameDataset) {
