@@ -1,0 +1,38 @@
+// Deterministic DDIM sampling (eta = 0) with an x0-predicting denoiser, any number of steps K
+// from 1 to T, differentiable end to end (DNO back-propagates from the decoded motion to x_T).
+//
+// The K timesteps are spread evenly and end-aligned: T-1, T-1-T/K, ... (for K = 10 and T = 300:
+// 299, 269, ..., 29). Each step predicts x0 from x_t, then
+//   eps = (x_t - sqrt(abar_t) x0) / sqrt(1 - abar_t),
+//   x_prev = sqrt(abar_prev) x0 + sqrt(1 - abar_prev) eps,
+// and the last step returns its x0.
+#pragma once
+
+#include <ATen/core/Tensor.h>
+
+#include <vector>
+
+#include "diffusion/denoiser.h"
+#include "diffusion/schedule.h"
+
+namespace fusion::diffusion {
+
+// The K timesteps, first (noisiest) first. 1 <= k <= schedule steps.
+std::vector<int> ddim_timesteps(int total_steps, int k);
+
+struct DdimOptions {
+  int steps = 10;
+  // Recompute each step's activations in the backward pass instead of keeping them: memory of
+  // one step instead of K. Gradients then flow to x_T only, not to the denoiser's parameters.
+  bool checkpoint = false;
+};
+
+// x_T (B, N, D) -> x0 (B, N, D). Records the graph when x_T requires grad (or the parameters do).
+at::Tensor ddim_sample(const Denoiser& model, const NoiseSchedule& schedule, const at::Tensor& x_T,
+                       const DdimOptions& options = {});
+
+// One update from step t to t_prev (t_prev < 0: return the x0 prediction).
+at::Tensor ddim_step(const Denoiser& model, const NoiseSchedule& schedule, const at::Tensor& x_t,
+                     int t, int t_prev);
+
+}  // namespace fusion::diffusion

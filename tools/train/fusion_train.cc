@@ -1,0 +1,295 @@
+// fusion-train: trains the FUSION denoiser on a prepared dataset (fusion-data prepare).
+//
+//   fusion-train --data DIR --config NAME|FILE --steps N --out FILE [--resume FILE]
+//                [--batch B] [--lr LR] [--seed S] [--val-every N] [--save-every N]
+//
+// Writes FILE (checkpoint), FILE.csv (losses) and FILE.svg (their plot). SIGINT / SIGTERM save a
+// checkpoint and stop; --resume continues exactly where a checkpoint stopped.
+#include <torch/torch.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "body/body_model.h"
+#include "body/kinematics_torch.h"
+#include "core/strings.h"
+#include "data/dataset.h"
+#include "diffusion/config.h"
+#include "diffusion/trainer.h"
+#include "loss_plot.h"
+#include "motion/losses.h"
+#include "motion/normalization.h"
+
+namespace fs = std::filesystem;
+using namespace fusion;
+
+namespace {
+
+constexpr const char* kUsage =
+    "usage: fusion-train --data DIR --config NAME|FILE --steps N --out FILE [--resume FILE]\n"
+    "                    [--batch B] [--lr LR] [--seed S] [--val-every N] [--save-every N]\n"
+    "  NAME: paper, stream or tiny; FILE: a JSON denoiser config\n";
+constexpr int kValidationWindows = 128;
+constexpr int kLogEvery = 10;
+
+std::atomic<bool> g_stop{false};
+void on_signal(int) { g_stop = true; }
+
+struct Args {
+  std::map<std::string, std::string> values;
+  std::string get(const std::string& k, const std::string& fallback = "") const {
+    auto it = values.find(k);
+    return it == values.end() ? fallback : it->second;
+  }
+};
+
+Result<Args> parse(int argc, char** argv) {
+  static const std::vector<std::string> kKnown = {"--data", "--config", "--steps", "--out",
+                                                  "--resume", "--batch", "--lr", "--seed",
+                                                  "--val-every", "--save-every"};
+  Args a;
+  for (int i = 1; i < argc; ++i) {
+    const std::string k = argv[i];
+    if (std::find(kKnown.begin(), kKnown.end(), k) == kKnown.end())
+      return Status::error(ErrorCode::kInvalidArgument, cat("unknown argument '", k, "'"));
+    if (i + 1 >= argc) return Status::error(ErrorCode::kInvalidArgument, cat(k, " needs a value"));
+    a.values[k] = argv[++i];
+  }
+  for (const char* required : {"--data", "--steps", "--out"})
+    if (!a.values.count(required))
+      return Status::error(ErrorCode::kInvalidArgument, cat(required, " is required"));
+  if (!a.values.count("--config") && !a.values.count("--resume"))
+    return Status::error(ErrorCode::kInvalidArgument, "--config is required unless --resume is given");
+  return a;
+}
+
+Result<long> integer(const Args& a, const std::string& key, long fallback) {
+  const std::string text = a.get(key);
+  if (text.empty()) return fallback;
+  char* end = nullptr;
+  const long v = std::strtol(text.c_str(), &end, 10);
+  if (*end != '\0' || v < 1)
+    return Status::error(ErrorCode::kInvalidArgument, cat(key, ": '", text, "' is not a positive integer"));
+  return v;
+}
+
+// A batch of windows by index, as a (B, N, D) float tensor.
+at::Tensor gather(const data::Dataset& dataset, const data::Dataset::Split& split,
+                  const at::Tensor& indices) {
+  std::vector<at::Tensor> rows;
+  const auto* idx = indices.data_ptr<int64_t>();
+  for (int64_t i = 0; i < indices.numel(); ++i) {
+    rows.push_back(torch::from_blob(const_cast<float*>(dataset.window(split, idx[i])),
+                                    {dataset.frames(), dataset.feature_dim()}));
+  }
+  return torch::stack(rows);  // copies out of the mapping
+}
+
+std::string format_duration(double seconds) {
+  const long s = static_cast<long>(seconds);
+  return s >= 3600 ? cat(s / 3600, "h", (s % 3600) / 60, "m") : cat(s / 60, "m", s % 60, "s");
+}
+
+// Rows of the loss CSV that survive a resume (step <= the checkpoint's).
+std::vector<std::string> kept_rows(const std::string& csv, int64_t up_to_step) {
+  std::vector<std::string> rows;
+  std::ifstream in(csv);
+  std::string line;
+  std::getline(in, line);  // header
+  while (std::getline(in, line)) {
+    if (line.empty()) continue;
+    if (std::stoll(line.substr(0, line.find(','))) <= up_to_step) rows.push_back(line);
+  }
+  return rows;
+}
+
+void write_plot(const std::string& csv, const std::string& svg, const std::string& title) {
+  std::ifstream in(csv);
+  std::string line;
+  std::getline(in, line);
+  tools::LossSeries train{"train loss", "#2f6fd0", {}}, val{"validation loss", "#d0402f", {}};
+  tools::LossSeries geometry{"train geometry", "#7a7a7a", {}}, foot{"train foot", "#3aa655", {}};
+  while (std::getline(in, line)) {
+    std::vector<std::string> f;
+    std::stringstream s(line);
+    for (std::string cell; std::getline(s, cell, ',');) f.push_back(cell);
+    if (f.size() < 8) continue;
+    const double step = std::stod(f[0]);
+    if (!f[2].empty()) train.points.emplace_back(step, std::stod(f[2]));
+    if (!f[4].empty()) geometry.points.emplace_back(step, std::stod(f[4]));
+    if (!f[5].empty()) foot.points.emplace_back(step, std::stod(f[5]));
+    if (!f[6].empty()) val.points.emplace_back(step, std::stod(f[6]));
+  }
+  std::ofstream(svg) << tools::loss_plot_svg({train, val, geometry, foot}, title);
+}
+
+Status run(const Args& a) {
+  FUSION_ASSIGN_OR_RETURN(const data::Dataset dataset, data::Dataset::open(a.get("--data")));
+  FUSION_ASSIGN_OR_RETURN(const data::Dataset::Split* train_split, dataset.split("train"));
+  FUSION_ASSIGN_OR_RETURN(const data::Dataset::Split* val_split, dataset.split("val"));
+  if (train_split->windows == 0)
+    return Status::error(ErrorCode::kFailedPrecondition, cat(a.get("--data"), ": no training windows"));
+  FUSION_ASSIGN_OR_RETURN(const long steps, integer(a, "--steps", 0));
+  FUSION_ASSIGN_OR_RETURN(const long val_every, integer(a, "--val-every", 250));
+  FUSION_ASSIGN_OR_RETURN(const long save_every, integer(a, "--save-every", 250));
+  const std::string out = a.get("--out");
+
+  // Geometry and foot skating on the default body, weights 1 (the paper's 1/1/1).
+  const auto body = body::BodyModel::default_body();
+  const body::TorchBody torch_body(*body);
+  at::Tensor mean, std_dev;
+  auto extra = [&](const at::Tensor& predicted, const at::Tensor& truth) {
+    const motion::GeometryTerms g =
+        motion::geometry_terms(torch_body, predicted * std_dev + mean, truth * std_dev + mean);
+    return std::vector<std::pair<std::string, at::Tensor>>{{"geometry", g.geometry},
+                                                           {"foot", g.foot_skating}};
+  };
+
+  std::unique_ptr<diffusion::Trainer> trainer;
+  double previous_seconds = 0;
+  if (!a.get("--resume").empty()) {
+    FUSION_ASSIGN_OR_RETURN(diffusion::Trainer t, diffusion::Trainer::resume(a.get("--resume"), extra));
+    trainer = std::make_unique<diffusion::Trainer>(std::move(t));
+    FUSION_ASSIGN_OR_RETURN(const diffusion::Prior prior, diffusion::load_prior(a.get("--resume")));
+    const auto meta = nlohmann::json::parse(prior.metadata_json, nullptr, false);
+    if (meta.is_object() && meta.contains("wall_seconds")) previous_seconds = meta["wall_seconds"].get<double>();
+    std::fprintf(stderr, "fusion-train: resumed %s at step %lld\n", a.get("--resume").c_str(),
+                 static_cast<long long>(trainer->steps_done()));
+  } else {
+    FUSION_ASSIGN_OR_RETURN(const diffusion::DenoiserConfig config,
+                            diffusion::denoiser_config(a.get("--config")));
+    if (config.feature_dim != dataset.feature_dim() || config.frames < dataset.frames()) {
+      return Status::error(ErrorCode::kInvalidArgument,
+                           cat("config '", config.name, "' takes ", config.frames, " frames of ",
+                               config.feature_dim, " features; the dataset has ", dataset.frames(),
+                               " of ", dataset.feature_dim()));
+    }
+    FUSION_ASSIGN_OR_RETURN(const motion::Normalizer normalizer,
+                            motion::Normalizer::load(dataset.normalization_path(), dataset.feature_dim()));
+    diffusion::TrainOptions options;
+    FUSION_ASSIGN_OR_RETURN(const long batch, integer(a, "--batch", options.batch));
+    FUSION_ASSIGN_OR_RETURN(const long seed, integer(a, "--seed", static_cast<long>(options.seed)));
+    options.batch = static_cast<int>(batch);
+    options.seed = static_cast<uint64_t>(seed);
+    if (!a.get("--lr").empty()) options.learning_rate = std::stod(a.get("--lr"));
+    torch::manual_seed(options.seed);
+    trainer = std::make_unique<diffusion::Trainer>(config, options, normalizer.mean(),
+                                                   normalizer.std(), extra);
+  }
+  mean = trainer->mean();
+  std_dev = trainer->std();
+  const auto& config = trainer->model().config();
+  std::fprintf(stderr, "fusion-train: config %s, %lld parameters, %lld training windows, %lld validation\n",
+               config.name.c_str(), static_cast<long long>(trainer->model().parameter_count()),
+               static_cast<long long>(train_split->windows), static_cast<long long>(val_split->windows));
+
+  // A fixed validation batch: the first windows, spread over the split.
+  at::Tensor val_batch;
+  if (val_split->windows > 0) {
+    const int64_t n = std::min<int64_t>(kValidationWindows, val_split->windows);
+    const auto idx = torch::linspace(0, static_cast<double>(val_split->windows - 1), n).to(torch::kLong);
+    val_batch = (gather(dataset, *val_split, idx) - mean) / std_dev;
+  }
+
+  const std::string csv = out + ".csv";
+  const std::vector<std::string> kept =
+      a.get("--resume").empty() ? std::vector<std::string>{} : kept_rows(csv, trainer->steps_done());
+  std::ofstream log(csv, std::ios::trunc);
+  log << "step,seconds,loss,reconstruction,geometry,foot,val_loss,val_reconstruction\n";
+  for (const auto& row : kept) log << row << "\n";
+  log.flush();
+
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  const auto t0 = std::chrono::steady_clock::now();
+  auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  const int64_t first = trainer->steps_done();
+  std::map<std::string, double> window_sums;
+  double window_total = 0;
+  int window_count = 0;
+  auto metadata = [&](const diffusion::StepLosses* val) {
+    nlohmann::json m = {{"data", a.get("--data")},
+                        {"train_windows", train_split->windows},
+                        {"val_windows", val_split->windows},
+                        {"steps", trainer->steps_done()},
+                        {"wall_seconds", previous_seconds + elapsed()},
+                        {"threads", torch::get_num_threads()}};
+    if (window_count > 0) m["last_train_loss"] = window_total / window_count;
+    if (val) m["last_val_loss"] = val->total;
+    return m.dump();
+  };
+  auto checkpoint = [&](const diffusion::StepLosses* val) -> Status {
+    FUSION_RETURN_IF_ERROR(trainer->save(out, metadata(val)));
+    write_plot(csv, out + ".svg", cat("fusion-train ", config.name, ": ", fs::path(out).filename().string()));
+    return ok_status();
+  };
+
+  diffusion::StepLosses last_val;
+  bool have_val = false;
+  while (trainer->steps_done() < steps && !g_stop) {
+    const at::Tensor idx = torch::randint(train_split->windows, {trainer->options().batch}, torch::kLong);
+    const at::Tensor batch = (gather(dataset, *train_split, idx) - mean) / std_dev;
+    const diffusion::StepLosses l = trainer->step(batch);
+    if (!std::isfinite(l.total)) {
+      return Status::error(ErrorCode::kInternal,
+                           cat("loss is not finite at step ", trainer->steps_done(),
+                               "; the last checkpoint is kept"));
+    }
+    window_total += l.total;
+    for (const auto& [name, v] : l.terms) window_sums[name] += v;
+    ++window_count;
+    const int64_t s = trainer->steps_done();
+    std::string val_cells = ",";
+    if (val_batch.defined() && (s % val_every == 0 || s == steps)) {
+      last_val = trainer->evaluate(val_batch, 12345);
+      have_val = true;
+      val_cells = cat(last_val.total, ",", last_val.terms[0].second);
+    }
+    if (s % kLogEvery == 0 || val_cells != "," || s == steps) {
+      const double rate = (s - first) / std::max(elapsed(), 1e-9);
+      log << s << "," << previous_seconds + elapsed() << "," << window_total / window_count << ","
+          << window_sums["reconstruction"] / window_count << "," << window_sums["geometry"] / window_count
+          << "," << window_sums["foot"] / window_count << "," << val_cells << "\n";
+      log.flush();
+      std::fprintf(stderr, "step %lld/%ld  %.2f steps/s  loss %.4f (rec %.4f geo %.5f foot %.6f)%s  ETA %s\n",
+                   static_cast<long long>(s), steps, rate, window_total / window_count,
+                   window_sums["reconstruction"] / window_count, window_sums["geometry"] / window_count,
+                   window_sums["foot"] / window_count,
+                   have_val ? cat("  val ", last_val.total).c_str() : "",
+                   format_duration((steps - s) / std::max(rate, 1e-9)).c_str());
+      window_sums.clear();
+      window_total = 0;
+      window_count = 0;
+    }
+    if (s % save_every == 0) FUSION_RETURN_IF_ERROR(checkpoint(have_val ? &last_val : nullptr));
+  }
+  FUSION_RETURN_IF_ERROR(checkpoint(have_val ? &last_val : nullptr));
+  std::fprintf(stderr, "fusion-train: %s at step %lld (%s this run)\n", g_stop ? "stopped" : "done",
+               static_cast<long long>(trainer->steps_done()), format_duration(elapsed()).c_str());
+  return ok_status();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  auto args = parse(argc, argv);
+  if (!args.ok()) {
+    std::fprintf(stderr, "fusion-train: %s\n%s", args.status().message().c_str(), kUsage);
+    return 2;
+  }
+  const Status s = run(*args);
+  if (!s.ok()) {
+    std::fprintf(stderr, "fusion-train: %s\n", s.message().c_str());
+    return 1;
+  }
+  return 0;
+}
