@@ -5,3 +5,6 @@ add_subdirectory(runtime)
 add_test(NAME fusion_data_cli
   COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/fusion_data_cli.sh $<TARGET_FILE:fusion-data>
           ${PROJECT_SOURCE_DIR}/build/data)
+add_test(NAME fusion_train_cli
+  COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/fusion_train_cli.sh ${PROJECT_BINARY_DIR}/bin
+          ${PROJECT_SOURCE_DIR}/build/data)

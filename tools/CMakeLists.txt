@@ -4,7 +4,7 @@ fusion_warnings(fusion-derive-body)
 
 if(FUSION_BUILD_BENCH)
   add_executable(fusion-bench bench/fusion_bench.cc)
-  target_link_libraries(fusion-bench PRIVATE fusion::motion fusion::body benchmark::benchmark)
+  target_link_libraries(fusion-bench PRIVATE fusion::diffusion fusion::motion fusion::body benchmark::benchmark)
   fusion_warnings(fusion-bench)
   fusion_use_torch_pch(fusion-bench)
 endif()
@@ -19,3 +19,8 @@ target_link_libraries(fusion-train PRIVATE fusion::diffusion fusion::data fusion
 target_include_directories(fusion-train PRIVATE train)
 fusion_warnings(fusion-train)
 fusion_use_torch_pch(fusion-train)
+
+add_executable(fusion-sample sample/fusion_sample.cc)
+target_link_libraries(fusion-sample PRIVATE fusion::diffusion fusion::data fusion::motion)
+fusion_warnings(fusion-sample)
+fusion_use_torch_pch(fusion-sample)

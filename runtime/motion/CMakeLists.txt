@@ -1,3 +1,3 @@
 fusion_module(NAME motion TORCH
-  SOURCES features.cc losses.cc normalization.cc
+  SOURCES features.cc losses.cc metrics.cc normalization.cc
   DEPS fusion::body fusion::core)

@@ -21,3 +21,7 @@ fusion_test(NAME data_test
           data/default_body_derivation_test.cc data/joint_map_test.cc data/prepare_test.cc
           data/retarget_test.cc data/sequence_test.cc
   DEPS fusion::data)
+
+fusion_test(NAME diffusion_test
+  SOURCES diffusion/diffusion_test.cc
+  DEPS fusion::diffusion)

@@ -4,12 +4,16 @@
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
+#include <chrono>
 #include <random>
 
 #include "body/body_model.h"
 #include "body/kinematics.h"
 #include "body/kinematics_torch.h"
 #include "core/rotation_torch.h"
+#include "diffusion/config.h"
+#include "diffusion/ddim.h"
+#include "diffusion/denoiser.h"
 #include "motion/features.h"
 
 namespace {
@@ -64,6 +68,115 @@ void BM_DecodeWindow120(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_DecodeWindow120)->Unit(benchmark::kMillisecond);
+
+// The machine's own single-precision matrix-multiply peak, measured once per run (the best of 20
+// 1024 x 1024 x 1024 products after ten to warm up), in GFLOP/s: the yardstick for the denoiser's figures.
+double matmul_peak_gflops() {
+  static const double peak = [] {
+    const auto a = torch::randn({1024, 1024}), b = torch::randn({1024, 1024});
+    for (int i = 0; i < 10; ++i) benchmark::DoNotOptimize(torch::mm(a, b).data_ptr());  // warm up
+    double best = 0;
+    for (int i = 0; i < 20; ++i) {
+      const auto t0 = std::chrono::steady_clock::now();
+      const auto c = torch::mm(a, b);
+      benchmark::DoNotOptimize(c.data_ptr());
+      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      best = std::max(best, 2.0 * 1024 * 1024 * 1024 / s / 1e9);
+    }
+    return best;
+  }();
+  return peak;
+}
+
+void BM_MatmulPeak1024(benchmark::State& state) {
+  const auto a = torch::randn({1024, 1024}), b = torch::randn({1024, 1024});
+  for (auto _ : state) benchmark::DoNotOptimize(torch::mm(a, b).data_ptr());
+  state.counters["GFLOP"] =
+      benchmark::Counter(2.0 * 1024 * 1024 * 1024 / 1e9, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["peak_GFLOP/s"] = matmul_peak_gflops();
+}
+BENCHMARK(BM_MatmulPeak1024)->Unit(benchmark::kMillisecond);
+
+const char* kSizes[] = {"stream", "paper"};
+
+// Multiply-adds of one denoiser forward pass at N frames, batch 1, counted as 2 FLOPs each.
+double denoiser_flops(const diffusion::DenoiserConfig& c, int n) {
+  const double l = n + 1, w = c.width, f = c.feedforward, d = c.feature_dim;
+  const double layer = 2 * l * w * 3 * w + 2 * 2 * l * l * w + 2 * l * w * w + 2 * 2 * l * w * f;
+  return c.layers * layer + 2 * n * d * w * 2 + 2 * 2 * w * w;
+}
+
+// Rate counters: GFLOP per second of the loop, the measured peak, and their ratio.
+class RateCounter {
+ public:
+  explicit RateCounter(benchmark::State& state) : state_(state), t0_(std::chrono::steady_clock::now()) {}
+  void finish(double flops_per_iteration) {
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+    const double rate = flops_per_iteration * static_cast<double>(state_.iterations()) / s / 1e9;
+    state_.counters["GFLOP/s"] = rate;
+    state_.counters["of_peak"] = rate / matmul_peak_gflops();
+  }
+
+ private:
+  benchmark::State& state_;
+  std::chrono::steady_clock::time_point t0_;
+};
+
+// The denoiser at N = 120, batch 1: forward (evaluation mode, no gradient).
+void BM_DenoiserForward(benchmark::State& state) {
+  const auto config = *diffusion::denoiser_config(kSizes[state.range(0)]);
+  torch::manual_seed(3);
+  const diffusion::Denoiser model(config);
+  state.SetLabel(config.name + " " + std::to_string(model.parameter_count()) + " parameters");
+  const auto x = torch::randn({1, 120, config.feature_dim});
+  const auto t = torch::full({1}, 100, torch::kLong);
+  torch::NoGradGuard no_grad;
+  matmul_peak_gflops();
+  RateCounter rate(state);
+  for (auto _ : state) benchmark::DoNotOptimize(model.forward(x, t).data_ptr());
+  rate.finish(denoiser_flops(config, 120));
+}
+BENCHMARK(BM_DenoiserForward)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+// Forward and backward to the input (the DNO path: parameters frozen, gradient to x).
+void BM_DenoiserForwardBackward(benchmark::State& state) {
+  const auto config = *diffusion::denoiser_config(kSizes[state.range(0)]);
+  torch::manual_seed(4);
+  diffusion::Denoiser model(config);
+  state.SetLabel(config.name + " " + std::to_string(model.parameter_count()) + " parameters");
+  for (auto& p : model.parameters()) p.requires_grad_(false);
+  const auto x0 = torch::randn({1, 120, config.feature_dim});
+  const auto t = torch::full({1}, 100, torch::kLong);
+  matmul_peak_gflops();
+  RateCounter rate(state);
+  for (auto _ : state) {
+    auto x = x0.clone().requires_grad_(true);
+    model.forward(x, t).sum().backward();
+    benchmark::DoNotOptimize(x.grad().data_ptr());
+  }
+  rate.finish(3 * denoiser_flops(config, 120));  // backward to the input: about twice forward
+}
+BENCHMARK(BM_DenoiserForwardBackward)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+// A K-step DDIM chain of the streaming size from x_T to x0 and the gradient back to x_T.
+void BM_DdimChainWithGradient(benchmark::State& state) {
+  const auto config = *diffusion::denoiser_config("stream");
+  const int k = static_cast<int>(state.range(0));
+  torch::manual_seed(5);
+  diffusion::Denoiser model(config);
+  for (auto& p : model.parameters()) p.requires_grad_(false);
+  const diffusion::NoiseSchedule schedule;
+  const auto z0 = torch::randn({1, 120, config.feature_dim});
+  matmul_peak_gflops();
+  RateCounter rate(state);
+  for (auto _ : state) {
+    auto z = z0.clone().requires_grad_(true);
+    diffusion::ddim_sample(model, schedule, z, {k, false}).sum().backward();
+    benchmark::DoNotOptimize(z.grad().data_ptr());
+  }
+  rate.finish(3 * k * denoiser_flops(config, 120));
+}
+BENCHMARK(BM_DdimChainWithGradient)->Arg(1)->Arg(2)->Arg(4)->Arg(10)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

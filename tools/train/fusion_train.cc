@@ -122,7 +122,8 @@ void write_plot(const std::string& csv, const std::string& svg, const std::strin
     std::vector<std::string> f;
     std::stringstream s(line);
     for (std::string cell; std::getline(s, cell, ',');) f.push_back(cell);
-    if (f.size() < 8) continue;
+    if (f.size() < 6) continue;
+    f.resize(8);  // empty validation cells at the end of a row
     const double step = std::stod(f[0]);
     if (!f[2].empty()) train.points.emplace_back(step, std::stod(f[2]));
     if (!f[4].empty()) geometry.points.emplace_back(step, std::stod(f[4]));

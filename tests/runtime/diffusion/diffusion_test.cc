@@ -1,0 +1,191 @@
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <cmath>
+#include <fstream>
+
+#include "diffusion/config.h"
+#include "diffusion/ddim.h"
+#include "diffusion/denoiser.h"
+#include "diffusion/schedule.h"
+#include "diffusion/trainer.h"
+#include "support/temp_dir.h"
+
+namespace fusion::diffusion {
+namespace {
+
+DenoiserConfig toy_config() {
+  DenoiserConfig c;
+  c.name = "toy";
+  c.feature_dim = 6;
+  c.frames = 8;
+  c.layers = 1;
+  c.width = 16;
+  c.feedforward = 32;
+  c.heads = 2;
+  c.dropout = 0;
+  return c;
+}
+
+TEST(ScheduleTest, CosineScheduleMatchesItsFormula) {
+  const NoiseSchedule s;
+  EXPECT_EQ(s.steps(), 300);
+  auto abar = [](double x) { return std::pow(std::cos((x + 0.008) / 1.008 * M_PI / 2), 2); };
+  EXPECT_NEAR(s.alpha_bar(0), abar(1.0 / 300) / abar(0), 1e-12);
+  EXPECT_NEAR(s.alpha_bar(149), abar(150.0 / 300) / abar(0), 1e-9);
+  EXPECT_LT(s.alpha_bar(299), 1e-4);
+  for (int t = 1; t < 300; ++t) EXPECT_LT(s.alpha_bar(t), s.alpha_bar(t - 1));
+}
+
+TEST(DdimTest, TimestepsAreEvenAndEndAligned) {
+  EXPECT_EQ(ddim_timesteps(300, 1), std::vector<int>({299}));
+  const auto ten = ddim_timesteps(300, 10);
+  ASSERT_EQ(ten.size(), 10u);
+  EXPECT_EQ(ten.front(), 299);
+  EXPECT_EQ(ten.back(), 29);
+  EXPECT_EQ(ddim_timesteps(300, 300).back(), 0);
+}
+
+// A denoiser whose prediction is a constant: every weight zero but the output bias.
+Denoiser constant_denoiser(const at::Tensor& c) {
+  Denoiser d(toy_config());
+  std::vector<std::pair<std::string, at::Tensor>> state;
+  for (auto [name, t] : d.named_state()) {
+    at::Tensor v = name == "output.bias" ? c : torch::zeros_like(t);
+    if (name.find("table") != std::string::npos) v = t;  // fixed sinusoid buffers
+    state.emplace_back(name, v);
+  }
+  EXPECT_TRUE(d.load_state(state, "toy").ok());
+  return d;
+}
+
+TEST(DdimTest, FollowsTheClosedFormUpdate) {
+  const at::Tensor c = torch::tensor({0.5f, -1.0f, 0.25f, 2.0f, 0.0f, 1.0f});
+  const Denoiser model = constant_denoiser(c);
+  const NoiseSchedule schedule;
+  torch::manual_seed(0);
+  const at::Tensor x_T = torch::randn({2, 8, 6});
+  for (int k : {1, 3, 10}) {
+    const auto ts = ddim_timesteps(300, k);
+    // By hand: x <- sqrt(a') c + sqrt(1 - a') (x - sqrt(a) c) / sqrt(1 - a); the last step is c.
+    at::Tensor x = x_T.to(torch::kDouble);
+    const at::Tensor cd = c.to(torch::kDouble);
+    for (size_t i = 0; i + 1 < ts.size(); ++i) {
+      const double a = schedule.alpha_bar(ts[i]), ap = schedule.alpha_bar(ts[i + 1]);
+      x = std::sqrt(ap) * cd + std::sqrt(1 - ap) * (x - std::sqrt(a) * cd) / std::sqrt(1 - a);
+    }
+    // Check the chain up to its last noisy state, then the final x0.
+    at::Tensor chain = x_T;
+    for (size_t i = 0; i + 1 < ts.size(); ++i) chain = ddim_step(model, schedule, chain, ts[i], ts[i + 1]);
+    EXPECT_LT((chain.to(torch::kDouble) - x).abs().max().item<double>(), 1e-4) << "K = " << k;
+    const at::Tensor out = ddim_sample(model, schedule, x_T, {k, false});
+    EXPECT_LT((out - c).abs().max().item<float>(), 1e-5f) << "K = " << k;
+  }
+}
+
+TEST(DdimTest, GradientToTheNoiseMatchesFiniteDifferences) {
+  torch::manual_seed(1);
+  Denoiser model(toy_config());
+  const NoiseSchedule schedule;
+  const at::Tensor x_T = torch::randn({1, 8, 6});
+  const at::Tensor weights = torch::randn({1, 8, 6});
+  auto objective = [&](const at::Tensor& x, bool checkpoint) {
+    return (ddim_sample(model, schedule, x, {4, checkpoint}) * weights).sum();
+  };
+  at::Tensor x = x_T.clone().requires_grad_(true);
+  objective(x, false).backward();
+  const at::Tensor grad = x.grad().clone();
+  at::Tensor xc = x_T.clone().requires_grad_(true);
+  objective(xc, true).backward();
+  EXPECT_LT((xc.grad() - grad).abs().max().item<float>(), 1e-5f) << "checkpointing changed the gradient";
+  torch::NoGradGuard no_grad;
+  const double h = 1e-2;
+  for (int i : {0, 7, 20, 47}) {
+    at::Tensor plus = x_T.clone(), minus = x_T.clone();
+    plus.view(-1)[i] += h;
+    minus.view(-1)[i] -= h;
+    const double fd = (objective(plus, false).item<double>() - objective(minus, false).item<double>()) / (2 * h);
+    EXPECT_NEAR(grad.view(-1)[i].item<double>(), fd, 2e-2 * std::max(1.0, std::abs(fd))) << i;
+  }
+}
+
+TEST(DenoiserTest, ConfigsHaveTheirSizes) {
+  const auto paper = denoiser_config("paper");
+  ASSERT_TRUE(paper.ok());
+  const Denoiser d(*paper);
+  // The paper quotes about 19.7M parameters.
+  EXPECT_NEAR(static_cast<double>(d.parameter_count()), 19.7e6, 0.6e6);
+  const auto out = d.forward(torch::randn({2, 120, 508}), torch::tensor({0, 299}, torch::kLong));
+  EXPECT_EQ(out.sizes(), (std::vector<int64_t>{2, 120, 508}));
+}
+
+TEST(DenoiserTest, BadConfigsSayWhy) {
+  EXPECT_NE(denoiser_config("huge").status().message().find("not a size name"), std::string::npos);
+  const auto bad = denoiser_config_from_json(R"({"width": 250, "heads": 4})", "c.json");
+  EXPECT_NE(bad.status().message().find("width 250 is not a multiple of heads 4"), std::string::npos);
+  const auto unknown = denoiser_config_from_json(R"({"depth": 3})", "c.json");
+  EXPECT_NE(unknown.status().message().find("unknown key 'depth'"), std::string::npos);
+}
+
+// Windows of a smooth signal the toy model can learn.
+at::Tensor toy_data(int64_t n) {
+  const auto t = torch::linspace(0, 1, 8).view({1, 8, 1});
+  const auto phase = torch::rand({n, 1, 6}) * 6.28;
+  return torch::sin(t * 6.28 + phase);
+}
+
+TEST(TrainerTest, LossFallsOnATinyDataset) {
+  torch::manual_seed(2);
+  DenoiserConfig c = toy_config();
+  c.width = 32;
+  c.feedforward = 64;
+  TrainOptions o;
+  o.learning_rate = 3e-3;
+  o.batch = 16;
+  Trainer trainer(c, o, torch::zeros({6}), torch::ones({6}));
+  const at::Tensor data = toy_data(256);
+  const double before = trainer.evaluate(data.slice(0, 0, 64), 7).total;
+  for (int s = 0; s < 60; ++s) trainer.step(data.index_select(0, torch::randint(256, {16}, torch::kLong)));
+  const double after = trainer.evaluate(data.slice(0, 0, 64), 7).total;
+  EXPECT_LT(after, 0.7 * before) << before << " -> " << after;
+  EXPECT_EQ(trainer.steps_done(), 60);
+}
+
+TEST(TrainerTest, ResumeGivesBitIdenticalNextSteps) {
+  testing::ScopedTempDir dir;
+  torch::manual_seed(3);
+  TrainOptions o;
+  o.batch = 8;
+  Trainer a(toy_config(), o, torch::zeros({6}), torch::ones({6}));
+  const at::Tensor data = toy_data(64);
+  for (int s = 0; s < 3; ++s) a.step(data.slice(0, 8 * s, 8 * s + 8));
+  ASSERT_TRUE(a.save(dir.file("c.pt"), R"({"note": "test"})").ok());
+  // The original goes on...
+  std::vector<double> expected;
+  for (int s = 3; s < 6; ++s) expected.push_back(a.step(data.slice(0, 8 * s, 8 * s + 8)).total);
+  // ...and so does the resumed one, with the generator state restored from the file.
+  auto b = Trainer::resume(dir.file("c.pt"));
+  ASSERT_TRUE(b.ok()) << b.status().to_string();
+  EXPECT_EQ(b->steps_done(), 3);
+  for (int s = 3; s < 6; ++s) EXPECT_EQ(b->step(data.slice(0, 8 * s, 8 * s + 8)).total, expected[s - 3]);
+  const auto pa = a.model().parameters(), pb = b->model().parameters();
+  for (size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pa[i], pb[i]));
+  const auto prior = load_prior(dir.file("c.pt"));
+  ASSERT_TRUE(prior.ok());
+  EXPECT_EQ(prior->metadata_json, R"({"note": "test"})");
+  EXPECT_FALSE(prior->denoiser->is_training());
+}
+
+TEST(TrainerTest, CorruptOrMissingCheckpointsSayWhat) {
+  testing::ScopedTempDir dir;
+  const auto missing = load_prior(dir.file("none.pt"));
+  ASSERT_FALSE(missing.ok());
+  EXPECT_NE(missing.status().message().find("no such checkpoint"), std::string::npos);
+  std::ofstream(dir.file("bad.pt")) << "this is not a checkpoint";
+  const auto bad = Trainer::resume(dir.file("bad.pt"));
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("not a readable fusion checkpoint"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace fusion::diffusion

@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# fusion-train and fusion-sample end to end on a small real dataset with the tiny config:
+# train, stop, resume, sample with a report; and the errors a user meets first.
+# Usage: fusion_train_cli.sh BIN_DIR DATA_DIR
+set -euo pipefail
+bin=$1
+data=$2
+if [ ! -d "$data/bandai2/data" ]; then
+  echo "captures not unpacked under $data (tools/test.sh unpacks ../shared/data there): skipped"
+  exit 0
+fi
+out=$(mktemp -d)
+trap 'rm -rf "$out"' EXIT
+
+"$bin/fusion-data" prepare --body "$data/bandai2" --hands "$data/manipnet" --out "$out/ds" \
+  --limit 20 > /dev/null
+"$bin/fusion-train" --data "$out/ds" --config tiny --steps 20 --out "$out/m.pt" --batch 4 \
+  --val-every 10 --save-every 10 2> "$out/train.txt"
+grep -q "step 20/20" "$out/train.txt"
+"$bin/fusion-train" --data "$out/ds" --steps 30 --out "$out/m.pt" --resume "$out/m.pt" \
+  2> "$out/resume.txt"
+grep -q "resumed .* at step 20" "$out/resume.txt"
+grep -q "step 30/30" "$out/resume.txt"
+# The loss log keeps the first run's rows and adds the second's; the plot is written next to it.
+[ "$(grep -c '^20,' "$out/m.pt.csv")" -eq 1 ] && grep -q '^30,' "$out/m.pt.csv"
+grep -q "<svg" "$out/m.pt.svg"
+
+"$bin/fusion-sample" --model "$out/m.pt" --count 2 --ddim-steps 3 --out "$out/samples" \
+  --data "$out/ds" --report "$out/report.json"
+[ -f "$out/samples/sample_000.bvh" ] && [ -f "$out/samples/sample_001.npz" ]
+grep -q '"foot_skating_ratio"' "$out/report.json"
+"$bin/fusion-data" convert "$out/samples/sample_000.npz" --out "$out/back.bvh" > /dev/null
+
+# Errors: a missing dataset, a wrong config, a corrupt checkpoint.
+set +e
+"$bin/fusion-train" --data "$out/none" --config tiny --steps 1 --out "$out/x.pt" 2> "$out/e1.txt"
+[ $? -eq 1 ] && grep -q "run fusion-data prepare first" "$out/e1.txt" || { cat "$out/e1.txt"; exit 1; }
+"$bin/fusion-train" --data "$out/ds" --config enormous --steps 1 --out "$out/x.pt" 2> "$out/e2.txt"
+[ $? -eq 1 ] && grep -q "not a size name" "$out/e2.txt" || { cat "$out/e2.txt"; exit 1; }
+echo "garbage" > "$out/bad.pt"
+"$bin/fusion-sample" --model "$out/bad.pt" --count 1 --ddim-steps 1 --out "$out/s2" 2> "$out/e3.txt"
+[ $? -eq 1 ] && grep -q "not a readable fusion checkpoint" "$out/e3.txt" || { cat "$out/e3.txt"; exit 1; }
+echo "fusion-train / fusion-sample CLI: ok"

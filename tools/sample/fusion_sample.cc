@@ -1,0 +1,218 @@
+// fusion-sample: unconditional motions from a trained prior, and a quality report.
+//
+//   fusion-sample --model FILE --count N --ddim-steps K --out DIR [--seed S]
+//                 [--data DIR] [--report FILE.json]
+//
+// Writes DIR/sample_000.bvh (SMPL-X skeleton) and DIR/sample_000.npz (AMASS-style) per sample.
+// With --data, the report sets the samples against the validation set's real motions: foot
+// skating, position consistency, nearest training window, NaNs.
+#include <torch/torch.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "body/body_model.h"
+#include "body/kinematics_torch.h"
+#include "core/rotation.h"
+#include "core/strings.h"
+#include "data/amass.h"
+#include "data/bvh_export.h"
+#include "data/dataset.h"
+#include "diffusion/ddim.h"
+#include "diffusion/trainer.h"
+#include "motion/features.h"
+#include "motion/metrics.h"
+
+namespace fs = std::filesystem;
+using namespace fusion;
+
+namespace {
+
+constexpr const char* kUsage =
+    "usage: fusion-sample --model FILE --count N --ddim-steps K --out DIR [--seed S]\n"
+    "                     [--data DIR] [--report FILE.json]\n";
+
+Result<std::map<std::string, std::string>> parse(int argc, char** argv) {
+  static const std::vector<std::string> kKnown = {"--model", "--count", "--ddim-steps", "--out",
+                                                  "--seed", "--data", "--report"};
+  std::map<std::string, std::string> a;
+  for (int i = 1; i < argc; ++i) {
+    const std::string k = argv[i];
+    if (std::find(kKnown.begin(), kKnown.end(), k) == kKnown.end())
+      return Status::error(ErrorCode::kInvalidArgument, cat("unknown argument '", k, "'"));
+    if (i + 1 >= argc) return Status::error(ErrorCode::kInvalidArgument, cat(k, " needs a value"));
+    a[k] = argv[++i];
+  }
+  for (const char* required : {"--model", "--count", "--ddim-steps", "--out"})
+    if (!a.count(required)) return Status::error(ErrorCode::kInvalidArgument, cat(required, " is required"));
+  return a;
+}
+
+Result<int> positive(const std::map<std::string, std::string>& a, const std::string& k, int fallback) {
+  const auto it = a.find(k);
+  if (it == a.end()) return fallback;
+  char* end = nullptr;
+  const long v = std::strtol(it->second.c_str(), &end, 10);
+  if (*end != '\0' || v < 1) return Status::error(ErrorCode::kInvalidArgument, cat(k, ": '", it->second, "' is not a positive integer"));
+  return static_cast<int>(v);
+}
+
+data::Sequence to_sequence(const motion::Decoded& d, int64_t b, const std::string& name) {
+  data::Sequence s;
+  s.name = name;
+  s.fps = 30;
+  s.has_hands = true;
+  const at::Tensor trans = d.motion.translation[b].contiguous();
+  const at::Tensor rot = d.motion.local_rotations[b].contiguous();
+  const int64_t frames = trans.size(0);
+  for (int64_t f = 0; f < frames; ++f) {
+    body::Pose p = body::Pose::rest();
+    for (int k = 0; k < 3; ++k) p.translation[k] = trans[f][k].item<float>();
+    const at::Tensor r = rot[f];
+    const float* v = r.data_ptr<float>();
+    for (int j = 0; j < body::kNumJoints; ++j) {
+      Eigen::Matrix3f m;
+      for (int a = 0; a < 3; ++a)
+        for (int c = 0; c < 3; ++c) m(a, c) = v[j * 9 + a * 3 + c];
+      p.axis_angle[j] = matrix_to_axis_angle<float>(m);
+    }
+    s.frames.push_back(p);
+  }
+  return s;
+}
+
+// Per window (B, T, 508 denormalised) figures, averaged.
+struct Figures {
+  double skating = 0, consistency_m = 0, nearest_m = 0;
+  int64_t nan_windows = 0, windows = 0;
+  nlohmann::json to_json() const {
+    return {{"windows", windows}, {"foot_skating_ratio", skating}, {"position_consistency_m", consistency_m},
+            {"nearest_training_window_m", nearest_m}, {"windows_with_nan", nan_windows}};
+  }
+};
+
+// Joint positions of the feature block (relative to the pelvis, heading frame), flattened.
+at::Tensor pose_block(const at::Tensor& features) {
+  return features.slice(-1, motion::kJointPositions + 3, motion::kJointPositions + 165)
+      .reshape({features.size(0), -1});
+}
+
+Figures figures(const body::TorchBody& body, const at::Tensor& windows, const at::Tensor* train_blocks) {
+  torch::NoGradGuard no_grad;
+  Figures f;
+  f.windows = windows.size(0);
+  const motion::Decoded d = motion::decode_canonical(body, windows);
+  for (int64_t b = 0; b < windows.size(0); ++b) {
+    if (!torch::isfinite(windows[b]).all().item<bool>()) {
+      ++f.nan_windows;
+      continue;
+    }
+    f.skating += motion::foot_skating_ratio(d.fk.positions[b]) / windows.size(0);
+    f.consistency_m += motion::position_consistency_m(body, windows[b]) / windows.size(0);
+  }
+  if (train_blocks != nullptr) {
+    // Mean per-joint distance over the window to the closest training window (poses only: the
+    // root path is left out).
+    const at::Tensor q = pose_block(windows);  // (B, T * 162)
+    const int64_t per_window = windows.size(1) * 54;
+    at::Tensor best = torch::full({q.size(0)}, 1e30, torch::kDouble);
+    for (int64_t start = 0; start < train_blocks->size(0); start += 32) {
+      const at::Tensor chunk = train_blocks->slice(0, start, start + 32);
+      // Mean over frames and joints of the Euclidean joint distance.
+      const at::Tensor dq = q.view({q.size(0), 1, per_window, 3}) - chunk.view({1, chunk.size(0), per_window, 3});
+      const at::Tensor dist = dq.norm(2, -1).mean(-1).to(torch::kDouble);  // (B, chunk)
+      best = torch::minimum(best, std::get<0>(dist.min(1)));
+    }
+    f.nearest_m = best.mean().item<double>();
+  }
+  return f;
+}
+
+Status run(const std::map<std::string, std::string>& a) {
+  FUSION_ASSIGN_OR_RETURN(const diffusion::Prior prior, diffusion::load_prior(a.at("--model")));
+  FUSION_ASSIGN_OR_RETURN(const int count, positive(a, "--count", 1));
+  FUSION_ASSIGN_OR_RETURN(const int k, positive(a, "--ddim-steps", 10));
+  FUSION_ASSIGN_OR_RETURN(const int seed, positive(a, "--seed", 1));
+  if (k > diffusion::kDiffusionSteps)
+    return Status::error(ErrorCode::kInvalidArgument, cat("--ddim-steps: at most ", diffusion::kDiffusionSteps));
+  const std::string out = a.at("--out");
+  std::error_code ec;
+  fs::create_directories(out, ec);
+  if (ec) return Status::error(ErrorCode::kIoError, cat("'", out, "': ", ec.message()));
+
+  const auto& config = prior.denoiser->config();
+  torch::manual_seed(static_cast<uint64_t>(seed));
+  torch::NoGradGuard no_grad;
+  const diffusion::NoiseSchedule schedule;
+  const auto t0 = std::chrono::steady_clock::now();
+  const at::Tensor noise = torch::randn({count, config.frames, config.feature_dim});
+  const at::Tensor x0 = diffusion::ddim_sample(*prior.denoiser, schedule, noise, {k, false});
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const at::Tensor samples = x0 * prior.std + prior.mean;
+
+  const auto model = body::BodyModel::default_body();
+  const body::TorchBody body(*model);
+  const motion::Decoded decoded = motion::decode_canonical(body, samples);
+  for (int i = 0; i < count; ++i) {
+    const std::string stem = (fs::path(out) / cat("sample_", std::string(3 - std::min<size_t>(3, std::to_string(i).size()), '0'), i)).string();
+    const data::Sequence s = to_sequence(decoded, i, fs::path(stem).filename().string());
+    FUSION_RETURN_IF_ERROR(data::write_smplx_bvh(s, *model, stem + ".bvh"));
+    FUSION_RETURN_IF_ERROR(data::write_amass(s, stem + ".npz"));
+  }
+  std::printf("%d samples, %d DDIM steps, %.2f s; written to %s\n", count, k, seconds, out.c_str());
+
+  nlohmann::json report = {{"model", a.at("--model")}, {"model_step", prior.step}, {"config", config.name},
+                           {"ddim_steps", k}, {"seed", seed}, {"sampling_seconds", seconds}};
+  at::Tensor train_blocks;
+  const at::Tensor* train_ptr = nullptr;
+  if (a.count("--data")) {
+    FUSION_ASSIGN_OR_RETURN(const data::Dataset dataset, data::Dataset::open(a.at("--data")));
+    FUSION_ASSIGN_OR_RETURN(const data::Dataset::Split* train, dataset.split("train"));
+    FUSION_ASSIGN_OR_RETURN(const data::Dataset::Split* val, dataset.split("val"));
+    const at::Tensor all_train = torch::from_blob(const_cast<float*>(train->data),
+                                                  {train->windows, dataset.frames(), dataset.feature_dim()});
+    train_blocks = pose_block(all_train).clone();
+    train_ptr = &train_blocks;
+    const int64_t n = std::min<int64_t>(count, val->windows);
+    const at::Tensor idx = torch::linspace(0, static_cast<double>(val->windows - 1), n).to(torch::kLong);
+    const at::Tensor all_val = torch::from_blob(const_cast<float*>(val->data),
+                                                {val->windows, dataset.frames(), dataset.feature_dim()});
+    const Figures real = figures(body, all_val.index_select(0, idx), train_ptr);
+    report["validation_real"] = real.to_json();
+  }
+  const Figures gen = figures(body, samples, train_ptr);
+  report["samples"] = gen.to_json();
+  std::printf("%-28s %12s %12s\n", "", "samples", a.count("--data") ? "val (real)" : "");
+  auto row = [&](const char* name, const char* key) {
+    std::printf("%-28s %12.4f", name, report["samples"][key].get<double>());
+    if (report.contains("validation_real")) std::printf(" %12.4f", report["validation_real"][key].get<double>());
+    std::printf("\n");
+  };
+  row("foot skating ratio", "foot_skating_ratio");
+  row("position consistency (m)", "position_consistency_m");
+  if (train_ptr) row("nearest training window (m)", "nearest_training_window_m");
+  std::printf("%-28s %12lld\n", "windows with NaN", static_cast<long long>(gen.nan_windows));
+  if (a.count("--report")) std::ofstream(a.at("--report")) << report.dump(2) << "\n";
+  return ok_status();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  auto args = parse(argc, argv);
+  if (!args.ok()) {
+    std::fprintf(stderr, "fusion-sample: %s\n%s", args.status().message().c_str(), kUsage);
+    return 2;
+  }
+  const Status s = run(*args);
+  if (!s.ok()) {
+    std::fprintf(stderr, "fusion-sample: %s\n", s.message().c_str());
+    return 1;
+  }
+  return 0;
+}
