@@ -28,6 +28,9 @@ grep -q "<svg" "$out/m.pt.svg"
 "$bin/fusion-sample" --model "$out/m.pt" --count 2 --ddim-steps 3 --out "$out/samples" \
   --data "$out/ds" --report "$out/report.json"
 [ -f "$out/samples/sample_000.bvh" ] && [ -f "$out/samples/sample_001.npz" ]
+"$bin/fusion-sample" --model "$out/m.pt" --count 1 --ddim-steps 1 --out "$out/one/walk.bvh" \
+  > /dev/null
+[ -f "$out/one/walk_000.bvh" ] && [ -f "$out/one/walk_000.npz" ]
 grep -q '"foot_skating_ratio"' "$out/report.json"
 "$bin/fusion-data" convert "$out/samples/sample_000.npz" --out "$out/back.bvh" > /dev/null
 

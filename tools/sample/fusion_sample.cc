@@ -3,7 +3,8 @@
 //   fusion-sample --model FILE --count N --ddim-steps K --out DIR [--seed S]
 //                 [--data DIR] [--report FILE.json]
 //
-// Writes DIR/sample_000.bvh (SMPL-X skeleton) and DIR/sample_000.npz (AMASS-style) per sample.
+// Writes DIR/sample_000.bvh (SMPL-X skeleton) and DIR/sample_000.npz (AMASS-style) per sample
+// (with --out FILE.bvh: FILE_000.bvh and FILE_000.npz).
 // With --data, the report sets the samples against the validation set's real motions: foot
 // skating, position consistency, nearest training window, NaNs.
 #include <torch/torch.h>
@@ -34,7 +35,7 @@ using namespace fusion;
 namespace {
 
 constexpr const char* kUsage =
-    "usage: fusion-sample --model FILE --count N --ddim-steps K --out DIR [--seed S]\n"
+    "usage: fusion-sample --model FILE --count N --ddim-steps K --out DIR|FILE.bvh [--seed S]\n"
     "                     [--data DIR] [--report FILE.json]\n";
 
 Result<std::map<std::string, std::string>> parse(int argc, char** argv) {
@@ -140,7 +141,15 @@ Status run(const std::map<std::string, std::string>& a) {
   FUSION_ASSIGN_OR_RETURN(const int seed, positive(a, "--seed", 1));
   if (k > diffusion::kDiffusionSteps)
     return Status::error(ErrorCode::kInvalidArgument, cat("--ddim-steps: at most ", diffusion::kDiffusionSteps));
-  const std::string out = a.at("--out");
+  // --out DIR writes DIR/sample_000.{bvh,npz}, ...; --out FILE.bvh (or .npz) writes
+  // FILE_000.{bvh,npz}, ... next to it.
+  std::string out = a.at("--out");
+  std::string prefix = "sample_";
+  const std::string ext = fs::path(out).extension().string();
+  if (ext == ".bvh" || ext == ".npz") {
+    prefix = fs::path(out).stem().string() + "_";
+    out = fs::path(out).parent_path().empty() ? "." : fs::path(out).parent_path().string();
+  }
   std::error_code ec;
   fs::create_directories(out, ec);
   if (ec) return Status::error(ErrorCode::kIoError, cat("'", out, "': ", ec.message()));
@@ -159,7 +168,9 @@ Status run(const std::map<std::string, std::string>& a) {
   const body::TorchBody body(*model);
   const motion::Decoded decoded = motion::decode_canonical(body, samples);
   for (int i = 0; i < count; ++i) {
-    const std::string stem = (fs::path(out) / cat("sample_", std::string(3 - std::min<size_t>(3, std::to_string(i).size()), '0'), i)).string();
+    const std::string number = std::to_string(i);
+    const std::string stem =
+        (fs::path(out) / cat(prefix, std::string(3 - std::min<size_t>(3, number.size()), '0'), number)).string();
     const data::Sequence s = to_sequence(decoded, i, fs::path(stem).filename().string());
     FUSION_RETURN_IF_ERROR(data::write_smplx_bvh(s, *model, stem + ".bvh"));
     FUSION_RETURN_IF_ERROR(data::write_amass(s, stem + ".npz"));
