@@ -96,46 +96,41 @@ Sequence window_of(const Sequence& sequence, int start, int frames) {
   return out;
 }
 
+namespace {
+
 // Rates this close count as equal: BVH frame times are written rounded (0.0333333).
 bool same_rate(double a, double b) { return std::abs(a - b) < 1e-4 * b; }
 
-Sequence resampled(const Sequence& sequence, double fps) {
-  if (same_rate(sequence.fps, fps)) {
-    Sequence out = sequence;
-    out.fps = fps;
-    return out;
-  }
-  Sequence out = sequence;
+body::Pose interpolate(const body::Pose& a, const body::Pose& b, float t) {
+  body::Pose pose;
+  pose.translation = a.translation + t * (b.translation - a.translation);
+  for (int j = 0; j < body::kNumJoints; ++j)
+    pose.axis_angle[j] = slerp_axis_angle(a.axis_angle[j], b.axis_angle[j], t);
+  return pose;
+}
+
+HandClip::Fingers interpolate(const HandClip::Fingers& a, const HandClip::Fingers& b, float t) {
+  HandClip::Fingers fingers;
+  for (int j = 0; j < body::kNumHandJoints; ++j) fingers[j] = slerp_axis_angle(a[j], b[j], t);
+  return fingers;
+}
+
+// Sequence or HandClip: both have fps and frames.
+template <typename Clip>
+Clip resampled_clip(const Clip& clip, double fps) {
+  Clip out = clip;
   out.fps = fps;
+  if (same_rate(clip.fps, fps)) return out;
   out.frames.clear();
-  for (const Sample& s : resample_plan(sequence.num_frames(), sequence.fps, fps)) {
-    const body::Pose& a = sequence.frames[s.a];
-    const body::Pose& b = sequence.frames[s.b];
-    body::Pose pose;
-    pose.translation = a.translation + s.t * (b.translation - a.translation);
-    for (int j = 0; j < body::kNumJoints; ++j)
-      pose.axis_angle[j] = slerp_axis_angle(a.axis_angle[j], b.axis_angle[j], s.t);
-    out.frames.push_back(pose);
-  }
+  for (const Sample& s : resample_plan(clip.num_frames(), clip.fps, fps))
+    out.frames.push_back(interpolate(clip.frames[s.a], clip.frames[s.b], s.t));
   return out;
 }
 
-HandClip resampled(const HandClip& clip, double fps) {
-  if (same_rate(clip.fps, fps)) {
-    HandClip out = clip;
-    out.fps = fps;
-    return out;
-  }
-  HandClip out = clip;
-  out.fps = fps;
-  out.frames.clear();
-  for (const Sample& s : resample_plan(clip.num_frames(), clip.fps, fps)) {
-    HandClip::Fingers fingers;
-    for (int j = 0; j < body::kNumHandJoints; ++j)
-      fingers[j] = slerp_axis_angle(clip.frames[s.a][j], clip.frames[s.b][j], s.t);
-    out.frames.push_back(fingers);
-  }
-  return out;
-}
+}  // namespace
+
+Sequence resampled(const Sequence& sequence, double fps) { return resampled_clip(sequence, fps); }
+
+HandClip resampled(const HandClip& clip, double fps) { return resampled_clip(clip, fps); }
 
 }  // namespace fusion::data

@@ -41,6 +41,37 @@ struct ArchiveCloser {
   void operator()(archive* a) const { archive_read_free(a); }
 };
 
+using ArchivePtr = std::unique_ptr<archive, ArchiveCloser>;
+
+Result<ArchivePtr> open_archive(const std::string& path) {
+  ArchivePtr a(archive_read_new());
+  archive_read_support_filter_all(a.get());
+  archive_read_support_format_tar(a.get());
+  if (archive_read_open_filename(a.get(), path.c_str(), 1 << 20) != ARCHIVE_OK) {
+    return Status::error(ErrorCode::kIoError,
+                         cat("'", path, "': cannot open archive: ", archive_error_string(a.get())));
+  }
+  return a;
+}
+
+// The next regular file among `suffixes`, its member name in *member; false at the end.
+Result<bool> next_member(archive* a, const std::string& path,
+                         std::span<const std::string_view> suffixes, std::string* member,
+                         archive_entry** entry) {
+  while (true) {
+    const int r = archive_read_next_header(a, entry);
+    if (r == ARCHIVE_EOF) return false;
+    if (r != ARCHIVE_OK && r != ARCHIVE_WARN) {
+      return Status::error(ErrorCode::kIoError,
+                           cat("'", path, "': corrupt archive: ", archive_error_string(a)));
+    }
+    if (archive_entry_filetype(*entry) != AE_IFREG) continue;
+    *member = archive_entry_pathname(*entry);
+    if (member->starts_with("./")) member->erase(0, 2);
+    if (wanted(fs::path(*member).filename().string(), suffixes)) return true;
+  }
+}
+
 }  // namespace
 
 Status for_each_source_file(const std::string& path, std::span<const std::string_view> suffixes,
@@ -75,25 +106,12 @@ Status for_each_source_file(const std::string& path, std::span<const std::string
     return Status::error(ErrorCode::kInvalidArgument,
                          cat("'", path, "': not a folder or a .tar.xz/.tar.gz/.tar archive"));
   }
-  std::unique_ptr<archive, ArchiveCloser> a(archive_read_new());
-  archive_read_support_filter_all(a.get());
-  archive_read_support_format_tar(a.get());
-  if (archive_read_open_filename(a.get(), path.c_str(), 1 << 20) != ARCHIVE_OK) {
-    return Status::error(ErrorCode::kIoError,
-                         cat("'", path, "': cannot open archive: ", archive_error_string(a.get())));
-  }
+  FUSION_ASSIGN_OR_RETURN(ArchivePtr a, open_archive(path));
   archive_entry* entry = nullptr;
+  std::string member;
   while (true) {
-    const int r = archive_read_next_header(a.get(), &entry);
-    if (r == ARCHIVE_EOF) break;
-    if (r != ARCHIVE_OK && r != ARCHIVE_WARN) {
-      return Status::error(ErrorCode::kIoError,
-                           cat("'", path, "': corrupt archive: ", archive_error_string(a.get())));
-    }
-    if (archive_entry_filetype(entry) != AE_IFREG) continue;
-    std::string member = archive_entry_pathname(entry);
-    if (member.starts_with("./")) member.erase(0, 2);
-    if (!wanted(fs::path(member).filename().string(), suffixes)) continue;
+    FUSION_ASSIGN_OR_RETURN(const bool more, next_member(a.get(), path, suffixes, &member, &entry));
+    if (!more) break;
     std::string content;
     const la_int64_t size = archive_entry_size(entry);
     if (size > 0) content.reserve(static_cast<size_t>(size));
@@ -130,26 +148,13 @@ Result<std::vector<std::string>> list_source_files(const std::string& path,
     FUSION_RETURN_IF_ERROR(
         for_each_source_file(path, suffixes, [](SourceFile&&) { return ok_status(); }));
   }
-  std::unique_ptr<archive, ArchiveCloser> a(archive_read_new());
-  archive_read_support_filter_all(a.get());
-  archive_read_support_format_tar(a.get());
-  if (archive_read_open_filename(a.get(), path.c_str(), 1 << 20) != ARCHIVE_OK) {
-    return Status::error(ErrorCode::kIoError,
-                         cat("'", path, "': cannot open archive: ", archive_error_string(a.get())));
-  }
+  FUSION_ASSIGN_OR_RETURN(ArchivePtr a, open_archive(path));
   archive_entry* entry = nullptr;
+  std::string member;
   while (true) {
-    const int r = archive_read_next_header(a.get(), &entry);
-    if (r == ARCHIVE_EOF) break;
-    if (r != ARCHIVE_OK && r != ARCHIVE_WARN) {
-      return Status::error(ErrorCode::kIoError,
-                           cat("'", path, "': corrupt archive: ", archive_error_string(a.get())));
-    }
-    std::string member = archive_entry_pathname(entry);
-    if (member.starts_with("./")) member.erase(0, 2);
-    if (archive_entry_filetype(entry) == AE_IFREG &&
-        wanted(fs::path(member).filename().string(), suffixes))
-      members.push_back(member);
+    FUSION_ASSIGN_OR_RETURN(const bool more, next_member(a.get(), path, suffixes, &member, &entry));
+    if (!more) break;
+    members.push_back(member);
     archive_read_data_skip(a.get());
   }
   return members;

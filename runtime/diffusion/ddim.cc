@@ -25,10 +25,11 @@ struct CheckpointedStep : torch::autograd::Function<CheckpointedStep> {
                                                  torch::autograd::variable_list grad) {
     const auto x = ctx->get_saved_variables()[0].detach().requires_grad_(true);
     torch::AutoGradMode enable(true);
-    const auto y = ddim_step(*reinterpret_cast<const Denoiser*>(ctx->saved_data["model"].toInt()),
-                             *reinterpret_cast<const NoiseSchedule*>(ctx->saved_data["schedule"].toInt()),
-                             x, static_cast<int>(ctx->saved_data["t"].toInt()),
-                             static_cast<int>(ctx->saved_data["t_prev"].toInt()));
+    const auto y =
+        ddim_step(*reinterpret_cast<const Denoiser*>(ctx->saved_data["model"].toInt()),
+                  *reinterpret_cast<const NoiseSchedule*>(ctx->saved_data["schedule"].toInt()), x,
+                  static_cast<int>(ctx->saved_data["t"].toInt()),
+                  static_cast<int>(ctx->saved_data["t_prev"].toInt()));
     const auto gx = torch::autograd::grad({y}, {x}, {grad[0]})[0];
     return {gx, torch::Tensor(), torch::Tensor(), torch::Tensor(), torch::Tensor()};
   }

@@ -30,15 +30,13 @@ struct DenoiserNet : torch::nn::Module {
       : input(register_module("input", torch::nn::Linear(c.feature_dim, c.width))),
         time1(register_module("time1", torch::nn::Linear(c.width, c.width))),
         time2(register_module("time2", torch::nn::Linear(c.width, c.width))),
-        encoder(register_module(
-            "encoder",
-            torch::nn::TransformerEncoder(
-                torch::nn::TransformerEncoderOptions(
-                    torch::nn::TransformerEncoderLayerOptions(c.width, c.heads)
-                        .dim_feedforward(c.feedforward)
-                        .dropout(c.dropout)
-                        .activation(torch::kGELU),
-                    c.layers)))),
+        encoder(register_module("encoder",
+                                torch::nn::TransformerEncoder(torch::nn::TransformerEncoderOptions(
+                                    torch::nn::TransformerEncoderLayerOptions(c.width, c.heads)
+                                        .dim_feedforward(c.feedforward)
+                                        .dropout(c.dropout)
+                                        .activation(torch::kGELU),
+                                    c.layers)))),
         output(register_module("output", torch::nn::Linear(c.width, c.feature_dim))) {
     time_table = register_buffer("time_table", sinusoid_table(steps, c.width));
     position_table = register_buffer("position_table", sinusoid_table(c.frames + 1, c.width));
@@ -47,7 +45,7 @@ struct DenoiserNet : torch::nn::Module {
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& t) {
     const int64_t n = x.size(1);
     auto time = time2(torch::silu(time1(time_table.index_select(0, t))));  // (B, W)
-    auto tokens = torch::cat({time.unsqueeze(1), input(x)}, 1);             // (B, N + 1, W)
+    auto tokens = torch::cat({time.unsqueeze(1), input(x)}, 1);            // (B, N + 1, W)
     tokens = tokens + position_table.slice(0, 0, n + 1).unsqueeze(0);
     auto h = encoder(tokens.transpose(0, 1)).transpose(0, 1);  // the encoder is sequence-first
     return output(h.slice(1, 1, n + 1));

@@ -15,7 +15,8 @@ NoiseSchedule::NoiseSchedule(int steps) : steps_(steps) {
   };
   double product = 1;
   for (int i = 0; i < steps; ++i) {
-    const double beta = std::min(1 - abar((i + 1.0) / steps) / abar(static_cast<double>(i) / steps), 0.999);
+    const double beta =
+        std::min(1 - abar((i + 1.0) / steps) / abar(static_cast<double>(i) / steps), 0.999);
     product *= 1 - beta;
     alpha_bar_values_.push_back(product);
   }

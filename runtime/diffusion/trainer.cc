@@ -43,8 +43,8 @@ Result<Loaded> load_model(torch::serialize::InputArchive& archive, const std::st
   try {
     if (read_int(archive, "fusion_checkpoint_version") != kCheckpointVersion)
       return corrupt(path, "unknown version");
-    FUSION_ASSIGN_OR_RETURN(out.config,
-                            denoiser_config_from_json(read_string(archive, "config"), path + ": config"));
+    FUSION_ASSIGN_OR_RETURN(
+        out.config, denoiser_config_from_json(read_string(archive, "config"), path + ": config"));
     out.model = std::make_unique<Denoiser>(out.config);
     std::vector<std::pair<std::string, at::Tensor>> state;
     for (const auto& [name, tensor] : out.model->named_state()) {
@@ -177,8 +177,8 @@ StepLosses Trainer::evaluate(const at::Tensor& x0, uint64_t seed) const {
   const bool was_training = model_->is_training();
   model_->train(false);
   auto generator = at::make_generator<at::CPUGeneratorImpl>(seed);
-  const at::Tensor t =
-      torch::randint(schedule_.steps(), {x0.size(0)}, generator, torch::TensorOptions(torch::kLong));
+  const at::Tensor t = torch::randint(schedule_.steps(), {x0.size(0)}, generator,
+                                      torch::TensorOptions(torch::kLong));
   const at::Tensor noise = torch::randn(x0.sizes(), generator, x0.options());
   at::Tensor total;
   StepLosses out = losses(x0, t, noise, &total);
@@ -190,7 +190,8 @@ Status Trainer::save(const std::string& path, const std::string& metadata_json) 
   const std::string temporary = path + ".partial";
   try {
     torch::serialize::OutputArchive archive;
-    archive.write("fusion_checkpoint_version", c10::IValue(static_cast<int64_t>(kCheckpointVersion)));
+    archive.write("fusion_checkpoint_version",
+                  c10::IValue(static_cast<int64_t>(kCheckpointVersion)));
     archive.write("config", c10::IValue(config_.to_json()));
     archive.write("train_options", c10::IValue(options_.to_json()));
     archive.write("metadata", c10::IValue(metadata_json));

@@ -70,7 +70,8 @@ void BM_DecodeWindow120(benchmark::State& state) {
 BENCHMARK(BM_DecodeWindow120)->Unit(benchmark::kMillisecond);
 
 // The machine's own single-precision matrix-multiply peak, measured once per run (the best of 20
-// 1024 x 1024 x 1024 products after ten to warm up), in GFLOP/s: the yardstick for the denoiser's figures.
+// 1024 x 1024 x 1024 products after ten to warm up), in GFLOP/s: the yardstick for the denoiser's
+// figures.
 double matmul_peak_gflops() {
   static const double peak = [] {
     const auto a = torch::randn({1024, 1024}), b = torch::randn({1024, 1024});
@@ -91,8 +92,8 @@ double matmul_peak_gflops() {
 void BM_MatmulPeak1024(benchmark::State& state) {
   const auto a = torch::randn({1024, 1024}), b = torch::randn({1024, 1024});
   for (auto _ : state) benchmark::DoNotOptimize(torch::mm(a, b).data_ptr());
-  state.counters["GFLOP"] =
-      benchmark::Counter(2.0 * 1024 * 1024 * 1024 / 1e9, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["GFLOP"] = benchmark::Counter(2.0 * 1024 * 1024 * 1024 / 1e9,
+                                               benchmark::Counter::kIsIterationInvariantRate);
   state.counters["peak_GFLOP/s"] = matmul_peak_gflops();
 }
 BENCHMARK(BM_MatmulPeak1024)->Unit(benchmark::kMillisecond);
@@ -109,7 +110,8 @@ double denoiser_flops(const diffusion::DenoiserConfig& c, int n) {
 // Rate counters: GFLOP per second of the loop, the measured peak, and their ratio.
 class RateCounter {
  public:
-  explicit RateCounter(benchmark::State& state) : state_(state), t0_(std::chrono::steady_clock::now()) {}
+  explicit RateCounter(benchmark::State& state)
+      : state_(state), t0_(std::chrono::steady_clock::now()) {}
   void finish(double flops_per_iteration) {
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
     const double rate = flops_per_iteration * static_cast<double>(state_.iterations()) / s / 1e9;

@@ -40,7 +40,7 @@ constexpr const char* kUsage =
 
 Result<std::map<std::string, std::string>> parse(int argc, char** argv) {
   static const std::vector<std::string> kKnown = {"--model", "--count", "--ddim-steps", "--out",
-                                                  "--seed", "--data", "--report"};
+                                                  "--seed",  "--data",  "--report"};
   std::map<std::string, std::string> a;
   for (int i = 1; i < argc; ++i) {
     const std::string k = argv[i];
@@ -50,16 +50,20 @@ Result<std::map<std::string, std::string>> parse(int argc, char** argv) {
     a[k] = argv[++i];
   }
   for (const char* required : {"--model", "--count", "--ddim-steps", "--out"})
-    if (!a.count(required)) return Status::error(ErrorCode::kInvalidArgument, cat(required, " is required"));
+    if (!a.count(required))
+      return Status::error(ErrorCode::kInvalidArgument, cat(required, " is required"));
   return a;
 }
 
-Result<int> positive(const std::map<std::string, std::string>& a, const std::string& k, int fallback) {
+Result<int> positive(const std::map<std::string, std::string>& a, const std::string& k,
+                     int fallback) {
   const auto it = a.find(k);
   if (it == a.end()) return fallback;
   char* end = nullptr;
   const long v = std::strtol(it->second.c_str(), &end, 10);
-  if (*end != '\0' || v < 1) return Status::error(ErrorCode::kInvalidArgument, cat(k, ": '", it->second, "' is not a positive integer"));
+  if (*end != '\0' || v < 1)
+    return Status::error(ErrorCode::kInvalidArgument,
+                         cat(k, ": '", it->second, "' is not a positive integer"));
   return static_cast<int>(v);
 }
 
@@ -92,8 +96,11 @@ struct Figures {
   double skating = 0, consistency_m = 0, nearest_m = 0;
   int64_t nan_windows = 0, windows = 0;
   nlohmann::json to_json() const {
-    return {{"windows", windows}, {"foot_skating_ratio", skating}, {"position_consistency_m", consistency_m},
-            {"nearest_training_window_m", nearest_m}, {"windows_with_nan", nan_windows}};
+    return {{"windows", windows},
+            {"foot_skating_ratio", skating},
+            {"position_consistency_m", consistency_m},
+            {"nearest_training_window_m", nearest_m},
+            {"windows_with_nan", nan_windows}};
   }
 };
 
@@ -103,7 +110,8 @@ at::Tensor pose_block(const at::Tensor& features) {
       .reshape({features.size(0), -1});
 }
 
-Figures figures(const body::TorchBody& body, const at::Tensor& windows, const at::Tensor* train_blocks) {
+Figures figures(const body::TorchBody& body, const at::Tensor& windows,
+                const at::Tensor* train_blocks) {
   torch::NoGradGuard no_grad;
   Figures f;
   f.windows = windows.size(0);
@@ -125,7 +133,8 @@ Figures figures(const body::TorchBody& body, const at::Tensor& windows, const at
     for (int64_t start = 0; start < train_blocks->size(0); start += 32) {
       const at::Tensor chunk = train_blocks->slice(0, start, start + 32);
       // Mean over frames and joints of the Euclidean joint distance.
-      const at::Tensor dq = q.view({q.size(0), 1, per_window, 3}) - chunk.view({1, chunk.size(0), per_window, 3});
+      const at::Tensor dq =
+          q.view({q.size(0), 1, per_window, 3}) - chunk.view({1, chunk.size(0), per_window, 3});
       const at::Tensor dist = dq.norm(2, -1).mean(-1).to(torch::kDouble);  // (B, chunk)
       best = torch::minimum(best, std::get<0>(dist.min(1)));
     }
@@ -140,7 +149,8 @@ Status run(const std::map<std::string, std::string>& a) {
   FUSION_ASSIGN_OR_RETURN(const int k, positive(a, "--ddim-steps", 10));
   FUSION_ASSIGN_OR_RETURN(const int seed, positive(a, "--seed", 1));
   if (k > diffusion::kDiffusionSteps)
-    return Status::error(ErrorCode::kInvalidArgument, cat("--ddim-steps: at most ", diffusion::kDiffusionSteps));
+    return Status::error(ErrorCode::kInvalidArgument,
+                         cat("--ddim-steps: at most ", diffusion::kDiffusionSteps));
   // --out DIR writes DIR/sample_000.{bvh,npz}, ...; --out FILE.bvh (or .npz) writes
   // FILE_000.{bvh,npz}, ... next to it.
   std::string out = a.at("--out");
@@ -161,7 +171,8 @@ Status run(const std::map<std::string, std::string>& a) {
   const auto t0 = std::chrono::steady_clock::now();
   const at::Tensor noise = torch::randn({count, config.frames, config.feature_dim});
   const at::Tensor x0 = diffusion::ddim_sample(*prior.denoiser, schedule, noise, {k, false});
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const at::Tensor samples = x0 * prior.std + prior.mean;
 
   const auto model = body::BodyModel::default_body();
@@ -170,29 +181,36 @@ Status run(const std::map<std::string, std::string>& a) {
   for (int i = 0; i < count; ++i) {
     const std::string number = std::to_string(i);
     const std::string stem =
-        (fs::path(out) / cat(prefix, std::string(3 - std::min<size_t>(3, number.size()), '0'), number)).string();
+        (fs::path(out) /
+         cat(prefix, std::string(3 - std::min<size_t>(3, number.size()), '0'), number))
+            .string();
     const data::Sequence s = to_sequence(decoded, i, fs::path(stem).filename().string());
     FUSION_RETURN_IF_ERROR(data::write_smplx_bvh(s, *model, stem + ".bvh"));
     FUSION_RETURN_IF_ERROR(data::write_amass(s, stem + ".npz"));
   }
   std::printf("%d samples, %d DDIM steps, %.2f s; written to %s\n", count, k, seconds, out.c_str());
 
-  nlohmann::json report = {{"model", a.at("--model")}, {"model_step", prior.step}, {"config", config.name},
-                           {"ddim_steps", k}, {"seed", seed}, {"sampling_seconds", seconds}};
+  nlohmann::json report = {{"model", a.at("--model")},
+                           {"model_step", prior.step},
+                           {"config", config.name},
+                           {"ddim_steps", k},
+                           {"seed", seed},
+                           {"sampling_seconds", seconds}};
   at::Tensor train_blocks;
   const at::Tensor* train_ptr = nullptr;
   if (a.count("--data")) {
     FUSION_ASSIGN_OR_RETURN(const data::Dataset dataset, data::Dataset::open(a.at("--data")));
     FUSION_ASSIGN_OR_RETURN(const data::Dataset::Split* train, dataset.split("train"));
     FUSION_ASSIGN_OR_RETURN(const data::Dataset::Split* val, dataset.split("val"));
-    const at::Tensor all_train = torch::from_blob(const_cast<float*>(train->data),
-                                                  {train->windows, dataset.frames(), dataset.feature_dim()});
+    const at::Tensor all_train = torch::from_blob(
+        const_cast<float*>(train->data), {train->windows, dataset.frames(), dataset.feature_dim()});
     train_blocks = pose_block(all_train).clone();
     train_ptr = &train_blocks;
     const int64_t n = std::min<int64_t>(count, val->windows);
-    const at::Tensor idx = torch::linspace(0, static_cast<double>(val->windows - 1), n).to(torch::kLong);
-    const at::Tensor all_val = torch::from_blob(const_cast<float*>(val->data),
-                                                {val->windows, dataset.frames(), dataset.feature_dim()});
+    const at::Tensor idx =
+        torch::linspace(0, static_cast<double>(val->windows - 1), n).to(torch::kLong);
+    const at::Tensor all_val = torch::from_blob(
+        const_cast<float*>(val->data), {val->windows, dataset.frames(), dataset.feature_dim()});
     const Figures real = figures(body, all_val.index_select(0, idx), train_ptr);
     report["validation_real"] = real.to_json();
   }
@@ -201,7 +219,8 @@ Status run(const std::map<std::string, std::string>& a) {
   std::printf("%-28s %12s %12s\n", "", "samples", a.count("--data") ? "val (real)" : "");
   auto row = [&](const char* name, const char* key) {
     std::printf("%-28s %12.4f", name, report["samples"][key].get<double>());
-    if (report.contains("validation_real")) std::printf(" %12.4f", report["validation_real"][key].get<double>());
+    if (report.contains("validation_real"))
+      std::printf(" %12.4f", report["validation_real"][key].get<double>());
     std::printf("\n");
   };
   row("foot skating ratio", "foot_skating_ratio");

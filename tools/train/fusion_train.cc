@@ -53,8 +53,8 @@ struct Args {
 };
 
 Result<Args> parse(int argc, char** argv) {
-  static const std::vector<std::string> kKnown = {"--data", "--config", "--steps", "--out",
-                                                  "--resume", "--batch", "--lr", "--seed",
+  static const std::vector<std::string> kKnown = {"--data",      "--config",    "--steps", "--out",
+                                                  "--resume",    "--batch",     "--lr",    "--seed",
                                                   "--val-every", "--save-every"};
   Args a;
   for (int i = 1; i < argc; ++i) {
@@ -68,7 +68,8 @@ Result<Args> parse(int argc, char** argv) {
     if (!a.values.count(required))
       return Status::error(ErrorCode::kInvalidArgument, cat(required, " is required"));
   if (!a.values.count("--config") && !a.values.count("--resume"))
-    return Status::error(ErrorCode::kInvalidArgument, "--config is required unless --resume is given");
+    return Status::error(ErrorCode::kInvalidArgument,
+                         "--config is required unless --resume is given");
   return a;
 }
 
@@ -78,7 +79,8 @@ Result<long> integer(const Args& a, const std::string& key, long fallback) {
   char* end = nullptr;
   const long v = std::strtol(text.c_str(), &end, 10);
   if (*end != '\0' || v < 1)
-    return Status::error(ErrorCode::kInvalidArgument, cat(key, ": '", text, "' is not a positive integer"));
+    return Status::error(ErrorCode::kInvalidArgument,
+                         cat(key, ": '", text, "' is not a positive integer"));
   return v;
 }
 
@@ -138,7 +140,8 @@ Status run(const Args& a) {
   FUSION_ASSIGN_OR_RETURN(const data::Dataset::Split* train_split, dataset.split("train"));
   FUSION_ASSIGN_OR_RETURN(const data::Dataset::Split* val_split, dataset.split("val"));
   if (train_split->windows == 0)
-    return Status::error(ErrorCode::kFailedPrecondition, cat(a.get("--data"), ": no training windows"));
+    return Status::error(ErrorCode::kFailedPrecondition,
+                         cat(a.get("--data"), ": no training windows"));
   FUSION_ASSIGN_OR_RETURN(const long steps, integer(a, "--steps", 0));
   FUSION_ASSIGN_OR_RETURN(const long val_every, integer(a, "--val-every", 250));
   FUSION_ASSIGN_OR_RETURN(const long save_every, integer(a, "--save-every", 250));
@@ -158,24 +161,27 @@ Status run(const Args& a) {
   std::unique_ptr<diffusion::Trainer> trainer;
   double previous_seconds = 0;
   if (!a.get("--resume").empty()) {
-    FUSION_ASSIGN_OR_RETURN(diffusion::Trainer t, diffusion::Trainer::resume(a.get("--resume"), extra));
+    FUSION_ASSIGN_OR_RETURN(diffusion::Trainer t,
+                            diffusion::Trainer::resume(a.get("--resume"), extra));
     trainer = std::make_unique<diffusion::Trainer>(std::move(t));
     FUSION_ASSIGN_OR_RETURN(const diffusion::Prior prior, diffusion::load_prior(a.get("--resume")));
     const auto meta = nlohmann::json::parse(prior.metadata_json, nullptr, false);
-    if (meta.is_object() && meta.contains("wall_seconds")) previous_seconds = meta["wall_seconds"].get<double>();
+    if (meta.is_object() && meta.contains("wall_seconds"))
+      previous_seconds = meta["wall_seconds"].get<double>();
     std::fprintf(stderr, "fusion-train: resumed %s at step %lld\n", a.get("--resume").c_str(),
                  static_cast<long long>(trainer->steps_done()));
   } else {
     FUSION_ASSIGN_OR_RETURN(const diffusion::DenoiserConfig config,
                             diffusion::denoiser_config(a.get("--config")));
     if (config.feature_dim != dataset.feature_dim() || config.frames < dataset.frames()) {
-      return Status::error(ErrorCode::kInvalidArgument,
-                           cat("config '", config.name, "' takes ", config.frames, " frames of ",
-                               config.feature_dim, " features; the dataset has ", dataset.frames(),
-                               " of ", dataset.feature_dim()));
+      return Status::error(
+          ErrorCode::kInvalidArgument,
+          cat("config '", config.name, "' takes ", config.frames, " frames of ", config.feature_dim,
+              " features; the dataset has ", dataset.frames(), " of ", dataset.feature_dim()));
     }
-    FUSION_ASSIGN_OR_RETURN(const motion::Normalizer normalizer,
-                            motion::Normalizer::load(dataset.normalization_path(), dataset.feature_dim()));
+    FUSION_ASSIGN_OR_RETURN(
+        const motion::Normalizer normalizer,
+        motion::Normalizer::load(dataset.normalization_path(), dataset.feature_dim()));
     diffusion::TrainOptions options;
     FUSION_ASSIGN_OR_RETURN(const long batch, integer(a, "--batch", options.batch));
     FUSION_ASSIGN_OR_RETURN(const long seed, integer(a, "--seed", static_cast<long>(options.seed)));
@@ -189,21 +195,24 @@ Status run(const Args& a) {
   mean = trainer->mean();
   std_dev = trainer->std();
   const auto& config = trainer->model().config();
-  std::fprintf(stderr, "fusion-train: config %s, %lld parameters, %lld training windows, %lld validation\n",
-               config.name.c_str(), static_cast<long long>(trainer->model().parameter_count()),
-               static_cast<long long>(train_split->windows), static_cast<long long>(val_split->windows));
+  std::fprintf(
+      stderr, "fusion-train: config %s, %lld parameters, %lld training windows, %lld validation\n",
+      config.name.c_str(), static_cast<long long>(trainer->model().parameter_count()),
+      static_cast<long long>(train_split->windows), static_cast<long long>(val_split->windows));
 
   // A fixed validation batch: the first windows, spread over the split.
   at::Tensor val_batch;
   if (val_split->windows > 0) {
     const int64_t n = std::min<int64_t>(kValidationWindows, val_split->windows);
-    const auto idx = torch::linspace(0, static_cast<double>(val_split->windows - 1), n).to(torch::kLong);
+    const auto idx =
+        torch::linspace(0, static_cast<double>(val_split->windows - 1), n).to(torch::kLong);
     val_batch = (gather(dataset, *val_split, idx) - mean) / std_dev;
   }
 
   const std::string csv = out + ".csv";
-  const std::vector<std::string> kept =
-      a.get("--resume").empty() ? std::vector<std::string>{} : kept_rows(csv, trainer->steps_done());
+  const std::vector<std::string> kept = a.get("--resume").empty()
+                                            ? std::vector<std::string>{}
+                                            : kept_rows(csv, trainer->steps_done());
   std::ofstream log(csv, std::ios::trunc);
   log << "step,seconds,loss,reconstruction,geometry,foot,val_loss,val_reconstruction\n";
   for (const auto& row : kept) log << row << "\n";
@@ -212,7 +221,9 @@ Status run(const Args& a) {
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   const auto t0 = std::chrono::steady_clock::now();
-  auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  auto elapsed = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
   const int64_t first = trainer->steps_done();
   std::map<std::string, double> window_sums;
   double window_total = 0;
@@ -230,14 +241,16 @@ Status run(const Args& a) {
   };
   auto checkpoint = [&](const diffusion::StepLosses* val) -> Status {
     FUSION_RETURN_IF_ERROR(trainer->save(out, metadata(val)));
-    write_plot(csv, out + ".svg", cat("fusion-train ", config.name, ": ", fs::path(out).filename().string()));
+    write_plot(csv, out + ".svg",
+               cat("fusion-train ", config.name, ": ", fs::path(out).filename().string()));
     return ok_status();
   };
 
   diffusion::StepLosses last_val;
   bool have_val = false;
   while (trainer->steps_done() < steps && !g_stop) {
-    const at::Tensor idx = torch::randint(train_split->windows, {trainer->options().batch}, torch::kLong);
+    const at::Tensor idx =
+        torch::randint(train_split->windows, {trainer->options().batch}, torch::kLong);
     const at::Tensor batch = (gather(dataset, *train_split, idx) - mean) / std_dev;
     const diffusion::StepLosses l = trainer->step(batch);
     if (!std::isfinite(l.total)) {
@@ -258,15 +271,17 @@ Status run(const Args& a) {
     if (s % kLogEvery == 0 || val_cells != "," || s == steps) {
       const double rate = (s - first) / std::max(elapsed(), 1e-9);
       log << s << "," << previous_seconds + elapsed() << "," << window_total / window_count << ","
-          << window_sums["reconstruction"] / window_count << "," << window_sums["geometry"] / window_count
-          << "," << window_sums["foot"] / window_count << "," << val_cells << "\n";
+          << window_sums["reconstruction"] / window_count << ","
+          << window_sums["geometry"] / window_count << "," << window_sums["foot"] / window_count
+          << "," << val_cells << "\n";
       log.flush();
-      std::fprintf(stderr, "step %lld/%ld  %.2f steps/s  loss %.4f (rec %.4f geo %.5f foot %.6f)%s  ETA %s\n",
-                   static_cast<long long>(s), steps, rate, window_total / window_count,
-                   window_sums["reconstruction"] / window_count, window_sums["geometry"] / window_count,
-                   window_sums["foot"] / window_count,
-                   have_val ? cat("  val ", last_val.total).c_str() : "",
-                   format_duration((steps - s) / std::max(rate, 1e-9)).c_str());
+      std::fprintf(
+          stderr,
+          "step %lld/%ld  %.2f steps/s  loss %.4f (rec %.4f geo %.5f foot %.6f)%s  ETA %s\n",
+          static_cast<long long>(s), steps, rate, window_total / window_count,
+          window_sums["reconstruction"] / window_count, window_sums["geometry"] / window_count,
+          window_sums["foot"] / window_count, have_val ? cat("  val ", last_val.total).c_str() : "",
+          format_duration((steps - s) / std::max(rate, 1e-9)).c_str());
       window_sums.clear();
       window_total = 0;
       window_count = 0;

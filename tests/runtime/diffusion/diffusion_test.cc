@@ -76,7 +76,8 @@ TEST(DdimTest, FollowsTheClosedFormUpdate) {
     }
     // Check the chain up to its last noisy state, then the final x0.
     at::Tensor chain = x_T;
-    for (size_t i = 0; i + 1 < ts.size(); ++i) chain = ddim_step(model, schedule, chain, ts[i], ts[i + 1]);
+    for (size_t i = 0; i + 1 < ts.size(); ++i)
+      chain = ddim_step(model, schedule, chain, ts[i], ts[i + 1]);
     EXPECT_LT((chain.to(torch::kDouble) - x).abs().max().item<double>(), 1e-4) << "K = " << k;
     const at::Tensor out = ddim_sample(model, schedule, x_T, {k, false});
     EXPECT_LT((out - c).abs().max().item<float>(), 1e-5f) << "K = " << k;
@@ -97,14 +98,16 @@ TEST(DdimTest, GradientToTheNoiseMatchesFiniteDifferences) {
   const at::Tensor grad = x.grad().clone();
   at::Tensor xc = x_T.clone().requires_grad_(true);
   objective(xc, true).backward();
-  EXPECT_LT((xc.grad() - grad).abs().max().item<float>(), 1e-5f) << "checkpointing changed the gradient";
+  EXPECT_LT((xc.grad() - grad).abs().max().item<float>(), 1e-5f)
+      << "checkpointing changed the gradient";
   torch::NoGradGuard no_grad;
   const double h = 1e-2;
   for (int i : {0, 7, 20, 47}) {
     at::Tensor plus = x_T.clone(), minus = x_T.clone();
     plus.view(-1)[i] += h;
     minus.view(-1)[i] -= h;
-    const double fd = (objective(plus, false).item<double>() - objective(minus, false).item<double>()) / (2 * h);
+    const double fd =
+        (objective(plus, false).item<double>() - objective(minus, false).item<double>()) / (2 * h);
     EXPECT_NEAR(grad.view(-1)[i].item<double>(), fd, 2e-2 * std::max(1.0, std::abs(fd))) << i;
   }
 }
@@ -122,7 +125,8 @@ TEST(DenoiserTest, ConfigsHaveTheirSizes) {
 TEST(DenoiserTest, BadConfigsSayWhy) {
   EXPECT_NE(denoiser_config("huge").status().message().find("not a size name"), std::string::npos);
   const auto bad = denoiser_config_from_json(R"({"width": 250, "heads": 4})", "c.json");
-  EXPECT_NE(bad.status().message().find("width 250 is not a multiple of heads 4"), std::string::npos);
+  EXPECT_NE(bad.status().message().find("width 250 is not a multiple of heads 4"),
+            std::string::npos);
   const auto unknown = denoiser_config_from_json(R"({"depth": 3})", "c.json");
   EXPECT_NE(unknown.status().message().find("unknown key 'depth'"), std::string::npos);
 }
@@ -145,7 +149,8 @@ TEST(TrainerTest, LossFallsOnATinyDataset) {
   Trainer trainer(c, o, torch::zeros({6}), torch::ones({6}));
   const at::Tensor data = toy_data(256);
   const double before = trainer.evaluate(data.slice(0, 0, 64), 7).total;
-  for (int s = 0; s < 60; ++s) trainer.step(data.index_select(0, torch::randint(256, {16}, torch::kLong)));
+  for (int s = 0; s < 60; ++s)
+    trainer.step(data.index_select(0, torch::randint(256, {16}, torch::kLong)));
   const double after = trainer.evaluate(data.slice(0, 0, 64), 7).total;
   EXPECT_LT(after, 0.7 * before) << before << " -> " << after;
   EXPECT_EQ(trainer.steps_done(), 60);
@@ -167,7 +172,8 @@ TEST(TrainerTest, ResumeGivesBitIdenticalNextSteps) {
   auto b = Trainer::resume(dir.file("c.pt"));
   ASSERT_TRUE(b.ok()) << b.status().to_string();
   EXPECT_EQ(b->steps_done(), 3);
-  for (int s = 3; s < 6; ++s) EXPECT_EQ(b->step(data.slice(0, 8 * s, 8 * s + 8)).total, expected[s - 3]);
+  for (int s = 3; s < 6; ++s)
+    EXPECT_EQ(b->step(data.slice(0, 8 * s, 8 * s + 8)).total, expected[s - 3]);
   const auto pa = a.model().parameters(), pb = b->model().parameters();
   for (size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pa[i], pb[i]));
   const auto prior = load_prior(dir.file("c.pt"));
