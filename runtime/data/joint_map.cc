@@ -128,8 +128,10 @@ std::string normalized_joint_name(std::string_view name) {
   return out;
 }
 
+namespace {
+
 // The name-based guess, not yet checked for completeness.
-static JointMap guess_names(const BvhMotion& bvh) {
+JointMap guess_names(const BvhMotion& bvh) {
   JointMap map;
   map.naming = naming_of(bvh);
   std::vector<std::string> names;
@@ -176,6 +178,8 @@ static JointMap guess_names(const BvhMotion& bvh) {
   }
   return map;
 }
+
+}  // namespace
 
 Result<JointMap> guess_joint_map(const BvhMotion& bvh, std::string_view file) {
   JointMap map = guess_names(bvh);
