@@ -4,7 +4,7 @@ fusion_warnings(fusion-derive-body)
 
 if(FUSION_BUILD_BENCH)
   add_executable(fusion-bench bench/fusion_bench.cc)
-  target_link_libraries(fusion-bench PRIVATE fusion::diffusion fusion::motion fusion::body benchmark::benchmark)
+  target_link_libraries(fusion-bench PRIVATE fusion::dno fusion::diffusion fusion::motion fusion::body benchmark::benchmark)
   fusion_warnings(fusion-bench)
   fusion_use_torch_pch(fusion-bench)
 endif()

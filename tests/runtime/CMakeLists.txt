@@ -25,3 +25,7 @@ fusion_test(NAME data_test
 fusion_test(NAME diffusion_test
   SOURCES diffusion/diffusion_test.cc
   DEPS fusion::diffusion)
+
+fusion_test(NAME dno_test
+  SOURCES dno/dno_test.cc
+  DEPS fusion::dno)

@@ -14,6 +14,8 @@
 #include "diffusion/config.h"
 #include "diffusion/ddim.h"
 #include "diffusion/denoiser.h"
+#include "dno/objectives.h"
+#include "dno/optimizer.h"
 #include "motion/features.h"
 
 namespace {
@@ -179,6 +181,42 @@ void BM_DdimChainWithGradient(benchmark::State& state) {
   rate.finish(3 * k * denoiser_flops(config, 120));
 }
 BENCHMARK(BM_DdimChainWithGradient)->Arg(1)->Arg(2)->Arg(4)->Arg(10)->Unit(benchmark::kMillisecond);
+
+// One DNO iteration of the streaming-size prior at N = 120: K-step DDIM chain, decoding, the VR
+// task's close term (head, wrists, fingertips on every frame) and the prior terms, backward to
+// z, and the Adam update.
+void BM_DnoIteration(benchmark::State& state) {
+  const auto config = *diffusion::denoiser_config("stream");
+  const int k = static_cast<int>(state.range(0));
+  torch::manual_seed(6);
+  diffusion::Prior prior;
+  prior.denoiser = std::make_unique<diffusion::Denoiser>(config);
+  prior.mean = torch::zeros({config.feature_dim});
+  prior.std = torch::ones({config.feature_dim});
+  for (auto& p : prior.denoiser->parameters()) p.requires_grad_(false);
+  const body::TorchBody tb(*body::BodyModel::default_body());
+  std::vector<dno::Point> points = {{dno::Point::kKeypoint, body::kHead},
+                                    {dno::Point::kKeypoint, body::kLeftWrist},
+                                    {dno::Point::kKeypoint, body::kRightWrist}};
+  for (int f = 0; f < body::kNumFingertips; ++f)
+    points.push_back({dno::Point::kKeypoint, body::kNumJoints + f});
+  const int64_t n = static_cast<int64_t>(points.size());
+  const dno::Task task = {
+      dno::close(points, torch::zeros({1, 120, n, 3}), torch::ones({1, 120, n})), dno::likelihood(),
+      dno::decorrelation(), dno::foot_skating(), dno::foot_height()};
+  auto z = torch::randn({1, 120, config.feature_dim}).requires_grad_(true);
+  torch::optim::Adam adam({z}, torch::optim::AdamOptions(1e-2));
+  for (auto _ : state) {
+    const dno::Evaluation e = dno::evaluate(prior, tb, z, k, false);
+    at::Tensor loss = torch::zeros({});
+    for (const auto& o : task) loss = loss + o->loss(e);
+    adam.zero_grad();
+    loss.backward();
+    adam.step();
+    benchmark::DoNotOptimize(z.data_ptr());
+  }
+}
+BENCHMARK(BM_DnoIteration)->Arg(1)->Arg(2)->Arg(4)->Arg(10)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

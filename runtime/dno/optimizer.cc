@@ -1,0 +1,148 @@
+#include "dno/optimizer.h"
+
+#include <torch/torch.h>
+
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "core/strings.h"
+#include "diffusion/ddim.h"
+
+namespace fusion::dno {
+namespace {
+
+double learning_rate(const Stage& s, int step) {
+  double lr = s.learning_rate;
+  if (s.warmup > 0 && step < s.warmup) lr *= static_cast<double>(step + 1) / s.warmup;
+  const int decay_start = s.steps - s.decay;
+  if (s.decay > 0 && step >= decay_start)
+    lr *= 0.5 * (1 + std::cos(M_PI * (step - decay_start) / s.decay));
+  return lr;
+}
+
+Stage stage(int steps, int k, double lr, int warmup, int decay, double prior_weight) {
+  Stage s;
+  s.steps = steps;
+  s.ddim_steps = k;
+  s.learning_rate = lr;
+  s.warmup = warmup;
+  s.decay = decay;
+  s.weights = {{"likelihood", prior_weight},
+               {"foot", prior_weight},
+               {"foot_height", prior_weight},
+               {"close", 1},
+               {"decorrelation", 1},
+               {"orientation", 1},
+               {"contact", 1},
+               {"penetration", 1}};
+  return s;
+}
+
+}  // namespace
+
+Schedule paper_schedule() {
+  return {"paper", {stage(800, 10, 4e-2, 30, 50, 0.5), stage(800, 10, 1e-2, 100, 100, 0.1)}, 0};
+}
+
+Schedule fast_schedule() {
+  // 1/50 of the paper's network passes: (800 + 800) x 10 = 16,000 against (40 + 40) x 4 = 320.
+  return {"fast", {stage(40, 4, 4e-2, 5, 10, 0.5), stage(40, 4, 1e-2, 5, 10, 0.1)}, 0};
+}
+
+Result<Schedule> schedule(const std::string& name_or_file) {
+  if (name_or_file == "paper") return paper_schedule();
+  if (name_or_file == "fast") return fast_schedule();
+  std::ifstream in(name_or_file);
+  if (!in)
+    return Status::error(ErrorCode::kNotFound, cat("schedule '", name_or_file,
+                                                   "': not paper, fast, nor a readable file"));
+  try {
+    const auto j = nlohmann::json::parse(in);
+    Schedule s;
+    s.name = j.value("name", name_or_file);
+    s.tolerance = j.value("tolerance", 0.0);
+    for (const auto& js : j.at("stages")) {
+      Stage st;
+      st.steps = js.at("steps").get<int>();
+      st.ddim_steps = js.at("ddim_steps").get<int>();
+      st.learning_rate = js.at("learning_rate").get<double>();
+      st.warmup = js.value("warmup", 0);
+      st.decay = js.value("decay", 0);
+      st.weights = js.at("weights").get<std::map<std::string, double>>();
+      if (st.steps < 1 || st.ddim_steps < 1 || st.ddim_steps > diffusion::kDiffusionSteps)
+        return Status::error(ErrorCode::kInvalidArgument,
+                             cat(name_or_file, ": a stage needs steps >= 1 and ddim_steps in 1..",
+                                 diffusion::kDiffusionSteps));
+      s.stages.push_back(st);
+    }
+    if (s.stages.empty())
+      return Status::error(ErrorCode::kInvalidArgument, cat(name_or_file, ": no stages"));
+    return s;
+  } catch (const nlohmann::json::exception& e) {
+    return Status::error(ErrorCode::kParseError, cat(name_or_file, ": ", e.what()));
+  }
+}
+
+Evaluation evaluate(const diffusion::Prior& prior, const body::TorchBody& body, const at::Tensor& z,
+                    int ddim_steps, bool sites) {
+  static const diffusion::NoiseSchedule kSchedule;
+  Evaluation e;
+  e.z = z;
+  const at::Tensor x0 = diffusion::ddim_sample(*prior.denoiser, kSchedule, z, {ddim_steps, false});
+  e.features = x0 * prior.std + prior.mean;
+  e.decoded = motion::decode_canonical(body, e.features);
+  if (sites) e.sites = body::site_positions(body, e.decoded.fk);
+  return e;
+}
+
+DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, const Task& task,
+                   const at::Tensor& z0, const Schedule& schedule) {
+  for (auto& p : prior.denoiser->parameters()) p.requires_grad_(false);
+  bool sites = false;
+  for (const auto& o : task) sites = sites || o->needs_sites();
+  DnoResult result;
+  at::Tensor best = z0.detach().clone();
+  double best_loss = std::numeric_limits<double>::infinity();
+  for (const Stage& st : schedule.stages) {
+    at::Tensor z = best.clone().requires_grad_(true);
+    torch::optim::Adam adam({z}, torch::optim::AdamOptions(st.learning_rate));
+    best_loss = std::numeric_limits<double>::infinity();  // each stage judges by its own weights
+    for (int step = 0; step < st.steps; ++step) {
+      const Evaluation e = evaluate(prior, body, z, st.ddim_steps, sites);
+      at::Tensor loss = torch::zeros({}, z.options());
+      for (const auto& o : task) {
+        const auto w = st.weights.find(o->name());
+        if (w == st.weights.end() || w->second == 0) continue;
+        loss = loss + w->second * o->loss(e);
+      }
+      const double value = loss.item<double>();
+      result.losses.push_back(value);
+      ++result.steps;
+      if (value < best_loss) {
+        best_loss = value;
+        best = z.detach().clone();
+      }
+      if (schedule.tolerance > 0 && value < schedule.tolerance) break;
+      adam.zero_grad();
+      loss.backward();
+      {
+        torch::NoGradGuard no_grad;
+        // Unit gradient per window.
+        const auto norm = z.grad().flatten(1).norm(2, 1).clamp_min(1e-12).view({-1, 1, 1});
+        z.grad().div_(norm);
+      }
+      for (auto& group : adam.param_groups())
+        static_cast<torch::optim::AdamOptions&>(group.options()).lr(learning_rate(st, step));
+      adam.step();
+    }
+    if (schedule.tolerance > 0 && best_loss < schedule.tolerance) break;
+  }
+  torch::NoGradGuard no_grad;
+  result.z = best;
+  result.features = evaluate(prior, body, best, schedule.stages.back().ddim_steps, false).features;
+  return result;
+}
+
+}  // namespace fusion::dno

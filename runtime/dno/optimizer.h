@@ -1,0 +1,62 @@
+// Diffusion noise optimisation: Adam on the initial noise z of a K-step DDIM chain so that the
+// decoded motion meets a task (paper, section 3.5; the DNO reference's optimiser).
+//
+// A schedule is data: stages run one after the other, each with its step count, DDIM steps,
+// learning rate (linear warm-up, cosine decay over the last `decay` steps), and a weight per
+// objective name (objectives without a weight are off in that stage). Each step normalises the
+// gradient to unit length per window. A stage starts from the best z of the previous one with
+// a fresh optimiser; the run stops early when the weighted loss falls below `tolerance`.
+#pragma once
+
+#include <ATen/core/Tensor.h>
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "body/kinematics_torch.h"
+#include "core/status.h"
+#include "diffusion/trainer.h"
+#include "dno/objectives.h"
+
+namespace fusion::dno {
+
+struct Stage {
+  int steps = 800;
+  int ddim_steps = 10;
+  double learning_rate = 4e-2;
+  int warmup = 30;
+  int decay = 50;
+  std::map<std::string, double> weights;
+};
+
+struct Schedule {
+  std::string name;
+  std::vector<Stage> stages;
+  double tolerance = 0;  // stop when the weighted loss is below this; 0 never stops early
+};
+
+// The paper's two stages of 800 steps, K = 10, weights likelihood/foot/foot_height/close =
+// 0.5/0.5/0.5/1 then 0.1/0.1/0.1/1 (decorrelation 1, other task terms 1 in both).
+Schedule paper_schedule();
+// The same shape with 1/50 of the network passes: 2 stages of 80 steps, K = 2... see .cc.
+Schedule fast_schedule();
+// "paper", "fast", or a JSON file: {"name": ..., "tolerance": ..., "stages": [{"steps": ...,
+// "ddim_steps": ..., "learning_rate": ..., "warmup": ..., "decay": ..., "weights": {...}}]}.
+Result<Schedule> schedule(const std::string& name_or_file);
+
+struct DnoResult {
+  at::Tensor z;                // (B, N, D) best noise
+  at::Tensor features;         // (B, N, 508) its decoded, denormalised features
+  std::vector<double> losses;  // weighted loss per step
+  int steps = 0;
+};
+
+// Decodes z through the prior with K DDIM steps (canonical frame, floor 0).
+Evaluation evaluate(const diffusion::Prior& prior, const body::TorchBody& body, const at::Tensor& z,
+                    int ddim_steps, bool sites);
+
+DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, const Task& task,
+                   const at::Tensor& z0, const Schedule& schedule);
+
+}  // namespace fusion::dno

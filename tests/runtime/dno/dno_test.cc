@@ -1,0 +1,151 @@
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include "body/body_model.h"
+#include "core/rotation_torch.h"
+#include "diffusion/config.h"
+#include "dno/objectives.h"
+#include "dno/optimizer.h"
+#include "motion/features.h"
+
+namespace fusion::dno {
+namespace {
+
+using namespace body;
+
+const BodyModel& model() { return *BodyModel::default_body(); }
+
+// Features of a smooth random motion in float64, walking forward, feet near the floor.
+at::Tensor smooth_features(const TorchBody& tb, int frames) {
+  torch::manual_seed(4);
+  const auto t = torch::linspace(0, 1, frames, torch::kDouble).view({frames, 1, 1});
+  const auto aa = 0.3 * torch::sin(6.0 * t + torch::rand({1, kNumJoints, 3}, torch::kDouble) * 6);
+  auto trans = torch::zeros({frames, 3}, torch::kDouble);
+  trans.select(1, 1).fill_(0.95);
+  trans.select(1, 2).copy_(torch::linspace(0, 1, frames, torch::kDouble));
+  const motion::WorldMotion m{trans, axis_angle_to_matrix(aa)};
+  at::Tensor f = motion::encode(tb, m).features.unsqueeze(0).contiguous();
+  // Contacts strictly inside (0, 1), where their clamp is smooth.
+  f.slice(-1, motion::kContacts, motion::kContacts + 4).uniform_(0.2, 0.8);
+  return f;
+}
+
+Evaluation evaluation_of(const TorchBody& tb, const at::Tensor& z, const at::Tensor& features) {
+  Evaluation e;
+  e.z = z;
+  e.features = features;
+  e.decoded = motion::decode_canonical(tb, features);
+  e.sites = site_positions(tb, e.decoded.fk);
+  return e;
+}
+
+// Central differences of `objective` at a few entries of the features and z.
+void expect_gradient_matches(const Objective& objective, const TorchBody& tb) {
+  const int frames = 12;
+  const at::Tensor f0 = smooth_features(tb, frames).contiguous();
+  const at::Tensor z0 = torch::randn({1, frames, motion::kFeatureDim}, torch::kDouble);
+  at::Tensor f = f0.clone().requires_grad_(true), z = z0.clone().requires_grad_(true);
+  const at::Tensor loss = objective.loss(evaluation_of(tb, z, f));
+  ASSERT_TRUE(std::isfinite(loss.item<double>())) << objective.name();
+  const auto grads = torch::autograd::grad({loss}, {f, z}, {}, false, false, true);
+  torch::NoGradGuard no_grad;
+  const double h = 1e-6;
+  for (int which = 0; which < 2; ++which) {
+    const at::Tensor base = which == 0 ? f0 : z0;
+    if (!grads[which].defined()) continue;
+    for (int64_t i : {5, 20, 100, 300, 340, 505, 700, 2000, 4000}) {
+      at::Tensor plus = base.clone(), minus = base.clone();
+      plus.view(-1)[i] += h;
+      minus.view(-1)[i] -= h;
+      auto value = [&](const at::Tensor& x) {
+        return objective.loss(which == 0 ? evaluation_of(tb, z0, x) : evaluation_of(tb, x, f0))
+            .item<double>();
+      };
+      const double fd = (value(plus) - value(minus)) / (2 * h);
+      const double g = grads[which].reshape(-1)[i].item<double>();
+      EXPECT_NEAR(g, fd, 1e-5 + 1e-4 * std::abs(fd)) << objective.name() << " entry " << i;
+    }
+  }
+}
+
+TEST(ObjectivesTest, GradientsMatchFiniteDifferences) {
+  const TorchBody tb(model(), torch::kDouble);
+  const int frames = 12;
+  const at::Tensor targets = torch::randn({1, frames, 3, 3}, torch::kDouble) * 0.3;
+  const at::Tensor mask = torch::ones({1, frames, 3}, torch::kDouble);
+  const std::vector<Point> points = {{Point::kKeypoint, kHead},
+                                     {Point::kKeypoint, kRightIndexTip},
+                                     {Point::kSite, model().find_site("right_palm")}};
+  const at::Tensor rotations =
+      axis_angle_to_matrix(torch::randn({1, frames, 2, 3}, torch::kDouble) * 0.5);
+  const std::vector<std::shared_ptr<const Objective>> all = {
+      likelihood(),
+      decorrelation(),
+      foot_skating(),
+      foot_height(),
+      close(points, targets, mask),
+      orientation({kHead, kLeftWrist}, rotations, torch::ones({1, frames, 2}, torch::kDouble)),
+      contact({{model().find_site("right_palm"), model().find_site("left_knee"), 3}}),
+      penetration(model()),
+  };
+  for (const auto& o : all) expect_gradient_matches(*o, tb);
+}
+
+TEST(ObjectivesTest, DecorrelationIsLowForWhiteNoiseAndHighForSmoothNoise) {
+  torch::manual_seed(5);
+  Evaluation white, smooth;
+  white.z = torch::randn({4, 128, 64});
+  smooth.z = at::avg_pool1d(torch::randn({4, 64, 128 + 15}), 16, 1).transpose(1, 2) * 4;
+  const double w = decorrelation()->loss(white).item<double>();
+  const double s = decorrelation()->loss(smooth).item<double>();
+  EXPECT_LT(w, 0.05);
+  EXPECT_GT(s, 20 * w);
+}
+
+TEST(OptimizerTest, ReducesTheCloseLossOnATinyModel) {
+  auto config = *diffusion::denoiser_config("tiny");
+  config.dropout = 0;
+  torch::manual_seed(6);
+  diffusion::Prior prior;
+  prior.denoiser = std::make_unique<diffusion::Denoiser>(config);
+  prior.mean = torch::zeros({motion::kFeatureDim});
+  prior.std = torch::ones({motion::kFeatureDim}) * 0.1;
+  const TorchBody tb(model());
+  const int frames = 16;
+  const at::Tensor z0 = torch::randn({1, frames, motion::kFeatureDim});
+  // Targets: the head and the right wrist 10 cm off where the unoptimised motion has them.
+  at::Tensor start;
+  {
+    torch::NoGradGuard no_grad;
+    start = evaluate(prior, tb, z0, 2, false).decoded.fk.positions;
+  }
+  const std::vector<Point> points = {{Point::kKeypoint, kHead}, {Point::kKeypoint, kRightWrist}};
+  const at::Tensor targets =
+      torch::stack({start.select(2, kHead), start.select(2, kRightWrist)}, 2) + 0.1;
+  const Task task = {close(points, targets, torch::ones({1, frames, 2}))};
+  Schedule s{"test", {Stage{40, 2, 5e-2, 5, 10, {{"close", 1}}}}, 0};
+  const DnoResult r = optimize(prior, tb, task, z0, s);
+  ASSERT_EQ(r.steps, 40);
+  EXPECT_LT(r.losses.back(), 0.5 * r.losses.front())
+      << r.losses.front() << " -> " << r.losses.back();
+}
+
+TEST(OptimizerTest, SchedulesAreData) {
+  const auto paper = schedule("paper");
+  ASSERT_TRUE(paper.ok());
+  ASSERT_EQ(paper->stages.size(), 2u);
+  EXPECT_EQ(paper->stages[0].steps, 800);
+  EXPECT_EQ(paper->stages[0].ddim_steps, 10);
+  EXPECT_DOUBLE_EQ(paper->stages[0].weights.at("likelihood"), 0.5);
+  EXPECT_DOUBLE_EQ(paper->stages[1].weights.at("foot"), 0.1);
+  const auto fast = schedule("fast");
+  ASSERT_TRUE(fast.ok());
+  int64_t paper_passes = 0, fast_passes = 0;
+  for (const auto& st : paper->stages) paper_passes += st.steps * st.ddim_steps;
+  for (const auto& st : fast->stages) fast_passes += st.steps * st.ddim_steps;
+  EXPECT_LE(fast_passes * 50, paper_passes);
+  EXPECT_NE(schedule("slow").status().message().find("not paper, fast"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace fusion::dno
