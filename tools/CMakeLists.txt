@@ -24,3 +24,8 @@ add_executable(fusion-sample sample/fusion_sample.cc)
 target_link_libraries(fusion-sample PRIVATE fusion::diffusion fusion::data fusion::motion)
 fusion_warnings(fusion-sample)
 fusion_use_torch_pch(fusion-sample)
+
+add_executable(fusion-eval eval/fusion_eval.cc)
+target_link_libraries(fusion-eval PRIVATE fusion::dno fusion::data)
+fusion_warnings(fusion-eval)
+fusion_use_torch_pch(fusion-eval)

@@ -9,6 +9,8 @@
 
 #include <ATen/core/Tensor.h>
 
+#include <vector>
+
 #include "body/kinematics_torch.h"
 
 namespace fusion::motion {
@@ -24,5 +26,28 @@ double foot_skating_ratio(const at::Tensor& positions, const SkatingParams& para
 
 // features (T, 508), denormalised.
 double position_consistency_m(const body::TorchBody& body, const at::Tensor& features);
+
+// Skating as DESIGN.md defines it wherever an issue says "skating": feet (joints 10, 11); a
+// frame step skates when the foot is below 5 cm at t and t+1 and its horizontal speed exceeds
+// 0.5 m/s both at t and as a 5-frame centred average; ratio = skating steps / (T - 1).
+double skating_ratio(const at::Tensor& positions, double fps, double floor_height_m = 0);
+
+// A predicted window against the recorded one (both (T, 65, 3), the same frame), the paper's
+// tracking figures at the observed keypoints plus whole-body errors.
+struct WindowErrors {
+  double avg_error_cm = 0;                    // mean distance at the observed locations
+  double loc_fail[3] = {0, 0, 0};             // share of observed locations beyond 50, 10, 5 cm
+  bool traj_fail[3] = {false, false, false};  // any location beyond 50, 10, 5 cm
+  double mpjpe_cm = 0;                        // all 55 joints
+  double mpjpe_lower_cm = 0;                  // hips, knees, ankles, feet
+  double mpjpe_hands_cm = 0;                  // finger joints relative to their wrist
+  double mpjve_cm_s = 0;                      // joint velocity error
+  double jitter = 0;                          // mean jerk of the predicted joints, m/s^3
+  double skating_ratio = 0;                   // of the prediction
+};
+inline constexpr double kTrackingThresholdsCm[3] = {50, 10, 5};
+
+WindowErrors window_errors(const at::Tensor& predicted, const at::Tensor& truth,
+                           const std::vector<int>& observed, double fps);
 
 }  // namespace fusion::motion

@@ -6,6 +6,7 @@
 #include "diffusion/config.h"
 #include "dno/objectives.h"
 #include "dno/optimizer.h"
+#include "dno/tasks.h"
 #include "motion/features.h"
 
 namespace fusion::dno {
@@ -145,6 +146,24 @@ TEST(OptimizerTest, SchedulesAreData) {
   for (const auto& st : fast->stages) fast_passes += st.steps * st.ddim_steps;
   EXPECT_LE(fast_passes * 50, paper_passes);
   EXPECT_NE(schedule("slow").status().message().find("not paper, fast"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace fusion::dno
+
+namespace fusion::dno {
+namespace {
+
+TEST(TasksTest, NamesAndErrors) {
+  const auto vr = task_spec("vr");
+  ASSERT_TRUE(vr.ok());
+  EXPECT_EQ(vr->positions.size(), 13u);  // head, wrists, 10 fingertips
+  EXPECT_EQ(vr->orientations.size(), 3u);
+  EXPECT_EQ(task_spec("left_foot")->positions, std::vector<int>({body::kLeftFoot}));
+  const auto bad = task_spec("left_knee");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("unknown task 'left_knee' (expected one of pelvis"),
+            std::string::npos);
 }
 
 }  // namespace

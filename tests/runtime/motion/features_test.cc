@@ -125,3 +125,42 @@ TEST_F(FeaturesTest, DecodeIsDifferentiable) {
 
 }  // namespace
 }  // namespace fusion::motion
+
+#include "motion/metrics.h"
+
+namespace fusion::motion {
+namespace {
+
+TEST(MetricsTest, WindowErrorsOfAnOffsetWindow) {
+  const at::Tensor truth = at::randn({10, body::kNumKeypoints, 3}, at::kDouble);
+  const WindowErrors same = window_errors(truth, truth, {body::kHead}, 30);
+  EXPECT_EQ(same.avg_error_cm, 0);
+  EXPECT_EQ(same.mpjpe_cm, 0);
+  EXPECT_FALSE(same.traj_fail[2]);
+  // Every point 7 cm off along x: fails at 5 cm, passes at 10; velocities unchanged.
+  at::Tensor shifted = truth.clone();
+  shifted.select(-1, 0).add_(0.07);
+  const WindowErrors e = window_errors(shifted, truth, {body::kHead, body::kLeftWrist}, 30);
+  EXPECT_NEAR(e.avg_error_cm, 7, 1e-9);
+  EXPECT_NEAR(e.mpjpe_cm, 7, 1e-9);
+  EXPECT_NEAR(e.mpjpe_hands_cm, 0, 1e-9);
+  EXPECT_NEAR(e.mpjve_cm_s, 0, 1e-9);
+  EXPECT_TRUE(e.traj_fail[2]);
+  EXPECT_FALSE(e.traj_fail[1]);
+  EXPECT_DOUBLE_EQ(e.loc_fail[2], 1.0);
+}
+
+TEST(MetricsTest, SkatingCountsSlidingLowFeetOnly) {
+  // 30 frames: the left foot on the floor sliding 3 cm per frame (0.9 m/s), the right foot still.
+  at::Tensor p = at::zeros({30, body::kNumKeypoints, 3}, at::kDouble);
+  p.select(1, body::kLeftFoot).select(1, 0).copy_(at::arange(30, at::kDouble) * 0.03);
+  EXPECT_NEAR(skating_ratio(p, 30), 1.0, 1e-12);
+  EXPECT_NEAR(foot_skating_ratio(p), 1.0, 1e-12);
+  // Lifted 10 cm: no longer skating.
+  p.select(1, body::kLeftFoot).select(1, 1).fill_(0.1);
+  EXPECT_EQ(skating_ratio(p, 30), 0);
+  EXPECT_EQ(foot_skating_ratio(p), 0);
+}
+
+}  // namespace
+}  // namespace fusion::motion

@@ -1,0 +1,238 @@
+// fusion-eval: the paper's keypoint-tracking evaluation on a prepared split.
+//
+//   fusion-eval --model FILE --data DIR --split test --task TASK --method METHOD
+//               [--max-windows N] [--batch B] [--seed S] [--schedule FILE] --out report.json
+//
+// TASK: pelvis head left_wrist right_wrist left_foot right_foot all_joints fingertips vr.
+// METHOD: paper, fast (DNO schedules; --schedule FILE replaces the method's). The IK-only and
+// sequential baselines of the DNO issue are not built yet and are refused with that message.
+// The JSON report accumulates: an existing report.json keeps its other task/method entries;
+// report.md next to it is rewritten from the whole report as the paper's Table 1.
+#include <torch/torch.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "body/body_model.h"
+#include "body/kinematics_torch.h"
+#include "core/strings.h"
+#include "data/dataset.h"
+#include "diffusion/trainer.h"
+#include "dno/optimizer.h"
+#include "dno/tasks.h"
+#include "motion/features.h"
+#include "motion/metrics.h"
+
+namespace fs = std::filesystem;
+using namespace fusion;
+using nlohmann::json;
+
+namespace {
+
+constexpr const char* kUsage =
+    "usage: fusion-eval --model FILE --data DIR --split test --task TASK --method paper|fast\n"
+    "                   [--max-windows N] [--batch B] [--seed S] [--schedule FILE] --out "
+    "report.json\n";
+
+Result<std::map<std::string, std::string>> parse(int argc, char** argv) {
+  static const std::vector<std::string> kKnown = {
+      "--model",       "--data",  "--split", "--task",     "--method",
+      "--max-windows", "--batch", "--seed",  "--schedule", "--out"};
+  std::map<std::string, std::string> a;
+  for (int i = 1; i < argc; ++i) {
+    const std::string k = argv[i];
+    if (std::find(kKnown.begin(), kKnown.end(), k) == kKnown.end())
+      return Status::error(ErrorCode::kInvalidArgument, cat("unknown argument '", k, "'"));
+    if (i + 1 >= argc) return Status::error(ErrorCode::kInvalidArgument, cat(k, " needs a value"));
+    a[k] = argv[++i];
+  }
+  for (const char* required : {"--model", "--data", "--task", "--method", "--out"})
+    if (!a.count(required))
+      return Status::error(ErrorCode::kInvalidArgument, cat(required, " is required"));
+  return a;
+}
+
+Result<int> positive(const std::map<std::string, std::string>& a, const std::string& k,
+                     int fallback) {
+  const auto it = a.find(k);
+  if (it == a.end()) return fallback;
+  char* end = nullptr;
+  const long v = std::strtol(it->second.c_str(), &end, 10);
+  if (*end != '\0' || v < 1)
+    return Status::error(ErrorCode::kInvalidArgument,
+                         cat(k, ": '", it->second, "' is not a positive integer"));
+  return static_cast<int>(v);
+}
+
+// The paper's Table 1 shape: one table per task, a row per method.
+std::string markdown(const json& report) {
+  static const std::vector<std::pair<const char*, const char*>> kColumns = {
+      {"avg_error_cm", "avg err (cm)"},
+      {"traj_err_50", "traj 50"},
+      {"traj_err_10", "traj 10"},
+      {"traj_err_5", "traj 5"},
+      {"loc_err_50", "loc 50"},
+      {"loc_err_10", "loc 10"},
+      {"loc_err_5", "loc 5"},
+      {"skating_ratio", "skating %"},
+      {"mpjpe_cm", "MPJPE"},
+      {"mpjpe_lower_cm", "lower"},
+      {"mpjpe_hands_cm", "hands"},
+      {"mpjve_cm_s", "MPJVE"},
+      {"jitter", "jitter"},
+      {"seconds_per_window", "s/window"},
+      {"windows", "windows"}};
+  std::string md =
+      "# fusion-eval\n\nErrors in cm (velocity cm/s, jitter m/s^3); traj and loc "
+      "columns are failure percentages at 50, 10, 5 cm.\n";
+  for (const auto& [task, methods] : report["results"].items()) {
+    md += cat("\n## ", task, "\n\n| method |");
+    for (const auto& c : kColumns) md += cat(" ", c.second, " |");
+    md += "\n|---|";
+    for (size_t i = 0; i < kColumns.size(); ++i) md += "---|";
+    md += "\n";
+    for (const auto& [method, m] : methods.items()) {
+      md += cat("| ", method, " |");
+      for (const auto& c : kColumns) {
+        char cell[32];
+        std::snprintf(cell, sizeof cell, " %.3g |", m.value(c.first, 0.0));
+        md += cell;
+      }
+      md += "\n";
+    }
+  }
+  return md;
+}
+
+Status run(const std::map<std::string, std::string>& a) {
+  FUSION_ASSIGN_OR_RETURN(const dno::TaskSpec spec, dno::task_spec(a.at("--task")));
+  const std::string method = a.at("--method");
+  if (method == "ik" || method == "sequential")
+    return Status::error(ErrorCode::kUnsupported,
+                         cat("method '", method, "' is not built yet (DNO issue)"));
+  if (method != "paper" && method != "fast" && !a.count("--schedule"))
+    return Status::error(ErrorCode::kInvalidArgument,
+                         cat("unknown method '", method, "' (paper, fast)"));
+  FUSION_ASSIGN_OR_RETURN(const dno::Schedule schedule,
+                          dno::schedule(a.count("--schedule") ? a.at("--schedule") : method));
+  FUSION_ASSIGN_OR_RETURN(const diffusion::Prior prior, diffusion::load_prior(a.at("--model")));
+  FUSION_ASSIGN_OR_RETURN(const data::Dataset dataset, data::Dataset::open(a.at("--data")));
+  const std::string split_name = a.count("--split") ? a.at("--split") : "test";
+  FUSION_ASSIGN_OR_RETURN(const data::Dataset::Split* split, dataset.split(split_name));
+  if (split->windows == 0)
+    return Status::error(ErrorCode::kFailedPrecondition,
+                         cat(a.at("--data"), ": split '", split_name, "' is empty"));
+  FUSION_ASSIGN_OR_RETURN(const int max_windows,
+                          positive(a, "--max-windows", static_cast<int>(split->windows)));
+  FUSION_ASSIGN_OR_RETURN(const int batch, positive(a, "--batch", 8));
+  FUSION_ASSIGN_OR_RETURN(const int seed, positive(a, "--seed", 1));
+  const int64_t n = std::min<int64_t>(max_windows, split->windows);
+  // An even spread over the split, the same for every method.
+  const at::Tensor order =
+      torch::linspace(0, static_cast<double>(split->windows - 1), n).to(torch::kLong);
+
+  const auto model = body::BodyModel::default_body();
+  const body::TorchBody body(*model);
+  std::vector<int> observed = spec.positions;
+  std::map<std::string, double> sums;
+  double traj[3] = {0, 0, 0};
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int64_t start = 0; start < n; start += batch) {
+    const int64_t count = std::min<int64_t>(batch, n - start);
+    std::vector<at::Tensor> rows;
+    for (int64_t i = 0; i < count; ++i) {
+      const int64_t w = order[start + i].item<int64_t>();
+      rows.push_back(torch::from_blob(const_cast<float*>(dataset.window(*split, w)),
+                                      {dataset.frames(), dataset.feature_dim()})
+                         .clone());
+    }
+    const at::Tensor truth_features = torch::stack(rows);
+    motion::Decoded truth;
+    {
+      torch::NoGradGuard no_grad;
+      truth = motion::decode_canonical(body, truth_features);
+    }
+    const dno::Task task = dno::make_task(spec, truth);
+    torch::manual_seed(static_cast<uint64_t>(seed) * 1000003 + static_cast<uint64_t>(start));
+    const at::Tensor z0 = torch::randn({count, dataset.frames(), dataset.feature_dim()});
+    const dno::DnoResult r = dno::optimize(prior, body, task, z0, schedule);
+    torch::NoGradGuard no_grad;
+    const motion::Decoded predicted = motion::decode_canonical(body, r.features);
+    for (int64_t i = 0; i < count; ++i) {
+      const motion::WindowErrors e = motion::window_errors(
+          predicted.fk.positions[i], truth.fk.positions[i], observed, dataset.fps());
+      sums["avg_error_cm"] += e.avg_error_cm;
+      sums["loc_err_50"] += 100 * e.loc_fail[0];
+      sums["loc_err_10"] += 100 * e.loc_fail[1];
+      sums["loc_err_5"] += 100 * e.loc_fail[2];
+      for (int k = 0; k < 3; ++k) traj[k] += e.traj_fail[k] ? 100 : 0;
+      sums["skating_ratio"] += 100 * e.skating_ratio;
+      sums["mpjpe_cm"] += e.mpjpe_cm;
+      sums["mpjpe_lower_cm"] += e.mpjpe_lower_cm;
+      sums["mpjpe_hands_cm"] += e.mpjpe_hands_cm;
+      sums["mpjve_cm_s"] += e.mpjve_cm_s;
+      sums["jitter"] += e.jitter;
+    }
+    const double elapsed =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const int64_t done = start + count;
+    std::fprintf(stderr, "fusion-eval %s/%s: %lld/%lld windows, %.1f s/window, ETA %.0f s\n",
+                 spec.name.c_str(), method.c_str(), static_cast<long long>(done),
+                 static_cast<long long>(n), elapsed / done, elapsed / done * (n - done));
+  }
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  json m;
+  for (const auto& [k, v] : sums) m[k] = v / static_cast<double>(n);
+  m["traj_err_50"] = traj[0] / n;
+  m["traj_err_10"] = traj[1] / n;
+  m["traj_err_5"] = traj[2] / n;
+  m["seconds_per_window"] = seconds / n;
+  m["windows"] = n;
+
+  const std::string out = a.at("--out");
+  json report = json::object();
+  if (std::ifstream in(out); in) report = json::parse(in, nullptr, false);
+  if (!report.is_object() || !report.contains("results")) report = {{"results", json::object()}};
+  report["results"][spec.name][schedule.name == method ? method : schedule.name] = m;
+  report["model"] = a.at("--model");
+  report["model_step"] = prior.step;
+  report["data"] = a.at("--data");
+  report["split"] = split_name;
+  std::error_code ec;
+  if (!fs::path(out).parent_path().empty()) fs::create_directories(fs::path(out).parent_path(), ec);
+  const std::string md_path =
+      (fs::path(out).parent_path() / (fs::path(out).stem().string() + ".md")).string();
+  std::ofstream json_file(out), md_file(md_path);
+  json_file << report.dump(2) << "\n";
+  md_file << markdown(report);
+  if (!json_file || !md_file)
+    return Status::error(ErrorCode::kIoError, cat("'", out, "': cannot write the report"));
+  std::printf(
+      "%s/%s over %lld windows: avg error %.2f cm, MPJPE %.2f cm, skating %.2f%%, %.2f s/window\n",
+      spec.name.c_str(), method.c_str(), static_cast<long long>(n), m["avg_error_cm"].get<double>(),
+      m["mpjpe_cm"].get<double>(), m["skating_ratio"].get<double>(), seconds / n);
+  return ok_status();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  auto args = parse(argc, argv);
+  if (!args.ok()) {
+    std::fprintf(stderr, "fusion-eval: %s\n%s", args.status().message().c_str(), kUsage);
+    return 2;
+  }
+  const Status s = run(*args);
+  if (!s.ok()) {
+    std::fprintf(stderr, "fusion-eval: %s\n", s.message().c_str());
+    return 1;
+  }
+  return 0;
+}
