@@ -4,8 +4,9 @@
 //               [--max-windows N] [--batch B] [--seed S] [--schedule FILE] --out report.json
 //
 // TASK: pelvis head left_wrist right_wrist left_foot right_foot all_joints fingertips vr.
-// METHOD: paper, fast (DNO schedules; --schedule FILE replaces the method's). The IK-only and
-// sequential baselines of the DNO issue are not built yet and are refused with that message.
+// METHOD: ik (no prior: per-frame damped least squares), paper, fast (DNO schedules; --schedule
+// FILE replaces the method's). The sequential baseline of the DNO issue is not built yet and is
+// refused with that message.
 // The JSON report accumulates: an existing report.json keeps its other task/method entries;
 // report.md next to it is rewritten from the whole report as the paper's Table 1.
 #include <torch/torch.h>
@@ -24,6 +25,7 @@
 #include "core/strings.h"
 #include "data/dataset.h"
 #include "diffusion/trainer.h"
+#include "dno/ik.h"
 #include "dno/optimizer.h"
 #include "dno/tasks.h"
 #include "motion/features.h"
@@ -36,7 +38,7 @@ using nlohmann::json;
 namespace {
 
 constexpr const char* kUsage =
-    "usage: fusion-eval --model FILE --data DIR --split test --task TASK --method paper|fast\n"
+    "usage: fusion-eval --model FILE --data DIR --split test --task TASK --method ik|paper|fast\n"
     "                   [--max-windows N] [--batch B] [--seed S] [--schedule FILE] --out "
     "report.json\n";
 
@@ -110,17 +112,55 @@ std::string markdown(const json& report) {
   return md;
 }
 
+// The IK-only baseline on every window of a batch: keypoints (count, N, 65, 3).
+at::Tensor ik_positions(const body::BodyModel& model, const dno::TaskSpec& spec,
+                        const motion::Decoded& truth) {
+  const at::Tensor p = truth.fk.positions.contiguous(), r = truth.fk.rotations.contiguous();
+  std::vector<at::Tensor> windows;
+  for (int64_t b = 0; b < p.size(0); ++b) {
+    std::vector<dno::IkFrameTargets> frames(static_cast<size_t>(p.size(1)));
+    for (int64_t f = 0; f < p.size(1); ++f) {
+      for (int k : spec.positions) {
+        const at::Tensor v = p[b][f][k];
+        frames[f].positions.emplace_back(v[0].item<float>(), v[1].item<float>(),
+                                         v[2].item<float>());
+      }
+      for (int k : spec.orientations) {
+        const at::Tensor m = r[b][f][k];
+        Eigen::Matrix3f rot;
+        for (int i = 0; i < 3; ++i)
+          for (int j = 0; j < 3; ++j) rot(i, j) = m[i][j].item<float>();
+        frames[f].rotations.push_back(rot);
+      }
+    }
+    const auto poses = dno::solve_ik(model, {spec.positions, spec.orientations}, frames);
+    at::Tensor out = torch::zeros({p.size(1), body::kNumKeypoints, 3});
+    body::FkFrame fk;
+    for (size_t f = 0; f < poses.size(); ++f) {
+      body::forward_kinematics(model, poses[f], &fk);
+      for (int k = 0; k < body::kNumKeypoints; ++k)
+        for (int c = 0; c < 3; ++c) out[static_cast<int64_t>(f)][k][c] = fk.positions[k][c];
+    }
+    windows.push_back(out);
+  }
+  return torch::stack(windows);
+}
+
 Status run(const std::map<std::string, std::string>& a) {
   FUSION_ASSIGN_OR_RETURN(const dno::TaskSpec spec, dno::task_spec(a.at("--task")));
   const std::string method = a.at("--method");
-  if (method == "ik" || method == "sequential")
+  if (method == "sequential")
     return Status::error(ErrorCode::kUnsupported,
                          cat("method '", method, "' is not built yet (DNO issue)"));
-  if (method != "paper" && method != "fast" && !a.count("--schedule"))
+  if (method != "paper" && method != "fast" && method != "ik" && !a.count("--schedule"))
     return Status::error(ErrorCode::kInvalidArgument,
-                         cat("unknown method '", method, "' (paper, fast)"));
-  FUSION_ASSIGN_OR_RETURN(const dno::Schedule schedule,
-                          dno::schedule(a.count("--schedule") ? a.at("--schedule") : method));
+                         cat("unknown method '", method, "' (ik, paper, fast)"));
+  const bool ik = method == "ik";
+  dno::Schedule schedule{method, {}, 0};
+  if (!ik) {
+    FUSION_ASSIGN_OR_RETURN(schedule,
+                            dno::schedule(a.count("--schedule") ? a.at("--schedule") : method));
+  }
   FUSION_ASSIGN_OR_RETURN(const diffusion::Prior prior, diffusion::load_prior(a.at("--model")));
   FUSION_ASSIGN_OR_RETURN(const data::Dataset dataset, data::Dataset::open(a.at("--data")));
   const std::string split_name = a.count("--split") ? a.at("--split") : "test";
@@ -158,15 +198,21 @@ Status run(const std::map<std::string, std::string>& a) {
       torch::NoGradGuard no_grad;
       truth = motion::decode_canonical(body, truth_features);
     }
-    const dno::Task task = dno::make_task(spec, truth);
-    torch::manual_seed(static_cast<uint64_t>(seed) * 1000003 + static_cast<uint64_t>(start));
-    const at::Tensor z0 = torch::randn({count, dataset.frames(), dataset.feature_dim()});
-    const dno::DnoResult r = dno::optimize(prior, body, task, z0, schedule);
+    at::Tensor predicted;  // (count, N, 65, 3)
+    if (ik) {
+      predicted = ik_positions(*model, spec, truth);
+    } else {
+      const dno::Task task = dno::make_task(spec, truth);
+      torch::manual_seed(static_cast<uint64_t>(seed) * 1000003 + static_cast<uint64_t>(start));
+      const at::Tensor z0 = torch::randn({count, dataset.frames(), dataset.feature_dim()});
+      const dno::DnoResult r = dno::optimize(prior, body, task, z0, schedule);
+      torch::NoGradGuard no_grad;
+      predicted = motion::decode_canonical(body, r.features).fk.positions;
+    }
     torch::NoGradGuard no_grad;
-    const motion::Decoded predicted = motion::decode_canonical(body, r.features);
     for (int64_t i = 0; i < count; ++i) {
-      const motion::WindowErrors e = motion::window_errors(
-          predicted.fk.positions[i], truth.fk.positions[i], observed, dataset.fps());
+      const motion::WindowErrors e =
+          motion::window_errors(predicted[i], truth.fk.positions[i], observed, dataset.fps());
       sums["avg_error_cm"] += e.avg_error_cm;
       sums["loc_err_50"] += 100 * e.loc_fail[0];
       sums["loc_err_10"] += 100 * e.loc_fail[1];

@@ -168,3 +168,39 @@ TEST(TasksTest, NamesAndErrors) {
 
 }  // namespace
 }  // namespace fusion::dno
+
+#include "dno/ik.h"
+
+namespace fusion::dno {
+namespace {
+
+TEST(IkTest, ReachesObservedPointsOfAReachablePose) {
+  const BodyModel& m = model();
+  // Arms and fingers moved, legs at rest, the root where IK puts it (under the head, at the rest
+  // pelvis height): every observed point is reachable.
+  Pose truth = Pose::rest();
+  truth.axis_angle[kLeftShoulder] = Eigen::Vector3f(0.2f, 0.4f, -0.6f);
+  truth.axis_angle[kRightElbow] = Eigen::Vector3f(0, 1.0f, 0);
+  truth.axis_angle[kRightIndex2] = Eigen::Vector3f(0, 0, 0.8f);
+  FkFrame fk;
+  forward_kinematics(m, truth, &fk);
+  truth.translation =
+      Eigen::Vector3f(fk.positions[kHead].x(), m.pelvis_height_m(), fk.positions[kHead].z()) -
+      m.rest_positions()[kPelvis];
+  forward_kinematics(m, truth, &fk);
+  const auto spec = *task_spec("vr");
+  IkFrameTargets t;
+  for (int k : spec.positions) t.positions.push_back(fk.positions[k]);
+  for (int k : spec.orientations) t.rotations.push_back(fk.rotations[k]);
+  const auto poses = solve_ik(m, {spec.positions, spec.orientations}, {t, t});
+  ASSERT_EQ(poses.size(), 2u);
+  FkFrame solved;
+  forward_kinematics(m, poses[1], &solved);
+  for (size_t i = 0; i < spec.positions.size(); ++i)
+    EXPECT_LT((solved.positions[spec.positions[i]] - t.positions[i]).norm(), 5e-3f)
+        << keypoint_names()[spec.positions[i]];
+  EXPECT_EQ(poses[1].axis_angle[kLeftKnee], Eigen::Vector3f::Zero());  // legs stay at rest
+}
+
+}  // namespace
+}  // namespace fusion::dno
