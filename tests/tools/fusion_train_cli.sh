@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# fusion-train and fusion-sample end to end on a small real dataset with the tiny config:
-# train, stop, resume, sample with a report; and the errors a user meets first.
+# fusion-train, fusion-sample and fusion-eval end to end on a small real dataset with the tiny
+# config: train, stop, resume, sample with a report, evaluate every method; and the errors a
+# user meets first.
 # Usage: fusion_train_cli.sh BIN_DIR DATA_DIR
 set -euo pipefail
 bin=$1
@@ -34,6 +35,23 @@ grep -q "<svg" "$out/m.pt.svg"
 grep -q '"foot_skating_ratio"' "$out/report.json"
 "$bin/fusion-data" convert "$out/samples/sample_000.npz" --out "$out/back.bvh" > /dev/null
 
+# fusion-eval: every method on two windows (a short schedule for the DNO ones), one report.
+cat > "$out/short.json" <<'JSON'
+{"name": "short", "stages": [{"steps": 4, "ddim_steps": 2, "learning_rate": 0.04,
+ "warmup": 1, "decay": 2, "weights": {"close": 1, "likelihood": 0.5, "orientation": 1}}]}
+JSON
+for method in ik sequential short; do
+  extra=()
+  [ "$method" != ik ] && extra=(--schedule "$out/short.json")
+  [ "$method" = sequential ] || [ "$method" = ik ] || method=paper
+  "$bin/fusion-eval" --model "$out/m.pt" --data "$out/ds" --split train --task vr \
+    --method "$method" "${extra[@]}" --max-windows 2 --batch 2 --out "$out/eval/report.json" \
+    2> /dev/null
+done
+grep -q '| ik |' "$out/eval/report.md" && grep -q '| sequential |' "$out/eval/report.md" \
+  && grep -q '| short |' "$out/eval/report.md"
+grep -q '"mpjpe_lower_cm"' "$out/eval/report.json"
+
 # Errors: a missing dataset, a wrong config, a corrupt checkpoint.
 set +e
 "$bin/fusion-train" --data "$out/none" --config tiny --steps 1 --out "$out/x.pt" 2> "$out/e1.txt"
@@ -43,4 +61,7 @@ set +e
 echo "garbage" > "$out/bad.pt"
 "$bin/fusion-sample" --model "$out/bad.pt" --count 1 --ddim-steps 1 --out "$out/s2" 2> "$out/e3.txt"
 [ $? -eq 1 ] && grep -q "not a readable fusion checkpoint" "$out/e3.txt" || { cat "$out/e3.txt"; exit 1; }
-echo "fusion-train / fusion-sample CLI: ok"
+"$bin/fusion-eval" --model "$out/m.pt" --data "$out/ds" --task knee --method ik \
+  --out "$out/e.json" 2> "$out/e4.txt"
+[ $? -eq 1 ] && grep -q "unknown task 'knee'" "$out/e4.txt" || { cat "$out/e4.txt"; exit 1; }
+echo "fusion-train / fusion-sample / fusion-eval CLI: ok"

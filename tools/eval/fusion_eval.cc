@@ -4,9 +4,9 @@
 //               [--max-windows N] [--batch B] [--seed S] [--schedule FILE] --out report.json
 //
 // TASK: pelvis head left_wrist right_wrist left_foot right_foot all_joints fingertips vr.
-// METHOD: ik (no prior: per-frame damped least squares), paper, fast (DNO schedules; --schedule
-// FILE replaces the method's). The sequential baseline of the DNO issue is not built yet and is
-// refused with that message.
+// METHOD: ik (no prior: per-frame damped least squares), sequential (the paper's ablation: hands
+// from the fingertips, then the body from the resulting wrists; paper schedule unless
+// --schedule), paper, fast (DNO schedules; --schedule FILE replaces the method's).
 // The JSON report accumulates: an existing report.json keeps its other task/method entries;
 // report.md next to it is rewritten from the whole report as the paper's Table 1.
 #include <torch/torch.h>
@@ -38,7 +38,8 @@ using nlohmann::json;
 namespace {
 
 constexpr const char* kUsage =
-    "usage: fusion-eval --model FILE --data DIR --split test --task TASK --method ik|paper|fast\n"
+    "usage: fusion-eval --model FILE --data DIR --split test --task TASK --method "
+    "ik|sequential|paper|fast\n"
     "                   [--max-windows N] [--batch B] [--seed S] [--schedule FILE] --out "
     "report.json\n";
 
@@ -146,20 +147,63 @@ at::Tensor ik_positions(const body::BodyModel& model, const dno::TaskSpec& spec,
   return torch::stack(windows);
 }
 
+// A task's fingertip observations and the rest.
+std::pair<dno::TaskSpec, dno::TaskSpec> split_fingertips(const dno::TaskSpec& spec) {
+  dno::TaskSpec tips{spec.name + "/fingertips", {}, {}},
+      rest{spec.name + "/body", {}, spec.orientations};
+  for (int k : spec.positions) (k >= body::kNumJoints ? tips : rest).positions.push_back(k);
+  return {tips, rest};
+}
+
+// The paper's sequential ablation: the hands first, from the fingertips alone; then the body
+// from the other observations plus the wrists the first pass produced; the result keeps the
+// body of the second pass and the finger rotations of the first.
+at::Tensor sequential_features(const diffusion::Prior& prior, const body::TorchBody& body,
+                               const dno::TaskSpec& spec, const motion::Decoded& truth,
+                               const at::Tensor& z0, const dno::Schedule& schedule) {
+  auto [tips, rest] = split_fingertips(spec);
+  const at::Tensor hands =
+      dno::optimize(prior, body, dno::make_task(tips, truth), z0, schedule).features;
+  motion::Decoded with_wrists = truth;
+  {
+    torch::NoGradGuard no_grad;
+    const motion::Decoded first = motion::decode_canonical(body, hands);
+    with_wrists.fk.positions = truth.fk.positions.clone();
+    for (int w : {body::kLeftWrist, body::kRightWrist}) {
+      with_wrists.fk.positions.select(2, w).copy_(first.fk.positions.select(2, w));
+      if (std::find(rest.positions.begin(), rest.positions.end(), w) == rest.positions.end())
+        rest.positions.push_back(w);
+    }
+  }
+  at::Tensor out =
+      dno::optimize(prior, body, dno::make_task(rest, with_wrists), z0, schedule).features;
+  // Finger joints' 6D rotations from the first pass.
+  const int64_t first = motion::kLocalRotations + 6 * (body::kLeftIndex1 - 1);
+  out.slice(-1, first, first + 6 * 2 * body::kNumHandJoints)
+      .copy_(hands.slice(-1, first, first + 6 * 2 * body::kNumHandJoints));
+  return out;
+}
+
 Status run(const std::map<std::string, std::string>& a) {
   FUSION_ASSIGN_OR_RETURN(const dno::TaskSpec spec, dno::task_spec(a.at("--task")));
   const std::string method = a.at("--method");
-  if (method == "sequential")
-    return Status::error(ErrorCode::kUnsupported,
-                         cat("method '", method, "' is not built yet (DNO issue)"));
-  if (method != "paper" && method != "fast" && method != "ik" && !a.count("--schedule"))
+  if (method != "paper" && method != "fast" && method != "ik" && method != "sequential" &&
+      !a.count("--schedule"))
     return Status::error(ErrorCode::kInvalidArgument,
-                         cat("unknown method '", method, "' (ik, paper, fast)"));
+                         cat("unknown method '", method, "' (ik, sequential, paper, fast)"));
+  const bool sequential = method == "sequential";
+  if (sequential && split_fingertips(spec).first.positions.empty()) {
+    return Status::error(ErrorCode::kInvalidArgument,
+                         cat("method 'sequential' needs a task that observes the fingertips ",
+                             "(fingertips, vr), not '", spec.name, "'"));
+  }
   const bool ik = method == "ik";
   dno::Schedule schedule{method, {}, 0};
   if (!ik) {
-    FUSION_ASSIGN_OR_RETURN(schedule,
-                            dno::schedule(a.count("--schedule") ? a.at("--schedule") : method));
+    FUSION_ASSIGN_OR_RETURN(schedule, dno::schedule(a.count("--schedule") ? a.at("--schedule")
+                                                    : sequential          ? "paper"
+                                                                          : method));
+    if (sequential) schedule.name = "sequential";
   }
   FUSION_ASSIGN_OR_RETURN(const diffusion::Prior prior, diffusion::load_prior(a.at("--model")));
   FUSION_ASSIGN_OR_RETURN(const data::Dataset dataset, data::Dataset::open(a.at("--data")));
@@ -202,12 +246,16 @@ Status run(const std::map<std::string, std::string>& a) {
     if (ik) {
       predicted = ik_positions(*model, spec, truth);
     } else {
-      const dno::Task task = dno::make_task(spec, truth);
       torch::manual_seed(static_cast<uint64_t>(seed) * 1000003 + static_cast<uint64_t>(start));
       const at::Tensor z0 = torch::randn({count, dataset.frames(), dataset.feature_dim()});
-      const dno::DnoResult r = dno::optimize(prior, body, task, z0, schedule);
+      at::Tensor features;
+      if (sequential) {
+        features = sequential_features(prior, body, spec, truth, z0, schedule);
+      } else {
+        features = dno::optimize(prior, body, dno::make_task(spec, truth), z0, schedule).features;
+      }
       torch::NoGradGuard no_grad;
-      predicted = motion::decode_canonical(body, r.features).fk.positions;
+      predicted = motion::decode_canonical(body, features).fk.positions;
     }
     torch::NoGradGuard no_grad;
     for (int64_t i = 0; i < count; ++i) {
