@@ -65,7 +65,8 @@ PenetrationTest::PenetrationTest(std::shared_ptr<const BodyModel> model)
       if (k % 3 != 0) points.push_back(first + k);
     for (int t = 0; t < 5; ++t) points.push_back(tips + t);
     for (size_t c = 0; c < capsules.size(); ++c) {
-      if (on_hand_or_forearm(capsules[c].a, left) || on_hand_or_forearm(capsules[c].b, left))
+      // The hand's own capsules and the forearm: both ends from the elbow down.
+      if (on_hand_or_forearm(capsules[c].a, left) && on_hand_or_forearm(capsules[c].b, left))
         continue;
       for (int p : points) pairs_.push_back({p, static_cast<int>(c)});
     }

@@ -222,6 +222,10 @@ Result<JointMap> load_joint_map(const std::string& json_path, const BvhMotion& b
       if (j < 0 || j >= kNumJoints)
         return Status::error(ErrorCode::kInvalidArgument,
                              cat(json_path, ": joints.", key, ": not a SMPL-X joint name"));
+      if (j == kSpine1 || j == kSpine2 || j == kSpine3)
+        return Status::error(ErrorCode::kInvalidArgument,
+                             cat(json_path, ": joints.", key, ": the spine is every joint ",
+                                 "between pelvis and neck; map those two instead"));
       if (value.is_null()) {
         map.source[j] = -1;
         continue;

@@ -90,6 +90,12 @@ class SplitWriter {
   SplitWriter(const std::string& path, const body::TorchBody& body, int frames)
       : out_(path, std::ios::binary), body_(body), frames_(frames) {}
   bool ok() const { return static_cast<bool>(out_); }
+  Status finish(const std::string& name) {
+    flush();
+    out_.flush();
+    if (!out_) return Status::error(ErrorCode::kIoError, cat("'", name, "': write failed (disk full?)"));
+    return ok_status();
+  }
 
   // One window: exactly `frames` frames.
   void add(const Sequence& s) {
@@ -246,6 +252,7 @@ Result<PrepareReport> prepare_dataset(const PrepareParams& params,
         }
         AmassOptions amass;
         amass.fps = params.fps;
+        amass.pelvis_rest_m = model->rest_positions()[body::kPelvis];
         seq = read_amass(file, amass);
         if (temporary) fs::remove(file, ec);
         if (seq.ok()) seq->source = f.display;
@@ -358,7 +365,7 @@ Result<PrepareReport> prepare_dataset(const PrepareParams& params,
         next_report += 1000;
       }
     }
-    writer.flush();
+    FUSION_RETURN_IF_ERROR(writer.finish((fs::path(params.out_dir) / (name + ".f32")).string()));
     counts.windows = writer.windows();
     say(cat(name, ": ", counts.takes, " takes, ", counts.clips, " clips, ", counts.windows,
             " windows"));

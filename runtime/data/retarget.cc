@@ -128,8 +128,9 @@ Result<Retargeter> Retargeter::body(const BvhMotion& bvh, const JointMap& map,
     r.drivers_[kSpine2].source = s[0];
     r.drivers_[kSpine3].source = s[1];
   } else if (n == 1) {
+    // Thirds: spine1 a third of the way from the pelvis, spine2 half of the rest from spine1.
     r.drivers_[kSpine1] = {-1, kSpine3, 1.0 / 3};
-    r.drivers_[kSpine2] = {-1, kSpine3, 2.0 / 3};
+    r.drivers_[kSpine2] = {-1, kSpine3, 0.5};
     r.drivers_[kSpine3].source = s[0];
   }
 
@@ -388,7 +389,8 @@ void Retargeter::world_rotations(const std::vector<Eigen::Isometry3d>& source,
       g[j] = parents[j] >= 0 ? g[parents[j]] : Matrix3d::Identity();
     }
   }
-  // Spread joints: a share of the rotation from their parent to the joint they spread towards.
+  // Spread joints, in order: a share of the rotation from their (already spread) parent to the
+  // joint they spread towards.
   for (int j = 0; j < kNumJoints; ++j) {
     const Driver& dr = drivers_[j];
     if (dr.spread_to < 0) continue;

@@ -90,6 +90,7 @@ HandClip time_reversed(const HandClip& clip) {
 Sequence window_of(const Sequence& sequence, int start, int frames) {
   Sequence out = sequence;
   out.frames.clear();
+  if (sequence.frames.empty()) return out;
   const int last = sequence.num_frames() - 1;
   for (int f = start; f < start + frames; ++f)
     out.frames.push_back(sequence.frames[static_cast<size_t>(std::clamp(f, 0, last))]);

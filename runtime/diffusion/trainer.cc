@@ -204,8 +204,10 @@ Status Trainer::save(const std::string& path, const std::string& metadata_json) 
     optimizer_->adam.save(optimizer);
     archive.write("optimizer", optimizer);
     archive.save_to(temporary);
-  } catch (const c10::Error& e) {
-    return Status::error(ErrorCode::kIoError, cat("'", path, "': ", e.what_without_backtrace()));
+  } catch (const std::exception& e) {
+    std::error_code ignored;
+    std::filesystem::remove(temporary, ignored);
+    return Status::error(ErrorCode::kIoError, cat("'", path, "': ", e.what()));
   }
   std::error_code ec;
   std::filesystem::rename(temporary, path, ec);

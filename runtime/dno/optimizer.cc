@@ -104,6 +104,7 @@ DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, c
   for (const auto& o : task) sites = sites || o->needs_sites();
   DnoResult result;
   at::Tensor best = z0.detach().clone();
+  int best_k = schedule.stages.front().ddim_steps;  // the chain that decoded `best`
   double best_loss = std::numeric_limits<double>::infinity();
   for (const Stage& st : schedule.stages) {
     at::Tensor z = best.clone().requires_grad_(true);
@@ -123,8 +124,10 @@ DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, c
       if (value < best_loss) {
         best_loss = value;
         best = z.detach().clone();
+        best_k = st.ddim_steps;
       }
       if (schedule.tolerance > 0 && value < schedule.tolerance) break;
+      if (!loss.requires_grad()) break;  // the stage weights none of the task's objectives
       adam.zero_grad();
       loss.backward();
       {
@@ -141,7 +144,7 @@ DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, c
   }
   torch::NoGradGuard no_grad;
   result.z = best;
-  result.features = evaluate(prior, body, best, schedule.stages.back().ddim_steps, false).features;
+  result.features = evaluate(prior, body, best, best_k, false).features;
   return result;
 }
 

@@ -116,18 +116,24 @@ Figures figures(const body::TorchBody& body, const at::Tensor& windows,
   Figures f;
   f.windows = windows.size(0);
   const motion::Decoded d = motion::decode_canonical(body, windows);
+  std::vector<int64_t> finite;
   for (int64_t b = 0; b < windows.size(0); ++b) {
-    if (!torch::isfinite(windows[b]).all().item<bool>()) {
+    if (torch::isfinite(windows[b]).all().item<bool>()) {
+      finite.push_back(b);
+    } else {
       ++f.nan_windows;
-      continue;
     }
-    f.skating += motion::foot_skating_ratio(d.fk.positions[b]) / windows.size(0);
-    f.consistency_m += motion::position_consistency_m(body, windows[b]) / windows.size(0);
+  }
+  if (finite.empty()) return f;
+  for (int64_t b : finite) {
+    f.skating += motion::foot_skating_ratio(d.fk.positions[b]) / static_cast<double>(finite.size());
+    f.consistency_m +=
+        motion::position_consistency_m(body, windows[b]) / static_cast<double>(finite.size());
   }
   if (train_blocks != nullptr) {
     // Mean per-joint distance over the window to the closest training window (poses only: the
     // root path is left out).
-    const at::Tensor q = pose_block(windows);  // (B, T * 162)
+    const at::Tensor q = pose_block(windows.index_select(0, torch::tensor(finite)));
     const int64_t per_window = windows.size(1) * 54;
     at::Tensor best = torch::full({q.size(0)}, 1e30, torch::kDouble);
     for (int64_t start = 0; start < train_blocks->size(0); start += 32) {
@@ -169,7 +175,12 @@ Status run(const std::map<std::string, std::string>& a) {
   torch::NoGradGuard no_grad;
   const diffusion::NoiseSchedule schedule;
   const auto t0 = std::chrono::steady_clock::now();
-  const at::Tensor noise = torch::randn({count, config.frames, config.feature_dim});
+  // The window length the model was trained on (its checkpoint says), else the config's.
+  const auto meta = nlohmann::json::parse(prior.metadata_json, nullptr, false);
+  const int frames = meta.is_object() && meta.contains("window_frames")
+                         ? meta["window_frames"].get<int>()
+                         : config.frames;
+  const at::Tensor noise = torch::randn({count, frames, config.feature_dim});
   const at::Tensor x0 = diffusion::ddim_sample(*prior.denoiser, schedule, noise, {k, false});
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -204,7 +215,7 @@ Status run(const std::map<std::string, std::string>& a) {
     FUSION_ASSIGN_OR_RETURN(const data::Dataset::Split* val, dataset.split("val"));
     const at::Tensor all_train = torch::from_blob(
         const_cast<float*>(train->data), {train->windows, dataset.frames(), dataset.feature_dim()});
-    train_blocks = pose_block(all_train).clone();
+    train_blocks = pose_block(all_train);  // reshape of a slice: already a copy
     train_ptr = &train_blocks;
     const int64_t n = std::min<int64_t>(count, val->windows);
     const at::Tensor idx =

@@ -109,7 +109,7 @@ std::vector<std::string> kept_rows(const std::string& csv, int64_t up_to_step) {
   std::getline(in, line);  // header
   while (std::getline(in, line)) {
     if (line.empty()) continue;
-    if (std::stoll(line.substr(0, line.find(','))) <= up_to_step) rows.push_back(line);
+    if (std::strtoll(line.c_str(), nullptr, 10) <= up_to_step) rows.push_back(line);
   }
   return rows;
 }
@@ -161,24 +161,27 @@ Status run(const Args& a) {
   std::unique_ptr<diffusion::Trainer> trainer;
   double previous_seconds = 0;
   if (!a.get("--resume").empty()) {
+    for (const char* ignored : {"--config", "--batch", "--lr", "--seed"})
+      if (!a.get(ignored).empty())
+        std::fprintf(stderr, "fusion-train: %s ignored: a resumed run keeps its checkpoint's\n",
+                     ignored);
+    {
+      // The metadata first: loading builds a model, which draws from the generator that
+      // resume() restores.
+      FUSION_ASSIGN_OR_RETURN(const diffusion::Prior prior,
+                              diffusion::load_prior(a.get("--resume")));
+      const auto meta = nlohmann::json::parse(prior.metadata_json, nullptr, false);
+      if (meta.is_object() && meta.contains("wall_seconds"))
+        previous_seconds = meta["wall_seconds"].get<double>();
+    }
     FUSION_ASSIGN_OR_RETURN(diffusion::Trainer t,
                             diffusion::Trainer::resume(a.get("--resume"), extra));
     trainer = std::make_unique<diffusion::Trainer>(std::move(t));
-    FUSION_ASSIGN_OR_RETURN(const diffusion::Prior prior, diffusion::load_prior(a.get("--resume")));
-    const auto meta = nlohmann::json::parse(prior.metadata_json, nullptr, false);
-    if (meta.is_object() && meta.contains("wall_seconds"))
-      previous_seconds = meta["wall_seconds"].get<double>();
     std::fprintf(stderr, "fusion-train: resumed %s at step %lld\n", a.get("--resume").c_str(),
                  static_cast<long long>(trainer->steps_done()));
   } else {
     FUSION_ASSIGN_OR_RETURN(const diffusion::DenoiserConfig config,
                             diffusion::denoiser_config(a.get("--config")));
-    if (config.feature_dim != dataset.feature_dim() || config.frames < dataset.frames()) {
-      return Status::error(
-          ErrorCode::kInvalidArgument,
-          cat("config '", config.name, "' takes ", config.frames, " frames of ", config.feature_dim,
-              " features; the dataset has ", dataset.frames(), " of ", dataset.feature_dim()));
-    }
     FUSION_ASSIGN_OR_RETURN(
         const motion::Normalizer normalizer,
         motion::Normalizer::load(dataset.normalization_path(), dataset.feature_dim()));
@@ -187,7 +190,13 @@ Status run(const Args& a) {
     FUSION_ASSIGN_OR_RETURN(const long seed, integer(a, "--seed", static_cast<long>(options.seed)));
     options.batch = static_cast<int>(batch);
     options.seed = static_cast<uint64_t>(seed);
-    if (!a.get("--lr").empty()) options.learning_rate = std::stod(a.get("--lr"));
+    if (!a.get("--lr").empty()) {
+      char* end = nullptr;
+      options.learning_rate = std::strtod(a.get("--lr").c_str(), &end);
+      if (*end != '\0' || !(options.learning_rate > 0))
+        return Status::error(ErrorCode::kInvalidArgument,
+                             cat("--lr: '", a.get("--lr"), "' is not a positive number"));
+    }
     torch::manual_seed(options.seed);
     trainer = std::make_unique<diffusion::Trainer>(config, options, normalizer.mean(),
                                                    normalizer.std(), extra);
@@ -195,6 +204,12 @@ Status run(const Args& a) {
   mean = trainer->mean();
   std_dev = trainer->std();
   const auto& config = trainer->model().config();
+  if (config.feature_dim != dataset.feature_dim() || config.frames < dataset.frames()) {
+    return Status::error(ErrorCode::kInvalidArgument,
+                         cat("config '", config.name, "' takes ", config.frames, " frames of ",
+                             config.feature_dim, " features; the dataset has ", dataset.frames(),
+                             " of ", dataset.feature_dim()));
+  }
   std::fprintf(
       stderr, "fusion-train: config %s, %lld parameters, %lld training windows, %lld validation\n",
       config.name.c_str(), static_cast<long long>(trainer->model().parameter_count()),
@@ -231,6 +246,7 @@ Status run(const Args& a) {
   auto metadata = [&](const diffusion::StepLosses* val) {
     nlohmann::json m = {{"data", a.get("--data")},
                         {"train_windows", train_split->windows},
+                        {"window_frames", dataset.frames()},
                         {"val_windows", val_split->windows},
                         {"steps", trainer->steps_done()},
                         {"wall_seconds", previous_seconds + elapsed()},

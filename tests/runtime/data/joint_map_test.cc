@@ -178,6 +178,7 @@ TEST(JointMapTest, JsonMapErrorsNameTheFileAndTheKey) {
       {R"({"joints": {"left_tail": "Hips"}})", "joints.left_tail: not a SMPL-X joint name"},
       {R"({"joints": {"left_hip": 3}})", "joints.left_hip: expected a joint name or null"},
       {R"({"unit": 1})", "unknown key 'unit'"},
+      {R"({"joints": {"spine2": "Spine"}})", "joints.spine2: the spine is every joint"},
       {R"({"units_m": -1})", "'units_m' must be a positive number"},
       {R"({"joints": [)", "parse error"},
   };
