@@ -28,6 +28,7 @@
 #include "dno/ik.h"
 #include "dno/optimizer.h"
 #include "dno/tasks.h"
+#include "flags.h"
 #include "motion/features.h"
 #include "motion/metrics.h"
 
@@ -42,36 +43,6 @@ constexpr const char* kUsage =
     "ik|sequential|paper|fast\n"
     "                   [--max-windows N] [--batch B] [--seed S] [--schedule FILE] --out "
     "report.json\n";
-
-Result<std::map<std::string, std::string>> parse(int argc, char** argv) {
-  static const std::vector<std::string> kKnown = {
-      "--model",       "--data",  "--split", "--task",     "--method",
-      "--max-windows", "--batch", "--seed",  "--schedule", "--out"};
-  std::map<std::string, std::string> a;
-  for (int i = 1; i < argc; ++i) {
-    const std::string k = argv[i];
-    if (std::find(kKnown.begin(), kKnown.end(), k) == kKnown.end())
-      return Status::error(ErrorCode::kInvalidArgument, cat("unknown argument '", k, "'"));
-    if (i + 1 >= argc) return Status::error(ErrorCode::kInvalidArgument, cat(k, " needs a value"));
-    a[k] = argv[++i];
-  }
-  for (const char* required : {"--model", "--data", "--task", "--method", "--out"})
-    if (!a.count(required))
-      return Status::error(ErrorCode::kInvalidArgument, cat(required, " is required"));
-  return a;
-}
-
-Result<int> positive(const std::map<std::string, std::string>& a, const std::string& k,
-                     int fallback) {
-  const auto it = a.find(k);
-  if (it == a.end()) return fallback;
-  char* end = nullptr;
-  const long v = std::strtol(it->second.c_str(), &end, 10);
-  if (*end != '\0' || v < 1)
-    return Status::error(ErrorCode::kInvalidArgument,
-                         cat(k, ": '", it->second, "' is not a positive integer"));
-  return static_cast<int>(v);
-}
 
 // The paper's Table 1 shape: one table per task, a row per method.
 std::string markdown(const json& report) {
@@ -184,11 +155,11 @@ at::Tensor sequential_features(const diffusion::Prior& prior, const body::TorchB
   return out;
 }
 
-Status run(const std::map<std::string, std::string>& a) {
-  FUSION_ASSIGN_OR_RETURN(const dno::TaskSpec spec, dno::task_spec(a.at("--task")));
-  const std::string method = a.at("--method");
+Status run(const tools::Flags& a) {
+  FUSION_ASSIGN_OR_RETURN(const dno::TaskSpec spec, dno::task_spec(a.get("--task")));
+  const std::string method = a.get("--method");
   if (method != "paper" && method != "fast" && method != "ik" && method != "sequential" &&
-      !a.count("--schedule"))
+      !a.has("--schedule"))
     return Status::error(ErrorCode::kInvalidArgument,
                          cat("unknown method '", method, "' (ik, sequential, paper, fast)"));
   const bool sequential = method == "sequential";
@@ -200,22 +171,22 @@ Status run(const std::map<std::string, std::string>& a) {
   const bool ik = method == "ik";
   dno::Schedule schedule{method, {}, 0};
   if (!ik) {
-    FUSION_ASSIGN_OR_RETURN(schedule, dno::schedule(a.count("--schedule") ? a.at("--schedule")
-                                                    : sequential          ? "paper"
-                                                                          : method));
+    FUSION_ASSIGN_OR_RETURN(schedule, dno::schedule(a.has("--schedule") ? a.get("--schedule")
+                                                    : sequential        ? "paper"
+                                                                        : method));
     if (sequential) schedule.name = "sequential";
   }
-  FUSION_ASSIGN_OR_RETURN(const diffusion::Prior prior, diffusion::load_prior(a.at("--model")));
-  FUSION_ASSIGN_OR_RETURN(const data::Dataset dataset, data::Dataset::open(a.at("--data")));
-  const std::string split_name = a.count("--split") ? a.at("--split") : "test";
+  FUSION_ASSIGN_OR_RETURN(const diffusion::Prior prior, diffusion::load_prior(a.get("--model")));
+  FUSION_ASSIGN_OR_RETURN(const data::Dataset dataset, data::Dataset::open(a.get("--data")));
+  const std::string split_name = a.has("--split") ? a.get("--split") : "test";
   FUSION_ASSIGN_OR_RETURN(const data::Dataset::Split* split, dataset.split(split_name));
   if (split->windows == 0)
     return Status::error(ErrorCode::kFailedPrecondition,
-                         cat(a.at("--data"), ": split '", split_name, "' is empty"));
+                         cat(a.get("--data"), ": split '", split_name, "' is empty"));
   FUSION_ASSIGN_OR_RETURN(const int max_windows,
-                          positive(a, "--max-windows", static_cast<int>(split->windows)));
-  FUSION_ASSIGN_OR_RETURN(const int batch, positive(a, "--batch", 8));
-  FUSION_ASSIGN_OR_RETURN(const int seed, positive(a, "--seed", 1));
+                          a.positive("--max-windows", static_cast<int>(split->windows)));
+  FUSION_ASSIGN_OR_RETURN(const int batch, a.positive("--batch", 8));
+  FUSION_ASSIGN_OR_RETURN(const int seed, a.positive("--seed", 1));
   const int64_t n = std::min<int64_t>(max_windows, split->windows);
   // An even spread over the split, the same for every method.
   const at::Tensor order =
@@ -290,14 +261,14 @@ Status run(const std::map<std::string, std::string>& a) {
   m["seconds_per_window"] = seconds / n;
   m["windows"] = n;
 
-  const std::string out = a.at("--out");
+  const std::string out = a.get("--out");
   json report = json::object();
   if (std::ifstream in(out); in) report = json::parse(in, nullptr, false);
   if (!report.is_object() || !report.contains("results")) report = {{"results", json::object()}};
   report["results"][spec.name][schedule.name == method ? method : schedule.name] = m;
-  report["model"] = a.at("--model");
+  report["model"] = a.get("--model");
   report["model_step"] = prior.step;
-  report["data"] = a.at("--data");
+  report["data"] = a.get("--data");
   report["split"] = split_name;
   std::error_code ec;
   if (!fs::path(out).parent_path().empty()) fs::create_directories(fs::path(out).parent_path(), ec);
@@ -318,15 +289,8 @@ Status run(const std::map<std::string, std::string>& a) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  auto args = parse(argc, argv);
-  if (!args.ok()) {
-    std::fprintf(stderr, "fusion-eval: %s\n%s", args.status().message().c_str(), kUsage);
-    return 2;
-  }
-  const Status s = run(*args);
-  if (!s.ok()) {
-    std::fprintf(stderr, "fusion-eval: %s\n", s.message().c_str());
-    return 1;
-  }
-  return 0;
+  return tools::run_tool("fusion-eval", kUsage, argc, argv,
+                         {"--model", "--data", "--split", "--task", "--method", "--max-windows",
+                          "--batch", "--seed", "--schedule", "--out"},
+                         {"--model", "--data", "--task", "--method", "--out"}, run);
 }

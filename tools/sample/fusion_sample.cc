@@ -26,6 +26,7 @@
 #include "data/dataset.h"
 #include "diffusion/ddim.h"
 #include "diffusion/trainer.h"
+#include "flags.h"
 #include "motion/features.h"
 #include "motion/metrics.h"
 
@@ -37,35 +38,6 @@ namespace {
 constexpr const char* kUsage =
     "usage: fusion-sample --model FILE --count N --ddim-steps K --out DIR|FILE.bvh [--seed S]\n"
     "                     [--data DIR] [--report FILE.json]\n";
-
-Result<std::map<std::string, std::string>> parse(int argc, char** argv) {
-  static const std::vector<std::string> kKnown = {"--model", "--count", "--ddim-steps", "--out",
-                                                  "--seed",  "--data",  "--report"};
-  std::map<std::string, std::string> a;
-  for (int i = 1; i < argc; ++i) {
-    const std::string k = argv[i];
-    if (std::find(kKnown.begin(), kKnown.end(), k) == kKnown.end())
-      return Status::error(ErrorCode::kInvalidArgument, cat("unknown argument '", k, "'"));
-    if (i + 1 >= argc) return Status::error(ErrorCode::kInvalidArgument, cat(k, " needs a value"));
-    a[k] = argv[++i];
-  }
-  for (const char* required : {"--model", "--count", "--ddim-steps", "--out"})
-    if (!a.count(required))
-      return Status::error(ErrorCode::kInvalidArgument, cat(required, " is required"));
-  return a;
-}
-
-Result<int> positive(const std::map<std::string, std::string>& a, const std::string& k,
-                     int fallback) {
-  const auto it = a.find(k);
-  if (it == a.end()) return fallback;
-  char* end = nullptr;
-  const long v = std::strtol(it->second.c_str(), &end, 10);
-  if (*end != '\0' || v < 1)
-    return Status::error(ErrorCode::kInvalidArgument,
-                         cat(k, ": '", it->second, "' is not a positive integer"));
-  return static_cast<int>(v);
-}
 
 data::Sequence to_sequence(const motion::Decoded& d, int64_t b, const std::string& name) {
   data::Sequence s;
@@ -149,17 +121,17 @@ Figures figures(const body::TorchBody& body, const at::Tensor& windows,
   return f;
 }
 
-Status run(const std::map<std::string, std::string>& a) {
-  FUSION_ASSIGN_OR_RETURN(const diffusion::Prior prior, diffusion::load_prior(a.at("--model")));
-  FUSION_ASSIGN_OR_RETURN(const int count, positive(a, "--count", 1));
-  FUSION_ASSIGN_OR_RETURN(const int k, positive(a, "--ddim-steps", 10));
-  FUSION_ASSIGN_OR_RETURN(const int seed, positive(a, "--seed", 1));
+Status run(const tools::Flags& a) {
+  FUSION_ASSIGN_OR_RETURN(const diffusion::Prior prior, diffusion::load_prior(a.get("--model")));
+  FUSION_ASSIGN_OR_RETURN(const int count, a.positive("--count", 1));
+  FUSION_ASSIGN_OR_RETURN(const int k, a.positive("--ddim-steps", 10));
+  FUSION_ASSIGN_OR_RETURN(const int seed, a.positive("--seed", 1));
   if (k > diffusion::kDiffusionSteps)
     return Status::error(ErrorCode::kInvalidArgument,
                          cat("--ddim-steps: at most ", diffusion::kDiffusionSteps));
   // --out DIR writes DIR/sample_000.{bvh,npz}, ...; --out FILE.bvh (or .npz) writes
   // FILE_000.{bvh,npz}, ... next to it.
-  std::string out = a.at("--out");
+  std::string out = a.get("--out");
   std::string prefix = "sample_";
   const std::string ext = fs::path(out).extension().string();
   if (ext == ".bvh" || ext == ".npz") {
@@ -201,7 +173,7 @@ Status run(const std::map<std::string, std::string>& a) {
   }
   std::printf("%d samples, %d DDIM steps, %.2f s; written to %s\n", count, k, seconds, out.c_str());
 
-  nlohmann::json report = {{"model", a.at("--model")},
+  nlohmann::json report = {{"model", a.get("--model")},
                            {"model_step", prior.step},
                            {"config", config.name},
                            {"ddim_steps", k},
@@ -209,8 +181,8 @@ Status run(const std::map<std::string, std::string>& a) {
                            {"sampling_seconds", seconds}};
   at::Tensor train_blocks;
   const at::Tensor* train_ptr = nullptr;
-  if (a.count("--data")) {
-    FUSION_ASSIGN_OR_RETURN(const data::Dataset dataset, data::Dataset::open(a.at("--data")));
+  if (a.has("--data")) {
+    FUSION_ASSIGN_OR_RETURN(const data::Dataset dataset, data::Dataset::open(a.get("--data")));
     FUSION_ASSIGN_OR_RETURN(const data::Dataset::Split* train, dataset.split("train"));
     FUSION_ASSIGN_OR_RETURN(const data::Dataset::Split* val, dataset.split("val"));
     const at::Tensor all_train = torch::from_blob(
@@ -227,7 +199,7 @@ Status run(const std::map<std::string, std::string>& a) {
   }
   const Figures gen = figures(body, samples, train_ptr);
   report["samples"] = gen.to_json();
-  std::printf("%-28s %12s %12s\n", "", "samples", a.count("--data") ? "val (real)" : "");
+  std::printf("%-28s %12s %12s\n", "", "samples", a.has("--data") ? "val (real)" : "");
   auto row = [&](const char* name, const char* key) {
     std::printf("%-28s %12.4f", name, report["samples"][key].get<double>());
     if (report.contains("validation_real"))
@@ -238,22 +210,15 @@ Status run(const std::map<std::string, std::string>& a) {
   row("position consistency (m)", "position_consistency_m");
   if (train_ptr) row("nearest training window (m)", "nearest_training_window_m");
   std::printf("%-28s %12lld\n", "windows with NaN", static_cast<long long>(gen.nan_windows));
-  if (a.count("--report")) std::ofstream(a.at("--report")) << report.dump(2) << "\n";
+  if (a.has("--report")) std::ofstream(a.get("--report")) << report.dump(2) << "\n";
   return ok_status();
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  auto args = parse(argc, argv);
-  if (!args.ok()) {
-    std::fprintf(stderr, "fusion-sample: %s\n%s", args.status().message().c_str(), kUsage);
-    return 2;
-  }
-  const Status s = run(*args);
-  if (!s.ok()) {
-    std::fprintf(stderr, "fusion-sample: %s\n", s.message().c_str());
-    return 1;
-  }
-  return 0;
+  return tools::run_tool(
+      "fusion-sample", kUsage, argc, argv,
+      {"--model", "--count", "--ddim-steps", "--out", "--seed", "--data", "--report"},
+      {"--model", "--count", "--ddim-steps", "--out"}, run);
 }

@@ -25,6 +25,7 @@
 #include "data/dataset.h"
 #include "diffusion/config.h"
 #include "diffusion/trainer.h"
+#include "flags.h"
 #include "loss_plot.h"
 #include "motion/losses.h"
 #include "motion/normalization.h"
@@ -43,46 +44,6 @@ constexpr int kLogEvery = 10;
 
 std::atomic<bool> g_stop{false};
 void on_signal(int) { g_stop = true; }
-
-struct Args {
-  std::map<std::string, std::string> values;
-  std::string get(const std::string& k, const std::string& fallback = "") const {
-    auto it = values.find(k);
-    return it == values.end() ? fallback : it->second;
-  }
-};
-
-Result<Args> parse(int argc, char** argv) {
-  static const std::vector<std::string> kKnown = {"--data",      "--config",    "--steps", "--out",
-                                                  "--resume",    "--batch",     "--lr",    "--seed",
-                                                  "--val-every", "--save-every"};
-  Args a;
-  for (int i = 1; i < argc; ++i) {
-    const std::string k = argv[i];
-    if (std::find(kKnown.begin(), kKnown.end(), k) == kKnown.end())
-      return Status::error(ErrorCode::kInvalidArgument, cat("unknown argument '", k, "'"));
-    if (i + 1 >= argc) return Status::error(ErrorCode::kInvalidArgument, cat(k, " needs a value"));
-    a.values[k] = argv[++i];
-  }
-  for (const char* required : {"--data", "--steps", "--out"})
-    if (!a.values.count(required))
-      return Status::error(ErrorCode::kInvalidArgument, cat(required, " is required"));
-  if (!a.values.count("--config") && !a.values.count("--resume"))
-    return Status::error(ErrorCode::kInvalidArgument,
-                         "--config is required unless --resume is given");
-  return a;
-}
-
-Result<long> integer(const Args& a, const std::string& key, long fallback) {
-  const std::string text = a.get(key);
-  if (text.empty()) return fallback;
-  char* end = nullptr;
-  const long v = std::strtol(text.c_str(), &end, 10);
-  if (*end != '\0' || v < 1)
-    return Status::error(ErrorCode::kInvalidArgument,
-                         cat(key, ": '", text, "' is not a positive integer"));
-  return v;
-}
 
 // A batch of windows by index, as a (B, N, D) float tensor.
 at::Tensor gather(const data::Dataset& dataset, const data::Dataset::Split& split,
@@ -135,16 +96,16 @@ void write_plot(const std::string& csv, const std::string& svg, const std::strin
   std::ofstream(svg) << tools::loss_plot_svg({train, val, geometry, foot}, title);
 }
 
-Status run(const Args& a) {
+Status run(const tools::Flags& a) {
   FUSION_ASSIGN_OR_RETURN(const data::Dataset dataset, data::Dataset::open(a.get("--data")));
   FUSION_ASSIGN_OR_RETURN(const data::Dataset::Split* train_split, dataset.split("train"));
   FUSION_ASSIGN_OR_RETURN(const data::Dataset::Split* val_split, dataset.split("val"));
   if (train_split->windows == 0)
     return Status::error(ErrorCode::kFailedPrecondition,
                          cat(a.get("--data"), ": no training windows"));
-  FUSION_ASSIGN_OR_RETURN(const long steps, integer(a, "--steps", 0));
-  FUSION_ASSIGN_OR_RETURN(const long val_every, integer(a, "--val-every", 250));
-  FUSION_ASSIGN_OR_RETURN(const long save_every, integer(a, "--save-every", 250));
+  FUSION_ASSIGN_OR_RETURN(const int steps, a.positive("--steps", 0));
+  FUSION_ASSIGN_OR_RETURN(const int val_every, a.positive("--val-every", 250));
+  FUSION_ASSIGN_OR_RETURN(const int save_every, a.positive("--save-every", 250));
   const std::string out = a.get("--out");
 
   // Geometry and foot skating on the default body, weights 1 (the paper's 1/1/1).
@@ -186,17 +147,12 @@ Status run(const Args& a) {
         const motion::Normalizer normalizer,
         motion::Normalizer::load(dataset.normalization_path(), dataset.feature_dim()));
     diffusion::TrainOptions options;
-    FUSION_ASSIGN_OR_RETURN(const long batch, integer(a, "--batch", options.batch));
-    FUSION_ASSIGN_OR_RETURN(const long seed, integer(a, "--seed", static_cast<long>(options.seed)));
+    FUSION_ASSIGN_OR_RETURN(const int batch, a.positive("--batch", options.batch));
+    FUSION_ASSIGN_OR_RETURN(const int seed, a.positive("--seed", static_cast<int>(options.seed)));
     options.batch = static_cast<int>(batch);
     options.seed = static_cast<uint64_t>(seed);
-    if (!a.get("--lr").empty()) {
-      char* end = nullptr;
-      options.learning_rate = std::strtod(a.get("--lr").c_str(), &end);
-      if (*end != '\0' || !(options.learning_rate > 0))
-        return Status::error(ErrorCode::kInvalidArgument,
-                             cat("--lr: '", a.get("--lr"), "' is not a positive number"));
-    }
+    FUSION_ASSIGN_OR_RETURN(options.learning_rate,
+                            a.positive_number("--lr", options.learning_rate));
     torch::manual_seed(options.seed);
     trainer = std::make_unique<diffusion::Trainer>(config, options, normalizer.mean(),
                                                    normalizer.std(), extra);
@@ -205,10 +161,10 @@ Status run(const Args& a) {
   std_dev = trainer->std();
   const auto& config = trainer->model().config();
   if (config.feature_dim != dataset.feature_dim() || config.frames < dataset.frames()) {
-    return Status::error(ErrorCode::kInvalidArgument,
-                         cat("config '", config.name, "' takes ", config.frames, " frames of ",
-                             config.feature_dim, " features; the dataset has ", dataset.frames(),
-                             " of ", dataset.feature_dim()));
+    return Status::error(
+        ErrorCode::kInvalidArgument,
+        cat("config '", config.name, "' takes ", config.frames, " frames of ", config.feature_dim,
+            " features; the dataset has ", dataset.frames(), " of ", dataset.feature_dim()));
   }
   std::fprintf(
       stderr, "fusion-train: config %s, %lld parameters, %lld training windows, %lld validation\n",
@@ -292,8 +248,7 @@ Status run(const Args& a) {
           << "," << val_cells << "\n";
       log.flush();
       std::fprintf(
-          stderr,
-          "step %lld/%ld  %.2f steps/s  loss %.4f (rec %.4f geo %.5f foot %.6f)%s  ETA %s\n",
+          stderr, "step %lld/%d  %.2f steps/s  loss %.4f (rec %.4f geo %.5f foot %.6f)%s  ETA %s\n",
           static_cast<long long>(s), steps, rate, window_total / window_count,
           window_sums["reconstruction"] / window_count, window_sums["geometry"] / window_count,
           window_sums["foot"] / window_count, have_val ? cat("  val ", last_val.total).c_str() : "",
@@ -313,15 +268,13 @@ Status run(const Args& a) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  auto args = parse(argc, argv);
-  if (!args.ok()) {
-    std::fprintf(stderr, "fusion-train: %s\n%s", args.status().message().c_str(), kUsage);
-    return 2;
-  }
-  const Status s = run(*args);
-  if (!s.ok()) {
-    std::fprintf(stderr, "fusion-train: %s\n", s.message().c_str());
-    return 1;
-  }
-  return 0;
+  return tools::run_tool("fusion-train", kUsage, argc, argv,
+                         {"--data", "--config", "--steps", "--out", "--resume", "--batch", "--lr",
+                          "--seed", "--val-every", "--save-every"},
+                         {"--data", "--steps", "--out"}, [](const tools::Flags& a) -> Status {
+                           if (!a.has("--config") && !a.has("--resume"))
+                             return Status::error(ErrorCode::kInvalidArgument,
+                                                  "--config is required unless --resume is given");
+                           return run(a);
+                         });
 }
