@@ -93,7 +93,8 @@ class SplitWriter {
   Status finish(const std::string& name) {
     flush();
     out_.flush();
-    if (!out_) return Status::error(ErrorCode::kIoError, cat("'", name, "': write failed (disk full?)"));
+    if (!out_)
+      return Status::error(ErrorCode::kIoError, cat("'", name, "': write failed (disk full?)"));
     return ok_status();
   }
 
