@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 
 #include "core/strings.h"
@@ -103,14 +104,17 @@ DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, c
   bool sites = false;
   for (const auto& o : task) sites = sites || o->needs_sites();
   DnoResult result;
-  at::Tensor best = z0.detach().clone();
-  int best_k = schedule.stages.front().ddim_steps;  // the chain that decoded `best`
+  at::Tensor best = z0.detach().clone(), best_features;
   double best_loss = std::numeric_limits<double>::infinity();
   for (const Stage& st : schedule.stages) {
     at::Tensor z = best.clone().requires_grad_(true);
     torch::optim::Adam adam({z}, torch::optim::AdamOptions(st.learning_rate));
     best_loss = std::numeric_limits<double>::infinity();  // each stage judges by its own weights
-    for (int step = 0; step < st.steps; ++step) {
+    // steps + 1 evaluations: the last one scores the final update and takes no gradient.
+    for (int step = 0; step <= st.steps; ++step) {
+      const bool last = step == st.steps;
+      std::optional<torch::NoGradGuard> no_grad;
+      if (last) no_grad.emplace();
       const Evaluation e = evaluate(prior, body, z, st.ddim_steps, sites);
       at::Tensor loss = torch::zeros({}, z.options());
       for (const auto& o : task) {
@@ -120,18 +124,18 @@ DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, c
       }
       const double value = loss.item<double>();
       result.losses.push_back(value);
-      ++result.steps;
       if (value < best_loss) {
         best_loss = value;
         best = z.detach().clone();
-        best_k = st.ddim_steps;
+        best_features = e.features.detach();
       }
-      if (schedule.tolerance > 0 && value < schedule.tolerance) break;
+      if (last || (schedule.tolerance > 0 && value < schedule.tolerance)) break;
       if (!loss.requires_grad()) break;  // the stage weights none of the task's objectives
+      ++result.steps;
       adam.zero_grad();
       loss.backward();
       {
-        torch::NoGradGuard no_grad;
+        torch::NoGradGuard guard;
         // Unit gradient per window.
         const auto norm = z.grad().flatten(1).norm(2, 1).clamp_min(1e-12).view({-1, 1, 1});
         z.grad().div_(norm);
@@ -142,9 +146,8 @@ DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, c
     }
     if (schedule.tolerance > 0 && best_loss < schedule.tolerance) break;
   }
-  torch::NoGradGuard no_grad;
   result.z = best;
-  result.features = evaluate(prior, body, best, best_k, false).features;
+  result.features = best_features;
   return result;
 }
 

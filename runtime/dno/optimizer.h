@@ -48,8 +48,8 @@ Result<Schedule> schedule(const std::string& name_or_file);
 struct DnoResult {
   at::Tensor z;                // (B, N, D) best noise
   at::Tensor features;         // (B, N, 508) its decoded, denormalised features
-  std::vector<double> losses;  // weighted loss per step
-  int steps = 0;
+  std::vector<double> losses;  // weighted loss per evaluation (steps + 1 per stage)
+  int steps = 0;               // optimiser updates taken
 };
 
 // Decodes z through the prior with K DDIM steps (canonical frame, floor 0).

@@ -1,0 +1,23 @@
+# The wire protocol: fusion.fbs compiled by the installed flatc at build time (the generated
+# header asserts flatc's exact version, so it is never committed), and the codec around it.
+find_program(FLATC flatc REQUIRED)
+set(FUSION_WIRE_HEADER ${CMAKE_CURRENT_BINARY_DIR}/fusion_generated.h)
+add_custom_command(
+  OUTPUT ${FUSION_WIRE_HEADER}
+  COMMAND ${FLATC} --cpp --scoped-enums -o ${CMAKE_CURRENT_BINARY_DIR}
+          ${CMAKE_CURRENT_SOURCE_DIR}/fusion.fbs
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fusion.fbs
+  COMMENT "flatc: protocol/fusion.fbs")
+add_custom_target(fusion_wire_header DEPENDS ${FUSION_WIRE_HEADER})
+
+add_library(fusion_protocol STATIC codec.cc record.cc ${FUSION_WIRE_HEADER})
+add_library(fusion::protocol ALIAS fusion_protocol)
+target_include_directories(fusion_protocol PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(fusion_protocol PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
+target_link_libraries(fusion_protocol PUBLIC fusion::base Eigen3::Eigen flatbuffers::flatbuffers)
+fusion_warnings(fusion_protocol)
+
+# The schema may only grow: every released version must conform to the current one.
+add_test(NAME protocol_schema_conforms
+  COMMAND bash -c "for old in ${CMAKE_CURRENT_SOURCE_DIR}/released/*.fbs; do \
+    ${FLATC} --conform \"$old\" ${CMAKE_CURRENT_SOURCE_DIR}/fusion.fbs || exit 1; done")

@@ -1,0 +1,123 @@
+// The messages of the wire protocol (fusion.fbs) as plain value types: what the codec produces
+// from a verified buffer and turns back into one. Nothing here knows about FlatBuffers.
+//
+// Conventions: right-handed, Y up, metres, microseconds; quaternions (x, y, z, w); SMPL-X
+// rotations axis-angle in radians. All types are values: thread-compatible.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <array>
+#include <cstdint>
+#include <string>
+#include <variant>
+#include <vector>
+
+namespace fusion::protocol {
+
+// Tracked parts, as bit flags (fusion.fbs: Parts).
+enum Part : uint32_t {
+  kHead = 1u << 0,
+  kLeftWrist = 1u << 1,
+  kRightWrist = 1u << 2,
+  kLeftFingertips = 1u << 3,
+  kRightFingertips = 1u << 4,
+  kLeftHandJoints = 1u << 5,
+  kRightHandJoints = 1u << 6,
+};
+inline constexpr uint32_t kAllParts = (1u << 7) - 1;
+inline constexpr uint32_t kFingertipParts = kLeftFingertips | kRightFingertips;
+inline constexpr uint32_t kHandJointParts = kLeftHandJoints | kRightHandJoints;
+
+inline constexpr int kNumFingertips = 10;     // left thumb..pinky, then right
+inline constexpr int kNumOpenXrJoints = 26;   // XR_HAND_JOINT_PALM_EXT .. LITTLE_TIP
+inline constexpr int kNumBodyJoints = 21;     // SMPL-X body_pose
+inline constexpr int kNumHandJoints = 15;     // SMPL-X hand pose, per hand
+inline constexpr int kNumKeypoints = 65;      // 55 SMPL-X joints then 10 fingertips
+
+struct RigidPose {
+  Eigen::Vector3f position = Eigen::Vector3f::Zero();
+  Eigen::Quaternionf orientation = Eigen::Quaternionf::Identity();
+};
+
+enum class WireError : int32_t {
+  kUnknown = 0,
+  kBadMessage = 1,
+  kUnauthorized = 2,
+  kNoSession = 3,
+  kOverloaded = 4,
+  kInternal = 5,
+};
+
+struct SessionOpen {
+  std::string client_name;
+  std::string token;
+  float body_height_m = 0;  // 0: the default body
+  uint32_t inputs = 0;      // Part flags the client will send
+  std::string session;      // WebSocket: the session to open or resume; empty: server assigns
+};
+
+struct TrackerFrame {
+  uint64_t timestamp_us = 0;
+  uint32_t sequence = 0;
+  uint32_t valid = 0;  // Part flags present in this frame
+  RigidPose head, left_wrist, right_wrist;
+  std::array<Eigen::Vector3f, kNumFingertips> fingertips{};          // when a fingertip part is
+  std::array<RigidPose, kNumOpenXrJoints> left_hand{}, right_hand{};  // when a joint part is
+};
+
+struct Timings {
+  uint64_t received_us = 0;  // server clock
+  uint32_t correct_us = 0;
+  uint32_t window_age_us = 0;
+  uint32_t solve_us = 0;
+  uint32_t steps = 0;
+};
+
+struct PoseFrame {
+  std::string session;
+  uint64_t timestamp_us = 0;
+  uint32_t sequence = 0;
+  Eigen::Vector3f translation = Eigen::Vector3f::Zero();
+  Eigen::Vector3f global_orient = Eigen::Vector3f::Zero();
+  std::array<Eigen::Vector3f, kNumBodyJoints> body_pose{};
+  Eigen::Vector3f jaw_pose = Eigen::Vector3f::Zero();
+  Eigen::Vector3f leye_pose = Eigen::Vector3f::Zero();
+  Eigen::Vector3f reye_pose = Eigen::Vector3f::Zero();
+  std::array<Eigen::Vector3f, kNumHandJoints> left_hand_pose{}, right_hand_pose{};
+  std::vector<Eigen::Vector3f> joints;   // kNumKeypoints, or empty
+  std::vector<Eigen::Vector3f> targets;  // the tracked points it was given
+  Timings timings;
+};
+
+struct ErrorMessage {
+  WireError code = WireError::kUnknown;
+  std::string text;
+};
+
+struct Close {
+  std::string reason;
+};
+
+struct Subscribe {
+  std::vector<std::string> sessions;  // empty: every session
+};
+
+struct SessionInfo {
+  std::string session;
+  std::string client_name;
+  uint32_t inputs = 0;
+  uint64_t frames = 0;
+};
+
+struct SessionList {
+  std::vector<SessionInfo> sessions;
+};
+
+using Message = std::variant<SessionOpen, TrackerFrame, PoseFrame, ErrorMessage, Close, Subscribe,
+                             SessionList>;
+
+// "SessionOpen", "TrackerFrame", ...
+const char* message_name(const Message& message);
+
+}  // namespace fusion::protocol

@@ -1,0 +1,111 @@
+#include "stream/correction.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "body/skeleton.h"
+#include "core/rotation.h"
+
+namespace fusion::stream {
+namespace {
+
+using namespace body;
+using Eigen::AngleAxisf;
+using Eigen::Matrix3f;
+using Eigen::Quaternionf;
+using Eigen::Vector3f;
+
+Matrix3f local_rotation(const Pose& pose, int joint) {
+  return axis_angle_to_matrix<float>(pose.axis_angle[joint]);
+}
+
+// Sets `joint`'s local rotation so that its world rotation becomes `world`.
+void set_world_rotation(Pose* pose, const FkFrame& fk, int joint, const Matrix3f& world) {
+  const int parent = keypoint_parents()[joint];
+  const Matrix3f local = parent < 0 ? world : Matrix3f(fk.rotations[parent].transpose() * world);
+  pose->axis_angle[joint] = matrix_to_axis_angle<float>(local);
+}
+
+// Applies a world-space rotation `delta` to `joint` (its children follow).
+void rotate_world(Pose* pose, const FkFrame& fk, int joint, const Matrix3f& delta) {
+  set_world_rotation(pose, fk, joint, delta * fk.rotations[joint]);
+}
+
+Matrix3f rotation_between(const Vector3f& from, const Vector3f& to) {
+  return Quaternionf::FromTwoVectors(from, to).toRotationMatrix();
+}
+
+void reach(const BodyModel& body, Pose* pose, FkFrame* fk, int side, const Vector3f& target,
+           const Matrix3f& target_rotation) {
+  const int shoulder = side == 0 ? kLeftShoulder : kRightShoulder;
+  const int elbow = side == 0 ? kLeftElbow : kRightElbow;
+  const int wrist = side == 0 ? kLeftWrist : kRightWrist;
+  const Vector3f s = fk->positions[shoulder], e = fk->positions[elbow], w = fk->positions[wrist];
+  const float a = (e - s).norm(), b = (w - e).norm();
+  const float d = std::clamp((target - s).norm(), std::abs(a - b) + 1e-4f, a + b - 1e-4f);
+  // Elbow: from its current interior angle to the one that spans d, about its bending axis.
+  Vector3f axis = (s - e).cross(w - e);
+  if (axis.squaredNorm() < 1e-10f) axis = fk->rotations[shoulder] * Vector3f::UnitY();
+  axis.normalize();
+  const float current = std::acos(std::clamp((s - e).normalized().dot((w - e).normalized()), -1.f,
+                                             1.f));
+  const float wanted = std::acos(std::clamp((a * a + b * b - d * d) / (2 * a * b), -1.f, 1.f));
+  rotate_world(pose, *fk, elbow, Matrix3f(AngleAxisf(wanted - current, axis)));
+  forward_kinematics(body, *pose, fk);
+  // Shoulder: swing the whole arm so the wrist lies on the line to the target.
+  rotate_world(pose, *fk, shoulder,
+               rotation_between(fk->positions[wrist] - s, target - s));
+  forward_kinematics(body, *pose, fk);
+  set_world_rotation(pose, *fk, wrist, target_rotation);
+}
+
+}  // namespace
+
+Pose correct(const BodyModel& body, const Pose& base, const Observation& target,
+             const std::array<float, 2>& arm_weight, const CorrectionParams& params) {
+  Pose pose = base;
+  FkFrame fk;
+  forward_kinematics(body, pose, &fk);
+  if (target.parts & kPartHead) {
+    Vector3f shift = target.head - fk.positions[kHead];
+    shift.y() = std::clamp(shift.y(), -params.max_lift_m, params.max_lift_m);
+    pose.translation += shift;
+    forward_kinematics(body, pose, &fk);
+    set_world_rotation(&pose, fk, kHead, target.head_rotation);
+  }
+  for (int side = 0; side < 2; ++side) {
+    const float weight = std::clamp(arm_weight[side], 0.0f, 1.0f);
+    if (!(target.parts & wrist_part(side)) || weight <= 0) continue;
+    const Pose before = pose;
+    forward_kinematics(body, pose, &fk);
+    reach(body, &pose, &fk, side, target.wrist[side], target.wrist_rotation[side]);
+    if (weight < 1) {
+      const int arm[3] = {side == 0 ? kLeftShoulder : kRightShoulder,
+                          side == 0 ? kLeftElbow : kRightElbow,
+                          side == 0 ? kLeftWrist : kRightWrist};
+      for (int j : arm) {
+        const Quaternionf q0(local_rotation(before, j)), q1(local_rotation(pose, j));
+        pose.axis_angle[j] =
+            matrix_to_axis_angle<float>(Matrix3f(q0.slerp(weight, q1).toRotationMatrix()));
+      }
+    }
+    if (!(target.parts & hand_joint_part(side))) continue;
+    forward_kinematics(body, pose, &fk);
+    const int first = side == 0 ? kLeftIndex1 : kRightIndex1;
+    // Parents come before children in the SMPL-X order, so each parent's world rotation is
+    // already the measured one when its child is set.
+    for (int f = 0; f < kNumHandJoints; ++f) {
+      const int joint = first + f;
+      const int parent = keypoint_parents()[joint];
+      const Matrix3f parent_world =
+          parent == static_cast<int>(side == 0 ? kLeftWrist : kRightWrist)
+              ? target.wrist_rotation[side]
+              : target.fingers[side][parent - first];
+      pose.axis_angle[joint] = matrix_to_axis_angle<float>(
+          Matrix3f(parent_world.transpose() * target.fingers[side][f]));
+    }
+  }
+  return pose;
+}
+
+}  // namespace fusion::stream

@@ -1,0 +1,28 @@
+// The per-frame path: a pose from the optimised window made to meet the newest tracker frame
+// at once, without waiting for the optimiser. Analytic and allocation-free (a few microseconds):
+//
+//   1. the body slides so the head joint is where the headset says (horizontally; vertically
+//      within max_lift_m, so the feet stay near the floor);
+//   2. the head joint takes the measured orientation;
+//   3. each tracked arm reaches the measured wrist by two-bone IK (the elbow keeps its bending
+//      plane), and the wrist takes the measured orientation; `arm_weight` blends from the window's
+//      arm (0) to the IK arm (1), so regained hands ease in;
+//   4. where full hand joints were sent, the finger joints take the measured rotations.
+#pragma once
+
+#include <array>
+
+#include "body/body_model.h"
+#include "body/kinematics.h"
+#include "stream/observation.h"
+
+namespace fusion::stream {
+
+struct CorrectionParams {
+  float max_lift_m = 0.05f;
+};
+
+body::Pose correct(const body::BodyModel& body, const body::Pose& base, const Observation& target,
+                   const std::array<float, 2>& arm_weight, const CorrectionParams& params = {});
+
+}  // namespace fusion::stream

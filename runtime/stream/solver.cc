@@ -1,0 +1,327 @@
+#include "stream/solver.h"
+
+#include <ATen/CPUGeneratorImpl.h>
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <chrono>
+
+#include "body/skeleton.h"
+#include "core/rotation.h"
+#include "core/rotation_torch.h"
+#include "dno/objectives.h"
+#include "dno/optimizer.h"
+#include "motion/features.h"
+
+namespace fusion::stream {
+namespace {
+
+using Eigen::Matrix3f;
+using Eigen::Vector3f;
+
+// The tracked points the window is pulled towards, in this order.
+constexpr int kNumTracked = 3 + body::kNumFingertips;
+constexpr int kTracked[kNumTracked] = {body::kHead,         body::kLeftWrist,
+                                       body::kRightWrist,   body::kLeftThumbTip,
+                                       body::kLeftIndexTip, body::kLeftMiddleTip,
+                                       body::kLeftRingTip,  body::kLeftPinkyTip,
+                                       body::kRightThumbTip, body::kRightIndexTip,
+                                       body::kRightMiddleTip, body::kRightRingTip,
+                                       body::kRightPinkyTip};
+constexpr int kOriented[3] = {body::kHead, body::kLeftWrist, body::kRightWrist};
+
+int64_t steady_us() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+// Which parts hold each tracked point and oriented keypoint.
+uint32_t tracked_part(int i) {
+  if (i == 0) return kPartHead;
+  if (i < 3) return wrist_part(i - 1);
+  return fingertip_part(i - 3 < 5 ? 0 : 1);
+}
+
+Vector3f tracked_position(const Observation& o, int i) {
+  if (i == 0) return o.head;
+  if (i < 3) return o.wrist[i - 1];
+  return o.fingertips[i - 3];
+}
+
+// A ground point and heading for a window with no history: under the head (or a wrist).
+bool anchor(const Observation& o, Vector3f* origin, float* yaw) {
+  if (o.parts & kPartHead) {
+    *origin = Vector3f(o.head.x(), 0, o.head.z());
+    *yaw = heading_angle<float>(o.head_rotation);
+    return true;
+  }
+  for (int side = 0; side < 2; ++side) {
+    if (o.parts & wrist_part(side)) {
+      *origin = Vector3f(o.wrist[side].x(), 0, o.wrist[side].z());
+      *yaw = 0;
+      return true;
+    }
+  }
+  return false;
+}
+
+// Standing at rest under the observation's head, facing its heading.
+body::Pose rest_under(const body::BodyModel& body, const Observation& o) {
+  body::Pose pose = body::Pose::rest();
+  Vector3f origin(0, 0, 0);
+  float yaw = 0;
+  anchor(o, &origin, &yaw);
+  pose.axis_angle[0] = matrix_to_axis_angle<float>(yaw_matrix<float>(yaw));
+  pose.translation =
+      Vector3f(origin.x(), body.pelvis_height_m(), origin.z()) - body.rest_positions()[body::kPelvis];
+  return pose;
+}
+
+}  // namespace
+
+// tick() reaches into sessions through this, under their locks.
+struct TickAccess {
+  struct Prepared {
+    Session* session;
+    int64_t end_us;
+    at::Tensor z, targets, mask, rotations, rotation_mask;
+    float yaw;
+    Vector3f origin;
+  };
+
+  static bool prepare(const StreamModel& model, Session* s, Prepared* p);
+  static void finish(Session* s, const Prepared& p, const at::Tensor& z,
+                     const motion::Decoded& world, int64_t b, const Timings& solve,
+                     int64_t now_us);
+};
+
+StreamModel::StreamModel(diffusion::Prior prior, std::shared_ptr<const body::BodyModel> body,
+                         StreamParams params)
+    : prior_(std::move(prior)),
+      body_(std::move(body)),
+      torch_body_(*body_),
+      params_(params) {
+  for (auto& p : prior_.denoiser->parameters()) p.requires_grad_(false);
+}
+
+Session::Session(const StreamModel& model, float body_height_m, uint64_t seed)
+    : model_(model),
+      scale_(body_height_m > 0 ? body_height_m / model.body().height_m() : 1.0f),
+      buffer_(static_cast<int64_t>(model.params().window + 30) * kFrameUs),
+      generator_(at::make_generator<at::CPUGeneratorImpl>(seed)) {}
+
+BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
+  const body::BodyModel& body = model_.body();
+  const StreamParams& params = model_.params();
+  const Observation o = to_observation(input, body, scale_);
+  std::lock_guard lock(mutex_);
+  if (buffer_.push(o)) ++frames_;
+  last_input_us_ = now_us;
+  std::array<float, 2> arm_weight{};
+  for (int side = 0; side < 2; ++side) {
+    if (!(o.parts & wrist_part(side))) {
+      wrist_since_us_[side] = -1;
+      continue;
+    }
+    if (wrist_since_us_[side] < 0) wrist_since_us_[side] = o.time_us;
+    // A wrist seen from the start needs no easing in.
+    const bool from_start = !solved_;
+    const double since_s = static_cast<double>(o.time_us - wrist_since_us_[side]) * 1e-6;
+    arm_weight[side] = from_start ? 1.0f
+                                  : static_cast<float>(std::min(1.0, since_s / params.arm_blend_s));
+  }
+  const int64_t t0 = steady_us();
+  const body::Pose base = solved_ ? newest_ : rest_under(body, o);
+  BodyFrame out;
+  out.time_us = input.time_us;
+  out.pose = correct(body, base, o, arm_weight, params.correction);
+  body::FkFrame fk;
+  body::forward_kinematics(body, out.pose, &fk);
+  out.timings = solve_;
+  out.timings.correct_us = steady_us() - t0;
+  out.timings.window_age_us = solved_ ? now_us - solved_at_us_ : 0;
+  for (int k = 0; k < body::kNumKeypoints; ++k) out.keypoints[k] = fk.positions[k] * scale_;
+  out.pose.translation *= scale_;
+  for (int i = 0; i < kNumTracked; ++i)
+    if (o.parts & tracked_part(i)) out.targets.push_back(tracked_position(o, i) * scale_);
+  return out;
+}
+
+bool Session::due() const {
+  std::lock_guard lock(mutex_);
+  if (buffer_.empty()) return false;
+  return !solved_ ||
+         buffer_.newest().time_us - end_us_ >= model_.params().hop * kFrameUs;
+}
+
+int64_t Session::frames_observed() const {
+  std::lock_guard lock(mutex_);
+  return frames_;
+}
+
+int64_t Session::last_input_us() const {
+  std::lock_guard lock(mutex_);
+  return last_input_us_;
+}
+
+bool TickAccess::prepare(const StreamModel& model, Session* s, Prepared* p) {
+  const StreamParams& params = model.params();
+  const int n = params.window;
+  const int64_t d = motion::kFeatureDim;
+  std::lock_guard lock(s->mutex_);
+  if (s->buffer_.empty()) return false;
+  const int64_t newest = s->buffer_.newest().time_us;
+  const int64_t shift = s->solved_ ? (newest - s->end_us_) / kFrameUs : n;
+  if (s->solved_ && shift < params.hop) return false;
+  p->session = s;
+  if (shift >= n) {  // nothing of the old window survives: start afresh
+    p->end_us = newest;
+    p->z = at::randn({n, d}, s->generator_);
+    // Anchor at the oldest observation the window covers.
+    const int64_t start = newest - (n - 1) * kFrameUs;
+    const Observation first = s->buffer_.sample(std::max(start, s->buffer_.oldest().time_us),
+                                                static_cast<int64_t>(params.max_gap_s * 1e6));
+    if (!anchor(first, &p->origin, &p->yaw) && !anchor(s->buffer_.newest(), &p->origin, &p->yaw))
+      return false;
+  } else {
+    p->end_us = s->end_us_ + shift * kFrameUs;
+    p->z = at::cat({s->z_.narrow(0, shift, n - shift), at::randn({shift, d}, s->generator_)});
+    const Vector3f& pelvis = s->pelvis_[static_cast<size_t>(shift)];
+    p->origin = Vector3f(pelvis.x(), 0, pelvis.z());
+    p->yaw = s->heading_[static_cast<size_t>(shift)];
+  }
+  // Targets in the window's canonical frame.
+  const Matrix3f unyaw = yaw_matrix<float>(-p->yaw);
+  p->targets = at::zeros({n, kNumTracked, 3});
+  p->mask = at::zeros({n, kNumTracked});
+  p->rotations = at::zeros({n, 3, 3, 3});
+  p->rotation_mask = at::zeros({n, 3});
+  auto t = p->targets.accessor<float, 3>();
+  auto m = p->mask.accessor<float, 2>();
+  auto r = p->rotations.accessor<float, 4>();
+  auto rm = p->rotation_mask.accessor<float, 2>();
+  const auto max_gap = static_cast<int64_t>(params.max_gap_s * 1e6);
+  for (int i = 0; i < n; ++i) {
+    const Observation o = s->buffer_.sample(p->end_us - (n - 1 - i) * kFrameUs, max_gap);
+    for (int k = 0; k < kNumTracked; ++k) {
+      if (!(o.parts & tracked_part(k))) continue;
+      const Vector3f c = unyaw * (tracked_position(o, k) - p->origin);
+      for (int a = 0; a < 3; ++a) t[i][k][a] = c[a];
+      m[i][k] = 1;
+    }
+    for (int k = 0; k < 3; ++k) {
+      if (!(o.parts & tracked_part(k))) continue;
+      const Matrix3f c = unyaw * (k == 0 ? o.head_rotation : o.wrist_rotation[k - 1]);
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) r[i][k][a][b] = c(a, b);
+      rm[i][k] = 1;
+    }
+  }
+  return true;
+}
+
+void TickAccess::finish(Session* s, const Prepared& p, const at::Tensor& z,
+                        const motion::Decoded& world, int64_t b, const Timings& solve,
+                        int64_t now_us) {
+  const int n = static_cast<int>(z.size(1));
+  const at::Tensor rotations = world.motion.local_rotations[b].contiguous();  // (N, 55, 3, 3)
+  const at::Tensor translation = world.motion.translation[b].contiguous();    // (N, 3)
+  const at::Tensor pelvis = world.fk.positions[b].select(1, body::kPelvis).contiguous();
+  const at::Tensor heading = fusion::heading_angle(rotations.select(1, 0)).contiguous();
+  auto rot = rotations.accessor<float, 4>();
+  auto tr = translation.accessor<float, 2>();
+  auto pv = pelvis.accessor<float, 2>();
+  auto hd = heading.accessor<float, 1>();
+  std::lock_guard lock(s->mutex_);
+  s->z_ = z[b].clone();
+  s->end_us_ = p.end_us;
+  s->pelvis_.resize(static_cast<size_t>(n));
+  s->heading_.resize(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    s->pelvis_[i] = Vector3f(pv[i][0], pv[i][1], pv[i][2]);
+    s->heading_[i] = hd[i];
+  }
+  body::Pose& pose = s->newest_;
+  pose.translation = Vector3f(tr[n - 1][0], tr[n - 1][1], tr[n - 1][2]);
+  for (int j = 0; j < body::kNumJoints; ++j) {
+    Matrix3f m;
+    for (int a = 0; a < 3; ++a)
+      for (int c = 0; c < 3; ++c) m(a, c) = rot[n - 1][j][a][c];
+    pose.axis_angle[j] = matrix_to_axis_angle<float>(m);
+  }
+  s->solved_ = true;
+  s->solved_at_us_ = now_us;
+  s->solve_ = solve;
+}
+
+TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int steps,
+               int64_t now_us) {
+  const int64_t t0 = steady_us();
+  std::vector<TickAccess::Prepared> prepared;
+  for (Session* s : sessions) {
+    TickAccess::Prepared p;
+    if (TickAccess::prepare(model, s, &p)) prepared.push_back(std::move(p));
+  }
+  TickStats stats;
+  if (prepared.empty()) return stats;
+  const StreamParams& params = model.params();
+  std::vector<at::Tensor> z, targets, mask, rotations, rotation_mask, yaw, origin;
+  for (const auto& p : prepared) {
+    z.push_back(p.z);
+    targets.push_back(p.targets);
+    mask.push_back(p.mask);
+    rotations.push_back(p.rotations);
+    rotation_mask.push_back(p.rotation_mask);
+    yaw.push_back(at::tensor(p.yaw));
+    origin.push_back(at::tensor({p.origin.x(), p.origin.y(), p.origin.z()}));
+  }
+  std::vector<dno::Point> points;
+  for (int k : kTracked) points.push_back({dno::Point::kKeypoint, k});
+  const dno::Task task = {
+      dno::likelihood(),
+      dno::decorrelation(),
+      dno::foot_skating(),
+      dno::foot_height(),
+      dno::close(points, at::stack(targets), at::stack(mask)),
+      dno::orientation({kOriented[0], kOriented[1], kOriented[2]}, at::stack(rotations),
+                       at::stack(rotation_mask))};
+  dno::Stage stage;
+  stage.steps = std::max(1, steps);
+  stage.ddim_steps = params.ddim_steps;
+  stage.learning_rate = params.learning_rate;
+  stage.warmup = 0;
+  stage.decay = 0;
+  stage.weights = {{"likelihood", params.prior_weight},  {"foot", params.prior_weight},
+                   {"foot_height", params.prior_weight}, {"decorrelation", 1.0},
+                   {"close", 1.0},                       {"orientation", params.orientation_weight}};
+  const dno::DnoResult result =
+      dno::optimize(model.prior(), model.torch_body(), task, at::stack(z), {"stream", {stage}, 0});
+  torch::NoGradGuard no_grad;
+  const motion::Decoded world = motion::decode(model.torch_body(), result.features,
+                                               {at::stack(yaw), at::stack(origin)});
+  stats.sessions = static_cast<int>(prepared.size());
+  stats.steps = stage.steps;
+  stats.duration_us = steady_us() - t0;
+  const Timings solve{0, 0, stats.duration_us, stats.steps};
+  for (size_t b = 0; b < prepared.size(); ++b)
+    TickAccess::finish(prepared[b].session, prepared[b], result.z, world,
+                       static_cast<int64_t>(b), solve, now_us + stats.duration_us);
+  return stats;
+}
+
+StepController::StepController(const StreamParams& params)
+    : min_(std::max(1, params.min_steps)),
+      max_(std::max(min_, params.max_steps)),
+      steps_(max_),
+      budget_us_(static_cast<int64_t>(params.hop * kFrameUs * params.tick_budget)) {}
+
+void StepController::record(int64_t tick_us) {
+  if (tick_us > budget_us_) {
+    steps_ = std::max(min_, steps_ - 1);
+  } else if (2 * tick_us < budget_us_) {
+    steps_ = std::min(max_, steps_ + 1);
+  }
+}
+
+}  // namespace fusion::stream

@@ -1,0 +1,144 @@
+// The streaming solver: sliding-window, warm-started noise optimisation for many sessions.
+//
+// Each Session keeps the last seconds of tracker observations and a window of `window` model
+// frames (30 fps) ending at the newest observation, with the optimised noise that decodes it.
+// A tick (tick() below, one batched pass for every due session) slides each window by the frames
+// that have passed: the noise is shifted by as many frames and refilled with fresh noise at the
+// end, the window's canonical frame moves to where the decoded pelvis was at the new first
+// frame, and a few Adam steps through a short DDIM chain pull the decoded motion towards the
+// observations (head, wrists and fingertips by position, head and wrists by orientation). Each
+// frame stays in the window for window / hop ticks, so it is refined many times.
+//
+// Every tracker frame is answered at once (Session::observe): the newest decoded frame, made to
+// meet that frame by the analytic correction (correction.h). Nothing queues: a tick always
+// starts from the newest observation, and a late tick only means a larger shift.
+//
+// StreamModel is immutable and shared; Session is thread-safe (one mutex, never held during the
+// network pass); tick() may run on one thread while transports call observe() on others.
+#pragma once
+
+#include <ATen/core/Tensor.h>
+
+#include <array>
+#include <memory>
+#include <mutex>
+#include <span>
+#include <vector>
+
+#include "body/body_model.h"
+#include "body/kinematics.h"
+#include "body/kinematics_torch.h"
+#include "diffusion/trainer.h"
+#include "stream/correction.h"
+#include "stream/observation.h"
+
+namespace fusion::stream {
+
+inline constexpr int64_t kFrameUs = 33'333;  // one model frame (30 fps), rounded
+
+struct StreamParams {
+  int window = 120;          // frames in the optimised window
+  int hop = 3;               // new frames that make a session due for a tick
+  int ddim_steps = 1;        // K of the chain inside the loop
+  int min_steps = 1;         // optimiser steps per tick, adapted between these
+  int max_steps = 4;
+  double learning_rate = 0.03;
+  double prior_weight = 0.1;   // likelihood, foot and foot-height weights
+  double orientation_weight = 1.0;
+  double max_gap_s = 0.25;     // observations further apart are not interpolated
+  double arm_blend_s = 0.3;    // a regained wrist eases back in over this long
+  double tick_budget = 0.8;    // fraction of hop frames' time a tick may take before steps drop
+  CorrectionParams correction;
+};
+
+class StreamModel {
+ public:
+  StreamModel(diffusion::Prior prior, std::shared_ptr<const body::BodyModel> body,
+              StreamParams params);
+
+  const diffusion::Prior& prior() const { return prior_; }
+  const body::BodyModel& body() const { return *body_; }
+  const body::TorchBody& torch_body() const { return torch_body_; }
+  const StreamParams& params() const { return params_; }
+
+ private:
+  diffusion::Prior prior_;
+  std::shared_ptr<const body::BodyModel> body_;
+  body::TorchBody torch_body_;
+  StreamParams params_;
+};
+
+struct Timings {
+  int64_t correct_us = 0;     // the per-frame correction
+  int64_t window_age_us = 0;  // since the window it started from was solved
+  int64_t solve_us = 0;       // that tick's duration
+  int steps = 0;              // optimiser steps in that tick
+};
+
+// A full body answering one tracker frame, at the user's size.
+struct BodyFrame {
+  int64_t time_us = 0;  // the tracker frame's
+  body::Pose pose;      // SMPL-X parameters, world (translation at the user's size)
+  std::array<Eigen::Vector3f, body::kNumKeypoints> keypoints;  // world, metres
+  std::vector<Eigen::Vector3f> targets;  // tracked points given: head, wrists, fingertips
+  Timings timings;
+};
+
+class Session {
+ public:
+  // body_height_m 0: the default body's height.
+  Session(const StreamModel& model, float body_height_m, uint64_t seed);
+
+  // Stores the frame and answers it. A frame older than the newest is answered but not stored.
+  BodyFrame observe(const TrackerInput& input, int64_t now_us);
+
+  // Whether enough new frames arrived since the last tick (or there is a first window to solve).
+  bool due() const;
+  int64_t frames_observed() const;
+  int64_t last_input_us() const;  // now_us of the newest observe(); 0 before any
+
+ private:
+  friend struct TickAccess;
+  const StreamModel& model_;
+  const float scale_;
+  mutable std::mutex mutex_;
+  ObservationBuffer buffer_;
+  int64_t frames_ = 0;
+  int64_t last_input_us_ = 0;
+  at::Generator generator_;
+  // The window: valid once solved.
+  bool solved_ = false;
+  int64_t end_us_ = 0;  // time of the window's last frame, on the client's clock
+  at::Tensor z_;        // (window, D)
+  std::vector<Eigen::Vector3f> pelvis_;  // world pelvis position per window frame
+  std::vector<float> heading_;           // world heading of the root per window frame
+  body::Pose newest_;                    // the window's last frame, world, model size
+  Timings solve_;
+  int64_t solved_at_us_ = 0;
+  std::array<int64_t, 2> wrist_since_us_{-1, -1};  // when each wrist was regained
+};
+
+struct TickStats {
+  int sessions = 0;
+  int steps = 0;
+  int64_t duration_us = 0;
+};
+
+// One optimiser tick over the due sessions, in one batched pass (steps optimiser steps).
+TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int steps,
+               int64_t now_us);
+
+// Steps per tick, adapted to the time ticks take: fewer when a tick overruns its budget (the
+// time of hop frames times tick_budget), more when it takes under half of it.
+class StepController {
+ public:
+  explicit StepController(const StreamParams& params);
+  int steps() const { return steps_; }
+  void record(int64_t tick_us);
+
+ private:
+  int min_, max_, steps_;
+  int64_t budget_us_;
+};
+
+}  // namespace fusion::stream
