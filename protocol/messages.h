@@ -121,3 +121,19 @@ using Message = std::variant<SessionOpen, TrackerFrame, PoseFrame, ErrorMessage,
 const char* message_name(const Message& message);
 
 }  // namespace fusion::protocol
+
+namespace fusion::protocol {
+
+// ZeroMQ PUB topics are prefix matches, so every session's topic has the same length: its id
+// padded with NUL bytes to kTopicBytes. Subscribe to pose_topic(id) for one session, "" for all.
+inline constexpr size_t kTopicBytes = 32;
+inline std::string pose_topic(const std::string& session) {
+  std::string t = session.substr(0, kTopicBytes);
+  t.resize(kTopicBytes, '\0');
+  return t;
+}
+
+// The WebSocket subprotocol browsers and clients must name.
+inline constexpr const char* kWebSocketProtocol = "fusion.v1";
+
+}  // namespace fusion::protocol

@@ -266,15 +266,16 @@ TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int
   TickStats stats;
   if (prepared.empty()) return stats;
   const StreamParams& params = model.params();
-  std::vector<at::Tensor> z, targets, mask, rotations, rotation_mask, yaw, origin;
+  std::vector<at::Tensor> z, targets, mask, rotations, rotation_mask;
+  std::vector<float> yaw, origin;
   for (const auto& p : prepared) {
     z.push_back(p.z);
     targets.push_back(p.targets);
     mask.push_back(p.mask);
     rotations.push_back(p.rotations);
     rotation_mask.push_back(p.rotation_mask);
-    yaw.push_back(at::tensor(p.yaw));
-    origin.push_back(at::tensor({p.origin.x(), p.origin.y(), p.origin.z()}));
+    yaw.push_back(p.yaw);
+    origin.insert(origin.end(), {p.origin.x(), p.origin.y(), p.origin.z()});
   }
   std::vector<dno::Point> points;
   for (int k : kTracked) points.push_back({dno::Point::kKeypoint, k});
@@ -299,7 +300,7 @@ TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int
       dno::optimize(model.prior(), model.torch_body(), task, at::stack(z), {"stream", {stage}, 0});
   torch::NoGradGuard no_grad;
   const motion::Decoded world = motion::decode(model.torch_body(), result.features,
-                                               {at::stack(yaw), at::stack(origin)});
+                                               {at::tensor(yaw), at::tensor(origin).view({-1, 3})});
   stats.sessions = static_cast<int>(prepared.size());
   stats.steps = stage.steps;
   stats.duration_us = steady_us() - t0;

@@ -1,0 +1,32 @@
+// Where finished poses go besides the client that asked: every transport that has subscribers.
+// Sinks are added at start-up, before any thread publishes; publish() is thread-safe.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace fusion::service {
+
+using Buffer = std::shared_ptr<const std::vector<uint8_t>>;
+
+class PoseSink {
+ public:
+  virtual ~PoseSink() = default;
+  // Must not block: a sink that cannot keep up keeps only the newest pose per session.
+  virtual void publish(const std::string& session, Buffer pose) = 0;
+};
+
+class Fanout {
+ public:
+  void add(PoseSink* sink) { sinks_.push_back(sink); }
+  void publish(const std::string& session, const Buffer& pose) const {
+    for (PoseSink* s : sinks_) s->publish(session, pose);
+  }
+
+ private:
+  std::vector<PoseSink*> sinks_;
+};
+
+}  // namespace fusion::service

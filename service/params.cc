@@ -1,0 +1,164 @@
+#include "service/params.h"
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "core/strings.h"
+
+namespace fusion::service {
+namespace {
+
+using nlohmann::json;
+
+Status bad(std::string message) {
+  return Status::error(ErrorCode::kInvalidArgument, std::move(message));
+}
+
+// "tcp://HOST:PORT" or "HOST:PORT" -> HOST.
+std::string host_of(const std::string& endpoint) {
+  std::string s = endpoint;
+  if (const auto p = s.find("://"); p != std::string::npos) s = s.substr(p + 3);
+  if (const auto p = s.rfind(':'); p != std::string::npos) s = s.substr(0, p);
+  if (s.size() > 1 && s.front() == '[' && s.back() == ']') s = s.substr(1, s.size() - 2);
+  return s;
+}
+
+std::string with_host(const std::string& endpoint, const std::string& host) {
+  const auto scheme = endpoint.find("://");
+  const std::string prefix = scheme == std::string::npos ? "" : endpoint.substr(0, scheme + 3);
+  const auto colon = endpoint.rfind(':');
+  return prefix + host + (colon == std::string::npos ? "" : endpoint.substr(colon));
+}
+
+template <typename T>
+Status get(const json& j, const char* key, T* out, std::set<std::string>* seen) {
+  seen->insert(key);
+  if (!j.contains(key)) return ok_status();
+  try {
+    *out = j.at(key).get<T>();
+  } catch (const json::exception&) {
+    return bad(cat("'", key, "' has the wrong type"));
+  }
+  return ok_status();
+}
+
+}  // namespace
+
+bool is_loopback(const std::string& endpoint) {
+  if (endpoint.rfind("ipc://", 0) == 0 || endpoint.rfind("inproc://", 0) == 0) return true;
+  const std::string h = host_of(endpoint);
+  return h == "127.0.0.1" || h == "localhost" || h == "::1" || h.rfind("127.", 0) == 0;
+}
+
+Status apply_config(const std::string& path, ServeParams* p) {
+  std::ifstream in(path);
+  if (!in) return Status::error(ErrorCode::kNotFound, cat("config '", path, "': cannot open"));
+  const json j = json::parse(in, nullptr, false);
+  if (j.is_discarded() || !j.is_object())
+    return Status::error(ErrorCode::kParseError, cat("config '", path, "': not a JSON object"));
+  std::set<std::string> seen;
+  Status s;
+  const auto run = [&](Status st) {
+    if (s.ok() && !st.ok()) s = std::move(st);
+  };
+  run(get(j, "model", &p->model, &seen));
+  run(get(j, "zmq_in", &p->zmq_in, &seen));
+  run(get(j, "zmq_out", &p->zmq_out, &seen));
+  run(get(j, "http", &p->http, &seen));
+  run(get(j, "web_root", &p->web_root, &seen));
+  run(get(j, "token", &p->token, &seen));
+  run(get(j, "origins", &p->origins, &seen));
+  run(get(j, "max_sessions", &p->max_sessions, &seen));
+  run(get(j, "idle_timeout_s", &p->idle_timeout_s, &seen));
+  run(get(j, "max_message_bytes", &p->max_message_bytes, &seen));
+  run(get(j, "max_frame_rate_hz", &p->max_frame_rate_hz, &seen));
+  run(get(j, "threads", &p->threads, &seen));
+  seen.insert("stream");
+  if (j.contains("stream")) {
+    const json& js = j.at("stream");
+    std::set<std::string> stream_seen;
+    stream::StreamParams& sp = p->stream;
+    run(get(js, "window", &sp.window, &stream_seen));
+    run(get(js, "hop", &sp.hop, &stream_seen));
+    run(get(js, "ddim_steps", &sp.ddim_steps, &stream_seen));
+    run(get(js, "min_steps", &sp.min_steps, &stream_seen));
+    run(get(js, "max_steps", &sp.max_steps, &stream_seen));
+    run(get(js, "learning_rate", &sp.learning_rate, &stream_seen));
+    run(get(js, "prior_weight", &sp.prior_weight, &stream_seen));
+    run(get(js, "max_gap_s", &sp.max_gap_s, &stream_seen));
+    run(get(js, "arm_blend_s", &sp.arm_blend_s, &stream_seen));
+    if (js.is_object())
+      for (const auto& [k, v] : js.items())
+        if (!stream_seen.count(k)) run(bad(cat("unknown key 'stream.", k, "'")));
+  }
+  for (const auto& [k, v] : j.items())
+    if (!seen.count(k)) run(bad(cat("unknown key '", k, "'")));
+  return s.ok() ? s : s.with_context(cat("config '", path, "'"));
+}
+
+Status validate(const ServeParams& p) {
+  if (p.max_sessions < 1) return bad("max_sessions must be at least 1");
+  if (p.idle_timeout_s <= 0) return bad("idle_timeout_s must be positive");
+  if (p.max_message_bytes < 1024) return bad("max_message_bytes must be at least 1024");
+  if (p.threads < 1) return bad("threads must be at least 1");
+  const stream::StreamParams& s = p.stream;
+  if (s.window < 2 * s.hop || s.hop < 1 || s.window > 120)
+    return bad("stream.window must be in [2 hop, 120] and hop at least 1");
+  if (s.ddim_steps < 1 || s.min_steps < 1 || s.max_steps < s.min_steps)
+    return bad("stream: ddim_steps and min_steps at least 1, max_steps at least min_steps");
+  for (const std::string& e : {p.zmq_in, p.zmq_out, p.http}) {
+    if (!is_loopback(e) && p.token.empty())
+      return bad(cat("'", e, "' is reachable from other machines: set a token (--token or ",
+                     "\"token\" in the config) to bind beyond loopback"));
+  }
+  return ok_status();
+}
+
+Result<ServeParams> parse_serve_args(int argc, char** argv) {
+  ServeParams p;
+  std::vector<std::pair<std::string, std::string>> flags;
+  for (int i = 1; i < argc; ++i) {
+    const std::string name = argv[i];
+    if (name.rfind("--", 0) != 0) return bad(cat("unexpected argument '", name, "'"));
+    if (i + 1 >= argc) return bad(cat(name, " needs a value"));
+    flags.emplace_back(name, argv[++i]);
+  }
+  for (const auto& [name, value] : flags)  // the config first, so flags override it
+    if (name == "--config") FUSION_RETURN_IF_ERROR(apply_config(value, &p));
+  std::string bind;
+  for (const auto& [name, value] : flags) {
+    const auto number = [&](auto* out) -> Status {
+      try {
+        size_t used = 0;
+        const double v = std::stod(value, &used);
+        if (used != value.size()) throw std::invalid_argument(value);
+        *out = static_cast<std::remove_reference_t<decltype(*out)>>(v);
+      } catch (const std::exception&) {
+        return bad(cat(name, ": '", value, "' is not a number"));
+      }
+      return ok_status();
+    };
+    if (name == "--config") continue;
+    if (name == "--model") p.model = value;
+    else if (name == "--zmq-in") p.zmq_in = value;
+    else if (name == "--zmq-out") p.zmq_out = value;
+    else if (name == "--http") p.http = value;
+    else if (name == "--web-root") p.web_root = value;
+    else if (name == "--token") p.token = value;
+    else if (name == "--bind") bind = value;
+    else if (name == "--max-sessions") FUSION_RETURN_IF_ERROR(number(&p.max_sessions));
+    else if (name == "--idle-timeout") FUSION_RETURN_IF_ERROR(number(&p.idle_timeout_s));
+    else if (name == "--threads") FUSION_RETURN_IF_ERROR(number(&p.threads));
+    else return bad(cat("unknown flag '", name, "'"));
+  }
+  if (!bind.empty()) {
+    p.zmq_in = with_host(p.zmq_in, bind);
+    p.zmq_out = with_host(p.zmq_out, bind);
+    p.http = with_host(p.http, bind);
+  }
+  FUSION_RETURN_IF_ERROR(validate(p));
+  return p;
+}
+
+}  // namespace fusion::service

@@ -1,0 +1,43 @@
+// Everything fusion-serve can be told, in one struct: defaults, then a JSON config file, then
+// flags, each overriding the last.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "core/status.h"
+#include "stream/solver.h"
+
+namespace fusion::service {
+
+struct ServeParams {
+  std::string model;                          // default: the prior in models/
+  std::string zmq_in = "tcp://127.0.0.1:5570";   // ROUTER: tracker frames in
+  std::string zmq_out = "tcp://127.0.0.1:5571";  // PUB: poses out
+  std::string http = "127.0.0.1:8080";           // WebSocket, viewer files and /metrics
+  std::string web_root;                       // default: the built viewer
+  std::string token;                          // required from clients when set
+  std::vector<std::string> origins;           // WebSocket origins allowed besides loopback
+  int max_sessions = 8;
+  double idle_timeout_s = 10;
+  int max_message_bytes = 64 * 1024;
+  double max_frame_rate_hz = 240;  // per session; frames beyond it are dropped and counted
+  int threads = 1;                 // LibTorch intra-op threads for the optimiser
+  stream::StreamParams stream;
+};
+
+// Flags: --model FILE --zmq-in URL --zmq-out URL --http HOST:PORT --bind ADDR --token TOKEN
+// --config FILE --web-root DIR --max-sessions N --idle-timeout S --threads N. --bind replaces
+// the host of all three endpoints. A non-loopback endpoint without a token is refused.
+Result<ServeParams> parse_serve_args(int argc, char** argv);
+
+// JSON keys as the struct members; "stream": {"window", "hop", "ddim_steps", "min_steps",
+// "max_steps", "learning_rate", "prior_weight", "max_gap_s", "arm_blend_s"}. Unknown keys fail.
+Status apply_config(const std::string& path, ServeParams* params);
+
+// Whether a ZeroMQ URL or HOST:PORT names only this machine.
+bool is_loopback(const std::string& endpoint);
+
+Status validate(const ServeParams& params);
+
+}  // namespace fusion::service

@@ -1,0 +1,58 @@
+#include "service/scheduler.h"
+
+#include <chrono>
+
+#include "core/log.h"
+
+namespace fusion::service {
+
+int64_t now_us() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+Scheduler::Scheduler(const stream::StreamModel& model, SessionManager* sessions, Metrics* metrics)
+    : model_(model), sessions_(sessions), metrics_(metrics) {}
+
+void Scheduler::start() {
+  running_ = true;
+  thread_ = std::thread([this] { run(); });
+}
+
+void Scheduler::stop() {
+  running_ = false;
+  if (thread_.joinable()) thread_.join();
+}
+
+void Scheduler::run() {
+  stream::StepController steps(model_.params());
+  int64_t last_expiry = now_us();
+  while (running_) {
+    const auto due = sessions_->due();
+    if (due.empty()) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    } else {
+      std::vector<stream::Session*> batch;
+      for (const auto& e : due) batch.push_back(e->session.get());
+      try {
+        const stream::TickStats s = stream::tick(model_, batch, steps.steps(), now_us());
+        steps.record(s.duration_us);
+        metrics_->ticks++;
+        metrics_->steps_per_tick = s.steps;
+        metrics_->tick_sessions = s.sessions;
+        metrics_->tick.observe_us(s.duration_us);
+      } catch (const std::exception& e) {
+        // A tick that fails (it should not) costs that tick only; sessions answer on.
+        log::error("scheduler", "tick failed: ", e.what());
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      }
+    }
+    if (const int64_t t = now_us(); t - last_expiry > 1'000'000) {
+      sessions_->expire(t);
+      last_expiry = t;
+    }
+  }
+}
+
+}  // namespace fusion::service

@@ -1,0 +1,227 @@
+#include "service/sessions.h"
+
+#include <algorithm>
+
+#include "core/log.h"
+#include "core/strings.h"
+
+namespace fusion::service {
+namespace {
+
+static_assert(static_cast<uint32_t>(protocol::kHead) == stream::kPartHead);
+static_assert(static_cast<uint32_t>(protocol::kRightHandJoints) == stream::kPartRightHandJoints);
+static_assert(protocol::kNumOpenXrJoints == stream::kNumXrHandJoints);
+
+constexpr size_t kMaxIdLength = 32;
+
+}  // namespace
+
+std::string session_id(const std::string& raw) {
+  const bool plain = !raw.empty() && raw.size() <= kMaxIdLength &&
+                     std::all_of(raw.begin(), raw.end(), [](char c) {
+                       return std::isalnum(static_cast<unsigned char>(c)) || c == '.' ||
+                              c == '_' || c == '-';
+                     });
+  if (plain) return raw;
+  static const char* kHex = "0123456789abcdef";
+  std::string out = "zmq-";
+  for (size_t i = 0; i < raw.size() && out.size() + 2 <= kMaxIdLength; ++i) {
+    const auto b = static_cast<unsigned char>(raw[i]);
+    out += kHex[b >> 4];
+    out += kHex[b & 15];
+  }
+  return out;
+}
+
+protocol::WireError wire_error(const Status& status) {
+  switch (status.code()) {
+    case ErrorCode::kFailedPrecondition: return protocol::WireError::kUnauthorized;
+    case ErrorCode::kNotFound: return protocol::WireError::kNoSession;
+    case ErrorCode::kResourceExhausted: return protocol::WireError::kOverloaded;
+    case ErrorCode::kInvalidArgument:
+    case ErrorCode::kParseError:
+    case ErrorCode::kOutOfRange: return protocol::WireError::kBadMessage;
+    default: return protocol::WireError::kInternal;
+  }
+}
+
+stream::TrackerInput to_input(const protocol::TrackerFrame& f) {
+  stream::TrackerInput in;
+  in.time_us = static_cast<int64_t>(f.timestamp_us);
+  in.parts = f.valid;
+  in.view_position = f.head.position;
+  in.view_orientation = f.head.orientation;
+  in.wrist_position = {f.left_wrist.position, f.right_wrist.position};
+  in.wrist_orientation = {f.left_wrist.orientation, f.right_wrist.orientation};
+  in.fingertips = f.fingertips;
+  for (int j = 0; j < protocol::kNumOpenXrJoints; ++j) {
+    in.hand_positions[0][j] = f.left_hand[j].position;
+    in.hand_orientations[0][j] = f.left_hand[j].orientation;
+    in.hand_positions[1][j] = f.right_hand[j].position;
+    in.hand_orientations[1][j] = f.right_hand[j].orientation;
+  }
+  return in;
+}
+
+protocol::PoseFrame to_pose_frame(const std::string& session, const protocol::TrackerFrame& f,
+                                  const stream::BodyFrame& b, int64_t received_us) {
+  protocol::PoseFrame p;
+  p.session = session;
+  p.timestamp_us = f.timestamp_us;
+  p.sequence = f.sequence;
+  const auto& aa = b.pose.axis_angle;
+  p.translation = b.pose.translation;
+  p.global_orient = aa[0];
+  for (int j = 0; j < protocol::kNumBodyJoints; ++j) p.body_pose[j] = aa[1 + j];
+  p.jaw_pose = aa[body::kJaw];
+  p.leye_pose = aa[body::kLeftEye];
+  p.reye_pose = aa[body::kRightEye];
+  for (int j = 0; j < protocol::kNumHandJoints; ++j) {
+    p.left_hand_pose[j] = aa[body::kLeftIndex1 + j];
+    p.right_hand_pose[j] = aa[body::kRightIndex1 + j];
+  }
+  p.joints.assign(b.keypoints.begin(), b.keypoints.end());
+  p.targets = b.targets;
+  p.timings.received_us = static_cast<uint64_t>(received_us);
+  p.timings.correct_us = static_cast<uint32_t>(b.timings.correct_us);
+  p.timings.window_age_us = static_cast<uint32_t>(std::max<int64_t>(0, b.timings.window_age_us));
+  p.timings.solve_us = static_cast<uint32_t>(b.timings.solve_us);
+  p.timings.steps = static_cast<uint32_t>(b.timings.steps);
+  return p;
+}
+
+SessionManager::SessionManager(const stream::StreamModel& model, const ServeParams& params,
+                               Metrics* metrics)
+    : model_(model), params_(params), metrics_(metrics) {}
+
+Result<std::string> SessionManager::open(const std::string& requested,
+                                         const protocol::SessionOpen& m, Transport transport,
+                                         int64_t now_us) {
+  if (!params_.token.empty() && m.token != params_.token) {
+    metrics_->rejected++;
+    return Status::error(ErrorCode::kFailedPrecondition,
+                         m.token.empty() ? "this service needs a token (SessionOpen.token)"
+                                         : "wrong token");
+  }
+  std::lock_guard lock(mutex_);
+  std::string id = requested.empty() ? "" : session_id(requested);
+  if (id.empty()) {
+    do {
+      id = cat(transport == Transport::kWebSocket ? "ws-" : "s-", next_id_++);
+    } while (sessions_.count(id));
+  }
+  if (auto it = sessions_.find(id); it != sessions_.end()) {
+    SessionEntry& e = *it->second;
+    e.client_name = m.client_name;
+    e.inputs = m.inputs;
+    e.transport = transport;
+    metrics_->sessions_opened++;
+    log::info("sessions", "resumed '", id, "' (", m.client_name, ")");
+    return id;
+  }
+  if (static_cast<int>(sessions_.size()) >= params_.max_sessions) {
+    metrics_->rejected++;
+    return Status::error(ErrorCode::kResourceExhausted,
+                         cat("the service is full (", params_.max_sessions, " sessions)"));
+  }
+  auto e = std::make_shared<SessionEntry>();
+  e->id = id;
+  e->client_name = m.client_name;
+  e->inputs = m.inputs;
+  e->transport = transport;
+  e->session = std::make_unique<stream::Session>(model_, m.body_height_m,
+                                                 std::hash<std::string>{}(id) ^ next_id_++);
+  e->tokens = std::max(10.0, params_.max_frame_rate_hz / 10);
+  e->refilled_us = now_us;
+  sessions_[id] = e;
+  metrics_->sessions = static_cast<int64_t>(sessions_.size());
+  metrics_->sessions_opened++;
+  log::info("sessions", "opened '", id, "' for '", m.client_name, "' over ",
+            transport == Transport::kZmq ? "ZeroMQ" : "WebSocket", " (", sessions_.size(), "/",
+            params_.max_sessions, ")");
+  return id;
+}
+
+Result<protocol::PoseFrame> SessionManager::frame(const std::string& id,
+                                                  const protocol::TrackerFrame& f,
+                                                  int64_t now_us) {
+  std::shared_ptr<SessionEntry> e;
+  {
+    std::lock_guard lock(mutex_);
+    const auto it = sessions_.find(id);
+    if (it == sessions_.end())
+      return Status::error(ErrorCode::kNotFound,
+                           cat("session '", id, "' is not open: send SessionOpen first"));
+    e = it->second;
+    const double capacity = std::max(10.0, params_.max_frame_rate_hz / 10);
+    e->tokens = std::min(capacity, e->tokens + params_.max_frame_rate_hz *
+                                                   static_cast<double>(now_us - e->refilled_us) *
+                                                   1e-6);
+    e->refilled_us = now_us;
+    if (e->tokens < 1) {
+      metrics_->dropped_rate++;
+      return Status::error(ErrorCode::kResourceExhausted,
+                           cat("frames faster than ", params_.max_frame_rate_hz,
+                               " Hz: this one was dropped"));
+    }
+    e->tokens -= 1;
+  }
+  metrics_->frames_in++;
+  const int64_t before = e->session->frames_observed();
+  const stream::BodyFrame body = e->session->observe(to_input(f), now_us);
+  if (e->session->frames_observed() == before) metrics_->dropped_stale++;
+  metrics_->correction.observe_us(body.timings.correct_us);
+  return to_pose_frame(id, f, body, now_us);
+}
+
+bool SessionManager::close(const std::string& id) {
+  std::lock_guard lock(mutex_);
+  const bool erased = sessions_.erase(id) > 0;
+  metrics_->sessions = static_cast<int64_t>(sessions_.size());
+  if (erased) log::info("sessions", "closed '", id, "'");
+  return erased;
+}
+
+std::vector<std::string> SessionManager::expire(int64_t now_us) {
+  std::lock_guard lock(mutex_);
+  std::vector<std::string> gone;
+  const auto idle_us = static_cast<int64_t>(params_.idle_timeout_s * 1e6);
+  for (auto it = sessions_.begin(); it != sessions_.end();) {
+    const int64_t last = std::max(it->second->session->last_input_us(), it->second->refilled_us);
+    if (now_us - last > idle_us) {
+      log::info("sessions", "'", it->first, "' idle for ", params_.idle_timeout_s,
+                " s: closed");
+      gone.push_back(it->first);
+      it = sessions_.erase(it);
+      metrics_->sessions_expired++;
+    } else {
+      ++it;
+    }
+  }
+  metrics_->sessions = static_cast<int64_t>(sessions_.size());
+  return gone;
+}
+
+std::vector<std::shared_ptr<SessionEntry>> SessionManager::due() const {
+  std::lock_guard lock(mutex_);
+  std::vector<std::shared_ptr<SessionEntry>> out;
+  for (const auto& [id, e] : sessions_)
+    if (e->session->due()) out.push_back(e);
+  return out;
+}
+
+protocol::SessionList SessionManager::list() const {
+  std::lock_guard lock(mutex_);
+  protocol::SessionList l;
+  for (const auto& [id, e] : sessions_)
+    l.sessions.push_back({id, e->client_name, e->inputs,
+                          static_cast<uint64_t>(e->session->frames_observed())});
+  return l;
+}
+
+size_t SessionManager::size() const {
+  std::lock_guard lock(mutex_);
+  return sessions_.size();
+}
+
+}  // namespace fusion::service

@@ -1,0 +1,80 @@
+// The open sessions: opening (token, limits, resumption by id), per-frame answers with rate
+// limits, idle expiry, and the list viewers see. Thread-safe: transports call in from their
+// threads while the scheduler ticks the due sessions; a session removed during a tick lives on
+// until the tick lets go of it.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "core/status.h"
+#include "protocol/messages.h"
+#include "service/metrics.h"
+#include "service/params.h"
+#include "stream/solver.h"
+
+namespace fusion::service {
+
+enum class Transport { kZmq, kWebSocket };
+
+struct SessionEntry {
+  std::string id;
+  std::string client_name;
+  uint32_t inputs = 0;
+  Transport transport = Transport::kZmq;
+  std::unique_ptr<stream::Session> session;
+  // Token bucket of the frame-rate limit, under the manager's mutex.
+  double tokens = 0;
+  int64_t refilled_us = 0;
+  int64_t stale_frames = 0;
+};
+
+class SessionManager {
+ public:
+  SessionManager(const stream::StreamModel& model, const ServeParams& params, Metrics* metrics);
+
+  // Opens the session `id` (empty: one is assigned), or resumes it with its window when it is
+  // open already. Returns the id. Fails with kFailedPrecondition on a wrong token and
+  // kResourceExhausted at the session limit.
+  Result<std::string> open(const std::string& id, const protocol::SessionOpen& message,
+                           Transport transport, int64_t now_us);
+
+  // The pose answering a tracker frame. kNotFound for a session that is not open;
+  // kResourceExhausted when the frame exceeds the session's rate limit (it is dropped).
+  Result<protocol::PoseFrame> frame(const std::string& id, const protocol::TrackerFrame& frame,
+                                    int64_t now_us);
+
+  bool close(const std::string& id);
+  // Sessions with no frame for idle_timeout_s are closed; their ids.
+  std::vector<std::string> expire(int64_t now_us);
+
+  std::vector<std::shared_ptr<SessionEntry>> due() const;
+  protocol::SessionList list() const;
+  size_t size() const;
+
+ private:
+  const stream::StreamModel& model_;
+  const ServeParams& params_;
+  Metrics* metrics_;
+  mutable std::mutex mutex_;
+  std::map<std::string, std::shared_ptr<SessionEntry>> sessions_;
+  uint64_t next_id_ = 1;
+};
+
+// Session ids: 1 to 32 characters of [A-Za-z0-9._-]; anything else (such as ZeroMQ's generated
+// binary routing ids) is written as "zmq-" and its hex digits.
+std::string session_id(const std::string& raw);
+
+// The wire error code for a Status from the manager.
+protocol::WireError wire_error(const Status& status);
+
+// Tracker frames in runtime terms, and poses back.
+stream::TrackerInput to_input(const protocol::TrackerFrame& frame);
+protocol::PoseFrame to_pose_frame(const std::string& session, const protocol::TrackerFrame& frame,
+                                  const stream::BodyFrame& body, int64_t received_us);
+
+}  // namespace fusion::service

@@ -1,0 +1,375 @@
+#include "service/ws_transport.h"
+
+#include <libwebsockets.h>
+
+#include <cstring>
+#include <map>
+#include <vector>
+
+#include "core/log.h"
+#include "core/strings.h"
+#include "protocol/codec.h"
+#include "service/scheduler.h"
+
+namespace fusion::service {
+
+struct WsTransport::Connection {
+  lws* wsi = nullptr;
+  std::string session;  // the session this connection drives, if any
+  bool watching = false;
+  std::set<std::string> watched;  // empty while watching: all sessions
+  std::vector<uint8_t> rx;        // a message arriving in fragments
+  std::deque<std::vector<uint8_t>> replies;  // answers to this connection's own messages
+  std::map<std::string, Buffer> latest;      // newest watched pose per session
+};
+
+namespace {
+
+constexpr size_t kMaxReplies = 32;
+
+struct WsData {
+  WsTransport::Connection* connection;
+};
+struct HttpData {
+  std::string* body;
+};
+
+WsTransport* transport_of(lws* wsi) {
+  return static_cast<WsTransport*>(lws_context_user(lws_get_context(wsi)));
+}
+
+bool write_message(lws* wsi, const uint8_t* data, size_t size) {
+  std::vector<uint8_t> frame(LWS_PRE + size);
+  std::memcpy(frame.data() + LWS_PRE, data, size);
+  return lws_write(wsi, frame.data() + LWS_PRE, size, LWS_WRITE_BINARY) ==
+         static_cast<int>(size);
+}
+
+std::string header(lws* wsi, lws_token_indexes token) {
+  const int n = lws_hdr_total_length(wsi, token);
+  if (n <= 0) return {};
+  std::string s(static_cast<size_t>(n) + 1, '\0');
+  lws_hdr_copy(wsi, s.data(), n + 1, token);
+  s.resize(static_cast<size_t>(n));
+  return s;
+}
+
+// "http://host:port/..." -> "host".
+std::string origin_host(const std::string& origin) {
+  std::string s = origin;
+  if (const auto p = s.find("://"); p != std::string::npos) s = s.substr(p + 3);
+  if (const auto p = s.find('/'); p != std::string::npos) s = s.substr(0, p);
+  if (!s.empty() && s.front() == '[') return s.substr(1, s.find(']') - 1);
+  if (const auto p = s.rfind(':'); p != std::string::npos) s = s.substr(0, p);
+  return s;
+}
+
+}  // namespace
+
+struct WsTransport::Callbacks {
+  static int ws(lws* wsi, lws_callback_reasons reason, void* user, void* in, size_t len);
+  static int metrics(lws* wsi, lws_callback_reasons reason, void* user, void* in, size_t len);
+};
+
+WsTransport::WsTransport(const ServeParams& params, SessionManager* sessions, Metrics* metrics,
+                         const Fanout* fanout)
+    : params_(params), sessions_(sessions), metrics_(metrics), fanout_(fanout) {}
+
+WsTransport::~WsTransport() { stop(); }
+
+Status WsTransport::start() {
+  const auto colon = params_.http.rfind(':');
+  if (colon == std::string::npos)
+    return Status::error(ErrorCode::kInvalidArgument,
+                         cat("--http '", params_.http, "': expected HOST:PORT"));
+  host_ = params_.http.substr(0, colon);
+  const int port = std::atoi(params_.http.c_str() + colon + 1);
+
+  static const lws_protocols kProtocols[] = {
+      {"http", lws_callback_http_dummy, 0, 0, 0, nullptr, 0},
+      {"fusion-metrics", &Callbacks::metrics, sizeof(HttpData), 0, 0, nullptr, 0},
+      {protocol::kWebSocketProtocol, &Callbacks::ws, sizeof(WsData),
+       static_cast<size_t>(64 * 1024), 0, nullptr, 0},
+      {nullptr, nullptr, 0, 0, 0, nullptr, 0}};
+  static const lws_protocol_vhost_options kMime[] = {
+      {&kMime[1], nullptr, ".mjs", "text/javascript"},
+      {&kMime[2], nullptr, ".wasm", "application/wasm"},
+      {&kMime[3], nullptr, ".glb", "model/gltf-binary"},
+      {nullptr, nullptr, ".fsnrec", "application/octet-stream"}};
+  static lws_http_mount metrics_mount, files_mount;
+  std::memset(&metrics_mount, 0, sizeof metrics_mount);
+  metrics_mount.mountpoint = "/metrics";
+  metrics_mount.mountpoint_len = 8;
+  metrics_mount.protocol = "fusion-metrics";
+  metrics_mount.origin_protocol = LWSMPRO_CALLBACK;
+  std::memset(&files_mount, 0, sizeof files_mount);
+  files_mount.mount_next = &metrics_mount;
+  files_mount.mountpoint = "/";
+  files_mount.mountpoint_len = 1;
+  files_mount.origin = params_.web_root.c_str();
+  files_mount.def = "index.html";
+  files_mount.origin_protocol = LWSMPRO_FILE;
+  files_mount.extra_mimetypes = kMime;
+
+  lws_set_log_level(LLL_ERR, nullptr);
+  lws_context_creation_info info;
+  std::memset(&info, 0, sizeof info);
+  info.options = LWS_SERVER_OPTION_EXPLICIT_VHOSTS |
+                 LWS_SERVER_OPTION_HTTP_HEADERS_SECURITY_BEST_PRACTICES_ENFORCE;
+  info.user = this;
+  context_ = lws_create_context(&info);
+  if (context_ == nullptr) return Status::error(ErrorCode::kInternal, "lws_create_context failed");
+  info.port = port;
+  info.iface = host_ == "0.0.0.0" || host_.empty() ? nullptr : host_.c_str();
+  info.protocols = kProtocols;
+  info.mounts = params_.web_root.empty() ? &metrics_mount : &files_mount;
+  info.vhost_name = "fusion";
+  lws_vhost* vhost = lws_create_vhost(context_, &info);
+  if (vhost == nullptr) {
+    lws_context_destroy(context_);
+    context_ = nullptr;
+    return Status::error(ErrorCode::kIoError,
+                         cat("WebSocket/HTTP: cannot listen on ", params_.http,
+                             " (port taken, or no such address)"));
+  }
+  port_ = lws_get_vhost_listen_port(vhost);
+  running_ = true;
+  thread_ = std::thread([this] {
+    while (running_) {
+      if (lws_service(context_, 0) < 0) break;
+    }
+  });
+  log::info("ws", "WebSocket (", protocol::kWebSocketProtocol, "), viewer and /metrics on http://",
+            host_, ":", port_, "/", params_.web_root.empty() ? " (no viewer files)" : "");
+  return ok_status();
+}
+
+void WsTransport::stop() {
+  if (!running_.exchange(false)) return;
+  lws_cancel_service(context_);
+  if (thread_.joinable()) thread_.join();
+  lws_context_destroy(context_);  // closes every connection (their CLOSED callbacks run here)
+  context_ = nullptr;
+}
+
+void WsTransport::publish(const std::string& session, Buffer pose) {
+  {
+    std::lock_guard lock(mutex_);
+    if (inbox_.size() >= 1024) inbox_.pop_front();
+    inbox_.emplace_back(session, std::move(pose));
+  }
+  if (context_ != nullptr) lws_cancel_service(context_);
+}
+
+void WsTransport::drain_inbox() {
+  std::deque<std::pair<std::string, Buffer>> items;
+  {
+    std::lock_guard lock(mutex_);
+    items.swap(inbox_);
+  }
+  for (auto& [session, pose] : items) {
+    for (Connection* c : connections_) {
+      if (!c->watching || (!c->watched.empty() && !c->watched.count(session))) continue;
+      c->latest[session] = pose;
+      lws_callback_on_writable(c->wsi);
+    }
+  }
+  send_session_lists();
+}
+
+void WsTransport::send_session_lists() {
+  const int64_t t = now_us();
+  if (t - last_list_check_us_ < 250'000) return;
+  last_list_check_us_ = t;
+  const std::vector<uint8_t> list = protocol::encode(sessions_->list());
+  const std::string key(list.begin(), list.end());
+  // Frame counts change every frame; compare the ids only, through a list without counts.
+  protocol::SessionList ids = sessions_->list();
+  for (auto& s : ids.sessions) s.frames = 0;
+  const std::vector<uint8_t> id_bytes = protocol::encode(ids);
+  const std::string id_key(id_bytes.begin(), id_bytes.end());
+  if (id_key == last_list_) return;
+  last_list_ = id_key;
+  for (Connection* c : connections_) {
+    if (!c->watching) continue;
+    if (c->replies.size() < kMaxReplies) c->replies.push_back(list);
+    lws_callback_on_writable(c->wsi);
+  }
+}
+
+bool WsTransport::origin_allowed(lws* wsi) const {
+  const std::string origin = header(wsi, WSI_TOKEN_ORIGIN);
+  if (origin.empty()) return true;  // not a browser
+  const std::string host = origin_host(origin);
+  if (host == "localhost" || host == "127.0.0.1" || host == "::1") return true;
+  if (host == origin_host(header(wsi, WSI_TOKEN_HOST))) return true;  // pages this server served
+  for (const std::string& allowed : params_.origins)
+    if (origin == allowed) return true;
+  return false;
+}
+
+void WsTransport::on_message(Connection* c, const std::vector<uint8_t>& bytes) {
+  const int64_t received = now_us();
+  const auto reply = [&](std::vector<uint8_t> b) {
+    if (c->replies.size() >= kMaxReplies) c->replies.pop_front();
+    c->replies.push_back(std::move(b));
+    lws_callback_on_writable(c->wsi);
+  };
+  const auto error = [&](protocol::WireError code, const std::string& text) {
+    reply(protocol::encode(protocol::ErrorMessage{code, text}));
+  };
+  protocol::Limits limits;
+  limits.max_bytes = static_cast<size_t>(params_.max_message_bytes);
+  Result<protocol::Message> m = protocol::decode(bytes, limits);
+  if (!m.ok()) {
+    metrics_->bad_messages++;
+    log::warning("ws", "bad message: ", m.status().message());
+    error(protocol::WireError::kBadMessage, m.status().message());
+    return;
+  }
+  if (auto* open = std::get_if<protocol::SessionOpen>(&m.value())) {
+    Result<std::string> id =
+        sessions_->open(open->session, *open, Transport::kWebSocket, received);
+    if (!id.ok()) {
+      error(wire_error(id.status()), id.status().message());
+      return;
+    }
+    c->session = id.value();
+    protocol::SessionList ack;
+    ack.sessions.push_back({c->session, open->client_name, open->inputs, 0});
+    reply(protocol::encode(ack));
+  } else if (auto* frame = std::get_if<protocol::TrackerFrame>(&m.value())) {
+    if (c->session.empty()) {
+      error(protocol::WireError::kNoSession, "send SessionOpen before tracker frames");
+      return;
+    }
+    Result<protocol::PoseFrame> pose = sessions_->frame(c->session, *frame, received);
+    if (!pose.ok()) {
+      error(wire_error(pose.status()), pose.status().message());
+      return;
+    }
+    auto buffer = std::make_shared<const std::vector<uint8_t>>(protocol::encode(pose.value()));
+    reply(*buffer);
+    metrics_->poses_out++;
+    metrics_->frame_latency.observe_us(now_us() - received);
+    fanout_->publish(c->session, buffer);
+  } else if (auto* sub = std::get_if<protocol::Subscribe>(&m.value())) {
+    c->watching = true;
+    c->watched = {sub->sessions.begin(), sub->sessions.end()};
+    reply(protocol::encode(sessions_->list()));
+  } else if (std::holds_alternative<protocol::Close>(m.value())) {
+    if (!c->session.empty()) sessions_->close(c->session);
+    c->session.clear();
+  } else {
+    error(protocol::WireError::kBadMessage,
+          cat(protocol::message_name(m.value()), " is not something a client sends"));
+  }
+}
+
+int WsTransport::Callbacks::ws(lws* wsi, lws_callback_reasons reason, void* user, void* in,
+                               size_t len) {
+  WsTransport* self = transport_of(wsi);
+  auto* data = static_cast<WsData*>(user);
+  switch (reason) {
+    case LWS_CALLBACK_FILTER_PROTOCOL_CONNECTION:
+      if (!self->origin_allowed(wsi)) {
+        log::warning("ws", "connection from origin '", header(wsi, WSI_TOKEN_ORIGIN),
+                     "' refused (allow it with \"origins\" in the config)");
+        return 1;
+      }
+      return 0;
+    case LWS_CALLBACK_ESTABLISHED:
+      data->connection = new Connection;
+      data->connection->wsi = wsi;
+      self->connections_.insert(data->connection);
+      return 0;
+    case LWS_CALLBACK_CLOSED:
+      if (data->connection != nullptr) {
+        // The session (if any) stays open until it idles out, so a reconnect resumes it.
+        self->connections_.erase(data->connection);
+        delete data->connection;
+        data->connection = nullptr;
+      }
+      return 0;
+    case LWS_CALLBACK_RECEIVE: {
+      Connection* c = data->connection;
+      const auto* bytes = static_cast<const uint8_t*>(in);
+      if (c->rx.size() + len > static_cast<size_t>(self->params_.max_message_bytes)) {
+        self->metrics_->bad_messages++;
+        c->rx.clear();
+        log::warning("ws", "a message over ", self->params_.max_message_bytes,
+                     " bytes: connection closed");
+        return -1;
+      }
+      c->rx.insert(c->rx.end(), bytes, bytes + len);
+      if (!lws_is_final_fragment(wsi) || lws_remaining_packet_payload(wsi) > 0) return 0;
+      std::vector<uint8_t> message;
+      message.swap(c->rx);
+      self->on_message(c, message);
+      return 0;
+    }
+    case LWS_CALLBACK_SERVER_WRITEABLE: {
+      Connection* c = data->connection;
+      if (c == nullptr) return 0;
+      if (!c->replies.empty()) {
+        const std::vector<uint8_t> b = std::move(c->replies.front());
+        c->replies.pop_front();
+        if (!write_message(wsi, b.data(), b.size())) return -1;
+      } else if (!c->latest.empty()) {
+        const auto it = c->latest.begin();
+        const Buffer b = it->second;
+        c->latest.erase(it);
+        if (!write_message(wsi, b->data(), b->size())) return -1;
+      }
+      if (!c->replies.empty() || !c->latest.empty()) lws_callback_on_writable(wsi);
+      return 0;
+    }
+    case LWS_CALLBACK_EVENT_WAIT_CANCELLED:
+      self->drain_inbox();
+      return 0;
+    default:
+      return 0;
+  }
+}
+
+int WsTransport::Callbacks::metrics(lws* wsi, lws_callback_reasons reason, void* user, void* in,
+                                    size_t len) {
+  auto* data = static_cast<HttpData*>(user);
+  switch (reason) {
+    case LWS_CALLBACK_HTTP: {
+      WsTransport* self = transport_of(wsi);
+      delete data->body;
+      data->body = new std::string(self->metrics_->render());
+      uint8_t buf[LWS_PRE + 512];
+      uint8_t *start = buf + LWS_PRE, *p = start, *end = buf + sizeof buf - 1;
+      if (lws_add_http_common_headers(wsi, HTTP_STATUS_OK, "text/plain; version=0.0.4",
+                                      data->body->size(), &p, end) ||
+          lws_finalize_write_http_header(wsi, start, &p, end))
+        return 1;
+      lws_callback_on_writable(wsi);
+      return 0;
+    }
+    case LWS_CALLBACK_HTTP_WRITEABLE: {
+      if (data == nullptr || data->body == nullptr) break;
+      std::vector<uint8_t> out(LWS_PRE + data->body->size());
+      std::memcpy(out.data() + LWS_PRE, data->body->data(), data->body->size());
+      const int n = lws_write(wsi, out.data() + LWS_PRE, data->body->size(), LWS_WRITE_HTTP_FINAL);
+      delete data->body;
+      data->body = nullptr;
+      if (n < 0) return -1;
+      return lws_http_transaction_completed(wsi) ? -1 : 0;
+    }
+    case LWS_CALLBACK_HTTP_DROP_PROTOCOL:
+    case LWS_CALLBACK_CLOSED_HTTP:
+      if (data != nullptr) {
+        delete data->body;
+        data->body = nullptr;
+      }
+      break;
+    default:
+      break;
+  }
+  return lws_callback_http_dummy(wsi, reason, user, in, len);
+}
+
+}  // namespace fusion::service

@@ -1,0 +1,186 @@
+#include "service/zmq_transport.h"
+
+#include <sys/eventfd.h>
+#include <unistd.h>
+
+#include "core/log.h"
+#include "core/strings.h"
+#include "protocol/codec.h"
+#include "service/scheduler.h"
+
+namespace fusion::service {
+namespace {
+
+constexpr size_t kMaxOutbox = 256;  // poses waiting for the PUB; older ones are dropped
+
+}  // namespace
+
+ZmqTransport::ZmqTransport(const ServeParams& params, SessionManager* sessions, Metrics* metrics,
+                           const Fanout* fanout)
+    : params_(params),
+      sessions_(sessions),
+      metrics_(metrics),
+      fanout_(fanout),
+      context_(1),
+      router_(context_, zmq::socket_type::router),
+      pub_(context_, zmq::socket_type::pub) {}
+
+ZmqTransport::~ZmqTransport() {
+  stop();
+  if (wake_fd_ >= 0) ::close(wake_fd_);
+}
+
+Status ZmqTransport::start() {
+  try {
+    router_.set(zmq::sockopt::router_handover, 1);
+    router_.set(zmq::sockopt::router_mandatory, 1);
+    router_.set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(params_.max_message_bytes));
+    router_.set(zmq::sockopt::linger, 0);
+    router_.set(zmq::sockopt::sndhwm, 64);
+    router_.set(zmq::sockopt::sndtimeo, 0);
+    router_.set(zmq::sockopt::heartbeat_ivl, 2000);
+    router_.set(zmq::sockopt::heartbeat_timeout, 6000);
+    router_.bind(params_.zmq_in);
+    pub_.set(zmq::sockopt::linger, 0);
+    pub_.set(zmq::sockopt::sndhwm, 64);  // a slow subscriber loses poses, never slows others
+    pub_.bind(params_.zmq_out);
+  } catch (const zmq::error_t& e) {
+    return Status::error(ErrorCode::kIoError,
+                         cat("ZeroMQ: cannot bind ", params_.zmq_in, " / ", params_.zmq_out, ": ",
+                             e.what()));
+  }
+  wake_fd_ = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+  if (wake_fd_ < 0) return Status::error(ErrorCode::kIoError, "eventfd failed");
+  running_ = true;
+  thread_ = std::thread([this] { run(); });
+  log::info("zmq", "tracker frames in on ", params_.zmq_in, " (ROUTER), poses out on ",
+            params_.zmq_out, " (PUB)");
+  return ok_status();
+}
+
+void ZmqTransport::stop() {
+  if (!running_.exchange(false)) return;
+  const uint64_t one = 1;
+  [[maybe_unused]] const auto n = ::write(wake_fd_, &one, sizeof one);
+  if (thread_.joinable()) thread_.join();
+}
+
+void ZmqTransport::publish(const std::string& session, Buffer pose) {
+  {
+    std::lock_guard lock(mutex_);
+    if (outbox_.size() >= kMaxOutbox) outbox_.pop_front();
+    outbox_.emplace_back(session, std::move(pose));
+  }
+  const uint64_t one = 1;
+  [[maybe_unused]] const auto n = ::write(wake_fd_, &one, sizeof one);
+}
+
+void ZmqTransport::reply(const std::string& identity, const std::vector<uint8_t>& bytes) {
+  try {
+    if (!router_.send(zmq::buffer(identity), zmq::send_flags::sndmore | zmq::send_flags::dontwait))
+      return;
+    (void)router_.send(zmq::buffer(bytes), zmq::send_flags::dontwait);
+  } catch (const zmq::error_t& e) {
+    // EHOSTUNREACH: the client went away; its session stays until it times out.
+    log::debug("zmq", "reply to a gone client dropped: ", e.what());
+  }
+}
+
+void ZmqTransport::handle(const std::string& identity, const zmq::message_t& payload) {
+  const int64_t received = now_us();
+  const std::string id = session_id(identity);
+  const auto error = [&](protocol::WireError code, const std::string& text) {
+    reply(identity, protocol::encode(protocol::ErrorMessage{code, text}));
+  };
+  protocol::Limits limits;
+  limits.max_bytes = static_cast<size_t>(params_.max_message_bytes);
+  Result<protocol::Message> m = protocol::decode(
+      {static_cast<const uint8_t*>(payload.data()), payload.size()}, limits);
+  if (!m.ok()) {
+    metrics_->bad_messages++;
+    log::warning("zmq", "session '", id, "': ", m.status().message());
+    error(protocol::WireError::kBadMessage, m.status().message());
+    return;
+  }
+  if (auto* open = std::get_if<protocol::SessionOpen>(&m.value())) {
+    Result<std::string> opened =
+        sessions_->open(id, *open, Transport::kZmq, received);
+    if (!opened.ok()) {
+      log::warning("zmq", "session '", id, "' refused: ", opened.status().message());
+      error(wire_error(opened.status()), opened.status().message());
+      return;
+    }
+    protocol::SessionList ack;
+    ack.sessions.push_back({opened.value(), open->client_name, open->inputs, 0});
+    reply(identity, protocol::encode(ack));
+  } else if (auto* frame = std::get_if<protocol::TrackerFrame>(&m.value())) {
+    Result<protocol::PoseFrame> pose = sessions_->frame(id, *frame, received);
+    if (!pose.ok()) {
+      error(wire_error(pose.status()), pose.status().message());
+      return;
+    }
+    auto bytes = std::make_shared<const std::vector<uint8_t>>(protocol::encode(pose.value()));
+    reply(identity, *bytes);
+    metrics_->poses_out++;
+    metrics_->frame_latency.observe_us(now_us() - received);
+    fanout_->publish(id, bytes);
+  } else if (std::holds_alternative<protocol::Close>(m.value())) {
+    sessions_->close(id);
+  } else if (std::holds_alternative<protocol::Subscribe>(m.value())) {
+    reply(identity, protocol::encode(sessions_->list()));
+  } else {
+    error(protocol::WireError::kBadMessage,
+          cat(protocol::message_name(m.value()), " is not something a client sends"));
+  }
+}
+
+void ZmqTransport::run() {
+  std::deque<std::pair<std::string, Buffer>> outgoing;
+  while (running_) {
+    zmq::pollitem_t items[] = {{router_.handle(), 0, ZMQ_POLLIN, 0},
+                               {nullptr, wake_fd_, ZMQ_POLLIN, 0}};
+    try {
+      zmq::poll(items, 2, std::chrono::milliseconds(200));
+    } catch (const zmq::error_t& e) {
+      if (e.num() == EINTR) continue;
+      log::error("zmq", "poll failed: ", e.what());
+      break;
+    }
+    if (items[0].revents & ZMQ_POLLIN) {
+      // Up to a burst of messages, so the outbox is not starved.
+      for (int i = 0; i < 64; ++i) {
+        zmq::message_t identity, payload;
+        if (!router_.recv(identity, zmq::recv_flags::dontwait)) break;
+        if (!identity.more()) continue;
+        (void)router_.recv(payload);
+        bool extra = payload.more();
+        while (extra) {  // a client that sent several parts: drop the rest
+          zmq::message_t part;
+          (void)router_.recv(part);
+          extra = part.more();
+        }
+        handle(identity.to_string(), payload);
+      }
+    }
+    if (items[1].revents & ZMQ_POLLIN) {
+      uint64_t count = 0;
+      [[maybe_unused]] const auto n = ::read(wake_fd_, &count, sizeof count);
+    }
+    {
+      std::lock_guard lock(mutex_);
+      outgoing.swap(outbox_);
+    }
+    for (const auto& [session, pose] : outgoing) {
+      const std::string topic = protocol::pose_topic(session);
+      try {
+        if (pub_.send(zmq::buffer(topic), zmq::send_flags::sndmore | zmq::send_flags::dontwait))
+          (void)pub_.send(zmq::buffer(*pose), zmq::send_flags::dontwait);
+      } catch (const zmq::error_t& e) {
+        log::warning("zmq", "publish failed: ", e.what());
+      }
+    }
+    outgoing.clear();
+  }
+}
+
+}  // namespace fusion::service
