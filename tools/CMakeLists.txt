@@ -4,7 +4,7 @@ fusion_warnings(fusion-derive-body)
 
 if(FUSION_BUILD_BENCH)
   add_executable(fusion-bench bench/fusion_bench.cc)
-  target_link_libraries(fusion-bench PRIVATE fusion::dno fusion::diffusion fusion::motion fusion::body benchmark::benchmark)
+  target_link_libraries(fusion-bench PRIVATE fusion::stream fusion::dno fusion::diffusion fusion::motion fusion::body benchmark::benchmark)
   fusion_warnings(fusion-bench)
   fusion_use_torch_pch(fusion-bench)
 endif()
@@ -37,3 +37,9 @@ add_executable(fusion-eval eval/fusion_eval.cc)
 target_link_libraries(fusion-eval PRIVATE fusion::dno fusion::data fusion_tool_flags)
 fusion_warnings(fusion-eval)
 fusion_use_torch_pch(fusion-eval)
+
+add_executable(fusion-replay replay/fusion_replay.cc)
+target_link_libraries(fusion-replay PRIVATE fusion::client fusion::stream fusion::data
+                      fusion_tool_flags)
+fusion_warnings(fusion-replay)
+fusion_use_torch_pch(fusion-replay)

@@ -59,6 +59,27 @@ void reach(const BodyModel& body, Pose* pose, FkFrame* fk, int side, const Vecto
   set_world_rotation(pose, *fk, wrist, target_rotation);
 }
 
+// Cyclic coordinate descent on each finger, distal joint first, towards the measured tips.
+void reach_fingertips(const BodyModel& body, Pose* pose, FkFrame* fk, int side,
+                      const Observation& target) {
+  // First joint of each finger, in fingertip order (thumb, index, middle, ring, pinky).
+  constexpr int kFirst[5] = {12, 0, 3, 9, 6};
+  const int hand = side == 0 ? kLeftIndex1 : kRightIndex1;
+  for (int iteration = 0; iteration < 2; ++iteration) {
+    for (int j = 2; j >= 0; --j) {
+      forward_kinematics(body, *pose, fk);
+      for (int f = 0; f < 5; ++f) {
+        const int joint = hand + kFirst[f] + j;
+        const int tip = kNumJoints + 5 * side + f;
+        const Vector3f from = fk->positions[tip] - fk->positions[joint];
+        const Vector3f to = target.fingertips[5 * side + f] - fk->positions[joint];
+        if (from.squaredNorm() < 1e-8f || to.squaredNorm() < 1e-8f) continue;
+        rotate_world(pose, *fk, joint, rotation_between(from, to));
+      }
+    }
+  }
+}
+
 }  // namespace
 
 Pose correct(const BodyModel& body, const Pose& base, const Observation& target,
@@ -89,7 +110,10 @@ Pose correct(const BodyModel& body, const Pose& base, const Observation& target,
             matrix_to_axis_angle<float>(Matrix3f(q0.slerp(weight, q1).toRotationMatrix()));
       }
     }
-    if (!(target.parts & hand_joint_part(side))) continue;
+    if (!(target.parts & hand_joint_part(side))) {
+      if (target.parts & fingertip_part(side)) reach_fingertips(body, &pose, &fk, side, target);
+      continue;
+    }
     forward_kinematics(body, pose, &fk);
     const int first = side == 0 ? kLeftIndex1 : kRightIndex1;
     // Parents come before children in the SMPL-X order, so each parent's world rotation is

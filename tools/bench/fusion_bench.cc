@@ -17,6 +17,7 @@
 #include "dno/objectives.h"
 #include "dno/optimizer.h"
 #include "motion/features.h"
+#include "stream/solver.h"
 
 namespace {
 
@@ -217,6 +218,76 @@ void BM_DnoIteration(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_DnoIteration)->Arg(1)->Arg(2)->Arg(4)->Arg(10)->Unit(benchmark::kMillisecond);
+
+// The streaming solver with a stream-size prior (random weights: the cost does not depend on
+// them). A model that answers rest-pose tracker frames at 90 Hz.
+struct StreamBench {
+  std::unique_ptr<stream::StreamModel> model;
+  std::vector<std::unique_ptr<stream::Session>> sessions;
+  body::FkFrame rest;
+  int64_t t_us = 0;
+
+  explicit StreamBench(int count) {
+    const auto config = *diffusion::denoiser_config("stream");
+    torch::manual_seed(7);
+    diffusion::Prior prior;
+    prior.denoiser = std::make_unique<diffusion::Denoiser>(config);
+    prior.mean = torch::zeros({config.feature_dim});
+    prior.std = torch::ones({config.feature_dim});
+    model = std::make_unique<stream::StreamModel>(std::move(prior),
+                                                  body::BodyModel::default_body(),
+                                                  stream::StreamParams{});
+    body::forward_kinematics(model->body(), body::Pose::rest(), &rest);
+    for (int i = 0; i < count; ++i)
+      sessions.push_back(std::make_unique<stream::Session>(*model, 0, i + 1));
+  }
+  stream::BodyFrame observe(stream::Session& s) {
+    constexpr uint32_t kParts = stream::kPartHead | stream::kPartLeftWrist |
+                                stream::kPartRightWrist | stream::kPartLeftFingertips |
+                                stream::kPartRightFingertips;
+    return s.observe(stream::tracker_input(model->body(), rest, kParts, t_us), t_us);
+  }
+  void advance(int64_t us) {  // every session gets frames at 90 Hz for `us`
+    for (int64_t end = t_us + us; t_us < end; t_us += 11'111)
+      for (auto& s : sessions) observe(*s);
+  }
+};
+
+// One tick of the sliding window for B sessions (range), one optimiser step, K = 1, with the
+// frames of one hop (100 ms at 90 Hz) observed before it.
+void BM_StreamTick(benchmark::State& state) {
+  StreamBench b(static_cast<int>(state.range(0)));
+  std::vector<stream::Session*> batch;
+  for (auto& s : b.sessions) batch.push_back(s.get());
+  b.advance(4'000'000);
+  stream::tick(*b.model, batch, 1, b.t_us);
+  for (auto _ : state) {
+    state.PauseTiming();
+    b.advance(100'000);
+    state.ResumeTiming();
+    const auto stats = stream::tick(*b.model, batch, 1, b.t_us);
+    benchmark::DoNotOptimize(stats.duration_us);
+  }
+  state.counters["per_session_ms"] = benchmark::Counter(
+      static_cast<double>(state.range(0)),
+      benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_StreamTick)->Arg(1)->Arg(2)->Arg(4)->Arg(8)->Unit(benchmark::kMillisecond);
+
+// The per-frame answer: buffer the frame, correct the newest decoded pose (head, two-bone arms,
+// fingertip CCD), forward kinematics.
+void BM_StreamAnswer(benchmark::State& state) {
+  StreamBench b(1);
+  stream::Session* s = b.sessions.front().get();
+  b.advance(1'000'000);
+  stream::Session* batch[] = {s};
+  stream::tick(*b.model, batch, 1, b.t_us);
+  for (auto _ : state) {
+    b.t_us += 11'111;
+    benchmark::DoNotOptimize(b.observe(*s).keypoints[0].x());
+  }
+}
+BENCHMARK(BM_StreamAnswer)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

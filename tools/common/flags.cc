@@ -1,6 +1,7 @@
 #include "flags.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 
@@ -49,6 +50,17 @@ Result<double> Flags::positive_number(const std::string& name, double fallback) 
   if (text.empty() || *end != '\0' || !(v > 0))
     return Status::error(ErrorCode::kInvalidArgument,
                          cat(name, ": '", text, "' is not a positive number"));
+  return v;
+}
+
+Result<double> Flags::number(const std::string& name, double fallback) const {
+  if (!has(name)) return fallback;
+  const std::string text = get(name);
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  if (text.empty() || *end != '\0' || !std::isfinite(v) || v < 0)
+    return Status::error(ErrorCode::kInvalidArgument,
+                         cat(name, ": '", text, "' is not a number >= 0"));
   return v;
 }
 

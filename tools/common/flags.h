@@ -24,6 +24,8 @@ class Flags {
   Result<int> positive(const std::string& name, int fallback) const;
   // The flag's value as a number > 0, or `fallback` when it is absent.
   Result<double> positive_number(const std::string& name, double fallback) const;
+  // The flag's value as a finite number >= 0, or `fallback` when it is absent.
+  Result<double> number(const std::string& name, double fallback) const;
 
  private:
   std::map<std::string, std::string> values_;

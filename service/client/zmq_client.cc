@@ -1,0 +1,183 @@
+// ZeroMQ client and subscriber.
+#include <chrono>
+#include <zmq.hpp>
+
+#include "core/strings.h"
+#include "protocol/codec.h"
+#include "service/client/client.h"
+#include "service/client/transports.h"
+
+namespace fusion::client {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+class ZmqClient final : public Client {
+ public:
+  explicit ZmqClient(const ClientOptions& o)
+      : options_(o), context_(1), socket_(context_, zmq::socket_type::dealer) {}
+
+  Status start() {
+    if (options_.session.empty()) {  // a routing id of our own, so a reconnect resumes
+      options_.session =
+          cat("c-", std::chrono::steady_clock::now().time_since_epoch().count() % 100000000);
+    }
+    session_ = options_.session;
+    try {
+      socket_.set(zmq::sockopt::routing_id, options_.session);
+      socket_.set(zmq::sockopt::linger, 0);
+      socket_.set(zmq::sockopt::sndhwm, 32);
+      socket_.set(zmq::sockopt::reconnect_ivl, options_.reconnect_ms);
+      socket_.connect(options_.endpoint);
+    } catch (const zmq::error_t& e) {
+      return Status::error(ErrorCode::kIoError, cat(options_.endpoint, ": ", e.what()));
+    }
+    FUSION_RETURN_IF_ERROR(send_open());
+    const auto deadline = Clock::now() + std::chrono::milliseconds(options_.open_timeout_ms);
+    while (Clock::now() < deadline) {
+      std::optional<protocol::Message> m = read(50);
+      if (!m) continue;
+      if (auto* list = std::get_if<protocol::SessionList>(&*m)) {
+        if (!list->sessions.empty()) session_ = list->sessions.front().session;
+        return ok_status();
+      }
+      if (auto* e = std::get_if<protocol::ErrorMessage>(&*m))
+        return Status::error(ErrorCode::kFailedPrecondition,
+                             cat(options_.endpoint, " refused the session: ", e->text));
+    }
+    return Status::error(ErrorCode::kIoError, cat(options_.endpoint, ": no answer within ",
+                                                  options_.open_timeout_ms, " ms"));
+  }
+
+  Status send(const protocol::TrackerFrame& frame) override {
+    return send_bytes(protocol::encode(frame));
+  }
+
+  std::optional<protocol::Message> receive(int timeout_ms) override {
+    const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);
+    do {
+      std::optional<protocol::Message> m = read(std::max<int64_t>(
+          0, std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now())
+                 .count()));
+      if (!m) return std::nullopt;
+      if (std::holds_alternative<protocol::SessionList>(*m)) continue;  // an ack
+      if (auto* e = std::get_if<protocol::ErrorMessage>(&*m);
+          e != nullptr && e->code == protocol::WireError::kNoSession) {
+        // The service restarted and lost the session: open it again, silently.
+        ++reopened_;
+        (void)send_open();
+        continue;
+      }
+      return m;
+    } while (Clock::now() < deadline);
+    return std::nullopt;
+  }
+
+  const std::string& session() const override { return session_; }
+  int reopened() const override { return reopened_; }
+
+ private:
+  Status send_open() {
+    protocol::SessionOpen open;
+    open.client_name = options_.client_name;
+    open.token = options_.token;
+    open.body_height_m = options_.body_height_m;
+    open.inputs = options_.inputs;
+    open.session = options_.session;
+    return send_bytes(protocol::encode(open));
+  }
+
+  Status send_bytes(const std::vector<uint8_t>& bytes) {
+    try {
+      if (!socket_.send(zmq::buffer(bytes), zmq::send_flags::dontwait))
+        return Status::error(ErrorCode::kResourceExhausted,
+                             "the service is not taking frames (not connected or not reading)");
+    } catch (const zmq::error_t& e) {
+      return Status::error(ErrorCode::kIoError, e.what());
+    }
+    return ok_status();
+  }
+
+  std::optional<protocol::Message> read(int64_t timeout_ms) {
+    zmq::pollitem_t item{socket_.handle(), 0, ZMQ_POLLIN, 0};
+    zmq::poll(&item, 1, std::chrono::milliseconds(timeout_ms));
+    if (!(item.revents & ZMQ_POLLIN)) return std::nullopt;
+    zmq::message_t m;
+    if (!socket_.recv(m, zmq::recv_flags::dontwait)) return std::nullopt;
+    Result<protocol::Message> decoded =
+        protocol::decode({static_cast<const uint8_t*>(m.data()), m.size()});
+    if (!decoded.ok()) return std::nullopt;  // the service only sends what it built
+    return std::move(decoded).value();
+  }
+
+  ClientOptions options_;
+  std::string session_;
+  int reopened_ = 0;
+  zmq::context_t context_;
+  zmq::socket_t socket_;
+};
+
+class ZmqSubscriber final : public Subscriber {
+ public:
+  ZmqSubscriber() : context_(1), socket_(context_, zmq::socket_type::sub) {}
+
+  Status start(const std::string& endpoint, const std::vector<std::string>& sessions) {
+    try {
+      socket_.set(zmq::sockopt::linger, 0);
+      socket_.set(zmq::sockopt::rcvhwm, 64);
+      if (sessions.empty()) socket_.set(zmq::sockopt::subscribe, "");
+      for (const std::string& s : sessions)
+        socket_.set(zmq::sockopt::subscribe, protocol::pose_topic(s));
+      socket_.connect(endpoint);
+    } catch (const zmq::error_t& e) {
+      return Status::error(ErrorCode::kIoError, cat(endpoint, ": ", e.what()));
+    }
+    return ok_status();
+  }
+
+  std::optional<protocol::PoseFrame> receive(int timeout_ms) override {
+    zmq::pollitem_t item{socket_.handle(), 0, ZMQ_POLLIN, 0};
+    zmq::poll(&item, 1, std::chrono::milliseconds(timeout_ms));
+    if (!(item.revents & ZMQ_POLLIN)) return std::nullopt;
+    zmq::message_t topic, body;
+    if (!socket_.recv(topic, zmq::recv_flags::dontwait) || !topic.more()) return std::nullopt;
+    (void)socket_.recv(body);
+    Result<protocol::Message> m =
+        protocol::decode({static_cast<const uint8_t*>(body.data()), body.size()});
+    if (!m.ok()) return std::nullopt;
+    if (auto* pose = std::get_if<protocol::PoseFrame>(&m.value())) return std::move(*pose);
+    return std::nullopt;
+  }
+
+ private:
+  zmq::context_t context_;
+  zmq::socket_t socket_;
+};
+
+}  // namespace
+
+Result<std::unique_ptr<Client>> connect_zmq(const ClientOptions& options) {
+  auto c = std::make_unique<ZmqClient>(options);
+  FUSION_RETURN_IF_ERROR(c->start());
+  return std::unique_ptr<Client>(std::move(c));
+}
+
+Result<std::unique_ptr<Subscriber>> subscribe_zmq(const std::string& endpoint,
+                                                  const std::vector<std::string>& sessions) {
+  auto s = std::make_unique<ZmqSubscriber>();
+  FUSION_RETURN_IF_ERROR(s->start(endpoint, sessions));
+  return std::unique_ptr<Subscriber>(std::move(s));
+}
+
+Result<std::unique_ptr<Client>> Client::connect(const ClientOptions& options) {
+  if (options.endpoint.rfind("ws://", 0) == 0) return connect_ws(options);
+  return connect_zmq(options);
+}
+
+Result<std::unique_ptr<Subscriber>> Subscriber::connect(const std::string& endpoint,
+                                                        const std::vector<std::string>& sessions) {
+  if (endpoint.rfind("ws://", 0) == 0) return subscribe_ws(endpoint, sessions);
+  return subscribe_zmq(endpoint, sessions);
+}
+
+}  // namespace fusion::client

@@ -1,0 +1,514 @@
+// fusion-replay: plays motion clips as live tracker streams into fusion-serve, at real-time pace,
+// and measures what comes back.
+//
+//   fusion-replay --source PATH --endpoint URL [--subscribe URL] [--rate HZ] [--seconds S]
+//                 [--sessions N] [--hands tips|joints|none] [--noise-cm X]
+//                 [--dropout-every S --dropout-seconds S] [--record FILE] [--token T]
+//                 --out report.json
+//   fusion-replay --subscribe URL --record FILE --seconds S        (record a live stream only)
+//
+// PATH: a .bvh (any skeleton the data pipeline maps), an AMASS-style .npz, a prepared dataset
+// folder (its test windows), a folder or .tar.xz of BVH takes (one per session, spread over
+// them), or a recording (.fsnrec: its tracker frames are sent as recorded; a recording of poses
+// becomes a clip). URL: tcp://... (ZeroMQ ROUTER) or ws://HOST:PORT (WebSocket).
+//
+// Each session runs on its own thread: it sends a frame every 1/rate s (the clip looped when it
+// is shorter than --seconds), receives the answering poses, and compares each with the clip at
+// the frame's time. Latency is frame sent to pose received on the same clock.
+#include <ATen/ATen.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <thread>
+
+#include "body/kinematics.h"
+#include "body/skeleton.h"
+#include "core/rotation.h"
+#include "core/strings.h"
+#include "data/amass.h"
+#include "data/bvh.h"
+#include "data/dataset.h"
+#include "data/joint_map.h"
+#include "data/retarget.h"
+#include "data/sources.h"
+#include "flags.h"
+#include "motion/features.h"
+#include "protocol/record.h"
+#include "service/client/client.h"
+#include "stream/observation.h"
+
+namespace fs = std::filesystem;
+using namespace fusion;
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+constexpr const char* kUsage =
+    "usage: fusion-replay --source PATH --endpoint URL [--subscribe URL] [--rate HZ]\n"
+    "                     [--seconds S] [--sessions N] [--hands tips|joints|none]\n"
+    "                     [--noise-cm X] [--dropout-every S --dropout-seconds S]\n"
+    "                     [--record FILE] [--token T] --out report.json\n"
+    "       fusion-replay --subscribe URL --record FILE --seconds S\n";
+
+// A clip: world keypoints of every frame at 30 fps.
+struct Clip {
+  std::string name;
+  std::vector<body::FkFrame> frames;
+  double fps = 30;
+  double seconds() const { return static_cast<double>(frames.size()) / fps; }
+};
+
+// Recorded tracker frames, sent as they were.
+struct Recorded {
+  std::vector<std::pair<uint64_t, protocol::TrackerFrame>> frames;
+};
+
+Clip clip_of(const body::BodyModel& model, const data::Sequence& s) {
+  Clip c;
+  c.name = s.name;
+  c.fps = s.fps;
+  c.frames.resize(s.frames.size());
+  for (size_t i = 0; i < s.frames.size(); ++i)
+    body::forward_kinematics(model, s.frames[i], &c.frames[i]);
+  return c;
+}
+
+Result<data::Sequence> read_bvh(std::string_view text, const std::string& name,
+                                std::shared_ptr<const body::BodyModel> model) {
+  FUSION_ASSIGN_OR_RETURN(const data::BvhMotion bvh, data::BvhMotion::parse(text, name));
+  FUSION_ASSIGN_OR_RETURN(const data::JointMap map, data::guess_joint_map(bvh, name));
+  FUSION_ASSIGN_OR_RETURN(const data::Retargeter r,
+                          data::Retargeter::body(bvh, map, model, {}, name));
+  return r.sequence(fs::path(name).stem().string(), name);
+}
+
+body::Pose pose_of(const protocol::PoseFrame& p) {
+  body::Pose pose = body::Pose::rest();
+  pose.translation = p.translation;
+  pose.axis_angle[0] = p.global_orient;
+  for (int j = 0; j < protocol::kNumBodyJoints; ++j) pose.axis_angle[1 + j] = p.body_pose[j];
+  pose.axis_angle[body::kJaw] = p.jaw_pose;
+  pose.axis_angle[body::kLeftEye] = p.leye_pose;
+  pose.axis_angle[body::kRightEye] = p.reye_pose;
+  for (int j = 0; j < protocol::kNumHandJoints; ++j) {
+    pose.axis_angle[body::kLeftIndex1 + j] = p.left_hand_pose[j];
+    pose.axis_angle[body::kRightIndex1 + j] = p.right_hand_pose[j];
+  }
+  return pose;
+}
+
+// Clips (or a recording) from --source, `count` of them.
+Status load_source(const std::string& path, int count,
+                   const std::shared_ptr<const body::BodyModel>& model, std::vector<Clip>* clips,
+                   Recorded* recorded) {
+  const std::string ext = fs::path(path).extension().string();
+  if (ext == ".fsnrec") {
+    FUSION_ASSIGN_OR_RETURN(const auto records, protocol::read_recording(path));
+    data::Sequence poses;
+    poses.name = fs::path(path).stem().string();
+    for (const protocol::Record& r : records) {
+      if (auto* f = std::get_if<protocol::TrackerFrame>(&r.message))
+        recorded->frames.emplace_back(r.time_us, *f);
+      else if (auto* p = std::get_if<protocol::PoseFrame>(&r.message))
+        poses.frames.push_back(pose_of(*p));
+    }
+    if (!recorded->frames.empty()) return ok_status();
+    if (poses.frames.size() < 2)
+      return Status::error(ErrorCode::kInvalidArgument,
+                           cat("'", path, "': no tracker frames or poses in the recording"));
+    clips->push_back(clip_of(*model, poses));
+    return ok_status();
+  }
+  if (ext == ".npz") {
+    FUSION_ASSIGN_OR_RETURN(const data::Sequence s, data::read_amass(path));
+    clips->push_back(clip_of(*model, s));
+    return ok_status();
+  }
+  if (ext == ".bvh") {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) return Status::error(ErrorCode::kNotFound, cat("'", path, "': cannot open"));
+    const std::string text((std::istreambuf_iterator<char>(in)), {});
+    FUSION_ASSIGN_OR_RETURN(const data::Sequence s, read_bvh(text, path, model));
+    clips->push_back(clip_of(*model, s));
+    return ok_status();
+  }
+  if (fs::exists(fs::path(path) / "dataset.json")) {
+    FUSION_ASSIGN_OR_RETURN(const data::Dataset d, data::Dataset::open(path));
+    FUSION_ASSIGN_OR_RETURN(const data::Dataset::Split* split, d.split("test"));
+    if (split->windows == 0)
+      return Status::error(ErrorCode::kInvalidArgument, cat("'", path, "': no test windows"));
+    const body::TorchBody tbody(*model);
+    for (int i = 0; i < count; ++i) {
+      const int64_t w = split->windows * i / count;
+      const at::Tensor f =
+          at::from_blob(const_cast<float*>(d.window(*split, w)), {d.frames(), d.feature_dim()})
+              .clone();
+      const motion::Decoded dec = motion::decode_canonical(tbody, f);
+      const at::Tensor rot = dec.motion.local_rotations.contiguous(),
+                       tr = dec.motion.translation.contiguous();
+      data::Sequence s;
+      s.name = cat("test window ", w);
+      for (int64_t t = 0; t < rot.size(0); ++t) {
+        body::Pose pose;
+        for (int j = 0; j < 3; ++j) pose.translation[j] = tr[t][j].item<float>();
+        for (int j = 0; j < body::kNumJoints; ++j) {
+          Eigen::Matrix3f m;
+          for (int a = 0; a < 3; ++a)
+            for (int b = 0; b < 3; ++b) m(a, b) = rot[t][j][a][b].item<float>();
+          pose.axis_angle[j] = matrix_to_axis_angle<float>(m);
+        }
+        s.frames.push_back(pose);
+      }
+      clips->push_back(clip_of(*model, s));
+    }
+    return ok_status();
+  }
+  // A folder or archive of takes.
+  static constexpr std::string_view kBvh[] = {".bvh"};
+  FUSION_ASSIGN_OR_RETURN(const auto members, data::list_source_files(path, kBvh));
+  const auto chosen = data::spread_evenly(members, count);
+  const std::set<std::string> wanted(chosen.begin(), chosen.end());
+  FUSION_RETURN_IF_ERROR(data::for_each_source_file(path, kBvh, [&](data::SourceFile&& f) {
+    if (!wanted.count(f.member)) return ok_status();
+    FUSION_ASSIGN_OR_RETURN(const data::Sequence s, read_bvh(f.content, f.display, model));
+    clips->push_back(clip_of(*model, s));
+    return ok_status();
+  }));
+  if (clips->empty())
+    return Status::error(ErrorCode::kInvalidArgument, cat("'", path, "': no BVH takes found"));
+  return ok_status();
+}
+
+// The clip's keypoints at time t (looped), interpolated between frames.
+body::FkFrame at_time(const Clip& c, double t) {
+  const double f = std::fmod(t * c.fps, static_cast<double>(c.frames.size() - 1));
+  const auto i = static_cast<size_t>(f);
+  const float w = static_cast<float>(f - static_cast<double>(i));
+  const body::FkFrame &a = c.frames[i], &b = c.frames[std::min(i + 1, c.frames.size() - 1)];
+  body::FkFrame out;
+  for (int k = 0; k < body::kNumKeypoints; ++k) {
+    out.positions[k] = (1 - w) * a.positions[k] + w * b.positions[k];
+    out.rotations[k] = Eigen::Quaternionf(a.rotations[k])
+                           .slerp(w, Eigen::Quaternionf(b.rotations[k]))
+                           .toRotationMatrix();
+  }
+  return out;
+}
+
+protocol::TrackerFrame tracker_frame(const stream::TrackerInput& in, uint32_t sequence) {
+  protocol::TrackerFrame f;
+  f.timestamp_us = static_cast<uint64_t>(in.time_us);
+  f.sequence = sequence;
+  f.valid = in.parts;
+  f.head = {in.view_position, in.view_orientation};
+  f.left_wrist = {in.wrist_position[0], in.wrist_orientation[0]};
+  f.right_wrist = {in.wrist_position[1], in.wrist_orientation[1]};
+  f.fingertips = in.fingertips;
+  for (int j = 0; j < protocol::kNumOpenXrJoints; ++j) {
+    f.left_hand[j] = {in.hand_positions[0][j], in.hand_orientations[0][j]};
+    f.right_hand[j] = {in.hand_positions[1][j], in.hand_orientations[1][j]};
+  }
+  return f;
+}
+
+struct Options {
+  std::string endpoint, token, record;
+  double rate = 90, seconds = 10, noise_m = 0, dropout_every = 0, dropout_seconds = 0;
+  uint32_t hand_parts = protocol::kFingertipParts;
+};
+
+// What one session measured.
+struct SessionReport {
+  int64_t sent = 0, received = 0, errors = 0, reopened = 0;
+  std::vector<double> latency_ms;
+  double tracked_sum = 0, mpjpe_sum = 0, lower_sum = 0, head_wrists_sum = 0, tips_sum = 0;
+  int64_t tracked_n = 0, compared = 0, tips_n = 0;
+  std::string error;
+};
+
+int64_t now_us() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(Clock::now().time_since_epoch())
+      .count();
+}
+
+void run_session(int index, const Clip* clip, const Recorded* recorded, const Options& o,
+                 const body::BodyModel& model, protocol::RecordWriter* recorder,
+                 std::mutex* record_mutex, SessionReport* report) {
+  client::ClientOptions co;
+  co.endpoint = o.endpoint;
+  co.token = o.token;
+  co.client_name = cat("fusion-replay ", index);
+  co.session = cat("replay-", index, "-", now_us() % 1000000);
+  co.inputs = protocol::kHead | protocol::kLeftWrist | protocol::kRightWrist | o.hand_parts;
+  Result<std::unique_ptr<client::Client>> connected = client::Client::connect(co);
+  if (!connected.ok()) {
+    report->error = connected.status().message();
+    return;
+  }
+  client::Client& c = *connected.value();
+  std::mt19937 rng(static_cast<uint32_t>(1234 + index));
+  std::normal_distribution<float> noise(0.0f, static_cast<float>(o.noise_m));
+  struct Sent {
+    int64_t at_us;
+    double clip_time;
+  };
+  std::map<uint32_t, Sent> in_flight;
+  const auto record = [&](const protocol::Message& m) {
+    if (recorder == nullptr || index != 0) return;
+    std::lock_guard lock(*record_mutex);
+    (void)recorder->write(static_cast<uint64_t>(now_us()), m);
+  };
+  const auto take = [&](const protocol::Message& m) {
+    if (auto* e = std::get_if<protocol::ErrorMessage>(&m)) {
+      ++report->errors;
+      if (report->error.empty()) report->error = e->text;
+      return;
+    }
+    const auto* pose = std::get_if<protocol::PoseFrame>(&m);
+    if (pose == nullptr) return;
+    const int64_t t = now_us();
+    record(m);
+    const auto it = in_flight.find(pose->sequence);
+    if (it == in_flight.end()) return;
+    ++report->received;
+    report->latency_ms.push_back(static_cast<double>(t - it->second.at_us) * 1e-3);
+    if (clip != nullptr && pose->joints.size() == static_cast<size_t>(body::kNumKeypoints)) {
+      const body::FkFrame truth = at_time(*clip, it->second.clip_time);
+      const auto err = [&](int k) {
+        return static_cast<double>((pose->joints[k] - truth.positions[k]).norm());
+      };
+      for (int k : {body::kHead, body::kLeftWrist, body::kRightWrist}) {
+        report->tracked_sum += err(k);
+        report->head_wrists_sum += err(k) / 3;
+        ++report->tracked_n;
+      }
+      if (o.hand_parts != 0) {
+        for (int k = body::kNumJoints; k < body::kNumKeypoints; ++k) {
+          report->tracked_sum += err(k);
+          report->tips_sum += err(k);
+          ++report->tracked_n;
+          ++report->tips_n;
+        }
+      }
+      double all = 0, lower = 0;
+      for (int k = 0; k < body::kNumJoints; ++k) all += err(k);
+      constexpr int kLower[] = {body::kLeftHip,   body::kRightHip,   body::kLeftKnee,
+                                body::kRightKnee, body::kLeftAnkle,  body::kRightAnkle,
+                                body::kLeftFoot,  body::kRightFoot};
+      for (int k : kLower) lower += err(k);
+      report->mpjpe_sum += all / body::kNumJoints;
+      report->lower_sum += lower / 8;
+      ++report->compared;
+    }
+    in_flight.erase(it);
+  };
+  const int64_t start = now_us();
+  const int64_t total = recorded != nullptr && !recorded->frames.empty()
+                            ? static_cast<int64_t>(recorded->frames.size())
+                            : static_cast<int64_t>(o.seconds * o.rate);
+  for (int64_t i = 0; i < total; ++i) {
+    int64_t due;
+    protocol::TrackerFrame frame;
+    double clip_time = 0;
+    if (recorded != nullptr && !recorded->frames.empty()) {
+      due = start + static_cast<int64_t>(recorded->frames[i].first - recorded->frames[0].first);
+      frame = recorded->frames[i].second;
+    } else {
+      clip_time = static_cast<double>(i) / o.rate;
+      due = start + static_cast<int64_t>(clip_time * 1e6);
+    }
+    for (int64_t left = due - now_us(); left > 0; left = due - now_us()) {
+      if (auto m = c.receive(static_cast<int>(std::max<int64_t>(1, left / 1000)))) take(*m);
+    }
+    if (recorded == nullptr || recorded->frames.empty()) {
+      body::FkFrame fk = at_time(*clip, clip_time);
+      uint32_t parts = protocol::kHead | protocol::kLeftWrist | protocol::kRightWrist |
+                       o.hand_parts;
+      if (o.dropout_every > 0 &&
+          std::fmod(clip_time, o.dropout_every) > o.dropout_every - o.dropout_seconds)
+        parts &= ~(protocol::kLeftWrist | protocol::kRightWrist | protocol::kFingertipParts |
+                   protocol::kHandJointParts);
+      if (o.noise_m > 0) {
+        for (int k : {static_cast<int>(body::kHead), static_cast<int>(body::kLeftWrist),
+                      static_cast<int>(body::kRightWrist)})
+          fk.positions[k] += Eigen::Vector3f(noise(rng), noise(rng), noise(rng));
+        for (int k = body::kNumJoints; k < body::kNumKeypoints; ++k)
+          fk.positions[k] += Eigen::Vector3f(noise(rng), noise(rng), noise(rng));
+      }
+      frame = tracker_frame(stream::tracker_input(model, fk, parts, now_us()),
+                            static_cast<uint32_t>(i));
+    } else {
+      frame.sequence = static_cast<uint32_t>(i);
+      frame.timestamp_us = static_cast<uint64_t>(now_us());
+    }
+    in_flight[frame.sequence] = {now_us(), clip_time};
+    if (c.send(frame).ok()) {
+      ++report->sent;
+      record(frame);
+    }
+  }
+  // The last answers.
+  const int64_t drain_until = now_us() + 1'000'000;
+  while (!in_flight.empty() && now_us() < drain_until)
+    if (auto m = c.receive(50)) take(*m);
+  report->reopened = c.reopened();
+}
+
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[static_cast<size_t>(std::min<double>(v.size() - 1, p * (v.size() - 1) + 0.5))];
+}
+
+Status run(const tools::Flags& a) {
+  Options o;
+  FUSION_ASSIGN_OR_RETURN(o.rate, a.positive_number("--rate", 90.0));
+  FUSION_ASSIGN_OR_RETURN(o.seconds, a.positive_number("--seconds", 10.0));
+  FUSION_ASSIGN_OR_RETURN(const int sessions, a.positive("--sessions", 1));
+  FUSION_ASSIGN_OR_RETURN(const double noise_cm, a.number("--noise-cm", 0.0));
+  FUSION_ASSIGN_OR_RETURN(o.dropout_every, a.number("--dropout-every", 0.0));
+  FUSION_ASSIGN_OR_RETURN(o.dropout_seconds, a.number("--dropout-seconds", 0.0));
+  o.noise_m = noise_cm * 0.01;
+  o.token = a.has("--token") ? a.get("--token") : "";
+  o.record = a.has("--record") ? a.get("--record") : "";
+  if (o.rate <= 0 || o.rate > 1000 || o.seconds <= 0)
+    return Status::error(ErrorCode::kInvalidArgument, "--rate must be in (0, 1000] and --seconds > 0");
+  const std::string hands = a.has("--hands") ? a.get("--hands") : "tips";
+  if (hands == "tips") o.hand_parts = protocol::kFingertipParts;
+  else if (hands == "joints") o.hand_parts = protocol::kHandJointParts;
+  else if (hands == "none") o.hand_parts = 0;
+  else return Status::error(ErrorCode::kInvalidArgument, "--hands: tips, joints or none");
+
+  std::optional<protocol::RecordWriter> recorder;
+  if (!o.record.empty()) {
+    FUSION_ASSIGN_OR_RETURN(protocol::RecordWriter w, protocol::RecordWriter::open(o.record));
+    recorder.emplace(std::move(w));
+  }
+  // Record only: every pose the subscriber sees, for --seconds.
+  if (!a.has("--source")) {
+    if (!a.has("--subscribe") || !recorder)
+      return Status::error(ErrorCode::kInvalidArgument,
+                           "give --source and --endpoint, or --subscribe and --record");
+    FUSION_ASSIGN_OR_RETURN(auto sub, client::Subscriber::connect(a.get("--subscribe"), {}));
+    int64_t poses = 0;
+    const int64_t end = now_us() + static_cast<int64_t>(o.seconds * 1e6);
+    while (now_us() < end) {
+      if (auto p = sub->receive(100)) {
+        FUSION_RETURN_IF_ERROR(recorder->write(static_cast<uint64_t>(now_us()), *p));
+        ++poses;
+      }
+    }
+    std::printf("recorded %lld poses to %s\n", static_cast<long long>(poses), o.record.c_str());
+    return ok_status();
+  }
+  o.endpoint = a.get("--endpoint");
+  const auto model = body::BodyModel::default_body();
+  std::vector<Clip> clips;
+  Recorded recorded;
+  FUSION_RETURN_IF_ERROR(load_source(a.get("--source"), sessions, model, &clips, &recorded));
+  for (const Clip& c : clips)
+    if (c.frames.size() < 2)
+      return Status::error(ErrorCode::kInvalidArgument, cat("clip '", c.name, "' is too short"));
+
+  // A subscriber on the side: poses of every session, as a viewer would see them.
+  std::unique_ptr<client::Subscriber> subscriber;
+  std::atomic<int64_t> subscribed{0};
+  std::atomic<bool> done{false};
+  std::thread watcher;
+  if (a.has("--subscribe")) {
+    FUSION_ASSIGN_OR_RETURN(subscriber, client::Subscriber::connect(a.get("--subscribe"), {}));
+    watcher = std::thread([&] {
+      while (!done)
+        if (subscriber->receive(50)) ++subscribed;
+    });
+  }
+  std::vector<SessionReport> reports(static_cast<size_t>(sessions));
+  std::vector<std::thread> threads;
+  std::mutex record_mutex;
+  for (int i = 0; i < sessions; ++i) {
+    const Clip* clip = clips.empty() ? nullptr : &clips[static_cast<size_t>(i) % clips.size()];
+    threads.emplace_back(run_session, i, clip, &recorded, std::cref(o), std::cref(*model),
+                         recorder ? &*recorder : nullptr, &record_mutex, &reports[i]);
+  }
+  for (auto& t : threads) t.join();
+  std::this_thread::sleep_for(std::chrono::milliseconds(subscriber ? 300 : 0));
+  done = true;
+  if (watcher.joinable()) watcher.join();
+
+  SessionReport all;
+  for (const SessionReport& r : reports) {
+    if (!r.error.empty() && r.sent == 0)
+      return Status::error(ErrorCode::kIoError, cat("session failed: ", r.error));
+    all.sent += r.sent;
+    all.received += r.received;
+    all.errors += r.errors;
+    all.reopened += r.reopened;
+    all.latency_ms.insert(all.latency_ms.end(), r.latency_ms.begin(), r.latency_ms.end());
+    all.tracked_sum += r.tracked_sum;
+    all.tracked_n += r.tracked_n;
+    all.mpjpe_sum += r.mpjpe_sum;
+    all.head_wrists_sum += r.head_wrists_sum;
+    all.tips_sum += r.tips_sum;
+    all.tips_n += r.tips_n;
+    all.lower_sum += r.lower_sum;
+    all.compared += r.compared;
+    if (all.error.empty()) all.error = r.error;
+  }
+  json report;
+  report["source"] = a.get("--source");
+  report["endpoint"] = o.endpoint;
+  report["rate_hz"] = o.rate;
+  report["seconds"] = o.seconds;
+  report["sessions"] = sessions;
+  report["hands"] = hands;
+  report["noise_cm"] = noise_cm;
+  report["frames_sent"] = all.sent;
+  report["poses_received"] = all.received;
+  report["dropped"] = all.sent - all.received;
+  report["errors"] = all.errors;
+  report["reopened"] = all.reopened;
+  if (!all.error.empty()) report["first_error"] = all.error;
+  report["latency_ms_p50"] = percentile(all.latency_ms, 0.50);
+  report["latency_ms_p95"] = percentile(all.latency_ms, 0.95);
+  report["latency_ms_p99"] = percentile(all.latency_ms, 0.99);
+  report["latency_ms_max"] = percentile(all.latency_ms, 1.0);
+  const auto mean_cm = [](double sum, int64_t n) { return n > 0 ? 100 * sum / n : 0.0; };
+  report["tracked_error_cm"] = mean_cm(all.tracked_sum, all.tracked_n);
+  report["head_wrists_error_cm"] = mean_cm(all.head_wrists_sum, all.compared);
+  report["fingertip_error_cm"] = mean_cm(all.tips_sum, all.tips_n);
+  report["mpjpe_cm"] = mean_cm(all.mpjpe_sum, all.compared);
+  report["mpjpe_lower_cm"] = mean_cm(all.lower_sum, all.compared);
+  if (subscriber) report["subscriber_poses"] = subscribed.load();
+  const std::string out = a.get("--out");
+  if (!fs::path(out).parent_path().empty()) fs::create_directories(fs::path(out).parent_path());
+  std::ofstream f(out);
+  f << report.dump(2) << "\n";
+  if (!f) return Status::error(ErrorCode::kIoError, cat("'", out, "': cannot write"));
+  std::printf("%lld frames sent, %lld poses back; latency p50 %.2f ms p99 %.2f ms; tracked %.2f cm, "
+              "MPJPE %.2f cm (lower %.2f cm)\n",
+              static_cast<long long>(all.sent), static_cast<long long>(all.received),
+              report["latency_ms_p50"].get<double>(), report["latency_ms_p99"].get<double>(),
+              report["tracked_error_cm"].get<double>(), report["mpjpe_cm"].get<double>(),
+              report["mpjpe_lower_cm"].get<double>());
+  return ok_status();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return tools::run_tool("fusion-replay", kUsage, argc, argv,
+                         {"--source", "--endpoint", "--subscribe", "--rate", "--seconds",
+                          "--sessions", "--hands", "--noise-cm", "--dropout-every",
+                          "--dropout-seconds", "--record", "--token", "--out"},
+                         {}, run);
+}
