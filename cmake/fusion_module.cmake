@@ -36,15 +36,18 @@ function(fusion_module)
   endif()
 endfunction()
 
-# fusion_test(NAME <name> SOURCES ... DEPS ...): a GoogleTest binary registered with CTest.
+# fusion_test(NAME <name> [NO_TORCH] SOURCES ... DEPS ...): a GoogleTest binary registered with
+# CTest; NO_TORCH for suites of targets that do not link LibTorch (no precompiled header).
 function(fusion_test)
-  cmake_parse_arguments(T "" "NAME" "SOURCES;DEPS" ${ARGN})
+  cmake_parse_arguments(T "NO_TORCH" "NAME" "SOURCES;DEPS" ${ARGN})
   add_executable(${T_NAME} ${T_SOURCES})
   target_link_libraries(${T_NAME} PRIVATE ${T_DEPS} GTest::gtest GTest::gtest_main)
   target_include_directories(${T_NAME} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   target_compile_definitions(${T_NAME} PRIVATE
     FUSION_SOURCE_DIR="${PROJECT_SOURCE_DIR}" FUSION_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
   fusion_warnings(${T_NAME})
-  fusion_use_torch_pch(${T_NAME})
+  if(NOT T_NO_TORCH)
+    fusion_use_torch_pch(${T_NAME})
+  endif()
   gtest_discover_tests(${T_NAME} DISCOVERY_TIMEOUT 60)
 endfunction()

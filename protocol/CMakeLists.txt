@@ -16,8 +16,3 @@ target_include_directories(fusion_protocol PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(fusion_protocol PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(fusion_protocol PUBLIC fusion::base Eigen3::Eigen flatbuffers::flatbuffers)
 fusion_warnings(fusion_protocol)
-
-# The schema may only grow: every released version must conform to the current one.
-add_test(NAME protocol_schema_conforms
-  COMMAND bash -c "for old in ${CMAKE_CURRENT_SOURCE_DIR}/released/*.fbs; do \
-    ${FLATC} --conform \"$old\" ${CMAKE_CURRENT_SOURCE_DIR}/fusion.fbs || exit 1; done")

@@ -66,6 +66,10 @@ std::string origin_host(const std::string& origin) {
 
 }  // namespace
 
+struct WsTransport::Mounts {
+  lws_http_mount metrics, files;
+};
+
 struct WsTransport::Callbacks {
   static int ws(lws* wsi, lws_callback_reasons reason, void* user, void* in, size_t len);
   static int metrics(lws* wsi, lws_callback_reasons reason, void* user, void* in, size_t len);
@@ -96,7 +100,9 @@ Status WsTransport::start() {
       {&kMime[2], nullptr, ".wasm", "application/wasm"},
       {&kMime[3], nullptr, ".glb", "model/gltf-binary"},
       {nullptr, nullptr, ".fsnrec", "application/octet-stream"}};
-  static lws_http_mount metrics_mount, files_mount;
+  mounts_ = std::make_unique<Mounts>();
+  lws_http_mount& metrics_mount = mounts_->metrics;
+  lws_http_mount& files_mount = mounts_->files;
   std::memset(&metrics_mount, 0, sizeof metrics_mount);
   metrics_mount.mountpoint = "/metrics";
   metrics_mount.mountpoint_len = 8;

@@ -10,6 +10,7 @@
 
 #include <atomic>
 #include <deque>
+#include <memory>
 #include <mutex>
 #include <set>
 #include <string>
@@ -51,6 +52,8 @@ class WsTransport : public PoseSink {
   SessionManager* sessions_;
   Metrics* metrics_;
   const Fanout* fanout_;
+  struct Mounts;  // the lws mount table, which must outlive the context
+  std::unique_ptr<Mounts> mounts_;
   lws_context* context_ = nullptr;
   int port_ = 0;
   std::string host_;

@@ -1,5 +1,7 @@
 include(GoogleTest)
 add_subdirectory(runtime)
+add_subdirectory(protocol)
+add_subdirectory(service)
 
 # Command-line tools, end to end.
 add_test(NAME fusion_data_cli

@@ -29,3 +29,7 @@ fusion_test(NAME diffusion_test
 fusion_test(NAME dno_test
   SOURCES dno/dno_test.cc
   DEPS fusion::dno)
+
+fusion_test(NAME stream_test
+  SOURCES stream/stream_test.cc
+  DEPS fusion::stream)

@@ -1,0 +1,54 @@
+#include "service/server.h"
+
+#include "core/log.h"
+#include "diffusion/trainer.h"
+
+namespace fusion::service {
+
+Server::Server(const stream::StreamModel& model, ServeParams params)
+    : params_(std::move(params)),
+      sessions_(model, params_, &metrics_),
+      zmq_(params_, &sessions_, &metrics_, &fanout_),
+      ws_(params_, &sessions_, &metrics_, &fanout_),
+      scheduler_(model, &sessions_, &metrics_) {
+  fanout_.add(&zmq_);
+  fanout_.add(&ws_);
+}
+
+Status Server::start() {
+  FUSION_RETURN_IF_ERROR(validate(params_));
+  FUSION_RETURN_IF_ERROR(zmq_.start());
+  if (Status s = ws_.start(); !s.ok()) {
+    zmq_.stop();
+    return s;
+  }
+  scheduler_.start();
+  started_ = true;
+  return ok_status();
+}
+
+void Server::stop() {
+  if (!started_) return;
+  started_ = false;
+  scheduler_.stop();
+  zmq_.stop();
+  ws_.stop();
+}
+
+Result<std::unique_ptr<stream::StreamModel>> load_model(const ServeParams& p) {
+  FUSION_ASSIGN_OR_RETURN(diffusion::Prior prior, diffusion::load_prior(p.model));
+  auto model = std::make_unique<stream::StreamModel>(std::move(prior),
+                                                     body::BodyModel::default_body(), p.stream);
+  stream::Session warm(*model, 0, 1);
+  body::FkFrame fk;
+  body::forward_kinematics(model->body(), body::Pose::rest(), &fk);
+  for (int i = 0; i < 4; ++i)
+    warm.observe(stream::tracker_input(model->body(), fk, stream::kPartHead, i * 33'333), 0);
+  stream::Session* batch[] = {&warm};
+  const stream::TickStats s = stream::tick(*model, batch, p.stream.max_steps, 0);
+  log::info("serve", "prior '", p.model, "' (step ", model->prior().step, ") warm: a tick of ",
+            s.steps, " steps took ", s.duration_us / 1000, " ms");
+  return model;
+}
+
+}  // namespace fusion::service

@@ -1,0 +1,194 @@
+#include "protocol/codec.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "fusion_generated.h"
+#include "protocol/record.h"
+#include "support/temp_dir.h"
+
+namespace fusion::protocol {
+namespace {
+
+namespace w = fusion::wire;
+
+TrackerFrame full_frame() {
+  TrackerFrame f;
+  f.timestamp_us = 123456789;
+  f.sequence = 42;
+  f.valid = kAllParts;
+  f.head.position = {0.1f, 1.6f, 0.2f};
+  f.head.orientation = Eigen::Quaternionf(Eigen::AngleAxisf(0.3f, Eigen::Vector3f::UnitY()));
+  f.left_wrist.position = {0.4f, 1.1f, 0.1f};
+  f.right_wrist.position = {-0.4f, 1.1f, 0.1f};
+  for (int i = 0; i < kNumFingertips; ++i) f.fingertips[i] = Eigen::Vector3f(0.01f * i, 1, 0);
+  for (int j = 0; j < kNumOpenXrJoints; ++j) {
+    f.left_hand[j].position = Eigen::Vector3f(0.5f, 1, 0.001f * j);
+    f.right_hand[j].position = Eigen::Vector3f(-0.5f, 1, 0.002f * j);
+  }
+  return f;
+}
+
+TEST(Codec, TrackerFrameRoundTrips) {
+  const TrackerFrame in = full_frame();
+  const std::vector<uint8_t> bytes = encode(in);
+  Result<Message> m = decode(bytes);
+  ASSERT_TRUE(m.ok()) << m.status().message();
+  const auto& out = std::get<TrackerFrame>(m.value());
+  EXPECT_EQ(out.timestamp_us, in.timestamp_us);
+  EXPECT_EQ(out.sequence, 42u);
+  EXPECT_EQ(out.valid, kAllParts);
+  EXPECT_TRUE(out.head.position.isApprox(in.head.position));
+  EXPECT_TRUE(out.head.orientation.isApprox(in.head.orientation));
+  EXPECT_TRUE(out.fingertips[9].isApprox(in.fingertips[9]));
+  EXPECT_TRUE(out.right_hand[25].position.isApprox(in.right_hand[25].position));
+}
+
+TEST(Codec, AbsentPartsAreNotSent) {
+  TrackerFrame in = full_frame();
+  in.valid = kHead;
+  const size_t head_only = encode(in).size();
+  EXPECT_LT(head_only, encode(full_frame()).size() / 4);
+  Result<Message> m = decode(encode(in));
+  ASSERT_TRUE(m.ok());
+  EXPECT_EQ(std::get<TrackerFrame>(m.value()).valid, kHead);
+}
+
+TEST(Codec, PoseFrameAndTheOtherMessagesRoundTrip) {
+  PoseFrame p;
+  p.session = "s-1";
+  p.timestamp_us = 7;
+  p.translation = {1, 2, 3};
+  p.body_pose[20] = {0.1f, 0.2f, 0.3f};
+  p.right_hand_pose[14] = {0.5f, 0, 0};
+  p.joints.assign(kNumKeypoints, Eigen::Vector3f(0, 1, 0));
+  p.timings.solve_us = 35000;
+  p.timings.steps = 2;
+  Result<Message> m = decode(encode(p));
+  ASSERT_TRUE(m.ok()) << m.status().message();
+  const auto& q = std::get<PoseFrame>(m.value());
+  EXPECT_EQ(q.session, "s-1");
+  EXPECT_TRUE(q.body_pose[20].isApprox(p.body_pose[20]));
+  EXPECT_TRUE(q.right_hand_pose[14].isApprox(p.right_hand_pose[14]));
+  EXPECT_EQ(q.joints.size(), 65u);
+  EXPECT_EQ(q.timings.steps, 2u);
+
+  SessionOpen open{"quest", "secret", 1.8f, kHead | kLeftWrist, "me"};
+  const auto o = std::get<SessionOpen>(decode(encode(open)).value());
+  EXPECT_EQ(o.client_name, "quest");
+  EXPECT_EQ(o.token, "secret");
+  EXPECT_FLOAT_EQ(o.body_height_m, 1.8f);
+  EXPECT_EQ(o.session, "me");
+
+  const auto e = std::get<ErrorMessage>(decode(encode(ErrorMessage{WireError::kOverloaded, "x"}))
+                                            .value());
+  EXPECT_EQ(e.code, WireError::kOverloaded);
+  const auto s = std::get<Subscribe>(decode(encode(Subscribe{{"a", "b"}})).value());
+  EXPECT_EQ(s.sessions, (std::vector<std::string>{"a", "b"}));
+  SessionList list;
+  list.sessions.push_back({"a", "n", kHead, 5});
+  EXPECT_EQ(std::get<SessionList>(decode(encode(list)).value()).sessions[0].frames, 5u);
+  EXPECT_EQ(std::get<Close>(decode(encode(Close{"bye"})).value()).reason, "bye");
+}
+
+void expect_error(const std::vector<uint8_t>& bytes, const std::string& fragment) {
+  Result<Message> m = decode(bytes);
+  ASSERT_FALSE(m.ok());
+  EXPECT_NE(m.status().message().find(fragment), std::string::npos) << m.status().message();
+}
+
+TEST(Codec, RejectsWhatIsNotAFusionMessage) {
+  expect_error({}, "not a fusion message");
+  expect_error(std::vector<uint8_t>(100, 0xab), "not a fusion message");
+  std::vector<uint8_t> big = encode(full_frame());
+  big.resize(70 * 1024);
+  expect_error(big, "at most");
+}
+
+TEST(Codec, EveryTruncationIsAnErrorNotACrash) {
+  const std::vector<uint8_t> bytes = encode(full_frame());
+  for (size_t n = 0; n < bytes.size(); ++n) {
+    std::vector<uint8_t> prefix(bytes.begin(), bytes.begin() + static_cast<long>(n));
+    EXPECT_FALSE(decode(prefix).ok()) << n;
+  }
+}
+
+TEST(Codec, EveryFlippedByteIsHandled) {
+  const std::vector<uint8_t> bytes = encode(full_frame());
+  int rejected = 0;
+  for (size_t i = 0; i < bytes.size(); ++i) {
+    std::vector<uint8_t> b = bytes;
+    b[i] ^= 0x5a;
+    rejected += decode(b).ok() ? 0 : 1;  // either outcome is fine; no crash, no sanitizer report
+  }
+  EXPECT_GT(rejected, 0);
+}
+
+// Buffers a correct client would never send, built with the generated API.
+std::vector<uint8_t> raw_frame(int tips, float quat_w, w::Parts valid, float x = 0) {
+  flatbuffers::FlatBufferBuilder b;
+  std::vector<w::Vec3> v(static_cast<size_t>(tips), w::Vec3(x, 1, 0));
+  const auto tips_offset = b.CreateVectorOfStructs(v);
+  const w::Pose3 head(w::Vec3(x, 1.6f, 0), w::Quat(0, 0, 0, quat_w));
+  w::TrackerFrameBuilder t(b);
+  t.add_valid(valid);
+  t.add_head(&head);
+  t.add_fingertips(tips_offset);
+  const auto frame = t.Finish();
+  w::FinishEnvelopeBuffer(b, w::CreateEnvelope(b, w::Message::TrackerFrame, frame.Union()));
+  return {b.GetBufferPointer(), b.GetBufferPointer() + b.GetSize()};
+}
+
+TEST(Codec, NamesTheFieldThatIsWrong) {
+  expect_error(raw_frame(9, 1, w::Parts::Head | w::Parts::LeftFingertips), "TrackerFrame.fingertips: 9 entries, expected 10");
+  expect_error(raw_frame(10, 0.5f, w::Parts::Head), "TrackerFrame.head: orientation is not a unit quaternion");
+  expect_error(raw_frame(10, 1, w::Parts::Head, std::nanf("")), "TrackerFrame.head: not a finite number");
+  expect_error(raw_frame(10, 1, static_cast<w::Parts>(1u << 20)), "TrackerFrame.valid: unknown part flags");
+  expect_error(raw_frame(10, 1, w::Parts::LeftHandJoints), "TrackerFrame.left_hand: missing");
+  EXPECT_TRUE(decode(raw_frame(10, 1, w::Parts::Head | w::Parts::LeftFingertips)).ok());
+}
+
+TEST(Codec, RefusesAnEmptyEnvelopeAndBadSessionOpen) {
+  flatbuffers::FlatBufferBuilder b;
+  w::FinishEnvelopeBuffer(b, w::CreateEnvelope(b));
+  expect_error({b.GetBufferPointer(), b.GetBufferPointer() + b.GetSize()}, "Envelope.message: empty");
+  expect_error(encode(SessionOpen{"x", "", 7.0f, 0, ""}), "SessionOpen.body_height_m");
+  expect_error(encode(SessionOpen{std::string(300, 'x'), "", 0, 0, ""}), "SessionOpen.client_name");
+}
+
+TEST(Recording, RoundTripsAndReportsTheOffsetOfABadRecord) {
+  testing::ScopedTempDir dir;
+  const std::string path = dir.path().string() + "/a.fsnrec";
+  {
+    Result<RecordWriter> w = RecordWriter::open(path);
+    ASSERT_TRUE(w.ok());
+    ASSERT_TRUE(w.value().write(10, full_frame()).ok());
+    ASSERT_TRUE(w.value().write(20, Close{"end"}).ok());
+  }
+  Result<std::vector<Record>> r = read_recording(path);
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  ASSERT_EQ(r.value().size(), 2u);
+  EXPECT_EQ(r.value()[1].time_us, 20u);
+  EXPECT_TRUE(std::holds_alternative<TrackerFrame>(r.value()[0].message));
+
+  std::filesystem::resize_file(path, std::filesystem::file_size(path) - 3);
+  r = read_recording(path);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("at byte"), std::string::npos) << r.status().message();
+
+  std::ofstream(dir.path() / "b.fsnrec") << "hello";
+  r = read_recording((dir.path() / "b.fsnrec").string());
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("not a fusion recording"), std::string::npos);
+}
+
+TEST(Topics, HaveOneLength) {
+  EXPECT_EQ(pose_topic("s1").size(), kTopicBytes);
+  EXPECT_NE(pose_topic("s1"), pose_topic("s10").substr(0, kTopicBytes));
+  EXPECT_NE(pose_topic("s10").rfind(pose_topic("s1"), 0), 0u);  // no prefix match
+}
+
+}  // namespace
+}  // namespace fusion::protocol

@@ -1,0 +1,211 @@
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include "body/skeleton.h"
+#include "core/rotation.h"
+#include "diffusion/config.h"
+#include "motion/features.h"
+#include "stream/correction.h"
+#include "stream/observation.h"
+#include "stream/solver.h"
+#include "stream/xr.h"
+
+namespace fusion::stream {
+namespace {
+
+using Eigen::Matrix3f;
+using Eigen::Vector3f;
+
+constexpr uint32_t kVr = kPartHead | kPartLeftWrist | kPartRightWrist | kPartLeftFingertips |
+                         kPartRightFingertips;
+
+// A pose with bent arms, fingers and a turned head, placed in the room.
+body::Pose test_pose(float amount = 1.0f) {
+  body::Pose p = body::Pose::rest();
+  // Standing on the floor (y = 0), somewhere in the room.
+  p.translation = Vector3f(0.3f, body::BodyModel::default_body()->pelvis_height_m(), -0.5f);
+  p.axis_angle[0] = Vector3f(0, 0.6f, 0) * amount;
+  p.axis_angle[body::kLeftShoulder] = Vector3f(0.2f, 0.3f, -0.9f) * amount;
+  p.axis_angle[body::kRightShoulder] = Vector3f(-0.1f, -0.4f, 0.8f) * amount;
+  p.axis_angle[body::kLeftElbow] = Vector3f(0, 1.1f, 0) * amount;
+  p.axis_angle[body::kRightElbow] = Vector3f(0, -0.9f, 0) * amount;
+  p.axis_angle[body::kHead] = Vector3f(0.2f, 0.3f, 0) * amount;
+  for (int j = body::kLeftIndex1; j < body::kNumJoints; ++j)
+    p.axis_angle[j] = Vector3f(0, 0, (j % 3 + 1) * 0.25f) * amount;
+  return p;
+}
+
+float rotation_error(const Matrix3f& a, const Matrix3f& b) {
+  return rotation_angle_between<float>(a, b);
+}
+
+TEST(Xr, ConventionsRoundTripAndLookAlongZ) {
+  const Matrix3f r = axis_angle_to_matrix<float>(Vector3f(0.3f, -0.7f, 0.2f));
+  EXPECT_TRUE(head_from_xr(head_to_xr(r)).isApprox(r, 1e-5f));
+  EXPECT_TRUE(hand_from_xr(hand_to_xr(r, true), true).isApprox(r, 1e-5f));
+  EXPECT_TRUE(hand_from_xr(hand_to_xr(r, false), false).isApprox(r, 1e-5f));
+  // The rest head looks along +Z: the view's -Z axis.
+  const Vector3f forward = head_to_xr(Matrix3f::Identity()) * Vector3f(0, 0, -1);
+  EXPECT_TRUE(forward.isApprox(Vector3f::UnitZ(), 1e-5f));
+  // Rest left hand: the joint's -Z points along the bone (+X), +Y out of the back (up).
+  const Eigen::Quaternionf left = hand_to_xr(Matrix3f::Identity(), true);
+  EXPECT_TRUE((left * Vector3f(0, 0, -1)).isApprox(Vector3f::UnitX(), 1e-5f));
+  EXPECT_TRUE((left * Vector3f::UnitY()).isApprox(Vector3f::UnitY(), 1e-5f));
+}
+
+TEST(Observation, TrackerInputRecoversTheBody) {
+  const auto model = body::BodyModel::default_body();
+  body::FkFrame fk;
+  body::forward_kinematics(*model, test_pose(), &fk);
+  const uint32_t parts = kPartHead | kPartLeftHandJoints | kPartRightHandJoints;
+  const Observation o = to_observation(tracker_input(*model, fk, parts, 5, 1.2f), *model, 1.2f);
+  EXPECT_TRUE(o.head.isApprox(fk.positions[body::kHead], 1e-5f));
+  EXPECT_LT(rotation_error(o.head_rotation, fk.rotations[body::kHead]), 1e-4f);
+  // Wrists and fingertips filled from the hand joints.
+  EXPECT_TRUE(o.parts & kPartLeftWrist);
+  EXPECT_TRUE(o.parts & kPartRightFingertips);
+  EXPECT_TRUE(o.wrist[1].isApprox(fk.positions[body::kRightWrist], 1e-5f));
+  EXPECT_TRUE(o.fingertips[7].isApprox(fk.positions[body::kNumJoints + 7], 1e-5f));
+  EXPECT_LT(rotation_error(o.fingers[0][4], fk.rotations[body::kLeftIndex1 + 4]), 1e-4f);
+}
+
+TEST(ObservationBuffer, InterpolatesHoldsAndForgets) {
+  ObservationBuffer buffer(1'000'000);
+  Observation a, b;
+  a.time_us = 0;
+  a.parts = kPartHead | kPartLeftWrist;
+  a.head = Vector3f(0, 1.6f, 0);
+  b.time_us = 100'000;
+  b.parts = kPartHead;  // the wrist was lost
+  b.head = Vector3f(1, 1.6f, 0);
+  ASSERT_TRUE(buffer.push(a));
+  ASSERT_TRUE(buffer.push(b));
+  EXPECT_FALSE(buffer.push(a));  // older than the newest
+  const Observation mid = buffer.sample(25'000, 250'000);
+  EXPECT_TRUE(mid.parts & kPartHead);
+  EXPECT_NEAR(mid.head.x(), 0.25f, 1e-5f);
+  EXPECT_TRUE(mid.parts & kPartLeftWrist);  // held, within half the gap
+  EXPECT_FALSE(buffer.sample(400'000, 250'000).parts & kPartLeftWrist);
+  EXPECT_FALSE(buffer.sample(50'000, 60'000).parts & kPartHead);  // too far from both
+  Observation c = b;
+  c.time_us = 2'000'000;
+  ASSERT_TRUE(buffer.push(c));
+  EXPECT_EQ(buffer.oldest().time_us, 2'000'000);
+}
+
+TEST(Correction, ReachesTheTrackedPartsFromAnyPose) {
+  const auto model = body::BodyModel::default_body();
+  body::FkFrame truth;
+  body::forward_kinematics(*model, test_pose(), &truth);
+  const Observation target = to_observation(tracker_input(*model, truth, kVr, 0), *model, 1.0f);
+  body::Pose base = test_pose(0.3f);  // far from the target
+  base.translation += Vector3f(-0.2f, 0.02f, 0.2f);
+  const body::Pose out = correct(*model, base, target, {1.0f, 1.0f});
+  body::FkFrame fk;
+  body::forward_kinematics(*model, out, &fk);
+  EXPECT_LT((fk.positions[body::kHead] - truth.positions[body::kHead]).norm(), 0.05f);
+  EXPECT_LT(rotation_error(fk.rotations[body::kHead], truth.rotations[body::kHead]), 1e-3f);
+  for (int w : {body::kLeftWrist, body::kRightWrist}) {
+    EXPECT_LT((fk.positions[w] - truth.positions[w]).norm(), 0.002f) << w;
+    EXPECT_LT(rotation_error(fk.rotations[w], truth.rotations[w]), 1e-3f) << w;
+  }
+  for (int k = body::kNumJoints; k < body::kNumKeypoints; ++k)
+    EXPECT_LT((fk.positions[k] - truth.positions[k]).norm(), 0.015f) << k;
+  // The legs are the base's.
+  EXPECT_TRUE(out.axis_angle[body::kLeftKnee].isApprox(base.axis_angle[body::kLeftKnee]));
+}
+
+TEST(Correction, FullHandsSetTheFingersAndLostHandsLeaveTheArms) {
+  const auto model = body::BodyModel::default_body();
+  body::FkFrame truth;
+  body::forward_kinematics(*model, test_pose(), &truth);
+  Observation target = to_observation(
+      tracker_input(*model, truth, kPartHead | kPartLeftHandJoints | kPartRightHandJoints, 0),
+      *model, 1.0f);
+  body::Pose out = correct(*model, test_pose(0.3f), target, {1.0f, 1.0f});
+  body::FkFrame fk;
+  body::forward_kinematics(*model, out, &fk);
+  for (int j = body::kLeftIndex1; j < body::kNumJoints; ++j)
+    EXPECT_LT(rotation_error(fk.rotations[j], truth.rotations[j]), 2e-3f) << j;
+  target.parts = kPartHead;
+  const body::Pose base = test_pose(0.3f);
+  out = correct(*model, base, target, {1.0f, 1.0f});
+  EXPECT_TRUE(out.axis_angle[body::kLeftElbow].isApprox(base.axis_angle[body::kLeftElbow]));
+}
+
+class SolverTest : public ::testing::Test {
+ protected:
+  SolverTest() {
+    torch::manual_seed(3);
+    diffusion::Prior prior;
+    prior.denoiser = std::make_unique<diffusion::Denoiser>(*diffusion::denoiser_config("tiny"));
+    prior.mean = torch::zeros({motion::kFeatureDim});
+    prior.std = torch::ones({motion::kFeatureDim}) * 0.1;
+    StreamParams params;
+    params.window = 30;
+    model_ = std::make_unique<StreamModel>(std::move(prior), body::BodyModel::default_body(),
+                                           params);
+    body::forward_kinematics(model_->body(), test_pose(), &truth_);
+  }
+  BodyFrame send(Session& s, int64_t t, uint32_t parts = kVr) {
+    return s.observe(tracker_input(model_->body(), truth_, parts, t), t);
+  }
+  std::unique_ptr<StreamModel> model_;
+  body::FkFrame truth_;
+};
+
+TEST_F(SolverTest, AnswersEveryFrameAndSlidesTheWindow) {
+  Session s(*model_, 0, 1);
+  EXPECT_FALSE(s.due());
+  BodyFrame first = send(s, 0);
+  // Before any window: standing under the head, arms reaching the wrists.
+  EXPECT_LT((first.keypoints[body::kLeftWrist] - truth_.positions[body::kLeftWrist]).norm(), 0.01f);
+  EXPECT_EQ(first.targets.size(), 13u);
+  EXPECT_TRUE(s.due());
+  Session* batch[] = {&s};
+  TickStats t = tick(*model_, batch, 2, 0);
+  EXPECT_EQ(t.sessions, 1);
+  EXPECT_EQ(t.steps, 2);
+  EXPECT_FALSE(s.due());
+  for (int i = 1; i <= 3; ++i) send(s, i * kFrameUs);
+  EXPECT_TRUE(s.due());  // a hop of new frames
+  t = tick(*model_, batch, 1, 4 * kFrameUs);
+  EXPECT_EQ(t.sessions, 1);
+  const BodyFrame after = send(s, 4 * kFrameUs);
+  EXPECT_EQ(after.timings.steps, 1);
+  EXPECT_GT(after.timings.solve_us, 0);
+  for (const auto& p : after.keypoints) EXPECT_TRUE(p.allFinite());
+  EXPECT_EQ(s.frames_observed(), 5);
+}
+
+TEST_F(SolverTest, BatchesSessionsAndSurvivesLostHands) {
+  Session a(*model_, 0, 1), b(*model_, 1.9f, 2);
+  for (int i = 0; i < 10; ++i) {
+    send(a, i * kFrameUs);
+    send(b, i * kFrameUs, kPartHead);  // no hands at all
+  }
+  Session* batch[] = {&a, &b};
+  EXPECT_EQ(tick(*model_, batch, 1, 0).sessions, 2);
+  const BodyFrame fb = send(b, 10 * kFrameUs, kPartHead);
+  for (const auto& p : fb.keypoints) EXPECT_TRUE(p.allFinite());
+  EXPECT_EQ(fb.targets.size(), 1u);
+  // A taller user: the model's pose scaled up (the head follows the measured head).
+  EXPECT_GT(fb.keypoints[body::kHead].y(), 1.0f);
+}
+
+TEST(StepController, FewerStepsWhenTicksOverrunMoreWhenFast) {
+  StreamParams p;
+  p.min_steps = 1;
+  p.max_steps = 3;
+  StepController c(p);
+  EXPECT_EQ(c.steps(), 3);
+  c.record(500'000);
+  c.record(500'000);
+  c.record(500'000);
+  EXPECT_EQ(c.steps(), 1);
+  c.record(1'000);
+  EXPECT_EQ(c.steps(), 2);
+}
+
+}  // namespace
+}  // namespace fusion::stream

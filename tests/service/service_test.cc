@@ -1,0 +1,293 @@
+// The service end to end on loopback: real sockets, the real default model, the client library.
+#include <arpa/inet.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+#include <zmq.hpp>
+
+#include "body/kinematics.h"
+#include "core/strings.h"
+#include "protocol/codec.h"
+#include "service/client/client.h"
+#include "service/params.h"
+#include "service/server.h"
+#include "stream/observation.h"
+#include "support/temp_dir.h"
+
+namespace fusion::service {
+namespace {
+
+int free_port() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  socklen_t len = sizeof a;
+  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+  ::close(fd);
+  return ntohs(a.sin_port);
+}
+
+// A raw HTTP/1.1 GET on loopback: the whole response.
+std::string http_get(int port, const std::string& path) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<uint16_t>(port));
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+    ::close(fd);
+    return "";
+  }
+  const std::string request =
+      cat("GET ", path, " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
+  (void)::send(fd, request.data(), request.size(), 0);
+  std::string response;
+  char buf[4096];
+  timeval tv{2, 0};
+  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  for (ssize_t n; (n = ::recv(fd, buf, sizeof buf, 0)) > 0;) response.append(buf, static_cast<size_t>(n));
+  ::close(fd);
+  return response;
+}
+
+const stream::StreamModel& default_model() {
+  static const std::unique_ptr<stream::StreamModel> model = [] {
+    ServeParams p;
+    p.model = FUSION_SOURCE_DIR "/models/fusion-stream.pt";
+    auto m = load_model(p);
+    EXPECT_TRUE(m.ok()) << m.status().message();
+    return std::move(m).value();
+  }();
+  return *model;
+}
+
+ServeParams loopback_params() {
+  ServeParams p;
+  p.zmq_in = cat("tcp://127.0.0.1:", free_port());
+  p.zmq_out = cat("tcp://127.0.0.1:", free_port());
+  p.http = cat("127.0.0.1:", free_port());
+  p.idle_timeout_s = 30;
+  return p;
+}
+
+protocol::TrackerFrame frame_at(int i) {
+  const auto model = body::BodyModel::default_body();
+  body::Pose pose = body::Pose::rest();
+  pose.translation.y() = model->pelvis_height_m();
+  pose.axis_angle[body::kLeftShoulder] = Eigen::Vector3f(0, 0, -0.02f * (i % 50));
+  body::FkFrame fk;
+  body::forward_kinematics(*model, pose, &fk);
+  const uint32_t parts = stream::kPartHead | stream::kPartLeftWrist | stream::kPartRightWrist |
+                         stream::kPartLeftFingertips | stream::kPartRightFingertips;
+  const stream::TrackerInput in = stream::tracker_input(*model, fk, parts, i * 11'111);
+  protocol::TrackerFrame f;
+  f.timestamp_us = static_cast<uint64_t>(in.time_us);
+  f.sequence = static_cast<uint32_t>(i);
+  f.valid = in.parts;
+  f.head = {in.view_position, in.view_orientation};
+  f.left_wrist = {in.wrist_position[0], in.wrist_orientation[0]};
+  f.right_wrist = {in.wrist_position[1], in.wrist_orientation[1]};
+  f.fingertips = in.fingertips;
+  return f;
+}
+
+// Sends `count` frames at 90 Hz from `first`; the poses that answer them.
+int stream_frames(client::Client& c, int first, int count) {
+  int poses = 0;
+  for (int i = first; i < first + count; ++i) {
+    EXPECT_TRUE(c.send(frame_at(i)).ok());
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(11);
+    while (std::chrono::steady_clock::now() < deadline)
+      if (auto m = c.receive(2); m && std::holds_alternative<protocol::PoseFrame>(*m)) ++poses;
+  }
+  for (int i = 0; i < 50 && poses < count; ++i)
+    if (auto m = c.receive(20); m && std::holds_alternative<protocol::PoseFrame>(*m)) ++poses;
+  return poses;
+}
+
+client::ClientOptions options(const ServeParams& p, bool ws, const std::string& session) {
+  client::ClientOptions o;
+  o.endpoint = ws ? cat("ws://", p.http) : p.zmq_in;
+  o.session = session;
+  o.client_name = "service_test";
+  o.open_timeout_ms = 3000;
+  o.reconnect_ms = 100;
+  return o;
+}
+
+TEST(Service, ZeroMqClientGetsEveryPoseAndSubscribersSeeThem) {
+  const ServeParams p = loopback_params();
+  Server server(default_model(), p);
+  ASSERT_TRUE(server.start().ok());
+  auto zmq_sub = client::Subscriber::connect(p.zmq_out, {"alice"});
+  auto ws_sub = client::Subscriber::connect(cat("ws://", p.http), {});
+  ASSERT_TRUE(zmq_sub.ok() && ws_sub.ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // SUB joins late otherwise
+  auto c = client::Client::connect(options(p, false, "alice"));
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_EQ(c.value()->session(), "alice");
+  EXPECT_EQ(stream_frames(*c.value(), 0, 60), 60);
+  int seen = 0, seen_ws = 0;
+  while (zmq_sub.value()->receive(100)) ++seen;
+  while (ws_sub.value()->receive(100)) ++seen_ws;
+  EXPECT_GE(seen, 55);
+  EXPECT_GE(seen_ws, 1);  // a watcher gets the newest pose of each session, maybe not all
+  EXPECT_EQ(server.metrics().frames_in.load(), 60u);
+  EXPECT_GT(server.metrics().ticks.load(), 0u);
+  const auto pose = zmq_sub.value()->receive(10);  // drained
+  EXPECT_FALSE(pose.has_value());
+}
+
+TEST(Service, WebSocketClientGetsPosesWithTheSMPLXBody) {
+  const ServeParams p = loopback_params();
+  Server server(default_model(), p);
+  ASSERT_TRUE(server.start().ok());
+  auto c = client::Client::connect(options(p, true, ""));
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_EQ(c.value()->session().rfind("ws-", 0), 0u);
+  ASSERT_TRUE(c.value()->send(frame_at(0)).ok());
+  std::optional<protocol::Message> m = c.value()->receive(2000);
+  ASSERT_TRUE(m.has_value());
+  const auto& pose = std::get<protocol::PoseFrame>(*m);
+  EXPECT_EQ(pose.joints.size(), 65u);
+  EXPECT_EQ(pose.targets.size(), 13u);
+  EXPECT_EQ(pose.session, c.value()->session());
+  // The head joint where the headset put it (within the correction's vertical limit).
+  const auto truth = frame_at(0);
+  EXPECT_LT((pose.joints[body::kHead] - pose.targets[0]).norm(), 0.01f);
+  (void)truth;
+}
+
+TEST(Service, RefusesAWrongTokenAndAFullService) {
+  ServeParams p = loopback_params();
+  p.token = "s3cret";
+  p.max_sessions = 1;
+  Server server(default_model(), p);
+  ASSERT_TRUE(server.start().ok());
+  client::ClientOptions o = options(p, false, "a");
+  o.token = "nope";
+  auto refused = client::Client::connect(o);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.status().message().find("wrong token"), std::string::npos)
+      << refused.status().message();
+  o.token = "s3cret";
+  auto first = client::Client::connect(o);
+  ASSERT_TRUE(first.ok()) << first.status().message();
+  o.session = "b";
+  auto second = client::Client::connect(o);
+  ASSERT_FALSE(second.ok());
+  EXPECT_NE(second.status().message().find("full"), std::string::npos)
+      << second.status().message();
+  EXPECT_EQ(server.metrics().rejected.load(), 2u);
+}
+
+TEST(Service, ABadMessageGetsAnErrorAndTheSessionGoesOn) {
+  const ServeParams p = loopback_params();
+  Server server(default_model(), p);
+  ASSERT_TRUE(server.start().ok());
+  auto c = client::Client::connect(options(p, false, "bob"));
+  ASSERT_TRUE(c.ok());
+  zmq::context_t ctx;
+  zmq::socket_t raw(ctx, zmq::socket_type::dealer);
+  raw.set(zmq::sockopt::routing_id, "bob");  // the same session, a second socket
+  raw.set(zmq::sockopt::linger, 0);
+  raw.connect(p.zmq_in);
+  const std::string junk = "definitely not a flatbuffer";
+  raw.send(zmq::buffer(junk));
+  zmq::message_t reply;
+  raw.set(zmq::sockopt::rcvtimeo, 2000);
+  ASSERT_TRUE(raw.recv(reply));
+  auto m = protocol::decode({static_cast<const uint8_t*>(reply.data()), reply.size()});
+  ASSERT_TRUE(m.ok());
+  const auto& e = std::get<protocol::ErrorMessage>(m.value());
+  EXPECT_EQ(e.code, protocol::WireError::kBadMessage);
+  EXPECT_NE(e.text.find("not a fusion message"), std::string::npos) << e.text;
+  // A frame before SessionOpen on a session that does not exist.
+  zmq::socket_t stranger(ctx, zmq::socket_type::dealer);
+  stranger.set(zmq::sockopt::routing_id, "nobody");
+  stranger.set(zmq::sockopt::linger, 0);
+  stranger.set(zmq::sockopt::rcvtimeo, 2000);
+  stranger.connect(p.zmq_in);
+  stranger.send(zmq::buffer(protocol::encode(frame_at(0))));
+  ASSERT_TRUE(stranger.recv(reply));
+  m = protocol::decode({static_cast<const uint8_t*>(reply.data()), reply.size()});
+  EXPECT_EQ(std::get<protocol::ErrorMessage>(m.value()).code, protocol::WireError::kNoSession);
+  EXPECT_EQ(server.metrics().bad_messages.load(), 1u);
+  raw.close();  // the handover gave "bob" to raw; "bob"'s client reconnects on its next send
+  auto c2 = client::Client::connect(options(p, false, "bob"));
+  ASSERT_TRUE(c2.ok());
+  EXPECT_GT(stream_frames(*c2.value(), 0, 10), 8);
+}
+
+TEST(Service, ServesMetricsAndViewerFilesButNothingOutsideTheRoot) {
+  testing::ScopedTempDir dir;
+  std::filesystem::create_directories(dir.path() / "www");
+  std::ofstream(dir.path() / "www" / "index.html") << "<html>viewer</html>";
+  std::ofstream(dir.path() / "secret.txt") << "TOP-SECRET";
+  ServeParams p = loopback_params();
+  p.web_root = (dir.path() / "www").string();
+  Server server(default_model(), p);
+  ASSERT_TRUE(server.start().ok());
+  const std::string metrics = http_get(server.http_port(), "/metrics");
+  EXPECT_NE(metrics.find("200 OK"), std::string::npos) << metrics;
+  EXPECT_NE(metrics.find("fusion_frame_latency_seconds_bucket"), std::string::npos);
+  EXPECT_NE(metrics.find("fusion_sessions 0"), std::string::npos);
+  EXPECT_NE(http_get(server.http_port(), "/").find("viewer"), std::string::npos);
+  for (const char* path : {"/../secret.txt", "/%2e%2e/secret.txt", "/..%2fsecret.txt",
+                           "/www/../../secret.txt"})
+    EXPECT_EQ(http_get(server.http_port(), path).find("TOP-SECRET"), std::string::npos) << path;
+}
+
+TEST(Service, ClientsCarryOnWhenTheServiceRestarts) {
+  const ServeParams p = loopback_params();
+  auto server = std::make_unique<Server>(default_model(), p);
+  ASSERT_TRUE(server->start().ok());
+  auto c = client::Client::connect(options(p, false, "carol"));
+  ASSERT_TRUE(c.ok());
+  EXPECT_EQ(stream_frames(*c.value(), 0, 10), 10);
+  server.reset();  // the service goes away
+  server = std::make_unique<Server>(default_model(), p);
+  ASSERT_TRUE(server->start().ok());
+  int poses = 0;
+  for (int round = 0; round < 10 && poses < 5; ++round) poses += stream_frames(*c.value(), 10 + 10 * round, 10);
+  EXPECT_GE(poses, 5);
+  EXPECT_GE(c.value()->reopened(), 1);
+}
+
+TEST(Params, FlagsConfigAndLoopbackRules) {
+  testing::ScopedTempDir dir;
+  const std::string config = (dir.path() / "serve.json").string();
+  std::ofstream(config) << R"({"max_sessions": 3, "stream": {"hop": 4}})";
+  std::vector<std::string> args = {"fusion-serve", "--config", config, "--max-sessions", "5"};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  Result<ServeParams> p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
+  ASSERT_TRUE(p.ok()) << p.status().message();
+  EXPECT_EQ(p.value().max_sessions, 5);  // the flag wins over the file
+  EXPECT_EQ(p.value().stream.hop, 4);
+
+  std::ofstream(config) << R"({"max_sesions": 3})";
+  p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
+  ASSERT_FALSE(p.ok());
+  EXPECT_NE(p.status().message().find("unknown key 'max_sesions'"), std::string::npos);
+
+  args = {"fusion-serve", "--bind", "0.0.0.0"};
+  argv.clear();
+  for (auto& a : args) argv.push_back(a.data());
+  p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
+  ASSERT_FALSE(p.ok());
+  EXPECT_NE(p.status().message().find("set a token"), std::string::npos);
+  EXPECT_TRUE(is_loopback("tcp://127.0.0.1:5570"));
+  EXPECT_FALSE(is_loopback("tcp://0.0.0.0:5570"));
+}
+
+}  // namespace
+}  // namespace fusion::service
