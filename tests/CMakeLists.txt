@@ -10,3 +10,6 @@ add_test(NAME fusion_data_cli
 add_test(NAME fusion_train_cli
   COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/fusion_train_cli.sh ${PROJECT_BINARY_DIR}/bin
           ${PROJECT_SOURCE_DIR}/build/data)
+add_test(NAME fusion_serve_cli
+  COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/fusion_serve_cli.sh ${PROJECT_BINARY_DIR}/bin
+          ${PROJECT_SOURCE_DIR}/build/data)

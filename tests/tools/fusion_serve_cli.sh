@@ -1,0 +1,75 @@
+#!/usr/bin/env bash
+# fusion-serve and fusion-replay end to end, as a user runs them: the service on loopback ports
+# with the default model, a real capture replayed over ZeroMQ (recorded) and the recording
+# replayed over WebSocket, /metrics, a clean SIGTERM; and the start-up errors a user meets first.
+# Usage: fusion_serve_cli.sh BIN_DIR DATA_DIR
+set -euo pipefail
+bin=$1
+data=$2
+out=$(mktemp -d)
+pid=
+cleanup() {
+  [ -n "$pid" ] && kill "$pid" 2> /dev/null || true
+  rm -rf "$out"
+}
+trap cleanup EXIT
+
+port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
+zin=tcp://127.0.0.1:$(port)
+zout=tcp://127.0.0.1:$(port)
+http=127.0.0.1:$(port)
+
+# Start-up errors: clear messages, non-zero exits, nothing left running.
+if "$bin/fusion-serve" --model "$out/missing.pt" --zmq-in "$zin" --zmq-out "$zout" \
+    --http "$http" 2> "$out/err.txt"; then
+  echo "a missing model must fail"; exit 1
+fi
+grep -q "cannot load the model" "$out/err.txt"
+echo "not a model" > "$out/corrupt.pt"
+if "$bin/fusion-serve" --model "$out/corrupt.pt" 2> "$out/err.txt"; then exit 1; fi
+grep -q "cannot load the model" "$out/err.txt"
+if "$bin/fusion-serve" --bind 0.0.0.0 2> "$out/err.txt"; then exit 1; fi
+grep -q "set a token" "$out/err.txt"
+
+"$bin/fusion-serve" --zmq-in "$zin" --zmq-out "$zout" --http "$http" 2> "$out/serve.txt" &
+pid=$!
+for _ in $(seq 100); do grep -q "ready: open" "$out/serve.txt" && break; sleep 0.2; done
+grep -q "ready: open http://$http/" "$out/serve.txt"
+
+# A walking take (legs matter), when the captures are unpacked.
+clip=$( (find "$data" -name '*walk*.bvh' -path '*bandai*' 2> /dev/null || true) | sort | sed -n 1p)
+[ -n "$clip" ] || echo "captures not unpacked under $data: replay part skipped"
+if [ -n "$clip" ]; then
+  "$bin/fusion-replay" --source "$clip" --endpoint "$zin" --subscribe "$zout" --rate 72 \
+    --seconds 3 --record "$out/live.fsnrec" --out "$out/zmq.json"
+  python3 - "$out/zmq.json" << 'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+assert r["frames_sent"] >= 200, r
+assert r["poses_received"] == r["frames_sent"], r
+assert r["subscriber_poses"] >= 0.9 * r["frames_sent"], r
+assert r["head_wrists_error_cm"] < 2.0, r
+for k in ("latency_ms_p50", "latency_ms_p95", "latency_ms_p99", "latency_ms_max", "mpjpe_cm",
+          "mpjpe_lower_cm", "tracked_error_cm", "dropped", "sessions"):
+    assert k in r, k
+PY
+  # The recording played back over WebSocket, with two sessions.
+  "$bin/fusion-replay" --source "$out/live.fsnrec" --endpoint "ws://$http" --sessions 2 \
+    --out "$out/ws.json"
+  python3 - "$out/ws.json" << 'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+assert r["sessions"] == 2 and r["frames_sent"] >= 400, r
+assert r["poses_received"] >= 0.99 * r["frames_sent"], r
+PY
+fi
+curl -sf "http://$http/metrics" > "$out/metrics.txt"
+grep -q '^fusion_tick_seconds_count' "$out/metrics.txt"
+grep -q '^fusion_frames_in_total' "$out/metrics.txt"
+
+kill -TERM "$pid"
+wait "$pid"
+pid=
+grep -q "SIGTERM: stopping" "$out/serve.txt"
+grep -q "stopped after" "$out/serve.txt"
+echo "fusion-serve CLI: ok"
