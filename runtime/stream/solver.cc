@@ -186,7 +186,11 @@ bool TickAccess::prepare(const StreamModel& model, Session* s, Prepared* p) {
       return false;
   } else {
     p->end_us = s->end_us_ + shift * kFrameUs;
-    p->z = at::cat({s->z_.narrow(0, shift, n - shift), at::randn({shift, d}, s->generator_)});
+    const at::Tensor fresh =
+        params.refill_repeat
+            ? s->z_.narrow(0, n - 1, 1).expand({shift, d}).clone()
+            : at::randn({shift, d}, s->generator_);
+    p->z = at::cat({s->z_.narrow(0, shift, n - shift), fresh});
     const Vector3f& pelvis = s->pelvis_[static_cast<size_t>(shift)];
     p->origin = Vector3f(pelvis.x(), 0, pelvis.z());
     p->yaw = s->heading_[static_cast<size_t>(shift)];

@@ -47,7 +47,8 @@ struct StreamParams {
   double orientation_weight = 1.0;
   double max_gap_s = 0.25;     // observations further apart are not interpolated
   double arm_blend_s = 0.3;    // a regained wrist eases back in over this long
-  double tick_budget = 0.8;    // fraction of hop frames' time a tick may take before steps drop
+  double tick_budget = 0.8;
+  bool refill_repeat = false;  // new frames' noise: the last frame's (true) or fresh (false)    // fraction of hop frames' time a tick may take before steps drop
   CorrectionParams correction;
 };
 

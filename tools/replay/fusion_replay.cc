@@ -232,6 +232,7 @@ struct SessionReport {
   int64_t sent = 0, received = 0, errors = 0, reopened = 0;
   std::vector<double> latency_ms;
   double tracked_sum = 0, mpjpe_sum = 0, lower_sum = 0, head_wrists_sum = 0, tips_sum = 0;
+  double rest_lower_sum = 0;  // the same for legs standing at rest under the head
   int64_t tracked_n = 0, compared = 0, tips_n = 0;
   std::string error;
 };
@@ -306,6 +307,22 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
                                 body::kRightKnee, body::kLeftAnkle,  body::kRightAnkle,
                                 body::kLeftFoot,  body::kRightFoot};
       for (int k : kLower) lower += err(k);
+      // Baseline: the rest pose standing under the true head, facing its heading.
+      body::Pose rest = body::Pose::rest();
+      const float yaw = heading_angle<float>(truth.rotations[body::kHead]);
+      rest.axis_angle[0] = matrix_to_axis_angle<float>(yaw_matrix<float>(yaw));
+      const Eigen::Vector3f& head = truth.positions[body::kHead];
+      rest.translation = Eigen::Vector3f(head.x(), model.pelvis_height_m(), head.z()) -
+                         model.rest_positions()[body::kPelvis];
+      body::FkFrame standing;
+      body::forward_kinematics(model, rest, &standing);
+      const Eigen::Vector3f offset = truth.positions[body::kHead] - standing.positions[body::kHead];
+      double rest_lower = 0;
+      for (int k : kLower) {
+        Eigen::Vector3f p = standing.positions[k] + Eigen::Vector3f(offset.x(), 0, offset.z());
+        rest_lower += static_cast<double>((p - truth.positions[k]).norm());
+      }
+      report->rest_lower_sum += rest_lower / 8;
       report->mpjpe_sum += all / body::kNumJoints;
       report->lower_sum += lower / 8;
       ++report->compared;
@@ -461,6 +478,7 @@ Status run(const tools::Flags& a) {
     all.tips_sum += r.tips_sum;
     all.tips_n += r.tips_n;
     all.lower_sum += r.lower_sum;
+    all.rest_lower_sum += r.rest_lower_sum;
     all.compared += r.compared;
     if (all.error.empty()) all.error = r.error;
   }
@@ -488,6 +506,7 @@ Status run(const tools::Flags& a) {
   report["fingertip_error_cm"] = mean_cm(all.tips_sum, all.tips_n);
   report["mpjpe_cm"] = mean_cm(all.mpjpe_sum, all.compared);
   report["mpjpe_lower_cm"] = mean_cm(all.lower_sum, all.compared);
+  report["mpjpe_lower_standing_cm"] = mean_cm(all.rest_lower_sum, all.compared);
   if (subscriber) report["subscriber_poses"] = subscribed.load();
   const std::string out = a.get("--out");
   if (!fs::path(out).parent_path().empty()) fs::create_directories(fs::path(out).parent_path());
@@ -495,11 +514,12 @@ Status run(const tools::Flags& a) {
   f << report.dump(2) << "\n";
   if (!f) return Status::error(ErrorCode::kIoError, cat("'", out, "': cannot write"));
   std::printf("%lld frames sent, %lld poses back; latency p50 %.2f ms p99 %.2f ms; tracked %.2f cm, "
-              "MPJPE %.2f cm (lower %.2f cm)\n",
+              "MPJPE %.2f cm (lower %.2f cm; standing legs %.2f cm)\n",
               static_cast<long long>(all.sent), static_cast<long long>(all.received),
               report["latency_ms_p50"].get<double>(), report["latency_ms_p99"].get<double>(),
               report["tracked_error_cm"].get<double>(), report["mpjpe_cm"].get<double>(),
-              report["mpjpe_lower_cm"].get<double>());
+              report["mpjpe_lower_cm"].get<double>(),
+              report["mpjpe_lower_standing_cm"].get<double>());
   return ok_status();
 }
 
