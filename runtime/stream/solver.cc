@@ -247,11 +247,12 @@ void TickAccess::finish(Session* s, const Prepared& p, const at::Tensor& z,
     s->heading_[i] = hd[i];
   }
   body::Pose& pose = s->newest_;
-  pose.translation = Vector3f(tr[n - 1][0], tr[n - 1][1], tr[n - 1][2]);
+  const int f = n - 1 - std::clamp(s->model_.params().output_lag, 0, n - 1);
+  pose.translation = Vector3f(tr[f][0], tr[f][1], tr[f][2]);
   for (int j = 0; j < body::kNumJoints; ++j) {
     Matrix3f m;
     for (int a = 0; a < 3; ++a)
-      for (int c = 0; c < 3; ++c) m(a, c) = rot[n - 1][j][a][c];
+      for (int c = 0; c < 3; ++c) m(a, c) = rot[f][j][a][c];
     pose.axis_angle[j] = matrix_to_axis_angle<float>(m);
   }
   s->solved_ = true;

@@ -48,7 +48,8 @@ struct StreamParams {
   double max_gap_s = 0.25;     // observations further apart are not interpolated
   double arm_blend_s = 0.3;    // a regained wrist eases back in over this long
   double tick_budget = 0.8;
-  bool refill_repeat = false;  // new frames' noise: the last frame's (true) or fresh (false)    // fraction of hop frames' time a tick may take before steps drop
+  bool refill_repeat = false;
+  int output_lag = 0;  // answer from the window frame this many frames before its end  // new frames' noise: the last frame's (true) or fresh (false)    // fraction of hop frames' time a tick may take before steps drop
   CorrectionParams correction;
 };
 
