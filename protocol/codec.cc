@@ -178,20 +178,18 @@ Result<Message> read(const w::Envelope& envelope, const Limits& limits) {
     }
     case w::Message::Close: {
       Close out;
-      FUSION_ASSIGN_OR_RETURN(out.reason,
-                              read_string(envelope.message_as_Close()->reason(), "Close.reason",
-                                          limits));
+      FUSION_ASSIGN_OR_RETURN(
+          out.reason, read_string(envelope.message_as_Close()->reason(), "Close.reason", limits));
       return Message(std::move(out));
     }
     case w::Message::Subscribe: {
       Subscribe out;
       if (const auto* s = envelope.message_as_Subscribe()->sessions()) {
         if (s->size() > limits.max_sessions)
-          return bad("Subscribe.sessions", cat(s->size(), " entries, at most ",
-                                               limits.max_sessions));
+          return bad("Subscribe.sessions",
+                     cat(s->size(), " entries, at most ", limits.max_sessions));
         for (const fb::String* id : *s) {
-          FUSION_ASSIGN_OR_RETURN(std::string name,
-                                  read_string(id, "Subscribe.sessions", limits));
+          FUSION_ASSIGN_OR_RETURN(std::string name, read_string(id, "Subscribe.sessions", limits));
           out.sessions.push_back(std::move(name));
         }
       }
@@ -305,21 +303,26 @@ struct Writer {
 
 w::Message type_of(const Message& m) {
   switch (m.index()) {
-    case 0: return w::Message::SessionOpen;
-    case 1: return w::Message::TrackerFrame;
-    case 2: return w::Message::PoseFrame;
-    case 3: return w::Message::Error;
-    case 4: return w::Message::Close;
-    case 5: return w::Message::Subscribe;
-    default: return w::Message::SessionList;
+    case 0:
+      return w::Message::SessionOpen;
+    case 1:
+      return w::Message::TrackerFrame;
+    case 2:
+      return w::Message::PoseFrame;
+    case 3:
+      return w::Message::Error;
+    case 4:
+      return w::Message::Close;
+    case 5:
+      return w::Message::Subscribe;
+    default:
+      return w::Message::SessionList;
   }
 }
 
 }  // namespace
 
-const char* message_name(const Message& message) {
-  return w::EnumNameMessage(type_of(message));
-}
+const char* message_name(const Message& message) { return w::EnumNameMessage(type_of(message)); }
 
 Result<Message> decode(std::span<const uint8_t> bytes, const Limits& limits) {
   if (bytes.size() > limits.max_bytes)

@@ -29,11 +29,11 @@ inline constexpr uint32_t kAllParts = (1u << 7) - 1;
 inline constexpr uint32_t kFingertipParts = kLeftFingertips | kRightFingertips;
 inline constexpr uint32_t kHandJointParts = kLeftHandJoints | kRightHandJoints;
 
-inline constexpr int kNumFingertips = 10;     // left thumb..pinky, then right
-inline constexpr int kNumOpenXrJoints = 26;   // XR_HAND_JOINT_PALM_EXT .. LITTLE_TIP
-inline constexpr int kNumBodyJoints = 21;     // SMPL-X body_pose
-inline constexpr int kNumHandJoints = 15;     // SMPL-X hand pose, per hand
-inline constexpr int kNumKeypoints = 65;      // 55 SMPL-X joints then 10 fingertips
+inline constexpr int kNumFingertips = 10;    // left thumb..pinky, then right
+inline constexpr int kNumOpenXrJoints = 26;  // XR_HAND_JOINT_PALM_EXT .. LITTLE_TIP
+inline constexpr int kNumBodyJoints = 21;    // SMPL-X body_pose
+inline constexpr int kNumHandJoints = 15;    // SMPL-X hand pose, per hand
+inline constexpr int kNumKeypoints = 65;     // 55 SMPL-X joints then 10 fingertips
 
 struct RigidPose {
   Eigen::Vector3f position = Eigen::Vector3f::Zero();
@@ -62,7 +62,7 @@ struct TrackerFrame {
   uint32_t sequence = 0;
   uint32_t valid = 0;  // Part flags present in this frame
   RigidPose head, left_wrist, right_wrist;
-  std::array<Eigen::Vector3f, kNumFingertips> fingertips{};          // when a fingertip part is
+  std::array<Eigen::Vector3f, kNumFingertips> fingertips{};           // when a fingertip part is
   std::array<RigidPose, kNumOpenXrJoints> left_hand{}, right_hand{};  // when a joint part is
 };
 
@@ -114,8 +114,8 @@ struct SessionList {
   std::vector<SessionInfo> sessions;
 };
 
-using Message = std::variant<SessionOpen, TrackerFrame, PoseFrame, ErrorMessage, Close, Subscribe,
-                             SessionList>;
+using Message =
+    std::variant<SessionOpen, TrackerFrame, PoseFrame, ErrorMessage, Close, Subscribe, SessionList>;
 
 // "SessionOpen", "TrackerFrame", ...
 const char* message_name(const Message& message);

@@ -48,8 +48,8 @@ std::string Metrics::render() const {
               bad_messages);
   out += line("fusion_rejected_total", "counter", "Session opens refused.", rejected);
   out += line("fusion_ticks_total", "counter", "Optimiser ticks.", ticks);
-  out += line("fusion_optimizer_steps_per_tick", "gauge", "Steps in the last tick.",
-              steps_per_tick);
+  out +=
+      line("fusion_optimizer_steps_per_tick", "gauge", "Steps in the last tick.", steps_per_tick);
   out += line("fusion_tick_sessions", "gauge", "Sessions in the last tick.", tick_sessions);
   out += frame_latency.render("fusion_frame_latency_seconds",
                               "Tracker frame received to pose handed to the transport.");

@@ -30,10 +30,10 @@ struct Metrics {
   std::atomic<uint64_t> sessions_expired{0};
   std::atomic<uint64_t> frames_in{0};
   std::atomic<uint64_t> poses_out{0};
-  std::atomic<uint64_t> dropped_rate{0};     // frames over a session's rate limit
-  std::atomic<uint64_t> dropped_stale{0};    // frames older than the session's newest
+  std::atomic<uint64_t> dropped_rate{0};   // frames over a session's rate limit
+  std::atomic<uint64_t> dropped_stale{0};  // frames older than the session's newest
   std::atomic<uint64_t> bad_messages{0};
-  std::atomic<uint64_t> rejected{0};         // opens refused (token, session limit)
+  std::atomic<uint64_t> rejected{0};  // opens refused (token, session limit)
   std::atomic<uint64_t> ticks{0};
   std::atomic<int64_t> steps_per_tick{0};
   std::atomic<int64_t> tick_sessions{0};

@@ -143,17 +143,28 @@ Result<ServeParams> parse_serve_args(int argc, char** argv) {
       return ok_status();
     };
     if (name == "--config") continue;
-    if (name == "--model") p.model = value;
-    else if (name == "--zmq-in") p.zmq_in = value;
-    else if (name == "--zmq-out") p.zmq_out = value;
-    else if (name == "--http") p.http = value;
-    else if (name == "--web-root") p.web_root = value;
-    else if (name == "--token") p.token = value;
-    else if (name == "--bind") bind = value;
-    else if (name == "--max-sessions") FUSION_RETURN_IF_ERROR(number(&p.max_sessions));
-    else if (name == "--idle-timeout") FUSION_RETURN_IF_ERROR(number(&p.idle_timeout_s));
-    else if (name == "--threads") FUSION_RETURN_IF_ERROR(number(&p.threads));
-    else return bad(cat("unknown flag '", name, "'"));
+    if (name == "--model")
+      p.model = value;
+    else if (name == "--zmq-in")
+      p.zmq_in = value;
+    else if (name == "--zmq-out")
+      p.zmq_out = value;
+    else if (name == "--http")
+      p.http = value;
+    else if (name == "--web-root")
+      p.web_root = value;
+    else if (name == "--token")
+      p.token = value;
+    else if (name == "--bind")
+      bind = value;
+    else if (name == "--max-sessions")
+      FUSION_RETURN_IF_ERROR(number(&p.max_sessions));
+    else if (name == "--idle-timeout")
+      FUSION_RETURN_IF_ERROR(number(&p.idle_timeout_s));
+    else if (name == "--threads")
+      FUSION_RETURN_IF_ERROR(number(&p.threads));
+    else
+      return bad(cat("unknown flag '", name, "'"));
   }
   if (!bind.empty()) {
     p.zmq_in = with_host(p.zmq_in, bind);

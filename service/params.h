@@ -11,13 +11,13 @@
 namespace fusion::service {
 
 struct ServeParams {
-  std::string model;                          // default: the prior in models/
+  std::string model;                             // default: the prior in models/
   std::string zmq_in = "tcp://127.0.0.1:5570";   // ROUTER: tracker frames in
   std::string zmq_out = "tcp://127.0.0.1:5571";  // PUB: poses out
   std::string http = "127.0.0.1:8080";           // WebSocket, viewer files and /metrics
-  std::string web_root;                       // default: the built viewer
-  std::string token;                          // required from clients when set
-  std::vector<std::string> origins;           // WebSocket origins allowed besides loopback
+  std::string web_root;                          // default: the built viewer
+  std::string token;                             // required from clients when set
+  std::vector<std::string> origins;              // WebSocket origins allowed besides loopback
   int max_sessions = 8;
   double idle_timeout_s = 10;
   int max_message_bytes = 64 * 1024;

@@ -17,11 +17,10 @@ constexpr size_t kMaxIdLength = 32;
 }  // namespace
 
 std::string session_id(const std::string& raw) {
-  const bool plain = !raw.empty() && raw.size() <= kMaxIdLength &&
-                     std::all_of(raw.begin(), raw.end(), [](char c) {
-                       return std::isalnum(static_cast<unsigned char>(c)) || c == '.' ||
-                              c == '_' || c == '-';
-                     });
+  const bool plain =
+      !raw.empty() && raw.size() <= kMaxIdLength && std::all_of(raw.begin(), raw.end(), [](char c) {
+        return std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == '-';
+      });
   if (plain) return raw;
   static const char* kHex = "0123456789abcdef";
   std::string out = "zmq-";
@@ -35,13 +34,18 @@ std::string session_id(const std::string& raw) {
 
 protocol::WireError wire_error(const Status& status) {
   switch (status.code()) {
-    case ErrorCode::kFailedPrecondition: return protocol::WireError::kUnauthorized;
-    case ErrorCode::kNotFound: return protocol::WireError::kNoSession;
-    case ErrorCode::kResourceExhausted: return protocol::WireError::kOverloaded;
+    case ErrorCode::kFailedPrecondition:
+      return protocol::WireError::kUnauthorized;
+    case ErrorCode::kNotFound:
+      return protocol::WireError::kNoSession;
+    case ErrorCode::kResourceExhausted:
+      return protocol::WireError::kOverloaded;
     case ErrorCode::kInvalidArgument:
     case ErrorCode::kParseError:
-    case ErrorCode::kOutOfRange: return protocol::WireError::kBadMessage;
-    default: return protocol::WireError::kInternal;
+    case ErrorCode::kOutOfRange:
+      return protocol::WireError::kBadMessage;
+    default:
+      return protocol::WireError::kInternal;
   }
 }
 
@@ -99,9 +103,9 @@ Result<std::string> SessionManager::open(const std::string& requested,
                                          int64_t now_us) {
   if (!params_.token.empty() && m.token != params_.token) {
     metrics_->rejected++;
-    return Status::error(ErrorCode::kFailedPrecondition,
-                         m.token.empty() ? "this service needs a token (SessionOpen.token)"
-                                         : "wrong token");
+    return Status::error(
+        ErrorCode::kFailedPrecondition,
+        m.token.empty() ? "this service needs a token (SessionOpen.token)" : "wrong token");
   }
   std::lock_guard lock(mutex_);
   std::string id = requested.empty() ? "" : session_id(requested);
@@ -143,8 +147,7 @@ Result<std::string> SessionManager::open(const std::string& requested,
 }
 
 Result<protocol::PoseFrame> SessionManager::frame(const std::string& id,
-                                                  const protocol::TrackerFrame& f,
-                                                  int64_t now_us) {
+                                                  const protocol::TrackerFrame& f, int64_t now_us) {
   std::shared_ptr<SessionEntry> e;
   {
     std::lock_guard lock(mutex_);
@@ -154,15 +157,15 @@ Result<protocol::PoseFrame> SessionManager::frame(const std::string& id,
                            cat("session '", id, "' is not open: send SessionOpen first"));
     e = it->second;
     const double capacity = std::max(10.0, params_.max_frame_rate_hz / 10);
-    e->tokens = std::min(capacity, e->tokens + params_.max_frame_rate_hz *
-                                                   static_cast<double>(now_us - e->refilled_us) *
-                                                   1e-6);
+    e->tokens =
+        std::min(capacity, e->tokens + params_.max_frame_rate_hz *
+                                           static_cast<double>(now_us - e->refilled_us) * 1e-6);
     e->refilled_us = now_us;
     if (e->tokens < 1) {
       metrics_->dropped_rate++;
-      return Status::error(ErrorCode::kResourceExhausted,
-                           cat("frames faster than ", params_.max_frame_rate_hz,
-                               " Hz: this one was dropped"));
+      return Status::error(
+          ErrorCode::kResourceExhausted,
+          cat("frames faster than ", params_.max_frame_rate_hz, " Hz: this one was dropped"));
     }
     e->tokens -= 1;
   }
@@ -189,8 +192,7 @@ std::vector<std::string> SessionManager::expire(int64_t now_us) {
   for (auto it = sessions_.begin(); it != sessions_.end();) {
     const int64_t last = std::max(it->second->session->last_input_us(), it->second->refilled_us);
     if (now_us - last > idle_us) {
-      log::info("sessions", "'", it->first, "' idle for ", params_.idle_timeout_s,
-                " s: closed");
+      log::info("sessions", "'", it->first, "' idle for ", params_.idle_timeout_s, " s: closed");
       gone.push_back(it->first);
       it = sessions_.erase(it);
       metrics_->sessions_expired++;
@@ -214,8 +216,8 @@ protocol::SessionList SessionManager::list() const {
   std::lock_guard lock(mutex_);
   protocol::SessionList l;
   for (const auto& [id, e] : sessions_)
-    l.sessions.push_back({id, e->client_name, e->inputs,
-                          static_cast<uint64_t>(e->session->frames_observed())});
+    l.sessions.push_back(
+        {id, e->client_name, e->inputs, static_cast<uint64_t>(e->session->frames_observed())});
   return l;
 }
 

@@ -17,8 +17,8 @@ struct WsTransport::Connection {
   lws* wsi = nullptr;
   std::string session;  // the session this connection drives, if any
   bool watching = false;
-  std::set<std::string> watched;  // empty while watching: all sessions
-  std::vector<uint8_t> rx;        // a message arriving in fragments
+  std::set<std::string> watched;             // empty while watching: all sessions
+  std::vector<uint8_t> rx;                   // a message arriving in fragments
   std::deque<std::vector<uint8_t>> replies;  // answers to this connection's own messages
   std::map<std::string, Buffer> latest;      // newest watched pose per session
 };
@@ -41,8 +41,7 @@ WsTransport* transport_of(lws* wsi) {
 bool write_message(lws* wsi, const uint8_t* data, size_t size) {
   std::vector<uint8_t> frame(LWS_PRE + size);
   std::memcpy(frame.data() + LWS_PRE, data, size);
-  return lws_write(wsi, frame.data() + LWS_PRE, size, LWS_WRITE_BINARY) ==
-         static_cast<int>(size);
+  return lws_write(wsi, frame.data() + LWS_PRE, size, LWS_WRITE_BINARY) == static_cast<int>(size);
 }
 
 std::string header(lws* wsi, lws_token_indexes token) {
@@ -92,8 +91,8 @@ Status WsTransport::start() {
   static const lws_protocols kProtocols[] = {
       {"http", lws_callback_http_dummy, 0, 0, 0, nullptr, 0},
       {"fusion-metrics", &Callbacks::metrics, sizeof(HttpData), 0, 0, nullptr, 0},
-      {protocol::kWebSocketProtocol, &Callbacks::ws, sizeof(WsData),
-       static_cast<size_t>(64 * 1024), 0, nullptr, 0},
+      {protocol::kWebSocketProtocol, &Callbacks::ws, sizeof(WsData), static_cast<size_t>(64 * 1024),
+       0, nullptr, 0},
       {nullptr, nullptr, 0, 0, 0, nullptr, 0}};
   static const lws_protocol_vhost_options kMime[] = {
       {&kMime[1], nullptr, ".mjs", "text/javascript"},
@@ -134,9 +133,8 @@ Status WsTransport::start() {
   if (vhost == nullptr) {
     lws_context_destroy(context_);
     context_ = nullptr;
-    return Status::error(ErrorCode::kIoError,
-                         cat("WebSocket/HTTP: cannot listen on ", params_.http,
-                             " (port taken, or no such address)"));
+    return Status::error(ErrorCode::kIoError, cat("WebSocket/HTTP: cannot listen on ", params_.http,
+                                                  " (port taken, or no such address)"));
   }
   port_ = lws_get_vhost_listen_port(vhost);
   running_ = true;
@@ -234,8 +232,7 @@ void WsTransport::on_message(Connection* c, const std::vector<uint8_t>& bytes) {
     return;
   }
   if (auto* open = std::get_if<protocol::SessionOpen>(&m.value())) {
-    Result<std::string> id =
-        sessions_->open(open->session, *open, Transport::kWebSocket, received);
+    Result<std::string> id = sessions_->open(open->session, *open, Transport::kWebSocket, received);
     if (!id.ok()) {
       error(wire_error(id.status()), id.status().message());
       return;

@@ -45,9 +45,8 @@ Status ZmqTransport::start() {
     pub_.set(zmq::sockopt::sndhwm, 64);  // a slow subscriber loses poses, never slows others
     pub_.bind(params_.zmq_out);
   } catch (const zmq::error_t& e) {
-    return Status::error(ErrorCode::kIoError,
-                         cat("ZeroMQ: cannot bind ", params_.zmq_in, " / ", params_.zmq_out, ": ",
-                             e.what()));
+    return Status::error(ErrorCode::kIoError, cat("ZeroMQ: cannot bind ", params_.zmq_in, " / ",
+                                                  params_.zmq_out, ": ", e.what()));
   }
   wake_fd_ = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
   if (wake_fd_ < 0) return Status::error(ErrorCode::kIoError, "eventfd failed");
@@ -94,8 +93,8 @@ void ZmqTransport::handle(const std::string& identity, const zmq::message_t& pay
   };
   protocol::Limits limits;
   limits.max_bytes = static_cast<size_t>(params_.max_message_bytes);
-  Result<protocol::Message> m = protocol::decode(
-      {static_cast<const uint8_t*>(payload.data()), payload.size()}, limits);
+  Result<protocol::Message> m =
+      protocol::decode({static_cast<const uint8_t*>(payload.data()), payload.size()}, limits);
   if (!m.ok()) {
     metrics_->bad_messages++;
     log::warning("zmq", "session '", id, "': ", m.status().message());
@@ -103,8 +102,7 @@ void ZmqTransport::handle(const std::string& identity, const zmq::message_t& pay
     return;
   }
   if (auto* open = std::get_if<protocol::SessionOpen>(&m.value())) {
-    Result<std::string> opened =
-        sessions_->open(id, *open, Transport::kZmq, received);
+    Result<std::string> opened = sessions_->open(id, *open, Transport::kZmq, received);
     if (!opened.ok()) {
       log::warning("zmq", "session '", id, "' refused: ", opened.status().message());
       error(wire_error(opened.status()), opened.status().message());

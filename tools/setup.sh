@@ -17,6 +17,7 @@ packages=(
   libarchive-dev        # reading .tar.xz captures without unpacking them (fusion-data)
   nlohmann-json3-dev    # JSON: dataset headers, joint-map files
   xz-utils              # unpacking the shared captures
+  python3 curl          # the end-to-end test scripts (free ports, JSON checks, /metrics)
 )
 
 missing=()

@@ -47,14 +47,13 @@ void reach(const BodyModel& body, Pose* pose, FkFrame* fk, int side, const Vecto
   Vector3f axis = (s - e).cross(w - e);
   if (axis.squaredNorm() < 1e-10f) axis = fk->rotations[shoulder] * Vector3f::UnitY();
   axis.normalize();
-  const float current = std::acos(std::clamp((s - e).normalized().dot((w - e).normalized()), -1.f,
-                                             1.f));
+  const float current =
+      std::acos(std::clamp((s - e).normalized().dot((w - e).normalized()), -1.f, 1.f));
   const float wanted = std::acos(std::clamp((a * a + b * b - d * d) / (2 * a * b), -1.f, 1.f));
   rotate_world(pose, *fk, elbow, Matrix3f(AngleAxisf(wanted - current, axis)));
   forward_kinematics(body, *pose, fk);
   // Shoulder: swing the whole arm so the wrist lies on the line to the target.
-  rotate_world(pose, *fk, shoulder,
-               rotation_between(fk->positions[wrist] - s, target - s));
+  rotate_world(pose, *fk, shoulder, rotation_between(fk->positions[wrist] - s, target - s));
   forward_kinematics(body, *pose, fk);
   set_world_rotation(pose, *fk, wrist, target_rotation);
 }
@@ -121,12 +120,11 @@ Pose correct(const BodyModel& body, const Pose& base, const Observation& target,
     for (int f = 0; f < kNumHandJoints; ++f) {
       const int joint = first + f;
       const int parent = keypoint_parents()[joint];
-      const Matrix3f parent_world =
-          parent == static_cast<int>(side == 0 ? kLeftWrist : kRightWrist)
-              ? target.wrist_rotation[side]
-              : target.fingers[side][parent - first];
-      pose.axis_angle[joint] = matrix_to_axis_angle<float>(
-          Matrix3f(parent_world.transpose() * target.fingers[side][f]));
+      const Matrix3f parent_world = parent == static_cast<int>(side == 0 ? kLeftWrist : kRightWrist)
+                                        ? target.wrist_rotation[side]
+                                        : target.fingers[side][parent - first];
+      pose.axis_angle[joint] =
+          matrix_to_axis_angle<float>(Matrix3f(parent_world.transpose() * target.fingers[side][f]));
     }
   }
   return pose;

@@ -22,8 +22,8 @@ Matrix3f slerp(const Matrix3f& a, const Matrix3f& b, float t) {
 Observation to_observation(const TrackerInput& in, const body::BodyModel& body, float scale) {
   Observation o;
   o.time_us = in.time_us;
-  o.parts = in.parts & (kPartHead | kPartLeftWrist | kPartRightWrist | kPartLeftFingertips | kPartRightFingertips |
-                        kPartLeftHandJoints | kPartRightHandJoints);
+  o.parts = in.parts & (kPartHead | kPartLeftWrist | kPartRightWrist | kPartLeftFingertips |
+                        kPartRightFingertips | kPartLeftHandJoints | kPartRightHandJoints);
   const float inv = 1.0f / scale;
   if (o.parts & kPartHead) {
     o.head_rotation = head_from_xr(in.view_orientation);
@@ -102,8 +102,9 @@ Observation ObservationBuffer::sample(int64_t t, int64_t max_gap_us) const {
   Observation out;
   out.time_us = t;
   if (buffer_.empty()) return out;
-  const auto after = std::upper_bound(buffer_.begin(), buffer_.end(), t,
-                                      [](int64_t v, const Observation& o) { return v < o.time_us; });
+  const auto after =
+      std::upper_bound(buffer_.begin(), buffer_.end(), t,
+                       [](int64_t v, const Observation& o) { return v < o.time_us; });
   // Per part: the nearest observation holding it at or before t, and after t.
   const auto find = [&](uint32_t part, const Observation** a, const Observation** b) {
     *a = *b = nullptr;

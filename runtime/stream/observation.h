@@ -30,7 +30,9 @@ enum Part : uint32_t {
 };
 
 inline uint32_t wrist_part(int side) { return side == 0 ? kPartLeftWrist : kPartRightWrist; }
-inline uint32_t fingertip_part(int side) { return side == 0 ? kPartLeftFingertips : kPartRightFingertips; }
+inline uint32_t fingertip_part(int side) {
+  return side == 0 ? kPartLeftFingertips : kPartRightFingertips;
+}
 inline uint32_t hand_joint_part(int side) {
   return side == 0 ? kPartLeftHandJoints : kPartRightHandJoints;
 }

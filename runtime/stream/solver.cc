@@ -21,13 +21,11 @@ using Eigen::Vector3f;
 
 // The tracked points the window is pulled towards, in this order.
 constexpr int kNumTracked = 3 + body::kNumFingertips;
-constexpr int kTracked[kNumTracked] = {body::kHead,         body::kLeftWrist,
-                                       body::kRightWrist,   body::kLeftThumbTip,
-                                       body::kLeftIndexTip, body::kLeftMiddleTip,
-                                       body::kLeftRingTip,  body::kLeftPinkyTip,
-                                       body::kRightThumbTip, body::kRightIndexTip,
-                                       body::kRightMiddleTip, body::kRightRingTip,
-                                       body::kRightPinkyTip};
+constexpr int kTracked[kNumTracked] = {
+    body::kHead,          body::kLeftWrist,     body::kRightWrist,     body::kLeftThumbTip,
+    body::kLeftIndexTip,  body::kLeftMiddleTip, body::kLeftRingTip,    body::kLeftPinkyTip,
+    body::kRightThumbTip, body::kRightIndexTip, body::kRightMiddleTip, body::kRightRingTip,
+    body::kRightPinkyTip};
 constexpr int kOriented[3] = {body::kHead, body::kLeftWrist, body::kRightWrist};
 
 int64_t steady_us() {
@@ -73,8 +71,8 @@ body::Pose rest_under(const body::BodyModel& body, const Observation& o) {
   float yaw = 0;
   anchor(o, &origin, &yaw);
   pose.axis_angle[0] = matrix_to_axis_angle<float>(yaw_matrix<float>(yaw));
-  pose.translation =
-      Vector3f(origin.x(), body.pelvis_height_m(), origin.z()) - body.rest_positions()[body::kPelvis];
+  pose.translation = Vector3f(origin.x(), body.pelvis_height_m(), origin.z()) -
+                     body.rest_positions()[body::kPelvis];
   return pose;
 }
 
@@ -92,16 +90,12 @@ struct TickAccess {
 
   static bool prepare(const StreamModel& model, Session* s, Prepared* p);
   static void finish(Session* s, const Prepared& p, const at::Tensor& z,
-                     const motion::Decoded& world, int64_t b, const Timings& solve,
-                     int64_t now_us);
+                     const motion::Decoded& world, int64_t b, const Timings& solve, int64_t now_us);
 };
 
 StreamModel::StreamModel(diffusion::Prior prior, std::shared_ptr<const body::BodyModel> body,
                          StreamParams params)
-    : prior_(std::move(prior)),
-      body_(std::move(body)),
-      torch_body_(*body_),
-      params_(params) {
+    : prior_(std::move(prior)), body_(std::move(body)), torch_body_(*body_), params_(params) {
   for (auto& p : prior_.denoiser->parameters()) p.requires_grad_(false);
 }
 
@@ -128,8 +122,8 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
     // A wrist seen from the start needs no easing in.
     const bool from_start = !solved_;
     const double since_s = static_cast<double>(o.time_us - wrist_since_us_[side]) * 1e-6;
-    arm_weight[side] = from_start ? 1.0f
-                                  : static_cast<float>(std::min(1.0, since_s / params.arm_blend_s));
+    arm_weight[side] =
+        from_start ? 1.0f : static_cast<float>(std::min(1.0, since_s / params.arm_blend_s));
   }
   const int64_t t0 = steady_us();
   const body::Pose base = solved_ ? newest_ : rest_under(body, o);
@@ -151,8 +145,7 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
 bool Session::due() const {
   std::lock_guard lock(mutex_);
   if (buffer_.empty()) return false;
-  return !solved_ ||
-         buffer_.newest().time_us - end_us_ >= model_.params().hop * kFrameUs;
+  return !solved_ || buffer_.newest().time_us - end_us_ >= model_.params().hop * kFrameUs;
 }
 
 int64_t Session::frames_observed() const {
@@ -186,10 +179,9 @@ bool TickAccess::prepare(const StreamModel& model, Session* s, Prepared* p) {
       return false;
   } else {
     p->end_us = s->end_us_ + shift * kFrameUs;
-    const at::Tensor fresh =
-        params.refill_repeat
-            ? s->z_.narrow(0, n - 1, 1).expand({shift, d}).clone()
-            : at::randn({shift, d}, s->generator_);
+    const at::Tensor fresh = params.refill_repeat
+                                 ? s->z_.narrow(0, n - 1, 1).expand({shift, d}).clone()
+                                 : at::randn({shift, d}, s->generator_);
     p->z = at::cat({s->z_.narrow(0, shift, n - shift), fresh});
     const Vector3f& pelvis = s->pelvis_[static_cast<size_t>(shift)];
     p->origin = Vector3f(pelvis.x(), 0, pelvis.z());
@@ -284,23 +276,25 @@ TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int
   }
   std::vector<dno::Point> points;
   for (int k : kTracked) points.push_back({dno::Point::kKeypoint, k});
-  const dno::Task task = {
-      dno::likelihood(),
-      dno::decorrelation(),
-      dno::foot_skating(),
-      dno::foot_height(),
-      dno::close(points, at::stack(targets), at::stack(mask)),
-      dno::orientation({kOriented[0], kOriented[1], kOriented[2]}, at::stack(rotations),
-                       at::stack(rotation_mask))};
+  const dno::Task task = {dno::likelihood(),
+                          dno::decorrelation(),
+                          dno::foot_skating(),
+                          dno::foot_height(),
+                          dno::close(points, at::stack(targets), at::stack(mask)),
+                          dno::orientation({kOriented[0], kOriented[1], kOriented[2]},
+                                           at::stack(rotations), at::stack(rotation_mask))};
   dno::Stage stage;
   stage.steps = std::max(1, steps);
   stage.ddim_steps = params.ddim_steps;
   stage.learning_rate = params.learning_rate;
   stage.warmup = 0;
   stage.decay = 0;
-  stage.weights = {{"likelihood", params.prior_weight},  {"foot", params.prior_weight},
-                   {"foot_height", params.prior_weight}, {"decorrelation", 1.0},
-                   {"close", 1.0},                       {"orientation", params.orientation_weight}};
+  stage.weights = {{"likelihood", params.prior_weight},
+                   {"foot", params.prior_weight},
+                   {"foot_height", params.prior_weight},
+                   {"decorrelation", 1.0},
+                   {"close", 1.0},
+                   {"orientation", params.orientation_weight}};
   const dno::DnoResult result =
       dno::optimize(model.prior(), model.torch_body(), task, at::stack(z), {"stream", {stage}, 0});
   torch::NoGradGuard no_grad;
@@ -311,8 +305,8 @@ TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int
   stats.duration_us = steady_us() - t0;
   const Timings solve{0, 0, stats.duration_us, stats.steps};
   for (size_t b = 0; b < prepared.size(); ++b)
-    TickAccess::finish(prepared[b].session, prepared[b], result.z, world,
-                       static_cast<int64_t>(b), solve, now_us + stats.duration_us);
+    TickAccess::finish(prepared[b].session, prepared[b], result.z, world, static_cast<int64_t>(b),
+                       solve, now_us + stats.duration_us);
   return stats;
 }
 

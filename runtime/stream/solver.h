@@ -37,19 +37,21 @@ namespace fusion::stream {
 inline constexpr int64_t kFrameUs = 33'333;  // one model frame (30 fps), rounded
 
 struct StreamParams {
-  int window = 120;          // frames in the optimised window
-  int hop = 3;               // new frames that make a session due for a tick
-  int ddim_steps = 1;        // K of the chain inside the loop
-  int min_steps = 1;         // optimiser steps per tick, adapted between these
+  int window = 120;    // frames in the optimised window
+  int hop = 3;         // new frames that make a session due for a tick
+  int ddim_steps = 1;  // K of the chain inside the loop
+  int min_steps = 1;   // optimiser steps per tick, adapted between these
   int max_steps = 4;
   double learning_rate = 0.03;
-  double prior_weight = 0.1;   // likelihood, foot and foot-height weights
+  double prior_weight = 0.1;  // likelihood, foot and foot-height weights
   double orientation_weight = 1.0;
-  double max_gap_s = 0.25;     // observations further apart are not interpolated
-  double arm_blend_s = 0.3;    // a regained wrist eases back in over this long
+  double max_gap_s = 0.25;   // observations further apart are not interpolated
+  double arm_blend_s = 0.3;  // a regained wrist eases back in over this long
   double tick_budget = 0.8;
   bool refill_repeat = false;
-  int output_lag = 0;  // answer from the window frame this many frames before its end  // new frames' noise: the last frame's (true) or fresh (false)    // fraction of hop frames' time a tick may take before steps drop
+  int output_lag = 0;  // answer from the window frame this many frames before its end  // new
+                       // frames' noise: the last frame's (true) or fresh (false)    // fraction of
+                       // hop frames' time a tick may take before steps drop
   CorrectionParams correction;
 };
 
@@ -110,8 +112,8 @@ class Session {
   at::Generator generator_;
   // The window: valid once solved.
   bool solved_ = false;
-  int64_t end_us_ = 0;  // time of the window's last frame, on the client's clock
-  at::Tensor z_;        // (window, D)
+  int64_t end_us_ = 0;                   // time of the window's last frame, on the client's clock
+  at::Tensor z_;                         // (window, D)
   std::vector<Eigen::Vector3f> pelvis_;  // world pelvis position per window frame
   std::vector<float> heading_;           // world heading of the root per window frame
   body::Pose newest_;                    // the window's last frame, world, model size

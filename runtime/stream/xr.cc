@@ -17,16 +17,16 @@ Matrix3f axes(const Eigen::Vector3f& x, const Eigen::Vector3f& y, const Eigen::V
 }
 
 const Matrix3f& head_rest() {  // looking along +Z: -Z_xr = +Z
-  static const Matrix3f m = axes(-Eigen::Vector3f::UnitX(), Eigen::Vector3f::UnitY(),
-                                 -Eigen::Vector3f::UnitZ());
+  static const Matrix3f m =
+      axes(-Eigen::Vector3f::UnitX(), Eigen::Vector3f::UnitY(), -Eigen::Vector3f::UnitZ());
   return m;
 }
 
 const Matrix3f& hand_rest(bool left) {  // bones along +X (left) or -X (right), backs up
-  static const Matrix3f l = axes(Eigen::Vector3f::UnitZ(), Eigen::Vector3f::UnitY(),
-                                 -Eigen::Vector3f::UnitX());
-  static const Matrix3f r = axes(-Eigen::Vector3f::UnitZ(), Eigen::Vector3f::UnitY(),
-                                 Eigen::Vector3f::UnitX());
+  static const Matrix3f l =
+      axes(Eigen::Vector3f::UnitZ(), Eigen::Vector3f::UnitY(), -Eigen::Vector3f::UnitX());
+  static const Matrix3f r =
+      axes(-Eigen::Vector3f::UnitZ(), Eigen::Vector3f::UnitY(), Eigen::Vector3f::UnitX());
   return left ? l : r;
 }
 
@@ -54,12 +54,32 @@ const std::array<int, kNumXrHandJoints>& xr_hand_keypoints(bool left) {
   using namespace body;
   // palm, wrist, thumb metacarpal/proximal/distal/tip, then index, middle, ring, little as
   // metacarpal/proximal/intermediate/distal/tip.
-  static const std::array<int, kNumXrHandJoints> l = {
-      -1,           kLeftWrist,     kLeftThumb1,   kLeftThumb2,  kLeftThumb3,  kLeftThumbTip,
-      -1,           kLeftIndex1,    kLeftIndex2,   kLeftIndex3,  kLeftIndexTip, -1,
-      kLeftMiddle1, kLeftMiddle2,   kLeftMiddle3,  kLeftMiddleTip, -1,          kLeftRing1,
-      kLeftRing2,   kLeftRing3,     kLeftRingTip,  -1,           kLeftPinky1,   kLeftPinky2,
-      kLeftPinky3,  kLeftPinkyTip};
+  static const std::array<int, kNumXrHandJoints> l = {-1,
+                                                      kLeftWrist,
+                                                      kLeftThumb1,
+                                                      kLeftThumb2,
+                                                      kLeftThumb3,
+                                                      kLeftThumbTip,
+                                                      -1,
+                                                      kLeftIndex1,
+                                                      kLeftIndex2,
+                                                      kLeftIndex3,
+                                                      kLeftIndexTip,
+                                                      -1,
+                                                      kLeftMiddle1,
+                                                      kLeftMiddle2,
+                                                      kLeftMiddle3,
+                                                      kLeftMiddleTip,
+                                                      -1,
+                                                      kLeftRing1,
+                                                      kLeftRing2,
+                                                      kLeftRing3,
+                                                      kLeftRingTip,
+                                                      -1,
+                                                      kLeftPinky1,
+                                                      kLeftPinky2,
+                                                      kLeftPinky3,
+                                                      kLeftPinkyTip};
   static const std::array<int, kNumXrHandJoints> r = [] {
     std::array<int, kNumXrHandJoints> m{};
     for (int i = 0; i < kNumXrHandJoints; ++i) m[i] = l[i] < 0 ? -1 : mirrored_keypoints()[l[i]];

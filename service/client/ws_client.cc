@@ -48,7 +48,8 @@ class WsLink {
     info.protocols = kProtocols;
     info.user = this;
     context_ = lws_create_context(&info);
-    if (context_ == nullptr) return Status::error(ErrorCode::kInternal, "lws_create_context failed");
+    if (context_ == nullptr)
+      return Status::error(ErrorCode::kInternal, "lws_create_context failed");
     running_ = true;
     thread_ = std::thread([this] {
       connect();
@@ -111,11 +112,10 @@ class WsLink {
 
   void schedule_retry() {
     retry_.link = this;
-    lws_sul_schedule(context_, 0, &retry_.sul,
-                     [](lws_sorted_usec_list_t* sul) {
-                       reinterpret_cast<Retry*>(sul)->link->connect();
-                     },
-                     static_cast<lws_usec_t>(reconnect_ms_) * 1000);
+    lws_sul_schedule(
+        context_, 0, &retry_.sul,
+        [](lws_sorted_usec_list_t* sul) { reinterpret_cast<Retry*>(sul)->link->connect(); },
+        static_cast<lws_usec_t>(reconnect_ms_) * 1000);
   }
 
   static int callback(lws* wsi, lws_callback_reasons reason, void*, void* in, size_t len) {
@@ -279,8 +279,8 @@ class WsClient final : public Client {
           e != nullptr && e->code == protocol::WireError::kNoSession) {
         ++reopened_;
         link_->send(protocol::encode(protocol::SessionOpen{options_.client_name, options_.token,
-                                                           options_.body_height_m,
-                                                           options_.inputs, session()}));
+                                                           options_.body_height_m, options_.inputs,
+                                                           session()}));
         continue;
       }
       return m;

@@ -57,8 +57,8 @@ class ZmqClient final : public Client {
     const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);
     do {
       std::optional<protocol::Message> m = read(std::max<int64_t>(
-          0, std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now())
-                 .count()));
+          0,
+          std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count()));
       if (!m) return std::nullopt;
       if (std::holds_alternative<protocol::SessionList>(*m)) continue;  // an ack
       if (auto* e = std::get_if<protocol::ErrorMessage>(&*m);

@@ -82,8 +82,8 @@ TEST(Codec, PoseFrameAndTheOtherMessagesRoundTrip) {
   EXPECT_FLOAT_EQ(o.body_height_m, 1.8f);
   EXPECT_EQ(o.session, "me");
 
-  const auto e = std::get<ErrorMessage>(decode(encode(ErrorMessage{WireError::kOverloaded, "x"}))
-                                            .value());
+  const auto e =
+      std::get<ErrorMessage>(decode(encode(ErrorMessage{WireError::kOverloaded, "x"})).value());
   EXPECT_EQ(e.code, WireError::kOverloaded);
   const auto s = std::get<Subscribe>(decode(encode(Subscribe{{"a", "b"}})).value());
   EXPECT_EQ(s.sessions, (std::vector<std::string>{"a", "b"}));
@@ -142,10 +142,14 @@ std::vector<uint8_t> raw_frame(int tips, float quat_w, w::Parts valid, float x =
 }
 
 TEST(Codec, NamesTheFieldThatIsWrong) {
-  expect_error(raw_frame(9, 1, w::Parts::Head | w::Parts::LeftFingertips), "TrackerFrame.fingertips: 9 entries, expected 10");
-  expect_error(raw_frame(10, 0.5f, w::Parts::Head), "TrackerFrame.head: orientation is not a unit quaternion");
-  expect_error(raw_frame(10, 1, w::Parts::Head, std::nanf("")), "TrackerFrame.head: not a finite number");
-  expect_error(raw_frame(10, 1, static_cast<w::Parts>(1u << 20)), "TrackerFrame.valid: unknown part flags");
+  expect_error(raw_frame(9, 1, w::Parts::Head | w::Parts::LeftFingertips),
+               "TrackerFrame.fingertips: 9 entries, expected 10");
+  expect_error(raw_frame(10, 0.5f, w::Parts::Head),
+               "TrackerFrame.head: orientation is not a unit quaternion");
+  expect_error(raw_frame(10, 1, w::Parts::Head, std::nanf("")),
+               "TrackerFrame.head: not a finite number");
+  expect_error(raw_frame(10, 1, static_cast<w::Parts>(1u << 20)),
+               "TrackerFrame.valid: unknown part flags");
   expect_error(raw_frame(10, 1, w::Parts::LeftHandJoints), "TrackerFrame.left_hand: missing");
   EXPECT_TRUE(decode(raw_frame(10, 1, w::Parts::Head | w::Parts::LeftFingertips)).ok());
 }
@@ -153,7 +157,8 @@ TEST(Codec, NamesTheFieldThatIsWrong) {
 TEST(Codec, RefusesAnEmptyEnvelopeAndBadSessionOpen) {
   flatbuffers::FlatBufferBuilder b;
   w::FinishEnvelopeBuffer(b, w::CreateEnvelope(b));
-  expect_error({b.GetBufferPointer(), b.GetBufferPointer() + b.GetSize()}, "Envelope.message: empty");
+  expect_error({b.GetBufferPointer(), b.GetBufferPointer() + b.GetSize()},
+               "Envelope.message: empty");
   expect_error(encode(SessionOpen{"x", "", 7.0f, 0, ""}), "SessionOpen.body_height_m");
   expect_error(encode(SessionOpen{std::string(300, 'x'), "", 0, 0, ""}), "SessionOpen.client_name");
 }

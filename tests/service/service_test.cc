@@ -53,7 +53,8 @@ std::string http_get(int port, const std::string& path) {
   char buf[4096];
   timeval tv{2, 0};
   setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
-  for (ssize_t n; (n = ::recv(fd, buf, sizeof buf, 0)) > 0;) response.append(buf, static_cast<size_t>(n));
+  for (ssize_t n; (n = ::recv(fd, buf, sizeof buf, 0)) > 0;)
+    response.append(buf, static_cast<size_t>(n));
   ::close(fd);
   return response;
 }
@@ -184,8 +185,7 @@ TEST(Service, RefusesAWrongTokenAndAFullService) {
   o.session = "b";
   auto second = client::Client::connect(o);
   ASSERT_FALSE(second.ok());
-  EXPECT_NE(second.status().message().find("full"), std::string::npos)
-      << second.status().message();
+  EXPECT_NE(second.status().message().find("full"), std::string::npos) << second.status().message();
   EXPECT_EQ(server.metrics().rejected.load(), 2u);
 }
 
@@ -241,8 +241,8 @@ TEST(Service, ServesMetricsAndViewerFilesButNothingOutsideTheRoot) {
   EXPECT_NE(metrics.find("fusion_frame_latency_seconds_bucket"), std::string::npos);
   EXPECT_NE(metrics.find("fusion_sessions 0"), std::string::npos);
   EXPECT_NE(http_get(server.http_port(), "/").find("viewer"), std::string::npos);
-  for (const char* path : {"/../secret.txt", "/%2e%2e/secret.txt", "/..%2fsecret.txt",
-                           "/www/../../secret.txt"})
+  for (const char* path :
+       {"/../secret.txt", "/%2e%2e/secret.txt", "/..%2fsecret.txt", "/www/../../secret.txt"})
     EXPECT_EQ(http_get(server.http_port(), path).find("TOP-SECRET"), std::string::npos) << path;
 }
 
@@ -257,7 +257,8 @@ TEST(Service, ClientsCarryOnWhenTheServiceRestarts) {
   server = std::make_unique<Server>(default_model(), p);
   ASSERT_TRUE(server->start().ok());
   int poses = 0;
-  for (int round = 0; round < 10 && poses < 5; ++round) poses += stream_frames(*c.value(), 10 + 10 * round, 10);
+  for (int round = 0; round < 10 && poses < 5; ++round)
+    poses += stream_frames(*c.value(), 10 + 10 * round, 10);
   EXPECT_GE(poses, 5);
   EXPECT_GE(c.value()->reopened(), 1);
 }

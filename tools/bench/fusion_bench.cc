@@ -234,8 +234,7 @@ struct StreamBench {
     prior.denoiser = std::make_unique<diffusion::Denoiser>(config);
     prior.mean = torch::zeros({config.feature_dim});
     prior.std = torch::ones({config.feature_dim});
-    model = std::make_unique<stream::StreamModel>(std::move(prior),
-                                                  body::BodyModel::default_body(),
+    model = std::make_unique<stream::StreamModel>(std::move(prior), body::BodyModel::default_body(),
                                                   stream::StreamParams{});
     body::forward_kinematics(model->body(), body::Pose::rest(), &rest);
     for (int i = 0; i < count; ++i)

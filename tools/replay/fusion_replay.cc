@@ -303,8 +303,8 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
       }
       double all = 0, lower = 0;
       for (int k = 0; k < body::kNumJoints; ++k) all += err(k);
-      constexpr int kLower[] = {body::kLeftHip,   body::kRightHip,   body::kLeftKnee,
-                                body::kRightKnee, body::kLeftAnkle,  body::kRightAnkle,
+      constexpr int kLower[] = {body::kLeftHip,   body::kRightHip,  body::kLeftKnee,
+                                body::kRightKnee, body::kLeftAnkle, body::kRightAnkle,
                                 body::kLeftFoot,  body::kRightFoot};
       for (int k : kLower) lower += err(k);
       // Baseline: the rest pose standing under the true head, facing its heading.
@@ -349,8 +349,8 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
     }
     if (recorded == nullptr || recorded->frames.empty()) {
       body::FkFrame fk = at_time(*clip, clip_time);
-      uint32_t parts = protocol::kHead | protocol::kLeftWrist | protocol::kRightWrist |
-                       o.hand_parts;
+      uint32_t parts =
+          protocol::kHead | protocol::kLeftWrist | protocol::kRightWrist | o.hand_parts;
       if (o.dropout_every > 0 &&
           std::fmod(clip_time, o.dropout_every) > o.dropout_every - o.dropout_seconds)
         parts &= ~(protocol::kLeftWrist | protocol::kRightWrist | protocol::kFingertipParts |
@@ -399,12 +399,17 @@ Status run(const tools::Flags& a) {
   o.token = a.has("--token") ? a.get("--token") : "";
   o.record = a.has("--record") ? a.get("--record") : "";
   if (o.rate <= 0 || o.rate > 1000 || o.seconds <= 0)
-    return Status::error(ErrorCode::kInvalidArgument, "--rate must be in (0, 1000] and --seconds > 0");
+    return Status::error(ErrorCode::kInvalidArgument,
+                         "--rate must be in (0, 1000] and --seconds > 0");
   const std::string hands = a.has("--hands") ? a.get("--hands") : "tips";
-  if (hands == "tips") o.hand_parts = protocol::kFingertipParts;
-  else if (hands == "joints") o.hand_parts = protocol::kHandJointParts;
-  else if (hands == "none") o.hand_parts = 0;
-  else return Status::error(ErrorCode::kInvalidArgument, "--hands: tips, joints or none");
+  if (hands == "tips")
+    o.hand_parts = protocol::kFingertipParts;
+  else if (hands == "joints")
+    o.hand_parts = protocol::kHandJointParts;
+  else if (hands == "none")
+    o.hand_parts = 0;
+  else
+    return Status::error(ErrorCode::kInvalidArgument, "--hands: tips, joints or none");
 
   std::optional<protocol::RecordWriter> recorder;
   if (!o.record.empty()) {
@@ -513,22 +518,22 @@ Status run(const tools::Flags& a) {
   std::ofstream f(out);
   f << report.dump(2) << "\n";
   if (!f) return Status::error(ErrorCode::kIoError, cat("'", out, "': cannot write"));
-  std::printf("%lld frames sent, %lld poses back; latency p50 %.2f ms p99 %.2f ms; tracked %.2f cm, "
-              "MPJPE %.2f cm (lower %.2f cm; standing legs %.2f cm)\n",
-              static_cast<long long>(all.sent), static_cast<long long>(all.received),
-              report["latency_ms_p50"].get<double>(), report["latency_ms_p99"].get<double>(),
-              report["tracked_error_cm"].get<double>(), report["mpjpe_cm"].get<double>(),
-              report["mpjpe_lower_cm"].get<double>(),
-              report["mpjpe_lower_standing_cm"].get<double>());
+  std::printf(
+      "%lld frames sent, %lld poses back; latency p50 %.2f ms p99 %.2f ms; tracked %.2f cm, "
+      "MPJPE %.2f cm (lower %.2f cm; standing legs %.2f cm)\n",
+      static_cast<long long>(all.sent), static_cast<long long>(all.received),
+      report["latency_ms_p50"].get<double>(), report["latency_ms_p99"].get<double>(),
+      report["tracked_error_cm"].get<double>(), report["mpjpe_cm"].get<double>(),
+      report["mpjpe_lower_cm"].get<double>(), report["mpjpe_lower_standing_cm"].get<double>());
   return ok_status();
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  return tools::run_tool("fusion-replay", kUsage, argc, argv,
-                         {"--source", "--endpoint", "--subscribe", "--rate", "--seconds",
-                          "--sessions", "--hands", "--noise-cm", "--dropout-every",
-                          "--dropout-seconds", "--record", "--token", "--out"},
-                         {}, run);
+  return tools::run_tool(
+      "fusion-replay", kUsage, argc, argv,
+      {"--source", "--endpoint", "--subscribe", "--rate", "--seconds", "--sessions", "--hands",
+       "--noise-cm", "--dropout-every", "--dropout-seconds", "--record", "--token", "--out"},
+      {}, run);
 }

@@ -16,8 +16,8 @@ namespace {
 using Eigen::Matrix3f;
 using Eigen::Vector3f;
 
-constexpr uint32_t kVr = kPartHead | kPartLeftWrist | kPartRightWrist | kPartLeftFingertips |
-                         kPartRightFingertips;
+constexpr uint32_t kVr =
+    kPartHead | kPartLeftWrist | kPartRightWrist | kPartLeftFingertips | kPartRightFingertips;
 
 // A pose with bent arms, fingers and a turned head, placed in the room.
 body::Pose test_pose(float amount = 1.0f) {
@@ -143,8 +143,8 @@ class SolverTest : public ::testing::Test {
     prior.std = torch::ones({motion::kFeatureDim}) * 0.1;
     StreamParams params;
     params.window = 30;
-    model_ = std::make_unique<StreamModel>(std::move(prior), body::BodyModel::default_body(),
-                                           params);
+    model_ =
+        std::make_unique<StreamModel>(std::move(prior), body::BodyModel::default_body(), params);
     body::forward_kinematics(model_->body(), test_pose(), &truth_);
   }
   BodyFrame send(Session& s, int64_t t, uint32_t parts = kVr) {
