@@ -1,6 +1,7 @@
 # The wire protocol: fusion.fbs compiled by the installed flatc at build time (the generated
 # header asserts flatc's exact version, so it is never committed), and the codec around it.
 find_program(FLATC flatc REQUIRED)
+set(FLATC ${FLATC} CACHE FILEPATH "flatc" FORCE)
 set(FUSION_WIRE_HEADER ${CMAKE_CURRENT_BINARY_DIR}/fusion_generated.h)
 add_custom_command(
   OUTPUT ${FUSION_WIRE_HEADER}

@@ -13,3 +13,8 @@ add_test(NAME fusion_train_cli
 add_test(NAME fusion_serve_cli
   COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/fusion_serve_cli.sh ${PROJECT_BINARY_DIR}/bin
           ${PROJECT_SOURCE_DIR}/build/data)
+
+# The viewer in Debian's Chromium against a real service (web_viewer/test/browser_test.mjs).
+add_test(NAME web_viewer_browser
+  COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/browser_test.sh ${PROJECT_BINARY_DIR}
+          ${PROJECT_SOURCE_DIR}/build/data)

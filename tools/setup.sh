@@ -18,7 +18,10 @@ packages=(
   nlohmann-json3-dev    # JSON: dataset headers, joint-map files
   xz-utils              # unpacking the shared captures
   python3 curl          # the end-to-end test scripts (free ports, JSON checks, /metrics)
+  chromium              # the viewer's browser test (headless, through playwright-core)
 )
+# Node.js and npm build the viewer; a machine that already has them (any source) keeps its own.
+command -v npm > /dev/null || packages+=(nodejs npm)
 
 missing=()
 for p in "${packages[@]}"; do

@@ -1,0 +1,130 @@
+// The viewer in a real browser (Debian's Chromium through playwright-core), against a real
+// fusion-serve fed by fusion-replay:
+//   1. the page connects, the HUD's pose count grows, the canvas holds body pixels, and two
+//      screenshots a second apart differ;
+//   2. WebXR client mode with an emulated Quest 3 (IWER, hand tracking): the emulated head and
+//      hand joints reach the service as tracker frames and bodies come back.
+// Fails with the browser's console log. Writes the first screenshot to --screenshot.
+//
+//   node test/browser_test.mjs --bin BUILD/bin --web-root DIR --clip FILE.bvh [--screenshot F]
+import { chromium } from 'playwright-core';
+import { spawn } from 'node:child_process';
+import { mkdtempSync, writeFileSync } from 'node:fs';
+import { createServer } from 'node:net';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+
+const arg = (name, fallback) => {
+  const i = process.argv.indexOf(name);
+  return i > 0 ? process.argv[i + 1] : fallback;
+};
+const bin = arg('--bin');
+const webRoot = arg('--web-root');
+const clip = arg('--clip');
+const screenshotPath = arg('--screenshot');
+const browserPath = arg('--chromium', '/usr/bin/chromium');
+
+const freePort = () => new Promise((ok) => {
+  const s = createServer();
+  s.listen(0, '127.0.0.1', () => { const p = s.address().port; s.close(() => ok(p)); });
+});
+const sleep = (ms) => new Promise((ok) => setTimeout(ok, ms));
+
+const children = [];
+const consoleLog = [];
+let browser;
+async function fail(message) {
+  console.error(`browser test FAILED: ${message}`);
+  console.error('--- browser console ---');
+  for (const line of consoleLog) console.error(line);
+  await browser?.close().catch(() => {});
+  for (const c of children) c.kill('SIGTERM');
+  process.exit(1);
+}
+
+const [zin, zout, http] = [await freePort(), await freePort(), await freePort()];
+const serveLog = [];
+const serve = spawn(join(bin, 'fusion-serve'), [
+  '--zmq-in', `tcp://127.0.0.1:${zin}`, '--zmq-out', `tcp://127.0.0.1:${zout}`,
+  '--http', `127.0.0.1:${http}`, '--web-root', webRoot,
+]);
+children.push(serve);
+serve.stderr.on('data', (d) => serveLog.push(String(d)));
+for (let i = 0; i < 100 && !serveLog.join('').includes('ready: open'); ++i) await sleep(200);
+if (!serveLog.join('').includes('ready: open')) await fail(`fusion-serve did not start:\n${serveLog.join('')}`);
+
+const out = mkdtempSync(join(tmpdir(), 'fusion-browser-'));
+const replay = spawn(join(bin, 'fusion-replay'), [
+  '--source', clip, '--endpoint', `tcp://127.0.0.1:${zin}`, '--rate', '60', '--seconds', '40',
+  '--out', join(out, 'replay.json'),
+]);
+children.push(replay);
+
+browser = await chromium.launch({
+  executablePath: browserPath,
+  args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking',
+         '--enable-unsafe-swiftshader', '--use-gl=angle', '--use-angle=swiftshader'],
+});
+const context = await browser.newContext({ viewport: { width: 1280, height: 720 } });
+const page = await context.newPage();
+page.on('console', (m) => consoleLog.push(`[${m.type()}] ${m.text()}`));
+page.on('pageerror', (e) => consoleLog.push(`[pageerror] ${e.message}`));
+const url = `http://127.0.0.1:${http}/`;
+await page.goto(url);
+
+const posesSeen = () => page.$eval('#stats', (e) => Number(e.dataset.poses));
+let first = 0;
+for (let i = 0; i < 100 && first < 10; ++i) { await sleep(200); first = await posesSeen(); }
+if (first < 10) await fail(`no poses reached the page (HUD: ${await page.textContent('#hud')})`);
+await sleep(1000);
+const second = await posesSeen();
+if (second <= first) await fail(`the HUD's pose count did not grow (${first} -> ${second})`);
+
+// Body pixels: the first body's colour (#e08a3c) against the scene, on the canvas itself.
+const bodyPixels = await page.evaluate(() => {
+  const c = document.getElementById('view');
+  const copy = document.createElement('canvas');
+  copy.width = c.width; copy.height = c.height;
+  const g = copy.getContext('2d');
+  g.drawImage(c, 0, 0);
+  const d = g.getImageData(0, 0, copy.width, copy.height).data;
+  let n = 0;
+  for (let i = 0; i < d.length; i += 4) {
+    const [r, gg, b] = [d[i], d[i + 1], d[i + 2]];
+    if (r > 120 && r > gg + 25 && gg > b + 15) n++;  // orange-ish, lit or shaded
+  }
+  return n;
+});
+if (bodyPixels < 500) await fail(`the canvas holds ${bodyPixels} body pixels (< 500)`);
+const shotA = await page.screenshot();
+await sleep(1000);
+const shotB = await page.screenshot();
+if (shotA.equals(shotB)) await fail('two screenshots a second apart are identical');
+if (screenshotPath) writeFileSync(screenshotPath, shotA);
+console.log(`viewer: ${second} poses, ${bodyPixels} body pixels, screenshots differ`);
+
+// 2. WebXR client mode with the emulated headset.
+const xrPage = await context.newPage();
+xrPage.on('console', (m) => consoleLog.push(`[xr ${m.type()}] ${m.text()}`));
+xrPage.on('pageerror', (e) => consoleLog.push(`[xr pageerror] ${e.message}`));
+await xrPage.goto(`${url}?emulate`);
+try {
+  await xrPage.waitForSelector('#enter-vr:not([hidden])', { timeout: 15000 });
+} catch {
+  await fail('no "Enter VR" button with the emulated headset');
+}
+await xrPage.click('#enter-vr');
+let sent = 0, received = 0;
+for (let i = 0; i < 100 && received < 20; ++i) {
+  await sleep(200);
+  [sent, received] = await xrPage.$eval('#xr', (e) => [Number(e.dataset.sent), Number(e.dataset.received)]);
+}
+if (sent < 20 || received < 20)
+  await fail(`WebXR mode: ${sent} tracker frames sent, ${received} poses back (want >= 20 each)`);
+const metrics = await (await fetch(`${url}metrics`)).text();
+const framesIn = Number(/^fusion_frames_in_total (\d+)/m.exec(metrics)?.[1] ?? 0);
+console.log(`webxr: ${sent} frames sent, ${received} poses back; the service counted ${framesIn} frames in`);
+
+await browser.close();
+for (const c of children) c.kill('SIGTERM');
+console.log('browser test: ok');
