@@ -56,7 +56,7 @@ if (!serveLog.join('').includes('ready: open')) await fail(`fusion-serve did not
 const out = mkdtempSync(join(tmpdir(), 'fusion-browser-'));
 const replay = spawn(join(bin, 'fusion-replay'), [
   '--source', clip, '--endpoint', `tcp://127.0.0.1:${zin}`, '--rate', '60', '--seconds', '40',
-  '--out', join(out, 'replay.json'),
+  '--record', join(out, 'live.fsnrec'), '--out', join(out, 'replay.json'),
 ]);
 children.push(replay);
 
@@ -102,6 +102,24 @@ const shotB = await page.screenshot();
 if (shotA.equals(shotB)) await fail('two screenshots a second apart are identical');
 if (screenshotPath) writeFileSync(screenshotPath, shotA);
 console.log(`viewer: ${second} poses, ${bodyPixels} body pixels, screenshots differ`);
+
+// A recording opened in the page plays without the service's poses.
+const recPage = await context.newPage();
+recPage.on('pageerror', (e) => consoleLog.push(`[recording pageerror] ${e.message}`));
+await recPage.goto(url);
+await recPage.setInputFiles('#recording', join(out, 'live.fsnrec'));
+try {
+  await recPage.waitForFunction(() => document.getElementById('status').textContent.startsWith('playing'),
+                                null, { timeout: 10000 });
+} catch {
+  await fail(`the recording did not play (status: ${await recPage.textContent('#status')})`);
+}
+const played0 = await recPage.$eval('#stats', (e) => Number(e.dataset.poses));
+await sleep(1000);
+const played1 = await recPage.$eval('#stats', (e) => Number(e.dataset.poses));
+if (played1 <= played0) await fail(`the recording's poses did not advance (${played0} -> ${played1})`);
+console.log(`recording: ${played1} poses played`);
+await recPage.close();
 
 // 2. WebXR client mode with the emulated headset.
 const xrPage = await context.newPage();
