@@ -90,6 +90,7 @@ Status apply_config(const std::string& path, ServeParams* p) {
     run(get(js, "arm_blend_s", &sp.arm_blend_s, &stream_seen));
     run(get(js, "refill_repeat", &sp.refill_repeat, &stream_seen));
     run(get(js, "output_lag", &sp.output_lag, &stream_seen));
+    run(get(js, "warm_start_t", &sp.warm_start_t, &stream_seen));
     run(get(js, "window", &sp.window, &stream_seen));
     if (js.is_object())
       for (const auto& [k, v] : js.items())

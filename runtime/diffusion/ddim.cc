@@ -37,11 +37,11 @@ struct CheckpointedStep : torch::autograd::Function<CheckpointedStep> {
 
 }  // namespace
 
-std::vector<int> ddim_timesteps(int total_steps, int k) {
+std::vector<int> ddim_timesteps(int total_steps, int k, int start) {
+  const int first = start < 0 ? total_steps - 1 : std::min(start, total_steps - 1);
   std::vector<int> out;
   for (int i = 0; i < k; ++i) {
-    out.push_back(total_steps - 1 -
-                  static_cast<int>(std::floor(static_cast<double>(i) * total_steps / k)));
+    out.push_back(first - static_cast<int>(std::floor(static_cast<double>(i) * (first + 1) / k)));
   }
   return out;
 }
@@ -58,7 +58,7 @@ at::Tensor ddim_step(const Denoiser& model, const NoiseSchedule& schedule, const
 
 at::Tensor ddim_sample(const Denoiser& model, const NoiseSchedule& schedule, const at::Tensor& x_T,
                        const DdimOptions& options) {
-  const std::vector<int> ts = ddim_timesteps(schedule.steps(), options.steps);
+  const std::vector<int> ts = ddim_timesteps(schedule.steps(), options.steps, options.start);
   at::Tensor x = x_T;
   for (size_t i = 0; i < ts.size(); ++i) {
     const int t_prev = i + 1 < ts.size() ? ts[i + 1] : -1;

@@ -17,14 +17,18 @@
 
 namespace fusion::diffusion {
 
-// The K timesteps, first (noisiest) first. 1 <= k <= schedule steps.
-std::vector<int> ddim_timesteps(int total_steps, int k);
+// The K timesteps, first (noisiest) first, spread evenly from `start` (default T - 1, pure
+// noise) down. 1 <= k <= start + 1.
+std::vector<int> ddim_timesteps(int total_steps, int k, int start = -1);
 
 struct DdimOptions {
   int steps = 10;
   // Recompute each step's activations in the backward pass instead of keeping them: memory of
   // one step instead of K. Gradients then flow to x_T only, not to the denoiser's parameters.
   bool checkpoint = false;
+  // The noise level the chain starts from: T - 1 (pure noise) unless set, as when x_T is a
+  // motion noised part of the way (a warm start in motion space).
+  int start = -1;
 };
 
 // x_T (B, N, D) -> x0 (B, N, D). Records the graph when x_T requires grad (or the parameters do).

@@ -70,6 +70,7 @@ Result<Schedule> schedule(const std::string& name_or_file) {
       st.ddim_steps = js.at("ddim_steps").get<int>();
       st.learning_rate = js.at("learning_rate").get<double>();
       st.warmup = js.value("warmup", 0);
+      st.start_t = js.value("start_t", -1);
       st.decay = js.value("decay", 0);
       st.weights = js.at("weights").get<std::map<std::string, double>>();
       if (st.steps < 1 || st.ddim_steps < 1 || st.ddim_steps > diffusion::kDiffusionSteps)
@@ -87,11 +88,11 @@ Result<Schedule> schedule(const std::string& name_or_file) {
 }
 
 Evaluation evaluate(const diffusion::Prior& prior, const body::TorchBody& body, const at::Tensor& z,
-                    int ddim_steps, bool sites) {
+                    int ddim_steps, bool sites, int start_t) {
   static const diffusion::NoiseSchedule kSchedule;
   Evaluation e;
   e.z = z;
-  const at::Tensor x0 = diffusion::ddim_sample(*prior.denoiser, kSchedule, z, {ddim_steps, false});
+  const at::Tensor x0 = diffusion::ddim_sample(*prior.denoiser, kSchedule, z, {ddim_steps, false, start_t});
   e.features = x0 * prior.std + prior.mean;
   e.decoded = motion::decode_canonical(body, e.features);
   if (sites) e.sites = body::site_positions(body, e.decoded.fk);
@@ -115,7 +116,7 @@ DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, c
       const bool last = step == st.steps;
       std::optional<torch::NoGradGuard> no_grad;
       if (last) no_grad.emplace();
-      const Evaluation e = evaluate(prior, body, z, st.ddim_steps, sites);
+      const Evaluation e = evaluate(prior, body, z, st.ddim_steps, sites, st.start_t);
       at::Tensor loss = torch::zeros({}, z.options());
       for (const auto& o : task) {
         const auto w = st.weights.find(o->name());

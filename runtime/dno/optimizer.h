@@ -24,6 +24,7 @@ namespace fusion::dno {
 struct Stage {
   int steps = 800;
   int ddim_steps = 10;
+  int start_t = -1;  // the chain's first noise level; -1: pure noise (T - 1)
   double learning_rate = 4e-2;
   int warmup = 30;
   int decay = 50;
@@ -54,7 +55,7 @@ struct DnoResult {
 
 // Decodes z through the prior with K DDIM steps (canonical frame, floor 0).
 Evaluation evaluate(const diffusion::Prior& prior, const body::TorchBody& body, const at::Tensor& z,
-                    int ddim_steps, bool sites);
+                    int ddim_steps, bool sites, int start_t = -1);
 
 DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, const Task& task,
                    const at::Tensor& z0, const Schedule& schedule);

@@ -9,6 +9,7 @@
 #include "body/skeleton.h"
 #include "core/rotation.h"
 #include "core/rotation_torch.h"
+#include "diffusion/schedule.h"
 #include "dno/objectives.h"
 #include "dno/optimizer.h"
 #include "motion/features.h"
@@ -74,6 +75,21 @@ body::Pose rest_under(const body::BodyModel& body, const Observation& o) {
   pose.translation = Vector3f(origin.x(), body.pelvis_height_m(), origin.z()) -
                      body.rest_positions()[body::kPelvis];
   return pose;
+}
+
+// A window's noise from a world motion (N frames): encoded in its own canonical frame,
+// normalised, noised to step t. Returns the canonical frame through yaw and origin.
+at::Tensor noised_motion(const StreamModel& model, const at::Tensor& translation,
+                         const at::Tensor& rotations, int t, at::Generator& gen, float* yaw,
+                         Vector3f* origin) {
+  static const diffusion::NoiseSchedule kSchedule;
+  const motion::Encoded e = motion::encode(model.torch_body(), {translation, rotations});
+  const at::Tensor x0 = (e.features - model.prior().mean) / model.prior().std;
+  const double a = kSchedule.alpha_bar(t);
+  *yaw = e.canonicalization.yaw.item<float>();
+  const at::Tensor o = e.canonicalization.origin.contiguous();
+  *origin = Vector3f(o[0].item<float>(), o[1].item<float>(), o[2].item<float>());
+  return std::sqrt(a) * x0 + std::sqrt(1 - a) * at::randn(x0.sizes(), gen);
 }
 
 }  // namespace
@@ -153,6 +169,20 @@ int64_t Session::frames_observed() const {
   return frames_;
 }
 
+std::vector<std::array<Vector3f, body::kNumKeypoints>> Session::window_keypoints(
+    int64_t* end_us) const {
+  std::lock_guard lock(mutex_);
+  std::vector<std::array<Vector3f, body::kNumKeypoints>> out;
+  if (end_us != nullptr) *end_us = end_us_;
+  if (!solved_) return out;
+  const auto k = window_keypoints_.accessor<float, 3>();
+  out.resize(static_cast<size_t>(k.size(0)));
+  for (int64_t i = 0; i < k.size(0); ++i)
+    for (int j = 0; j < body::kNumKeypoints; ++j)
+      out[i][j] = Vector3f(k[i][j][0], k[i][j][1], k[i][j][2]) * scale_;
+  return out;
+}
+
 int64_t Session::last_input_us() const {
   std::lock_guard lock(mutex_);
   return last_input_us_;
@@ -168,7 +198,35 @@ bool TickAccess::prepare(const StreamModel& model, Session* s, Prepared* p) {
   const int64_t shift = s->solved_ ? (newest - s->end_us_) / kFrameUs : n;
   if (s->solved_ && shift < params.hop) return false;
   p->session = s;
-  if (shift >= n) {  // nothing of the old window survives: start afresh
+  if (params.warm_start_t > 0) {
+    torch::NoGradGuard no_grad;
+    at::Tensor translation, rotations;
+    if (shift >= n) {  // standing under the head, facing its heading
+      p->end_us = newest;
+      const int64_t start = newest - (n - 1) * kFrameUs;
+      const Observation first = s->buffer_.sample(std::max(start, s->buffer_.oldest().time_us),
+                                                  static_cast<int64_t>(params.max_gap_s * 1e6));
+      const body::Pose rest = rest_under(model.body(), first.parts ? first : s->buffer_.newest());
+      translation = at::tensor({rest.translation.x(), rest.translation.y(), rest.translation.z()})
+                        .expand({n, 3})
+                        .clone();
+      rotations = at::eye(3).expand({n, body::kNumJoints, 3, 3}).clone();
+      const Matrix3f root = axis_angle_to_matrix<float>(rest.axis_angle[0]);
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) rotations.select(1, 0).select(1, a).select(1, b).fill_(root(a, b));
+    } else {
+      p->end_us = s->end_us_ + shift * kFrameUs;
+      const at::Tensor& tr = s->motion_translation_;
+      const at::Tensor& rot = s->motion_rotations_;
+      const at::Tensor velocity = tr[n - 1] - tr[n - 2];
+      const at::Tensor steps = at::arange(1, shift + 1, tr.options()).unsqueeze(1);
+      translation = at::cat({tr.narrow(0, shift, n - shift), tr[n - 1] + steps * velocity});
+      rotations = at::cat({rot.narrow(0, shift, n - shift),
+                           rot[n - 1].unsqueeze(0).expand({shift, body::kNumJoints, 3, 3})});
+    }
+    p->z = noised_motion(model, translation, rotations, params.warm_start_t, s->generator_,
+                         &p->yaw, &p->origin);
+  } else if (shift >= n) {  // nothing of the old window survives: start afresh
     p->end_us = newest;
     p->z = at::randn({n, d}, s->generator_);
     // Anchor at the oldest observation the window covers.
@@ -183,9 +241,16 @@ bool TickAccess::prepare(const StreamModel& model, Session* s, Prepared* p) {
                                  ? s->z_.narrow(0, n - 1, 1).expand({shift, d}).clone()
                                  : at::randn({shift, d}, s->generator_);
     p->z = at::cat({s->z_.narrow(0, shift, n - shift), fresh});
-    const Vector3f& pelvis = s->pelvis_[static_cast<size_t>(shift)];
-    p->origin = Vector3f(pelvis.x(), 0, pelvis.z());
-    p->yaw = s->heading_[static_cast<size_t>(shift)];
+    // The canonical frame sits under the observed head at the window's first frame, as training
+    // windows sit under their first pelvis; only without a head there does it follow the
+    // decoded pelvis (which would otherwise carry any drift of the solution along).
+    const Observation first = s->buffer_.sample(p->end_us - (n - 1) * kFrameUs,
+                                                static_cast<int64_t>(params.max_gap_s * 1e6));
+    if (!(first.parts & kPartHead) || !anchor(first, &p->origin, &p->yaw)) {
+      const Vector3f& pelvis = s->pelvis_[static_cast<size_t>(shift)];
+      p->origin = Vector3f(pelvis.x(), 0, pelvis.z());
+      p->yaw = s->heading_[static_cast<size_t>(shift)];
+    }
   }
   // Targets in the window's canonical frame.
   const Matrix3f unyaw = yaw_matrix<float>(-p->yaw);
@@ -247,6 +312,9 @@ void TickAccess::finish(Session* s, const Prepared& p, const at::Tensor& z,
       for (int c = 0; c < 3; ++c) m(a, c) = rot[f][j][a][c];
     pose.axis_angle[j] = matrix_to_axis_angle<float>(m);
   }
+  s->window_keypoints_ = world.fk.positions[b].detach().contiguous();
+  s->motion_translation_ = world.motion.translation[b].detach().contiguous();
+  s->motion_rotations_ = world.motion.local_rotations[b].detach().contiguous();
   s->solved_ = true;
   s->solved_at_us_ = now_us;
   s->solve_ = solve;
@@ -286,6 +354,7 @@ TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int
   dno::Stage stage;
   stage.steps = std::max(1, steps);
   stage.ddim_steps = params.ddim_steps;
+  stage.start_t = params.warm_start_t > 0 ? params.warm_start_t : -1;
   stage.learning_rate = params.learning_rate;
   stage.warmup = 0;
   stage.decay = 0;

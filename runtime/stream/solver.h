@@ -50,6 +50,12 @@ struct StreamParams {
   double tick_budget = 0.8;
   bool refill_repeat = false;
   int output_lag = 0;  // answer from the window frame this many frames before its end  // new
+  // Warm start in motion space (> 0): instead of shifting the optimised noise, the last decoded
+  // motion is shifted, its new frames extrapolated (constant root velocity, last pose held),
+  // re-encoded in the new window's canonical frame and noised to this diffusion step, and the
+  // chain runs from there; a first window starts from standing under the head. 0: the shifted
+  // noise of x_T, from pure noise.
+  int warm_start_t = 0;
                        // frames' noise: the last frame's (true) or fresh (false)    // fraction of
                        // hop frames' time a tick may take before steps drop
   CorrectionParams correction;
@@ -99,6 +105,10 @@ class Session {
   // Whether enough new frames arrived since the last tick (or there is a first window to solve).
   bool due() const;
   int64_t frames_observed() const;
+  // The last solved window's world keypoints (window x 65, the user's size; empty before one)
+  // and the time of its last frame: what the optimiser currently believes, for inspection.
+  std::vector<std::array<Eigen::Vector3f, body::kNumKeypoints>> window_keypoints(
+      int64_t* end_us) const;
   int64_t last_input_us() const;  // now_us of the newest observe(); 0 before any
 
  private:
@@ -116,6 +126,9 @@ class Session {
   at::Tensor z_;                         // (window, D)
   std::vector<Eigen::Vector3f> pelvis_;  // world pelvis position per window frame
   std::vector<float> heading_;           // world heading of the root per window frame
+  at::Tensor window_keypoints_;          // (window, 65, 3) world, model size
+  at::Tensor motion_translation_;        // (window, 3) the decoded world motion
+  at::Tensor motion_rotations_;          // (window, 55, 3, 3)
   body::Pose newest_;                    // the window's last frame, world, model size
   Timings solve_;
   int64_t solved_at_us_ = 0;

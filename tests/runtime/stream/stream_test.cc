@@ -193,6 +193,28 @@ TEST_F(SolverTest, BatchesSessionsAndSurvivesLostHands) {
   EXPECT_GT(fb.keypoints[body::kHead].y(), 1.0f);
 }
 
+TEST_F(SolverTest, WarmStartsInMotionSpace) {
+  StreamParams params = model_->params();
+  params.warm_start_t = 100;
+  diffusion::Prior prior;
+  prior.denoiser = std::make_unique<diffusion::Denoiser>(*diffusion::denoiser_config("tiny"));
+  prior.mean = torch::zeros({motion::kFeatureDim});
+  prior.std = torch::ones({motion::kFeatureDim});
+  const StreamModel warm(std::move(prior), body::BodyModel::default_body(), params);
+  Session s(warm, 0, 1);
+  for (int i = 0; i < 4; ++i) s.observe(tracker_input(warm.body(), truth_, kVr, i * kFrameUs), 0);
+  Session* batch[] = {&s};
+  ASSERT_EQ(tick(warm, batch, 1, 0).sessions, 1);  // from standing under the head
+  for (int i = 4; i < 8; ++i) s.observe(tracker_input(warm.body(), truth_, kVr, i * kFrameUs), 0);
+  ASSERT_EQ(tick(warm, batch, 1, 0).sessions, 1);  // from the shifted, extrapolated motion
+  int64_t end = 0;
+  const auto window = s.window_keypoints(&end);
+  ASSERT_EQ(window.size(), 30u);
+  EXPECT_EQ(end, 7 * kFrameUs);
+  for (const auto& frame : window)
+    for (const auto& p : frame) EXPECT_TRUE(p.allFinite());
+}
+
 TEST(StepController, FewerStepsWhenTicksOverrunMoreWhenFast) {
   StreamParams p;
   p.min_steps = 1;
