@@ -24,11 +24,11 @@ namespace fusion::dno {
 struct Stage {
   int steps = 800;
   int ddim_steps = 10;
-  int start_t = -1;  // the chain's first noise level; -1: pure noise (T - 1)
   double learning_rate = 4e-2;
   int warmup = 30;
   int decay = 50;
   std::map<std::string, double> weights;
+  int start_t = -1;  // the chain's first noise level; -1: pure noise (T - 1)
 };
 
 struct Schedule {
