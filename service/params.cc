@@ -91,6 +91,7 @@ Status apply_config(const std::string& path, ServeParams* p) {
     run(get(js, "refill_repeat", &sp.refill_repeat, &stream_seen));
     run(get(js, "output_lag", &sp.output_lag, &stream_seen));
     run(get(js, "warm_start_t", &sp.warm_start_t, &stream_seen));
+    run(get(js, "max_lift_m", &sp.correction.max_lift_m, &stream_seen));
     run(get(js, "window", &sp.window, &stream_seen));
     if (js.is_object())
       for (const auto& [k, v] : js.items())

@@ -170,9 +170,14 @@ Result<protocol::PoseFrame> SessionManager::frame(const std::string& id,
     e->tokens -= 1;
   }
   metrics_->frames_in++;
-  const int64_t before = e->session->frames_observed();
+  if (const int64_t newest = e->session->newest_time_us();
+      static_cast<int64_t>(f.timestamp_us) <= newest) {
+    metrics_->dropped_stale++;
+    return Status::error(ErrorCode::kOutOfRange, cat("TrackerFrame.timestamp_us ", f.timestamp_us,
+                                                     " is not after the session's newest (", newest,
+                                                     "): frame ", f.sequence, " ignored"));
+  }
   const stream::BodyFrame body = e->session->observe(to_input(f), now_us);
-  if (e->session->frames_observed() == before) metrics_->dropped_stale++;
   metrics_->correction.observe_us(body.timings.correct_us);
   return to_pose_frame(id, f, body, now_us);
 }

@@ -44,7 +44,8 @@ class SessionManager {
                            Transport transport, int64_t now_us);
 
   // The pose answering a tracker frame. kNotFound for a session that is not open;
-  // kResourceExhausted when the frame exceeds the session's rate limit (it is dropped).
+  // kResourceExhausted when the frame exceeds the session's rate limit, kOutOfRange when its
+  // timestamp is not after the session's newest (either way it is dropped).
   Result<protocol::PoseFrame> frame(const std::string& id, const protocol::TrackerFrame& frame,
                                     int64_t now_us);
 

@@ -19,6 +19,7 @@ struct WsTransport::Connection {
   bool watching = false;
   std::set<std::string> watched;             // empty while watching: all sessions
   std::vector<uint8_t> rx;                   // a message arriving in fragments
+  bool discarding = false;                   // the rest of an oversized message
   std::deque<std::vector<uint8_t>> replies;  // answers to this connection's own messages
   std::map<std::string, Buffer> latest;      // newest watched pose per session
 };
@@ -297,15 +298,27 @@ int WsTransport::Callbacks::ws(lws* wsi, lws_callback_reasons reason, void* user
     case LWS_CALLBACK_RECEIVE: {
       Connection* c = data->connection;
       const auto* bytes = static_cast<const uint8_t*>(in);
-      if (c->rx.size() + len > static_cast<size_t>(self->params_.max_message_bytes)) {
+      const bool final = lws_is_final_fragment(wsi) && lws_remaining_packet_payload(wsi) == 0;
+      if (!c->discarding &&
+          c->rx.size() + len > static_cast<size_t>(self->params_.max_message_bytes)) {
+        // Answered once, the rest of it skipped; the connection stays.
         self->metrics_->bad_messages++;
         c->rx.clear();
-        log::warning("ws", "a message over ", self->params_.max_message_bytes,
-                     " bytes: connection closed");
-        return -1;
+        c->discarding = true;
+        const std::string text =
+            cat("message over ", self->params_.max_message_bytes, " bytes: ignored");
+        log::warning("ws", text);
+        if (c->replies.size() < kMaxReplies)
+          c->replies.push_back(
+              protocol::encode(protocol::ErrorMessage{protocol::WireError::kBadMessage, text}));
+        lws_callback_on_writable(wsi);
+      }
+      if (c->discarding) {
+        if (final) c->discarding = false;
+        return 0;
       }
       c->rx.insert(c->rx.end(), bytes, bytes + len);
-      if (!lws_is_final_fragment(wsi) || lws_remaining_packet_payload(wsi) > 0) return 0;
+      if (!final) return 0;
       std::vector<uint8_t> message;
       message.swap(c->rx);
       self->on_message(c, message);

@@ -3,6 +3,8 @@
 #include <sys/eventfd.h>
 #include <unistd.h>
 
+#include <algorithm>
+
 #include "core/log.h"
 #include "core/strings.h"
 #include "protocol/codec.h"
@@ -34,7 +36,10 @@ Status ZmqTransport::start() {
   try {
     router_.set(zmq::sockopt::router_handover, 1);
     router_.set(zmq::sockopt::router_mandatory, 1);
-    router_.set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(params_.max_message_bytes));
+    // libzmq drops a peer that sends more than this; below it, the codec's own limit answers
+    // an oversized message with an error on the same connection.
+    router_.set(zmq::sockopt::maxmsgsize,
+                static_cast<int64_t>(std::max(1 << 20, 4 * params_.max_message_bytes)));
     router_.set(zmq::sockopt::linger, 0);
     router_.set(zmq::sockopt::sndhwm, 64);
     router_.set(zmq::sockopt::sndtimeo, 0);

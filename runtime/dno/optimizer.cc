@@ -92,7 +92,8 @@ Evaluation evaluate(const diffusion::Prior& prior, const body::TorchBody& body, 
   static const diffusion::NoiseSchedule kSchedule;
   Evaluation e;
   e.z = z;
-  const at::Tensor x0 = diffusion::ddim_sample(*prior.denoiser, kSchedule, z, {ddim_steps, false, start_t});
+  const at::Tensor x0 =
+      diffusion::ddim_sample(*prior.denoiser, kSchedule, z, {ddim_steps, false, start_t});
   e.features = x0 * prior.std + prior.mean;
   e.decoded = motion::decode_canonical(body, e.features);
   if (sites) e.sites = body::site_positions(body, e.decoded.fk);

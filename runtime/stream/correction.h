@@ -2,7 +2,8 @@
 // at once, without waiting for the optimiser. Analytic and allocation-free (a few microseconds):
 //
 //   1. the body slides so the head joint is where the headset says (horizontally; vertically
-//      within max_lift_m, so the feet stay near the floor);
+//      within max_lift_m: a viewer's head must be where it is, at the price of feet off the
+//      floor when the window's body is taller or shorter);
 //   2. the head joint takes the measured orientation;
 //   3. each tracked arm reaches the measured wrist by two-bone IK (the elbow keeps its bending
 //      plane), and the wrist takes the measured orientation; `arm_weight` blends from the window's
@@ -19,7 +20,7 @@
 namespace fusion::stream {
 
 struct CorrectionParams {
-  float max_lift_m = 0.05f;
+  float max_lift_m = 0.30f;
 };
 
 body::Pose correct(const body::BodyModel& body, const body::Pose& base, const Observation& target,

@@ -183,6 +183,11 @@ std::vector<std::array<Vector3f, body::kNumKeypoints>> Session::window_keypoints
   return out;
 }
 
+int64_t Session::newest_time_us() const {
+  std::lock_guard lock(mutex_);
+  return buffer_.empty() ? -1 : buffer_.newest().time_us;
+}
+
 int64_t Session::last_input_us() const {
   std::lock_guard lock(mutex_);
   return last_input_us_;
@@ -213,7 +218,8 @@ bool TickAccess::prepare(const StreamModel& model, Session* s, Prepared* p) {
       rotations = at::eye(3).expand({n, body::kNumJoints, 3, 3}).clone();
       const Matrix3f root = axis_angle_to_matrix<float>(rest.axis_angle[0]);
       for (int a = 0; a < 3; ++a)
-        for (int b = 0; b < 3; ++b) rotations.select(1, 0).select(1, a).select(1, b).fill_(root(a, b));
+        for (int b = 0; b < 3; ++b)
+          rotations.select(1, 0).select(1, a).select(1, b).fill_(root(a, b));
     } else {
       p->end_us = s->end_us_ + shift * kFrameUs;
       const at::Tensor& tr = s->motion_translation_;
@@ -224,8 +230,8 @@ bool TickAccess::prepare(const StreamModel& model, Session* s, Prepared* p) {
       rotations = at::cat({rot.narrow(0, shift, n - shift),
                            rot[n - 1].unsqueeze(0).expand({shift, body::kNumJoints, 3, 3})});
     }
-    p->z = noised_motion(model, translation, rotations, params.warm_start_t, s->generator_,
-                         &p->yaw, &p->origin);
+    p->z = noised_motion(model, translation, rotations, params.warm_start_t, s->generator_, &p->yaw,
+                         &p->origin);
   } else if (shift >= n) {  // nothing of the old window survives: start afresh
     p->end_us = newest;
     p->z = at::randn({n, d}, s->generator_);

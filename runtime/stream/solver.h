@@ -56,8 +56,8 @@ struct StreamParams {
   // chain runs from there; a first window starts from standing under the head. 0: the shifted
   // noise of x_T, from pure noise.
   int warm_start_t = 0;
-                       // frames' noise: the last frame's (true) or fresh (false)    // fraction of
-                       // hop frames' time a tick may take before steps drop
+  // frames' noise: the last frame's (true) or fresh (false)    // fraction of
+  // hop frames' time a tick may take before steps drop
   CorrectionParams correction;
 };
 
@@ -109,7 +109,9 @@ class Session {
   // and the time of its last frame: what the optimiser currently believes, for inspection.
   std::vector<std::array<Eigen::Vector3f, body::kNumKeypoints>> window_keypoints(
       int64_t* end_us) const;
-  int64_t last_input_us() const;  // now_us of the newest observe(); 0 before any
+  int64_t last_input_us() const;
+  // Client time of the newest stored observation; -1 before any.
+  int64_t newest_time_us() const;  // now_us of the newest observe(); 0 before any
 
  private:
   friend struct TickAccess;

@@ -227,6 +227,72 @@ TEST(Service, ABadMessageGetsAnErrorAndTheSessionGoesOn) {
   EXPECT_GT(stream_frames(*c2.value(), 0, 10), 8);
 }
 
+// One request on a raw DEALER of an open session, its answer.
+protocol::Message ask(zmq::socket_t& s, const std::vector<uint8_t>& bytes) {
+  s.send(zmq::buffer(bytes));
+  zmq::message_t reply;
+  EXPECT_TRUE(s.recv(reply));
+  auto m = protocol::decode({static_cast<const uint8_t*>(reply.data()), reply.size()});
+  EXPECT_TRUE(m.ok()) << m.status().message();
+  return m.ok() ? std::move(m).value() : protocol::Message(protocol::Close{});
+}
+
+std::string error_text(const protocol::Message& m) {
+  const auto* e = std::get_if<protocol::ErrorMessage>(&m);
+  return e == nullptr ? "(not an error)" : e->text;
+}
+
+TEST(Service, EveryBadInputGetsAnErrorOnTheSameConnectionAndServingGoesOn) {
+  ServeParams p = loopback_params();
+  p.max_sessions = 2;
+  Server server(default_model(), p);
+  ASSERT_TRUE(server.start().ok());
+  auto bystander = client::Client::connect(options(p, false, "bystander"));
+  ASSERT_TRUE(bystander.ok());
+  zmq::context_t ctx;
+  zmq::socket_t s(ctx, zmq::socket_type::dealer);
+  s.set(zmq::sockopt::routing_id, "dave");
+  s.set(zmq::sockopt::linger, 0);
+  s.set(zmq::sockopt::rcvtimeo, 3000);
+  s.connect(p.zmq_in);
+  ASSERT_TRUE(std::holds_alternative<protocol::SessionList>(
+      ask(s, protocol::encode(protocol::SessionOpen{"dave", "", 0, 0, ""}))));
+  // Random bytes; a wrong identifier; a truncated buffer; an oversized message.
+  std::vector<uint8_t> random(200);
+  for (size_t i = 0; i < random.size(); ++i) random[i] = static_cast<uint8_t>(i * 7919 + 13);
+  EXPECT_NE(error_text(ask(s, random)).find("not a fusion message"), std::string::npos);
+  std::vector<uint8_t> frame = protocol::encode(frame_at(1));
+  std::vector<uint8_t> wrong_id = frame;
+  wrong_id[4] = 'X';
+  EXPECT_NE(error_text(ask(s, wrong_id)).find("FSN1"), std::string::npos);
+  std::vector<uint8_t> truncated(frame.begin(),
+                                 frame.begin() + static_cast<long>(frame.size() / 2));
+  EXPECT_NE(error_text(ask(s, truncated)).find("verifier"), std::string::npos);
+  std::vector<uint8_t> huge = frame;
+  huge.resize(100 * 1024);
+  EXPECT_NE(error_text(ask(s, huge)).find("at most"), std::string::npos);
+  // NaN coordinates.
+  protocol::TrackerFrame nan = frame_at(2);
+  nan.head.position.x() = std::nanf("");
+  EXPECT_NE(error_text(ask(s, protocol::encode(nan))).find("TrackerFrame.head"), std::string::npos);
+  // A good frame, then one whose timestamp goes backwards.
+  EXPECT_TRUE(std::holds_alternative<protocol::PoseFrame>(ask(s, protocol::encode(frame_at(10)))));
+  EXPECT_NE(error_text(ask(s, protocol::encode(frame_at(5)))).find("not after"), std::string::npos);
+  // A session flood past the limit (2: bystander and dave).
+  zmq::socket_t extra(ctx, zmq::socket_type::dealer);
+  extra.set(zmq::sockopt::routing_id, "eve");
+  extra.set(zmq::sockopt::linger, 0);
+  extra.set(zmq::sockopt::rcvtimeo, 3000);
+  extra.connect(p.zmq_in);
+  EXPECT_NE(error_text(ask(extra, protocol::encode(protocol::SessionOpen{"eve", "", 0, 0, ""})))
+                .find("full"),
+            std::string::npos);
+  // dave's session and everyone else's go on.
+  EXPECT_TRUE(std::holds_alternative<protocol::PoseFrame>(ask(s, protocol::encode(frame_at(11)))));
+  EXPECT_EQ(stream_frames(*bystander.value(), 0, 10), 10);
+  EXPECT_EQ(server.metrics().dropped_stale.load(), 1u);
+}
+
 TEST(Service, ServesMetricsAndViewerFilesButNothingOutsideTheRoot) {
   testing::ScopedTempDir dir;
   std::filesystem::create_directories(dir.path() / "www");

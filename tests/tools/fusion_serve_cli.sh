@@ -60,7 +60,7 @@ PY
 import json, sys
 r = json.load(open(sys.argv[1]))
 assert r["sessions"] == 2 and r["frames_sent"] >= 400, r
-assert r["poses_received"] >= 0.99 * r["frames_sent"], r
+assert r["poses_received"] == r["frames_sent"], r
 PY
 fi
 curl -sf "http://$http/metrics" > "$out/metrics.txt"

@@ -45,6 +45,7 @@ PY
   row test-zmq-90hz "build/datasets/full" "$zin" 90 1 tips
   row test-zmq-90hz-x2 "build/datasets/full" "$zin" 90 2 tips
   row test-zmq-90hz-x4 "build/datasets/full" "$zin" 90 4 tips
+  row test-zmq-30hz-x4 "build/datasets/full" "$zin" 30 4 tips
 } > "$out/report.md"
 curl -sf "http://$http/metrics" > "$out/metrics.txt"
 grep -E '^fusion_(tick_seconds_(sum|count)|ticks_total|optimizer_steps_per_tick)' "$out/metrics.txt" >> "$out/report.md" || true

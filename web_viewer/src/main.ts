@@ -131,6 +131,8 @@ function connect(): void {
   ws.onerror = () => ws.close();
 }
 connect();
+// For tests and the console: the page's own encoder.
+(window as unknown as { fusionViewer: object }).fusionViewer = { encodeSubscribe };
 
 sessionsEl.addEventListener('change', () => {
   watched = sessionsEl.value;

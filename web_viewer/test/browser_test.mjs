@@ -103,6 +103,26 @@ if (shotA.equals(shotB)) await fail('two screenshots a second apart are identica
 if (screenshotPath) writeFileSync(screenshotPath, shotA);
 console.log(`viewer: ${second} poses, ${bodyPixels} body pixels, screenshots differ`);
 
+// Bad input over WebSocket from the page: random bytes and an oversized message each get an
+// error on the same connection, which then still answers a Subscribe.
+const answers = await page.evaluate(async () => new Promise((resolve) => {
+  const ws = new WebSocket(`ws://${location.host}/`, 'fusion.v1');
+  ws.binaryType = 'arraybuffer';
+  const got = [];
+  ws.onmessage = (e) => {
+    got.push(new Uint8Array(e.data).length);
+    if (got.length === 3) { ws.close(); resolve(got); }
+  };
+  ws.onopen = () => {
+    ws.send(new Uint8Array(300).map((_, i) => (i * 7919) & 255));
+    ws.send(new Uint8Array(200 * 1024));
+    ws.send(window.fusionViewer.encodeSubscribe([]));  // the page's own encoder
+  };
+  setTimeout(() => resolve(got), 5000);
+}));
+if (answers.length < 3) await fail(`bad input over WebSocket: ${answers.length} answers of 3`);
+console.log(`websocket bad input: answered ${answers.length} messages on one connection`);
+
 // A recording opened in the page plays without the service's poses.
 const recPage = await context.newPage();
 recPage.on('pageerror', (e) => consoleLog.push(`[recording pageerror] ${e.message}`));
