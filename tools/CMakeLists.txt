@@ -43,3 +43,8 @@ target_link_libraries(fusion-replay PRIVATE fusion::client fusion::stream fusion
                       fusion_tool_flags)
 fusion_warnings(fusion-replay)
 fusion_use_torch_pch(fusion-replay)
+
+add_executable(fusion-make make/fusion_make.cc)
+target_link_libraries(fusion-make PRIVATE fusion::dno fusion::data fusion_tool_flags)
+fusion_warnings(fusion-make)
+fusion_use_torch_pch(fusion-make)

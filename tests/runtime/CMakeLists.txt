@@ -27,7 +27,7 @@ fusion_test(NAME diffusion_test
   DEPS fusion::diffusion)
 
 fusion_test(NAME dno_test
-  SOURCES dno/dno_test.cc
+  SOURCES dno/dno_test.cc dno/contact_plan_test.cc
   DEPS fusion::dno)
 
 fusion_test(NAME stream_test

@@ -1,0 +1,151 @@
+// fusion-make: motion from a self-contact plan (paper, section 4), by DNO on the prior.
+//
+//   fusion-make --model FILE --plan FILE.json|DIR [--schedule fast|paper|FILE] [--seed S]
+//               --out DIR
+//   fusion-make --list-sites
+//
+// For each plan: DIR/<name>.bvh (SMPL-X skeleton), DIR/<name>.npz (AMASS-style) and a row of
+// DIR/report.json / report.md: the contact distance at the planned frames (mean and max, cm) and
+// the foot-skating ratio, with the targets of the applications issue (<= 1 cm, <= 6%).
+#include <torch/torch.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "body/body_model.h"
+#include "core/rotation.h"
+#include "core/strings.h"
+#include "data/amass.h"
+#include "data/bvh_export.h"
+#include "diffusion/trainer.h"
+#include "dno/contact_plan.h"
+#include "dno/optimizer.h"
+#include "flags.h"
+#include "motion/features.h"
+#include "motion/metrics.h"
+
+namespace fs = std::filesystem;
+using namespace fusion;
+using nlohmann::json;
+
+namespace {
+
+constexpr const char* kUsage =
+    "usage: fusion-make --model FILE --plan FILE.json|DIR [--schedule fast|paper|FILE] [--seed S]"
+    " --out DIR\n"
+    "       fusion-make --list-sites\n";
+
+data::Sequence sequence_of(const motion::Decoded& d, const std::string& name, double fps) {
+  const at::Tensor rot = d.motion.local_rotations[0].contiguous();
+  const at::Tensor tr = d.motion.translation[0].contiguous();
+  auto r = rot.accessor<float, 4>();
+  auto t = tr.accessor<float, 2>();
+  data::Sequence s;
+  s.name = name;
+  s.source = "fusion-make";
+  s.fps = fps;
+  s.has_hands = true;
+  for (int64_t f = 0; f < rot.size(0); ++f) {
+    body::Pose p;
+    p.translation = Eigen::Vector3f(t[f][0], t[f][1], t[f][2]);
+    for (int j = 0; j < body::kNumJoints; ++j) {
+      Eigen::Matrix3f m;
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) m(a, b) = r[f][j][a][b];
+      p.axis_angle[j] = matrix_to_axis_angle<float>(m);
+    }
+    s.frames.push_back(p);
+  }
+  return s;
+}
+
+Status run(const tools::Flags& a) {
+  const auto model = body::BodyModel::default_body();
+  if (a.has("--list-sites")) {
+    for (const auto& s : model->contact_sites()) std::printf("%s\n", s.name.c_str());
+    return ok_status();
+  }
+  for (const char* required : {"--model", "--plan", "--out"})
+    if (!a.has(required))
+      return Status::error(ErrorCode::kInvalidArgument, cat(required, " is required"));
+  std::vector<dno::ContactPlan> plans;
+  const std::string plan_path = a.get("--plan");
+  if (fs::is_directory(plan_path)) {
+    FUSION_ASSIGN_OR_RETURN(plans, dno::load_contact_plans(plan_path, *model));
+  } else {
+    FUSION_ASSIGN_OR_RETURN(dno::ContactPlan p, dno::load_contact_plan(plan_path, *model));
+    plans.push_back(std::move(p));
+  }
+  FUSION_ASSIGN_OR_RETURN(const dno::Schedule schedule,
+                          dno::schedule(a.has("--schedule") ? a.get("--schedule") : "fast"));
+  FUSION_ASSIGN_OR_RETURN(const int seed, a.positive("--seed", 1));
+  FUSION_ASSIGN_OR_RETURN(const diffusion::Prior prior, diffusion::load_prior(a.get("--model")));
+  const body::TorchBody tb(*model);
+  const std::string out = a.get("--out");
+  fs::create_directories(out);
+  constexpr double kFps = 30;
+  json report = {
+      {"model", a.get("--model")}, {"schedule", schedule.name}, {"plans", json::array()}};
+  std::string md = cat("| plan | instruction | contact mean cm | contact max cm | skating % | ",
+                       "s | targets (<= 1 cm, <= 6%) |\n|---|---|---|---|---|---|---|\n");
+  for (const dno::ContactPlan& plan : plans) {
+    const int frames = static_cast<int>(std::lround(plan.duration_s * kFps));
+    const auto t0 = std::chrono::steady_clock::now();
+    torch::manual_seed(static_cast<uint64_t>(seed));
+    const at::Tensor z0 = torch::randn({1, frames, motion::kFeatureDim});
+    const dno::DnoResult r =
+        dno::optimize(prior, tb, dno::contact_task(plan, *model, kFps, frames), z0, schedule);
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    torch::NoGradGuard no_grad;
+    const motion::Decoded d = motion::decode_canonical(tb, r.features);
+    const at::Tensor sites = body::site_positions(tb, d.fk)[0];  // (N, S, 3)
+    double sum = 0, worst = 0;
+    const auto pairs = dno::contact_pairs(plan, *model, kFps, frames);
+    for (const dno::ContactPair& p : pairs) {
+      const double dist = (sites[p.frame][p.a] - sites[p.frame][p.b]).norm().item<double>() * 100;
+      sum += dist;
+      worst = std::max(worst, dist);
+    }
+    const double mean = pairs.empty() ? 0 : sum / static_cast<double>(pairs.size());
+    const double skating = 100 * motion::skating_ratio(d.fk.positions[0], kFps);
+    const data::Sequence seq = sequence_of(d, plan.name, kFps);
+    FUSION_RETURN_IF_ERROR(data::write_smplx_bvh(seq, *model, cat(out, "/", plan.name, ".bvh")));
+    FUSION_RETURN_IF_ERROR(data::write_amass(seq, cat(out, "/", plan.name, ".npz")));
+    const bool met = mean <= 1.0 && skating <= 6.0;
+    report["plans"].push_back({{"name", plan.name},
+                               {"instruction", plan.instruction},
+                               {"contact_mean_cm", mean},
+                               {"contact_max_cm", worst},
+                               {"skating_ratio", skating},
+                               {"seconds", seconds},
+                               {"targets_met", met}});
+    char row[512];
+    std::snprintf(row, sizeof row, "| %s | %s | %.2f | %.2f | %.1f | %.1f | %s |\n",
+                  plan.name.c_str(), plan.instruction.c_str(), mean, worst, skating, seconds,
+                  met ? "met" : "missed");
+    md += row;
+    std::fprintf(stderr, "fusion-make %s: contact %.2f cm (max %.2f), skating %.1f%%, %.1f s\n",
+                 plan.name.c_str(), mean, worst, skating, seconds);
+  }
+  std::ofstream(cat(out, "/report.json")) << report.dump(2) << "\n";
+  std::ofstream(cat(out, "/report.md")) << md;
+  std::printf("%s", md.c_str());
+  return ok_status();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // --list-sites takes no value: give it one for the flag parser.
+  std::vector<char*> args(argv, argv + argc);
+  static char yes[] = "1";
+  for (int i = 1; i < argc; ++i)
+    if (std::string_view(argv[i]) == "--list-sites") args.insert(args.begin() + i + 1, yes);
+  return tools::run_tool("fusion-make", kUsage, static_cast<int>(args.size()), args.data(),
+                         {"--model", "--plan", "--schedule", "--seed", "--out", "--list-sites"}, {},
+                         run);
+}
