@@ -17,3 +17,4 @@ fusion_warnings(fusion-serve)
 fusion_use_torch_pch(fusion-serve)
 
 add_subdirectory(client)
+add_subdirectory(planner)

@@ -45,6 +45,8 @@ fusion_warnings(fusion-replay)
 fusion_use_torch_pch(fusion-replay)
 
 add_executable(fusion-make make/fusion_make.cc)
-target_link_libraries(fusion-make PRIVATE fusion::dno fusion::data fusion_tool_flags)
+target_link_libraries(fusion-make PRIVATE fusion::planner fusion::dno fusion::data fusion_tool_flags)
+target_compile_definitions(fusion-make PRIVATE
+  FUSION_CONTACT_PLANS="${PROJECT_SOURCE_DIR}/models/contact_plans")
 fusion_warnings(fusion-make)
 fusion_use_torch_pch(fusion-make)

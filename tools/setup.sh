@@ -16,6 +16,7 @@ packages=(
   libzip-dev zlib1g-dev # .npz (zip of .npy) reading and writing
   libarchive-dev        # reading .tar.xz captures without unpacking them (fusion-data)
   nlohmann-json3-dev    # JSON: dataset headers, joint-map files
+  libcurl4-openssl-dev  # the contact planner's client for OpenAI-compatible chat endpoints
   xz-utils              # unpacking the shared captures
   python3 curl          # the end-to-end test scripts (free ports, JSON checks, /metrics)
   chromium              # the viewer's browser test (headless, through playwright-core)

@@ -2,6 +2,8 @@
 //
 //   fusion-make --model FILE --plan FILE.json|DIR [--schedule fast|paper|FILE] [--seed S]
 //               --out DIR
+//   fusion-make --model FILE --instruction "clap twice" --out DIR   (a language model plans it:
+//               FUSION_LLM_URL, FUSION_LLM_MODEL, FUSION_LLM_API_KEY; the plan is saved too)
 //   fusion-make --list-sites
 //
 // For each plan: DIR/<name>.bvh (SMPL-X skeleton), DIR/<name>.npz (AMASS-style) and a row of
@@ -26,6 +28,7 @@
 #include "flags.h"
 #include "motion/features.h"
 #include "motion/metrics.h"
+#include "service/planner/planner.h"
 
 namespace fs = std::filesystem;
 using namespace fusion;
@@ -36,6 +39,7 @@ namespace {
 constexpr const char* kUsage =
     "usage: fusion-make --model FILE --plan FILE.json|DIR [--schedule fast|paper|FILE] [--seed S]"
     " --out DIR\n"
+    "       fusion-make --model FILE --instruction TEXT --out DIR\n"
     "       fusion-make --list-sites\n";
 
 data::Sequence sequence_of(const motion::Decoded& d, const std::string& name, double fps) {
@@ -68,12 +72,22 @@ Status run(const tools::Flags& a) {
     for (const auto& s : model->contact_sites()) std::printf("%s\n", s.name.c_str());
     return ok_status();
   }
-  for (const char* required : {"--model", "--plan", "--out"})
+  for (const char* required : {"--model", "--out"})
     if (!a.has(required))
       return Status::error(ErrorCode::kInvalidArgument, cat(required, " is required"));
+  if (a.has("--plan") == a.has("--instruction"))
+    return Status::error(ErrorCode::kInvalidArgument, "give --plan or --instruction");
   std::vector<dno::ContactPlan> plans;
   const std::string plan_path = a.get("--plan");
-  if (fs::is_directory(plan_path)) {
+  if (a.has("--instruction")) {
+    FUSION_ASSIGN_OR_RETURN(auto examples, dno::load_contact_plans(FUSION_CONTACT_PLANS, *model));
+    const planner::Planner p(planner::planner_config_from_env(), model, std::move(examples));
+    FUSION_ASSIGN_OR_RETURN(dno::ContactPlan plan, p.plan(a.get("--instruction")));
+    fs::create_directories(a.get("--out"));
+    std::ofstream(cat(a.get("--out"), "/", plan.name, ".plan.json"))
+        << dno::contact_plan_json(plan) << "\n";
+    plans.push_back(std::move(plan));
+  } else if (fs::is_directory(plan_path)) {
     FUSION_ASSIGN_OR_RETURN(plans, dno::load_contact_plans(plan_path, *model));
   } else {
     FUSION_ASSIGN_OR_RETURN(dno::ContactPlan p, dno::load_contact_plan(plan_path, *model));
@@ -145,7 +159,8 @@ int main(int argc, char** argv) {
   static char yes[] = "1";
   for (int i = 1; i < argc; ++i)
     if (std::string_view(argv[i]) == "--list-sites") args.insert(args.begin() + i + 1, yes);
-  return tools::run_tool("fusion-make", kUsage, static_cast<int>(args.size()), args.data(),
-                         {"--model", "--plan", "--schedule", "--seed", "--out", "--list-sites"}, {},
-                         run);
+  return tools::run_tool(
+      "fusion-make", kUsage, static_cast<int>(args.size()), args.data(),
+      {"--model", "--plan", "--instruction", "--schedule", "--seed", "--out", "--list-sites"}, {},
+      run);
 }
