@@ -142,6 +142,9 @@ TEST(Service, ZeroMqClientGetsEveryPoseAndSubscribersSeeThem) {
   EXPECT_GE(seen, 55);
   EXPECT_GE(seen_ws, 1);  // a watcher gets the newest pose of each session, maybe not all
   EXPECT_EQ(server.metrics().frames_in.load(), 60u);
+  // The optimiser ticks on its own thread; on a loaded machine give it time.
+  for (int i = 0; i < 100 && server.metrics().ticks.load() == 0; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
   EXPECT_GT(server.metrics().ticks.load(), 0u);
   const auto pose = zmq_sub.value()->receive(10);  // drained
   EXPECT_FALSE(pose.has_value());

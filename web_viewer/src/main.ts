@@ -110,7 +110,7 @@ function connect(): void {
   ws.binaryType = 'arraybuffer';
   socket = ws;
   ws.onopen = () => {
-    statusEl.textContent = `connected to ${serviceUrl()}`;
+    if (!playing) statusEl.textContent = `connected to ${serviceUrl()}`;
     statusEl.classList.remove('gone');
     ws.send(encodeSubscribe(watched ? [watched] : []));
   };
@@ -124,7 +124,7 @@ function connect(): void {
   };
   ws.onclose = () => {
     if (socket === ws) socket = null;
-    statusEl.textContent = 'the service is gone: reconnecting';
+    if (!playing) statusEl.textContent = 'the service is gone: reconnecting';
     statusEl.classList.add('gone');
     setTimeout(connect, 1000);
   };

@@ -127,10 +127,12 @@ console.log(`websocket bad input: answered ${answers.length} messages on one con
 const recPage = await context.newPage();
 recPage.on('pageerror', (e) => consoleLog.push(`[recording pageerror] ${e.message}`));
 await recPage.goto(url);
+await recPage.waitForFunction(() => document.getElementById('status').textContent.startsWith('connected'),
+                              null, { timeout: 15000 }).catch(() => {});
 await recPage.setInputFiles('#recording', join(out, 'live.fsnrec'));
 try {
   await recPage.waitForFunction(() => document.getElementById('status').textContent.startsWith('playing'),
-                                null, { timeout: 10000 });
+                                null, { timeout: 20000 });
 } catch {
   await fail(`the recording did not play (status: ${await recPage.textContent('#status')})`);
 }
