@@ -48,8 +48,9 @@ Schedule paper_schedule() {
 }
 
 Schedule fast_schedule() {
-  // 1/50 of the paper's network passes: (800 + 800) x 10 = 16,000 against (40 + 40) x 4 = 320.
-  return {"fast", {stage(40, 4, 4e-2, 5, 10, 0.5), stage(40, 4, 1e-2, 5, 10, 0.1)}, 0};
+  // 1/50 of the paper's network passes: (800 + 800) x 10 = 16,000 against (80 + 80) x 2 = 320.
+  // Chosen on the validation split's VR task over 2 x 40 at K = 4 and 2 x 160 at K = 1 (README).
+  return {"fast", {stage(80, 2, 4e-2, 5, 20, 0.5), stage(80, 2, 1e-2, 10, 20, 0.1)}, 0};
 }
 
 Result<Schedule> schedule(const std::string& name_or_file) {

@@ -40,7 +40,7 @@ struct Schedule {
 // The paper's two stages of 800 steps, K = 10, weights likelihood/foot/foot_height/close =
 // 0.5/0.5/0.5/1 then 0.1/0.1/0.1/1 (decorrelation 1, other task terms 1 in both).
 Schedule paper_schedule();
-// The same shape with 1/50 of the network passes: 2 stages of 80 steps, K = 2... see .cc.
+// The same shape with 1/50 of the network passes: 2 stages of 80 steps at K = 2.
 Schedule fast_schedule();
 // "paper", "fast", or a JSON file: {"name": ..., "tolerance": ..., "stages": [{"steps": ...,
 // "ddim_steps": ..., "learning_rate": ..., "warmup": ..., "decay": ..., "weights": {...}}]}.
