@@ -9,7 +9,7 @@
 //   node test/browser_test.mjs --bin BUILD/bin --web-root DIR --clip FILE.bvh [--screenshot F]
 import { chromium } from 'playwright-core';
 import { spawn } from 'node:child_process';
-import { mkdtempSync, writeFileSync } from 'node:fs';
+import { copyFileSync, mkdtempSync, writeFileSync } from 'node:fs';
 import { createServer } from 'node:net';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
@@ -129,7 +129,10 @@ recPage.on('pageerror', (e) => consoleLog.push(`[recording pageerror] ${e.messag
 await recPage.goto(url);
 await recPage.waitForFunction(() => document.getElementById('status').textContent.startsWith('connected'),
                               null, { timeout: 15000 }).catch(() => {});
-await recPage.setInputFiles('#recording', join(out, 'live.fsnrec'));
+// A snapshot: the replay is still appending to the live file, and a file that changes after it
+// was chosen cannot be read by the page.
+copyFileSync(join(out, 'live.fsnrec'), join(out, 'snapshot.fsnrec'));
+await recPage.setInputFiles('#recording', join(out, 'snapshot.fsnrec'));
 try {
   await recPage.waitForFunction(() => document.getElementById('status').textContent.startsWith('playing'),
                                 null, { timeout: 20000 });
