@@ -13,6 +13,10 @@ add_test(NAME fusion_train_cli
 add_test(NAME fusion_serve_cli
   COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/fusion_serve_cli.sh ${PROJECT_BINARY_DIR}/bin
           ${PROJECT_SOURCE_DIR}/build/data)
+add_test(NAME fusion_make_cli
+  COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/fusion_make_cli.sh ${PROJECT_BINARY_DIR}/bin
+          ${PROJECT_SOURCE_DIR}/build/data ${PROJECT_SOURCE_DIR}/models/fusion-stream.pt
+          ${PROJECT_SOURCE_DIR}/models/contact_plans)
 
 # The viewer in Debian's Chromium against a real service (web_viewer/test/browser_test.mjs).
 add_test(NAME web_viewer_browser

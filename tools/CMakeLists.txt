@@ -44,8 +44,9 @@ target_link_libraries(fusion-replay PRIVATE fusion::client fusion::stream fusion
 fusion_warnings(fusion-replay)
 fusion_use_torch_pch(fusion-replay)
 
-add_executable(fusion-make make/fusion_make.cc)
-target_link_libraries(fusion-make PRIVATE fusion::planner fusion::dno fusion::data fusion_tool_flags)
+add_executable(fusion-make make/fusion_make.cc make/objects.cc)
+target_link_libraries(fusion-make PRIVATE fusion::planner fusion::dno fusion::data fusion::protocol
+                      fusion_tool_flags)
 target_compile_definitions(fusion-make PRIVATE
   FUSION_CONTACT_PLANS="${PROJECT_SOURCE_DIR}/models/contact_plans")
 fusion_warnings(fusion-make)

@@ -229,13 +229,15 @@ Result<Retargeter> Retargeter::hand(const BvhMotion& bvh, Side side,
 
 void Retargeter::source_world(int frame, std::vector<Eigen::Isometry3d>* out) const {
   bvh_->world_transforms(frame, out);
+  for (auto& t : *out) t = to_smplx_world(t);
+}
+
+Eigen::Isometry3d Retargeter::to_smplx_world(const Eigen::Isometry3d& source) const {
   const Matrix3d to_world = up_ * reflect_;
-  for (auto& t : *out) {
-    const Matrix3d rotation = to_world * t.linear() * reflect_ * up_.transpose();
-    const Vector3d position = to_world * t.translation() * units_m_;
-    t.linear() = rotation;
-    t.translation() = position;
-  }
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.linear() = to_world * source.linear() * reflect_ * up_.transpose();
+  t.translation() = to_world * source.translation() * units_m_;
+  return t;
 }
 
 Status Retargeter::align(std::string_view file) {

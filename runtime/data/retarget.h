@@ -73,6 +73,10 @@ class Retargeter {
   // SMPL-X world) at every source frame.
   RetargetFidelity fidelity() const;
 
+  // A transform in the source file's world (its axes and units) in the SMPL-X world this
+  // retarget maps it to: for objects captured with the same clock and axes (ManipNet objects).
+  Eigen::Isometry3d to_smplx_world(const Eigen::Isometry3d& source) const;
+
   double units_m() const { return units_m_; }
   bool reflected() const { return reflect_.determinant() < 0; }
   bool z_up() const { return z_up_; }

@@ -18,30 +18,12 @@ Status bad(std::string_view source, std::string_view what) {
   return Status::error(ErrorCode::kInvalidArgument, cat(source, ": ", what));
 }
 
-size_t edit_distance(std::string_view x, std::string_view y) {
-  std::vector<size_t> row(y.size() + 1);
-  for (size_t j = 0; j <= y.size(); ++j) row[j] = j;
-  for (size_t i = 1; i <= x.size(); ++i) {
-    size_t diagonal = row[0];
-    row[0] = i;
-    for (size_t j = 1; j <= y.size(); ++j) {
-      const size_t up = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (x[i - 1] == y[j - 1] ? 0 : 1)});
-      diagonal = up;
-    }
-  }
-  return row[y.size()];
-}
-
 // The three closest site names, for a helpful error.
 std::string suggestions(std::string_view name, const body::BodyModel& body) {
-  std::vector<std::pair<size_t, std::string>> ranked;
-  for (const auto& s : body.contact_sites())
-    ranked.emplace_back(edit_distance(name, s.name), s.name);
-  std::sort(ranked.begin(), ranked.end());
-  std::string out = " (did you mean ";
-  for (size_t i = 0; i < 3 && i < ranked.size(); ++i) out += cat(i ? ", " : "", ranked[i].second);
-  return out + "? fusion-make --list-sites lists them all)";
+  std::vector<std::string> names;
+  for (const auto& s : body.contact_sites()) names.push_back(s.name);
+  return cat(" (did you mean ", closest_names(name, names),
+             "? fusion-make --list-sites lists them all)");
 }
 
 }  // namespace

@@ -19,7 +19,7 @@ fusion_test(NAME motion_test
 fusion_test(NAME data_test
   SOURCES data/amass_test.cc data/bvh_test.cc data/curation_test.cc
           data/default_body_derivation_test.cc data/joint_map_test.cc data/prepare_test.cc
-          data/retarget_test.cc data/sequence_test.cc
+          data/object_capture_test.cc data/retarget_test.cc data/sequence_test.cc
   DEPS fusion::data)
 
 fusion_test(NAME diffusion_test
@@ -27,7 +27,7 @@ fusion_test(NAME diffusion_test
   DEPS fusion::diffusion)
 
 fusion_test(NAME dno_test
-  SOURCES dno/dno_test.cc dno/contact_plan_test.cc
+  SOURCES dno/dno_test.cc dno/contact_plan_test.cc dno/object_task_test.cc
   DEPS fusion::dno)
 
 fusion_test(NAME stream_test

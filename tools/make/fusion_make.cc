@@ -4,6 +4,10 @@
 //               --out DIR
 //   fusion-make --model FILE --instruction "clap twice" --out DIR   (a language model plans it:
 //               FUSION_LLM_URL, FUSION_LLM_MODEL, FUSION_LLM_API_KEY; the plan is saved too)
+//   fusion-make --model FILE --object SESSION|DIR [--windows N] [--grasp-frame F] --out DIR
+//               (object interaction on ManipNet sessions, scored against their captured hands)
+//   fusion-make --model FILE --object FILE.bvh|FILE.json --grasp FILE.json [--units-m U]
+//               [--start-frame S] --out DIR
 //   fusion-make --list-sites
 //
 // For each plan: DIR/<name>.bvh (SMPL-X skeleton), DIR/<name>.npz (AMASS-style) and a row of
@@ -26,21 +30,29 @@
 #include "dno/contact_plan.h"
 #include "dno/optimizer.h"
 #include "flags.h"
+#include "make.h"
 #include "motion/features.h"
 #include "motion/metrics.h"
+#include "protocol/record.h"
 #include "service/planner/planner.h"
 
 namespace fs = std::filesystem;
-using namespace fusion;
 using nlohmann::json;
 
+namespace fusion::tools {
 namespace {
 
 constexpr const char* kUsage =
     "usage: fusion-make --model FILE --plan FILE.json|DIR [--schedule fast|paper|FILE] [--seed S]"
     " --out DIR\n"
     "       fusion-make --model FILE --instruction TEXT --out DIR\n"
+    "       fusion-make --model FILE --object SESSION|DIR [--windows N] [--grasp-frame F]"
+    " --out DIR\n"
+    "       fusion-make --model FILE --object FILE.bvh|FILE.json --grasp FILE.json [--units-m U]"
+    " [--start-frame S] --out DIR\n"
     "       fusion-make --list-sites\n";
+
+}  // namespace
 
 data::Sequence sequence_of(const motion::Decoded& d, const std::string& name, double fps) {
   const at::Tensor rot = d.motion.local_rotations[0].contiguous();
@@ -66,7 +78,48 @@ data::Sequence sequence_of(const motion::Decoded& d, const std::string& name, do
   return s;
 }
 
-Status run(const tools::Flags& a) {
+Status write_motion(const data::Sequence& seq, const body::BodyModel& model,
+                    const std::string& dir) {
+  FUSION_RETURN_IF_ERROR(data::write_smplx_bvh(seq, model, cat(dir, "/", seq.name, ".bvh")));
+  return data::write_amass(seq, cat(dir, "/", seq.name, ".npz"));
+}
+
+Status write_preview(const data::Sequence& seq, const at::Tensor& positions,
+                     const std::vector<std::vector<Eigen::Vector3f>>& targets,
+                     const std::string& dir) {
+  FUSION_ASSIGN_OR_RETURN(protocol::RecordWriter out,
+                          protocol::RecordWriter::open(cat(dir, "/", seq.name, ".fsnrec")));
+  const at::Tensor p = positions.to(at::kFloat).contiguous();
+  auto k = p.accessor<float, 3>();
+  for (size_t f = 0; f < seq.frames.size(); ++f) {
+    const body::Pose& pose = seq.frames[f];
+    protocol::PoseFrame frame;
+    frame.session = seq.name;
+    frame.timestamp_us =
+        static_cast<uint64_t>(std::llround(1e6 * static_cast<double>(f) / seq.fps));
+    frame.sequence = static_cast<uint32_t>(f);
+    frame.translation = pose.translation;
+    frame.global_orient = pose.axis_angle[0];
+    for (int j = 0; j < body::kNumBodyJoints; ++j) frame.body_pose[j] = pose.axis_angle[1 + j];
+    frame.jaw_pose = pose.axis_angle[body::kJaw];
+    frame.leye_pose = pose.axis_angle[body::kLeftEye];
+    frame.reye_pose = pose.axis_angle[body::kRightEye];
+    for (int j = 0; j < body::kNumHandJoints; ++j) {
+      frame.left_hand_pose[j] = pose.axis_angle[body::kLeftIndex1 + j];
+      frame.right_hand_pose[j] = pose.axis_angle[body::kRightIndex1 + j];
+    }
+    const int64_t fi = static_cast<int64_t>(f);
+    for (int j = 0; j < body::kNumKeypoints; ++j)
+      frame.joints.emplace_back(k[fi][j][0], k[fi][j][1], k[fi][j][2]);
+    if (f < targets.size()) frame.targets = targets[f];
+    FUSION_RETURN_IF_ERROR(out.write(frame.timestamp_us, protocol::Message(std::move(frame))));
+  }
+  return ok_status();
+}
+
+namespace {
+
+Status run(const Flags& a) {
   const auto model = body::BodyModel::default_body();
   if (a.has("--list-sites")) {
     for (const auto& s : model->contact_sites()) std::printf("%s\n", s.name.c_str());
@@ -75,8 +128,14 @@ Status run(const tools::Flags& a) {
   for (const char* required : {"--model", "--out"})
     if (!a.has(required))
       return Status::error(ErrorCode::kInvalidArgument, cat(required, " is required"));
+  if (a.has("--object")) {
+    if (a.has("--plan") || a.has("--instruction"))
+      return Status::error(ErrorCode::kInvalidArgument,
+                           "give one of --plan, --instruction or --object");
+    return run_objects(a);
+  }
   if (a.has("--plan") == a.has("--instruction"))
-    return Status::error(ErrorCode::kInvalidArgument, "give --plan or --instruction");
+    return Status::error(ErrorCode::kInvalidArgument, "give --plan, --instruction or --object");
   std::vector<dno::ContactPlan> plans;
   const std::string plan_path = a.get("--plan");
   if (a.has("--instruction")) {
@@ -127,8 +186,15 @@ Status run(const tools::Flags& a) {
     const double mean = pairs.empty() ? 0 : sum / static_cast<double>(pairs.size());
     const double skating = 100 * motion::skating_ratio(d.fk.positions[0], kFps);
     const data::Sequence seq = sequence_of(d, plan.name, kFps);
-    FUSION_RETURN_IF_ERROR(data::write_smplx_bvh(seq, *model, cat(out, "/", plan.name, ".bvh")));
-    FUSION_RETURN_IF_ERROR(data::write_amass(seq, cat(out, "/", plan.name, ".npz")));
+    FUSION_RETURN_IF_ERROR(write_motion(seq, *model, out));
+    std::vector<std::vector<Eigen::Vector3f>> marked(static_cast<size_t>(frames));
+    for (const dno::ContactPair& p : pairs)
+      for (int site : {p.a, p.b}) {
+        const at::Tensor x = sites[p.frame][site];
+        marked[static_cast<size_t>(p.frame)].emplace_back(x[0].item<float>(), x[1].item<float>(),
+                                                          x[2].item<float>());
+      }
+    FUSION_RETURN_IF_ERROR(write_preview(seq, d.fk.positions[0], marked, out));
     const bool met = mean <= 1.0 && skating <= 6.0;
     report["plans"].push_back({{"name", plan.name},
                                {"instruction", plan.instruction},
@@ -152,6 +218,7 @@ Status run(const tools::Flags& a) {
 }
 
 }  // namespace
+}  // namespace fusion::tools
 
 int main(int argc, char** argv) {
   // --list-sites takes no value: give it one for the flag parser.
@@ -159,8 +226,9 @@ int main(int argc, char** argv) {
   static char yes[] = "1";
   for (int i = 1; i < argc; ++i)
     if (std::string_view(argv[i]) == "--list-sites") args.insert(args.begin() + i + 1, yes);
-  return tools::run_tool(
-      "fusion-make", kUsage, static_cast<int>(args.size()), args.data(),
-      {"--model", "--plan", "--instruction", "--schedule", "--seed", "--out", "--list-sites"}, {},
-      run);
+  return fusion::tools::run_tool(
+      "fusion-make", fusion::tools::kUsage, static_cast<int>(args.size()), args.data(),
+      {"--model", "--plan", "--instruction", "--schedule", "--seed", "--out", "--list-sites",
+       "--object", "--grasp", "--windows", "--grasp-frame", "--units-m", "--start-frame"},
+      {}, fusion::tools::run);
 }
