@@ -162,6 +162,10 @@ Result<Message> read(const w::PoseFrame& m, const Limits& limits) {
 }
 
 Result<Message> read(const w::Envelope& envelope, const Limits& limits) {
+  // The verifier accepts a union whose type is set and whose table is absent.
+  if (envelope.message_type() != w::Message::NONE && envelope.message() == nullptr)
+    return bad("Envelope.message",
+               cat("missing (the type says ", w::EnumNameMessage(envelope.message_type()), ")"));
   switch (envelope.message_type()) {
     case w::Message::SessionOpen:
       return read(*envelope.message_as_SessionOpen(), limits);

@@ -2,7 +2,8 @@
 //
 //   fusion-serve [--model FILE] [--zmq-in URL] [--zmq-out URL] [--http HOST:PORT] [--bind ADDR]
 //                [--token TOKEN] [--config FILE] [--web-root DIR] [--max-sessions N]
-//                [--idle-timeout S] [--threads N]
+//                [--idle-timeout S] [--threads N] [--vmc HOST:PORT [--vmc-session ID]]
+//                [--record-dir DIR]
 //
 // Loopback only unless --bind (or an endpoint) says otherwise, and then only with a token.
 // SIGINT or SIGTERM stops it cleanly.
@@ -24,7 +25,8 @@ using namespace fusion;
 constexpr const char* kUsage =
     "usage: fusion-serve [--model FILE] [--zmq-in URL] [--zmq-out URL] [--http HOST:PORT]\n"
     "                    [--bind ADDR] [--token TOKEN] [--config FILE] [--web-root DIR]\n"
-    "                    [--max-sessions N] [--idle-timeout S] [--threads N]\n";
+    "                    [--max-sessions N] [--idle-timeout S] [--threads N]\n"
+    "                    [--vmc HOST:PORT [--vmc-session ID]] [--record-dir DIR]\n";
 
 int serve(int argc, char** argv) {
   Result<service::ServeParams> parsed = service::parse_serve_args(argc, argv);

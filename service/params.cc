@@ -74,6 +74,9 @@ Status apply_config(const std::string& path, ServeParams* p) {
   run(get(j, "max_message_bytes", &p->max_message_bytes, &seen));
   run(get(j, "max_frame_rate_hz", &p->max_frame_rate_hz, &seen));
   run(get(j, "threads", &p->threads, &seen));
+  run(get(j, "vmc", &p->vmc, &seen));
+  run(get(j, "vmc_session", &p->vmc_session, &seen));
+  run(get(j, "record_dir", &p->record_dir, &seen));
   seen.insert("stream");
   if (j.contains("stream")) {
     const json& js = j.at("stream");
@@ -159,6 +162,12 @@ Result<ServeParams> parse_serve_args(int argc, char** argv) {
       p.token = value;
     else if (name == "--bind")
       bind = value;
+    else if (name == "--vmc")
+      p.vmc = value;
+    else if (name == "--vmc-session")
+      p.vmc_session = value;
+    else if (name == "--record-dir")
+      p.record_dir = value;
     else if (name == "--max-sessions")
       FUSION_RETURN_IF_ERROR(number(&p.max_sessions));
     else if (name == "--idle-timeout")

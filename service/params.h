@@ -23,11 +23,15 @@ struct ServeParams {
   int max_message_bytes = 64 * 1024;
   double max_frame_rate_hz = 240;  // per session; frames beyond it are dropped and counted
   int threads = 1;                 // LibTorch intra-op threads for the optimiser
+  std::string vmc;                 // HOST:PORT of a VMC receiver (OSC over UDP); empty: none
+  std::string vmc_session;         // the session that drives it; empty: the first with a pose
+  std::string record_dir;          // every session's poses to DIR/<session>.fsnrec; empty: none
   stream::StreamParams stream;
 };
 
 // Flags: --model FILE --zmq-in URL --zmq-out URL --http HOST:PORT --bind ADDR --token TOKEN
-// --config FILE --web-root DIR --max-sessions N --idle-timeout S --threads N. --bind replaces
+// --config FILE --web-root DIR --max-sessions N --idle-timeout S --threads N --vmc HOST:PORT
+// --vmc-session ID --record-dir DIR. --bind replaces
 // the host of all three endpoints. A non-loopback endpoint without a token is refused.
 Result<ServeParams> parse_serve_args(int argc, char** argv);
 

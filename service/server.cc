@@ -6,7 +6,8 @@
 namespace fusion::service {
 
 Server::Server(const stream::StreamModel& model, ServeParams params)
-    : params_(std::move(params)),
+    : model_(model),
+      params_(std::move(params)),
       sessions_(model, params_, &metrics_),
       zmq_(params_, &sessions_, &metrics_, &fanout_),
       ws_(params_, &sessions_, &metrics_, &fanout_),
@@ -17,6 +18,14 @@ Server::Server(const stream::StreamModel& model, ServeParams params)
 
 Status Server::start() {
   FUSION_RETURN_IF_ERROR(validate(params_));
+  if (!params_.vmc.empty() && !vmc_) {
+    FUSION_ASSIGN_OR_RETURN(vmc_, VmcSink::open(params_.vmc, params_.vmc_session, model_.body()));
+    fanout_.add(vmc_.get());
+  }
+  if (!params_.record_dir.empty() && !recorder_) {
+    FUSION_ASSIGN_OR_RETURN(recorder_, RecordSink::open(params_.record_dir));
+    fanout_.add(recorder_.get());
+  }
   FUSION_RETURN_IF_ERROR(zmq_.start());
   if (Status s = ws_.start(); !s.ok()) {
     zmq_.stop();

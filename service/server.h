@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "core/status.h"
+#include "service/exports.h"
 #include "service/fanout.h"
 #include "service/metrics.h"
 #include "service/params.h"
@@ -26,10 +27,12 @@ class Server {
   void stop();     // idempotent
 
   int http_port() const { return ws_.port(); }
+  const VmcSink* vmc() const { return vmc_.get(); }  // null without params.vmc
   const Metrics& metrics() const { return metrics_; }
   SessionManager& sessions() { return sessions_; }
 
  private:
+  const stream::StreamModel& model_;
   ServeParams params_;
   Metrics metrics_;
   SessionManager sessions_;
@@ -37,6 +40,8 @@ class Server {
   ZmqTransport zmq_;
   WsTransport ws_;
   Scheduler scheduler_;
+  std::unique_ptr<VmcSink> vmc_;
+  std::unique_ptr<RecordSink> recorder_;
   bool started_ = false;
 };
 

@@ -10,7 +10,7 @@ if(FUSION_BUILD_BENCH)
 endif()
 
 add_executable(fusion-data data/fusion_data.cc data/stick_figure.cc)
-target_link_libraries(fusion-data PRIVATE fusion::data)
+target_link_libraries(fusion-data PRIVATE fusion::data fusion::protocol)
 target_include_directories(fusion-data PRIVATE data)
 fusion_warnings(fusion-data)
 

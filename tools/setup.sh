@@ -20,6 +20,8 @@ packages=(
   xz-utils              # unpacking the shared captures
   python3 curl          # the end-to-end test scripts (free ports, JSON checks, /metrics)
   chromium              # the viewer's browser test (headless, through playwright-core)
+  clang libclang-rt-14-dev  # fuzz targets (libFuzzer) and the sanitizer builds (tests/fuzz)
+  clang-format          # the formatting check of .ci/run
 )
 # Node.js and npm build the viewer; a machine that already has them (any source) keeps its own.
 command -v npm > /dev/null || packages+=(nodejs npm)

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <filesystem>
 #include <memory>
 #include <numeric>
 
@@ -378,6 +379,8 @@ Result<NpzArchive> NpzArchive::read(const std::string& path) {
   }
   NpzArchive result;
   result.path_ = path;
+  std::error_code size_error;
+  const uintmax_t file_bytes = std::filesystem::file_size(path, size_error);
   const zip_int64_t count = zip_get_num_entries(archive.get(), 0);
   for (zip_int64_t i = 0; i < count; ++i) {
     zip_stat_t stat;
@@ -391,6 +394,14 @@ Result<NpzArchive> NpzArchive::read(const std::string& path) {
         zip_fopen_index(archive.get(), static_cast<zip_uint64_t>(i), 0));
     if (!file) {
       return Status::error(ErrorCode::kParseError, cat(what, ": ", zip_strerror(archive.get())));
+    }
+    // Deflate expands at most ~1032:1, so a member claiming more is corrupt (or a zip bomb): refuse
+    // it before allocating what it claims.
+    if ((stat.valid & ZIP_STAT_SIZE) == 0 || (stat.valid & ZIP_STAT_COMP_SIZE) == 0 || size_error ||
+        stat.comp_size > file_bytes || stat.size > stat.comp_size * 1100 + 4096) {
+      return Status::error(ErrorCode::kParseError,
+                           cat(what, ": corrupt member (claims ", stat.size, " bytes from ",
+                               stat.comp_size, " compressed)"));
     }
     std::vector<uint8_t> image(static_cast<size_t>(stat.size));
     const zip_int64_t got = zip_fread(file.get(), image.data(), image.size());

@@ -163,6 +163,18 @@ TEST(Codec, RefusesAnEmptyEnvelopeAndBadSessionOpen) {
   expect_error(encode(SessionOpen{std::string(300, 'x'), "", 0, 0, ""}), "SessionOpen.client_name");
 }
 
+// Found by tests/fuzz (fuzz_codec): a union type with no table behind it passes the verifier.
+TEST(Codec, RefusesAUnionTypeWithoutItsTable) {
+  for (w::Message type :
+       {w::Message::SessionOpen, w::Message::TrackerFrame, w::Message::PoseFrame, w::Message::Error,
+        w::Message::Close, w::Message::Subscribe, w::Message::SessionList}) {
+    flatbuffers::FlatBufferBuilder b;
+    w::FinishEnvelopeBuffer(b, w::CreateEnvelope(b, type));
+    expect_error({b.GetBufferPointer(), b.GetBufferPointer() + b.GetSize()},
+                 "Envelope.message: missing (the type says");
+  }
+}
+
 TEST(Recording, RoundTripsAndReportsTheOffsetOfABadRecord) {
   testing::ScopedTempDir dir;
   const std::string path = dir.path().string() + "/a.fsnrec";

@@ -6,14 +6,19 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <set>
 #include <thread>
 #include <zmq.hpp>
 
 #include "body/kinematics.h"
 #include "core/strings.h"
 #include "protocol/codec.h"
+#include "protocol/record.h"
 #include "service/client/client.h"
 #include "service/params.h"
 #include "service/server.h"
@@ -330,6 +335,140 @@ TEST(Service, ClientsCarryOnWhenTheServiceRestarts) {
     poses += stream_frames(*c.value(), 10 + 10 * round, 10);
   EXPECT_GE(poses, 5);
   EXPECT_GE(c.value()->reopened(), 1);
+}
+
+// An OSC message's address and first string argument, from a bundle element.
+struct OscBone {
+  std::string address, name;
+  std::vector<float> values;
+};
+std::vector<OscBone> parse_bundle(const std::vector<uint8_t>& b) {
+  std::vector<OscBone> out;
+  auto str = [&](size_t* at) {
+    std::string s(reinterpret_cast<const char*>(&b[*at]));
+    *at += (s.size() / 4 + 1) * 4;
+    return s;
+  };
+  auto u32 = [&](size_t at) {
+    return (uint32_t{b[at]} << 24) | (uint32_t{b[at + 1]} << 16) | (uint32_t{b[at + 2]} << 8) |
+           uint32_t{b[at + 3]};
+  };
+  size_t at = 0;
+  EXPECT_EQ(str(&at), "#bundle");
+  at += 8;  // time tag
+  while (at + 4 <= b.size()) {
+    const size_t size = u32(at), end = at + 4 + size;
+    at += 4;
+    OscBone m;
+    m.address = str(&at);
+    const std::string tags = str(&at);
+    for (size_t t = 1; t < tags.size(); ++t) {
+      if (tags[t] == 's') {
+        m.name = str(&at);
+      } else {
+        const uint32_t v = u32(at);
+        float f;
+        std::memcpy(&f, &v, sizeof f);
+        m.values.push_back(tags[t] == 'f' ? f : static_cast<float>(v));
+        at += 4;
+      }
+    }
+    EXPECT_EQ(at, end);
+    at = end;
+    out.push_back(std::move(m));
+  }
+  return out;
+}
+
+TEST(Vmc, APoseIsEveryHumanoidBoneInUnityAxesInSmallBundles) {
+  const auto model = body::BodyModel::default_body();
+  protocol::PoseFrame pose;
+  pose.global_orient = Eigen::Vector3f(0, 0.5f, 0);  // turned about Y
+  pose.body_pose[body::kLeftElbow - 1] = Eigen::Vector3f(0, 0, 0.3f);
+  pose.joints.assign(65, Eigen::Vector3f(0.2f, 0.9f, 0.1f));  // the pelvis at (0.2, 0.9, 0.1)
+  std::map<std::string, OscBone> bones;
+  int root = 0;
+  for (const auto& packet : vmc_packets(pose, *model, 1.5f)) {
+    EXPECT_LE(packet.size(), kVmcMaxPacket);
+    for (const OscBone& m : parse_bundle(packet)) {
+      if (m.address == "/VMC/Ext/Bone/Pos") bones[m.name] = m;
+      if (m.address == "/VMC/Ext/Root/Pos") ++root;
+      if (m.address == "/VMC/Ext/T") {
+        EXPECT_FLOAT_EQ(m.values.at(0), 1.5f);
+      }
+    }
+  }
+  EXPECT_EQ(root, 1);
+  ASSERT_EQ(bones.size(), 55u);
+  for (const char* name : {"Hips", "LeftUpperLeg", "UpperChest", "Head", "LeftHand",
+                           "RightThumbDistal", "LeftLittleIntermediate", "RightRingProximal"})
+    EXPECT_TRUE(bones.count(name)) << name;
+  // Left-handed: x mirrored for positions, (x, -y, -z, w) for rotations.
+  const auto& hips = bones["Hips"].values;
+  EXPECT_FLOAT_EQ(hips[0], -0.2f);
+  EXPECT_FLOAT_EQ(hips[1], 0.9f);
+  EXPECT_NEAR(hips[4], -std::sin(0.25f), 1e-6);  // qy of a 0.5 rad turn, negated
+  EXPECT_NEAR(hips[6], std::cos(0.25f), 1e-6);
+  const auto& elbow = bones["LeftLowerArm"].values;
+  EXPECT_NEAR(elbow[5], -std::sin(0.15f), 1e-6);  // qz negated
+  // The left upper leg's rest offset points to the body's left: +x in SMPL-X, -x in Unity.
+  EXPECT_LT(bones["LeftUpperLeg"].values[0], 0);
+}
+
+TEST(Service, DrivesAVmcReceiverAndRecordsEverySession) {
+  // A VMC receiver: a UDP socket on loopback.
+  const int udp = ::socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(::bind(udp, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+  socklen_t len = sizeof a;
+  ::getsockname(udp, reinterpret_cast<sockaddr*>(&a), &len);
+  timeval tv{0, 200'000};
+  setsockopt(udp, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  testing::ScopedTempDir dir;
+
+  ServeParams p = loopback_params();
+  p.vmc = cat("127.0.0.1:", ntohs(a.sin_port));
+  p.vmc_session = "avatar";
+  p.record_dir = (dir.path() / "takes").string();
+  Server server(default_model(), p);
+  ASSERT_TRUE(server.start().ok());
+  auto avatar = client::Client::connect(options(p, false, "avatar"));
+  auto other = client::Client::connect(options(p, true, "../other"));
+  ASSERT_TRUE(avatar.ok() && other.ok());
+  EXPECT_EQ(stream_frames(*avatar.value(), 0, 30), 30);
+  EXPECT_EQ(stream_frames(*other.value(), 0, 10), 10);
+
+  std::set<std::string> names;
+  int bundles = 0;
+  std::vector<uint8_t> buf(65536);
+  for (ssize_t n; (n = ::recv(udp, buf.data(), buf.size(), 0)) > 0; ++bundles)
+    for (const OscBone& m : parse_bundle({buf.begin(), buf.begin() + n})) names.insert(m.name);
+  ::close(udp);
+  EXPECT_GE(bundles, 30);
+  EXPECT_TRUE(names.count("Hips") && names.count("RightIndexDistal")) << names.size();
+  ASSERT_NE(server.vmc(), nullptr);
+  EXPECT_EQ(server.vmc()->packets_dropped(), 0u);
+
+  // Both sessions recorded, each in a file of its own inside the folder, whatever its id.
+  std::map<std::string, int> recorded;  // session -> poses
+  for (const auto& e : std::filesystem::directory_iterator(dir.path() / "takes")) {
+    auto records = protocol::read_recording(e.path().string());
+    ASSERT_TRUE(records.ok()) << records.status().message();
+    for (const auto& r : records.value())
+      recorded[std::get<protocol::PoseFrame>(r.message).session] += 1;
+  }
+  ASSERT_EQ(recorded.size(), 2u);
+  EXPECT_EQ(recorded["avatar"], 30);
+  EXPECT_EQ(recorded[other.value()->session()], 10);
+  EXPECT_TRUE(std::filesystem::exists(dir.path() / "takes" / "avatar.fsnrec"));
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "other.fsnrec"));
+  // A session id never leaves the folder.
+  auto sink = RecordSink::open((dir.path() / "takes").string());
+  ASSERT_TRUE(sink.ok());
+  EXPECT_EQ(sink.value()->path_of("../../etc/passwd"),
+            (dir.path() / "takes" / ".._.._etc_passwd.fsnrec").string());
 }
 
 TEST(Params, FlagsConfigAndLoopbackRules) {

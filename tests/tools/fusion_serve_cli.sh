@@ -31,7 +31,8 @@ grep -q "cannot load the model" "$out/err.txt"
 if "$bin/fusion-serve" --bind 0.0.0.0 2> "$out/err.txt"; then exit 1; fi
 grep -q "set a token" "$out/err.txt"
 
-"$bin/fusion-serve" --zmq-in "$zin" --zmq-out "$zout" --http "$http" 2> "$out/serve.txt" &
+"$bin/fusion-serve" --zmq-in "$zin" --zmq-out "$zout" --http "$http" --record-dir "$out/takes" \
+  2> "$out/serve.txt" &
 pid=$!
 for _ in $(seq 100); do grep -q "ready: open" "$out/serve.txt" && break; sleep 0.2; done
 grep -q "ready: open http://$http/" "$out/serve.txt"
@@ -62,6 +63,12 @@ r = json.load(open(sys.argv[1]))
 assert r["sessions"] == 2 and r["frames_sent"] >= 400, r
 assert r["poses_received"] == r["frames_sent"], r
 PY
+  # Every session was recorded by the service; one becomes BVH and AMASS-style .npz.
+  take=$(ls "$out/takes"/*.fsnrec | sed -n 1p)
+  "$bin/fusion-data" convert "$take" --out "$out/take.bvh" | grep -q "frames at 30 fps"
+  "$bin/fusion-data" convert "$take" --out "$out/take.npz" > /dev/null
+  [ -s "$out/take.bvh" ] && [ -s "$out/take.npz" ]
+  [ "$(ls "$out/takes"/*.fsnrec | wc -l)" -eq 3 ]
 fi
 curl -sf "http://$http/metrics" > "$out/metrics.txt"
 grep -q '^fusion_tick_seconds_count' "$out/metrics.txt"

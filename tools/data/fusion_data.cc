@@ -3,16 +3,19 @@
 //   fusion-data prepare --body PATH... --hands PATH... --out DIR [--limit N] [--seed S]
 //                       [--split-all train|val|test] [--window N] [--stride N] [--no-mirror]
 //                       [--joint-map FILE]
-//   fusion-data convert IN --out OUT [--joint-map FILE] [--fps F]
+//   fusion-data convert IN --out OUT [--joint-map FILE] [--fps F] [--session ID]
 //   fusion-data fidelity FILE... [--joint-map FILE]
 //   fusion-data render IN --out FILE.svg [--frames A,B,...] [--hands HAND.bvh] [--joint-map FILE]
 //
-// PATH: a folder or a .tar.xz of .bvh (or AMASS-style .npz) files. IN/OUT: .bvh or .npz.
+// PATH: a folder or a .tar.xz of .bvh (or AMASS-style .npz) files. IN: .bvh, .npz or a recording
+// of a session's poses (.fsnrec, from fusion-serve --record-dir or fusion-replay --record; the
+// session named by --session, else the first). OUT: .bvh or .npz.
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <map>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -24,6 +27,7 @@
 #include "data/joint_map.h"
 #include "data/prepare.h"
 #include "data/retarget.h"
+#include "protocol/record.h"
 #include "stick_figure.h"
 
 namespace fs = std::filesystem;
@@ -154,6 +158,55 @@ Status run_prepare(const Args& a) {
   return ok_status();
 }
 
+// The pose frames of one session in a recording, sampled at `fps` (each output frame takes the
+// newest pose at or before its time).
+Result<Sequence> sequence_from_recording(const std::string& path, std::string session, double fps) {
+  FUSION_ASSIGN_OR_RETURN(const auto records, protocol::read_recording(path));
+  std::vector<const protocol::PoseFrame*> poses;
+  std::set<std::string> others;
+  for (const auto& r : records) {
+    const auto* p = std::get_if<protocol::PoseFrame>(&r.message);
+    if (p == nullptr) continue;
+    if (session.empty()) session = p->session;
+    if (p->session == session)
+      poses.push_back(p);
+    else
+      others.insert(p->session);
+  }
+  if (poses.empty())
+    return Status::error(ErrorCode::kNotFound,
+                         cat("'", path, "': no poses", session.empty() ? "" : " of session '",
+                             session, session.empty() ? "" : "'"));
+  if (!others.empty())
+    std::fprintf(stderr, "fusion-data: '%s' also holds %zu other sessions (--session picks one)\n",
+                 path.c_str(), others.size());
+  Sequence seq;
+  seq.name = fs::path(path).stem().string();
+  seq.source = path;
+  seq.fps = fps;
+  seq.has_hands = true;
+  const uint64_t t0 = poses.front()->timestamp_us, t1 = poses.back()->timestamp_us;
+  size_t i = 0;
+  for (int f = 0; t0 + static_cast<uint64_t>(std::llround(f * 1e6 / fps)) <= t1; ++f) {
+    const uint64_t t = t0 + static_cast<uint64_t>(std::llround(f * 1e6 / fps));
+    while (i + 1 < poses.size() && poses[i + 1]->timestamp_us <= t) ++i;
+    const protocol::PoseFrame& p = *poses[i];
+    body::Pose pose = body::Pose::rest();
+    pose.translation = p.translation;
+    pose.axis_angle[0] = p.global_orient;
+    for (int j = 0; j < body::kNumBodyJoints; ++j) pose.axis_angle[1 + j] = p.body_pose[j];
+    pose.axis_angle[body::kJaw] = p.jaw_pose;
+    pose.axis_angle[body::kLeftEye] = p.leye_pose;
+    pose.axis_angle[body::kRightEye] = p.reye_pose;
+    for (int j = 0; j < body::kNumHandJoints; ++j) {
+      pose.axis_angle[body::kLeftIndex1 + j] = p.left_hand_pose[j];
+      pose.axis_angle[body::kRightIndex1 + j] = p.right_hand_pose[j];
+    }
+    seq.frames.push_back(pose);
+  }
+  return seq;
+}
+
 Status run_convert(const Args& a) {
   if (a.positional.size() != 1 || a.one("--out").empty())
     return Status::error(ErrorCode::kInvalidArgument, "convert: expected IN --out OUT");
@@ -161,7 +214,10 @@ Status run_convert(const Args& a) {
   double fps = 30;
   if (a.has("--fps")) fps = std::atof(a.one("--fps").c_str());
   auto model = body::BodyModel::default_body();
-  FUSION_ASSIGN_OR_RETURN(const Sequence seq, load_motion(in, a.one("--joint-map"), fps, model));
+  FUSION_ASSIGN_OR_RETURN(const Sequence seq,
+                          lower_ext(in) == ".fsnrec"
+                              ? sequence_from_recording(in, a.one("--session"), fps)
+                              : load_motion(in, a.one("--joint-map"), fps, model));
   if (lower_ext(out) == ".npz") {
     FUSION_RETURN_IF_ERROR(write_amass(seq, out));
   } else if (lower_ext(out) == ".bvh") {
@@ -276,7 +332,7 @@ int main(int argc, char** argv) {
   const std::string command = argv[1];
   const std::vector<std::string> known = {"--body",      "--hands",     "--out",    "--limit",
                                           "--seed",      "--split-all", "--window", "--stride",
-                                          "--joint-map", "--fps",       "--frames"};
+                                          "--joint-map", "--fps",       "--frames", "--session"};
   auto args = parse_args(argc, argv, known, {"--no-mirror"});
   if (!args.ok()) {
     std::fprintf(stderr, "fusion-data: %s\n%s", args.status().message().c_str(), kUsage);

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 
@@ -73,6 +74,29 @@ TEST_F(NpzTest, TruncatedFileIsAParseError) {
   ASSERT_FALSE(read.ok());
   EXPECT_EQ(read.status().code(), ErrorCode::kParseError);
   EXPECT_NE(read.status().message().find("t.npz"), std::string::npos);
+}
+
+// Found by tests/fuzz (fuzz_npz): a member that claims gigabytes was allocated before reading.
+TEST_F(NpzTest, AMemberClaimingMoreThanTheFileCanHoldIsRefused) {
+  NpzArchive a;
+  a.set("x", NpyArray::from_float({4}, std::vector<float>{1, 2, 3, 4}));
+  ASSERT_TRUE(a.write(path("a.npz"), /*compress=*/false).ok());
+  std::string bytes;
+  {
+    std::ifstream in(path("a.npz"), std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  // The central directory's uncompressed size (offset 24 of its entry): 3 GB.
+  const size_t entry = bytes.find("PK\x01\x02");
+  ASSERT_NE(entry, std::string::npos);
+  const uint32_t huge = 3'000'000'000u;
+  std::memcpy(&bytes[entry + 24], &huge, sizeof huge);
+  std::ofstream(path("bomb.npz"), std::ios::binary) << bytes;
+  Result<NpzArchive> r = NpzArchive::read(path("bomb.npz"));
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("array 'x.npy': corrupt member (claims 3000000000 bytes"),
+            std::string::npos)
+      << r.status().message();
 }
 
 TEST_F(NpzTest, MissingArrayAndWrongShapeAreNamed) {

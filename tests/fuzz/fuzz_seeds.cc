@@ -1,0 +1,113 @@
+// Writes the seed corpus: one encoded message of each type, small BVH files (a two-joint body,
+// an object root, a hand skeleton's head) and small .npz files (an AMASS-style sequence, every
+// dtype the reader takes). Usage: fuzz_seeds CORPUS_DIR
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "core/npz.h"
+#include "protocol/codec.h"
+
+namespace fs = std::filesystem;
+using namespace fusion;
+
+namespace {
+
+void write(const fs::path& p, const std::vector<uint8_t>& bytes) {
+  std::ofstream(p, std::ios::binary)
+      .write(reinterpret_cast<const char*>(bytes.data()),
+             static_cast<std::streamsize>(bytes.size()));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc != 2) {
+    std::fprintf(stderr, "usage: fuzz_seeds CORPUS_DIR\n");
+    return 2;
+  }
+  const fs::path dir = argv[1];
+  for (const char* sub : {"codec", "bvh", "npz"}) fs::create_directories(dir / sub);
+
+  using namespace fusion::protocol;
+  TrackerFrame full;
+  full.timestamp_us = 1000;
+  full.valid = kAllParts;
+  full.head.position = {0, 1.6f, 0};
+  for (auto& f : full.fingertips) f = {0.1f, 1.2f, 0.3f};
+  TrackerFrame head_only;
+  head_only.valid = kHead;
+  PoseFrame pose;
+  pose.session = "s-1";
+  pose.joints.assign(kNumKeypoints, Eigen::Vector3f(0, 1, 0));
+  pose.targets.assign(3, Eigen::Vector3f(0, 1.5f, 0.2f));
+  const std::vector<std::pair<std::string, Message>> messages = {
+      {"open", SessionOpen{"app", "token", 1.7f, kAllParts, "s-1"}},
+      {"tracker_full", full},
+      {"tracker_head", head_only},
+      {"pose", pose},
+      {"error", ErrorMessage{WireError::kBadMessage, "bad"}},
+      {"close", Close{"bye"}},
+      {"subscribe", Subscribe{{"s-1", "s-2"}}},
+      {"sessions", SessionList{{SessionInfo{"s-1", "app", kAllParts, 30}}}},
+  };
+  for (const auto& [name, m] : messages) write(dir / "codec" / (name + ".bin"), encode(m));
+
+  std::ofstream(dir / "bvh" / "two_joints.bvh") << R"(HIERARCHY
+ROOT Hips
+{
+  OFFSET 0 0 0
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+  JOINT Knee
+  {
+    OFFSET 0 -40 0
+    CHANNELS 3 Yrotation Xrotation Zrotation
+    End Site
+    {
+      OFFSET 0 -40 0
+    }
+  }
+}
+MOTION
+Frames: 2
+Frame Time: 0.0333333
+1 90 2 0 0 0 0 0 0
+1 90 2 90 0 0 0 90 0
+)";
+  std::ofstream(dir / "bvh" / "object.bvh") << R"(HIERARCHY
+ROOT cup1
+{
+	OFFSET 0.000000 0.000000 0.000000
+	CHANNELS 6 Xposition Yposition Zposition Yrotation Xrotation Zrotation
+	End Site
+	{
+		OFFSET 0.000000 0.000000 0.000000
+	}
+}
+MOTION
+Frames: 2
+Frame Time: 0.008333334
+1.137328 3.518722 2.831842 -24.467830 -0.819305 1.091572
+1.137433 3.518728 2.832032 -24.484530 -0.831238 1.088178
+)";
+
+  NpzArchive amass;
+  const std::vector<float> poses(2 * 165, 0.1f), trans(2 * 3, 0.5f);
+  amass.set("poses", NpyArray::from_float({2, 165}, poses));
+  amass.set("trans", NpyArray::from_float({2, 3}, trans));
+  amass.set("mocap_frame_rate", NpyArray::from_double({}, std::vector<double>{30.0}));
+  amass.set("gender", NpyArray::from_string("neutral"));
+  for (bool compress : {true, false})
+    if (!amass
+             .write((dir / "npz" / (compress ? "amass.npz" : "amass_stored.npz")).string(),
+                    compress)
+             .ok())
+      return 1;
+  NpzArchive ints;
+  ints.set("i64", NpyArray::from_int64({3}, std::vector<int64_t>{1, 2, 3}));
+  ints.set("i32", NpyArray::from_int32({2, 1}, std::vector<int32_t>{4, 5}));
+  if (!ints.write((dir / "npz" / "ints.npz").string(), false).ok()) return 1;
+  std::printf("seeds written under %s\n", dir.c_str());
+  return 0;
+}

@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Builds the fuzz targets (clang, libFuzzer, ASan + UBSan) and runs each on its committed seed
+# corpus (new finds go to build/fuzz/corpus, never into the repository).
+#
+#   tests/fuzz/run.sh [RUNS]    executions per target (default 200000: the short run .ci/run does)
+#
+# Prints each target's executions, speed and coverage; exits non-zero on a crash, a leak or a
+# sanitizer report (the reproducer is left in build/fuzz/artifacts).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+runs=${1:-200000}
+cmake -S tests/fuzz -B build/fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++ \
+  -DCMAKE_BUILD_TYPE=RelWithDebInfo > /dev/null
+cmake --build build/fuzz -j2 > /dev/null
+mkdir -p build/fuzz/artifacts
+for target in codec bvh npz; do
+  work=build/fuzz/corpus/$target
+  mkdir -p "$work"
+  log=build/fuzz/$target.log
+  start=$(date +%s)
+  build/fuzz/fuzz_$target -runs="$runs" -max_len=65536 -timeout=10 -rss_limit_mb=2048 \
+    -print_final_stats=1 -artifact_prefix=build/fuzz/artifacts/$target- \
+    "$work" "tests/fuzz/corpus/$target" > "$log" 2>&1 || {
+    tail -40 "$log"
+    echo "fuzz: $target FAILED (log $log)"
+    exit 1
+  }
+  execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$')
+  speed=$(grep -o 'stat::average_exec_per_sec: *[0-9]*' "$log" | grep -o '[0-9]*$')
+  cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1)
+  echo "fuzz: $target $execs executions in $(( $(date +%s) - start )) s ($speed/s, $cov), no crash"
+done
