@@ -3,7 +3,9 @@
 //   fusion-serve [--model FILE] [--zmq-in URL] [--zmq-out URL] [--http HOST:PORT] [--bind ADDR]
 //                [--token TOKEN] [--config FILE] [--web-root DIR] [--max-sessions N]
 //                [--idle-timeout S] [--threads N] [--vmc HOST:PORT [--vmc-session ID]]
-//                [--record-dir DIR]
+//                [--record-dir DIR] [--curve-key-file FILE]
+//   fusion-serve --curve-keygen FILE   (a CURVE secret key for ZeroMQ encryption; prints the
+//                                       public key clients need)
 //
 // Loopback only unless --bind (or an endpoint) says otherwise, and then only with a token.
 // SIGINT or SIGTERM stops it cleanly.
@@ -26,9 +28,23 @@ constexpr const char* kUsage =
     "usage: fusion-serve [--model FILE] [--zmq-in URL] [--zmq-out URL] [--http HOST:PORT]\n"
     "                    [--bind ADDR] [--token TOKEN] [--config FILE] [--web-root DIR]\n"
     "                    [--max-sessions N] [--idle-timeout S] [--threads N]\n"
-    "                    [--vmc HOST:PORT [--vmc-session ID]] [--record-dir DIR]\n";
+    "                    [--vmc HOST:PORT [--vmc-session ID]] [--record-dir DIR]\n"
+    "                    [--curve-key-file FILE]\n"
+    "       fusion-serve --curve-keygen FILE\n";
 
 int serve(int argc, char** argv) {
+  if (argc == 3 && std::string_view(argv[1]) == "--curve-keygen") {
+    Result<std::string> key = service::write_curve_key(argv[2]);
+    if (!key.ok()) {
+      std::fprintf(stderr, "fusion-serve: %s\n", key.status().message().c_str());
+      return 1;
+    }
+    std::printf(
+        "secret key written to %s (mode 0600): pass it with --curve-key-file\n"
+        "clients' curve_server_key: %s\n",
+        argv[2], key.value().c_str());
+    return 0;
+  }
   Result<service::ServeParams> parsed = service::parse_serve_args(argc, argv);
   if (!parsed.ok()) {
     std::fprintf(stderr, "fusion-serve: %s\n%s", parsed.status().message().c_str(), kUsage);

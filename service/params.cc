@@ -1,5 +1,9 @@
 #include "service/params.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+#include <zmq.h>
+
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -77,6 +81,7 @@ Status apply_config(const std::string& path, ServeParams* p) {
   run(get(j, "vmc", &p->vmc, &seen));
   run(get(j, "vmc_session", &p->vmc_session, &seen));
   run(get(j, "record_dir", &p->record_dir, &seen));
+  run(get(j, "curve_key_file", &p->curve_key_file, &seen));
   seen.insert("stream");
   if (j.contains("stream")) {
     const json& js = j.at("stream");
@@ -121,6 +126,35 @@ Status validate(const ServeParams& p) {
                      "\"token\" in the config) to bind beyond loopback"));
   }
   return ok_status();
+}
+
+Result<std::pair<std::string, std::string>> read_curve_key(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return Status::error(ErrorCode::kNotFound, cat("curve key '", path, "': cannot open"));
+  std::string secret;
+  std::getline(in, secret);
+  while (!secret.empty() && std::isspace(static_cast<unsigned char>(secret.back())))
+    secret.pop_back();
+  char public_key[41];
+  if (secret.size() != 40 || zmq_curve_public(public_key, secret.c_str()) != 0)
+    return Status::error(ErrorCode::kInvalidArgument,
+                         cat("curve key '", path,
+                             "': not a CURVE secret key (40 Z85 characters; fusion-serve "
+                             "--curve-keygen FILE writes one)"));
+  return std::pair{std::string(public_key, 40), secret};
+}
+
+Result<std::string> write_curve_key(const std::string& path) {
+  char public_key[41], secret_key[41];
+  if (zmq_curve_keypair(public_key, secret_key) != 0)
+    return Status::error(ErrorCode::kUnsupported, "this libzmq has no CURVE support");
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+  if (fd < 0) return Status::error(ErrorCode::kIoError, cat("'", path, "': cannot create"));
+  const std::string line = cat(secret_key, "\n");
+  const bool written = ::write(fd, line.data(), line.size()) == static_cast<ssize_t>(line.size());
+  ::close(fd);
+  if (!written) return Status::error(ErrorCode::kIoError, cat("'", path, "': write failed"));
+  return std::string(public_key, 40);
 }
 
 Result<ServeParams> parse_serve_args(int argc, char** argv) {
@@ -168,6 +202,8 @@ Result<ServeParams> parse_serve_args(int argc, char** argv) {
       p.vmc_session = value;
     else if (name == "--record-dir")
       p.record_dir = value;
+    else if (name == "--curve-key-file")
+      p.curve_key_file = value;
     else if (name == "--max-sessions")
       FUSION_RETURN_IF_ERROR(number(&p.max_sessions));
     else if (name == "--idle-timeout")

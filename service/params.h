@@ -26,12 +26,13 @@ struct ServeParams {
   std::string vmc;                 // HOST:PORT of a VMC receiver (OSC over UDP); empty: none
   std::string vmc_session;         // the session that drives it; empty: the first with a pose
   std::string record_dir;          // every session's poses to DIR/<session>.fsnrec; empty: none
+  std::string curve_key_file;      // ZeroMQ CURVE: a file holding the service's secret key (Z85)
   stream::StreamParams stream;
 };
 
 // Flags: --model FILE --zmq-in URL --zmq-out URL --http HOST:PORT --bind ADDR --token TOKEN
 // --config FILE --web-root DIR --max-sessions N --idle-timeout S --threads N --vmc HOST:PORT
-// --vmc-session ID --record-dir DIR. --bind replaces
+// --vmc-session ID --record-dir DIR --curve-key-file FILE. --bind replaces
 // the host of all three endpoints. A non-loopback endpoint without a token is refused.
 Result<ServeParams> parse_serve_args(int argc, char** argv);
 
@@ -43,5 +44,11 @@ Status apply_config(const std::string& path, ServeParams* params);
 bool is_loopback(const std::string& endpoint);
 
 Status validate(const ServeParams& params);
+
+// The CURVE key pair in `path` (the secret key, 40 Z85 characters, as --curve-keygen writes it):
+// {public, secret}. Errors name the file, never the key.
+Result<std::pair<std::string, std::string>> read_curve_key(const std::string& path);
+// Writes a new secret key to `path` (mode 0600) and returns its public key.
+Result<std::string> write_curve_key(const std::string& path);
 
 }  // namespace fusion::service

@@ -33,6 +33,19 @@ ZmqTransport::~ZmqTransport() {
 }
 
 Status ZmqTransport::start() {
+  std::string curve_public;
+  if (!params_.curve_key_file.empty()) {
+    FUSION_ASSIGN_OR_RETURN(const auto keys, read_curve_key(params_.curve_key_file));
+    curve_public = keys.first;
+    try {
+      for (zmq::socket_t* s : {&router_, &pub_}) {
+        s->set(zmq::sockopt::curve_server, 1);
+        s->set(zmq::sockopt::curve_secretkey, keys.second);
+      }
+    } catch (const zmq::error_t& e) {
+      return Status::error(ErrorCode::kUnsupported, cat("ZeroMQ CURVE: ", e.what()));
+    }
+  }
   try {
     router_.set(zmq::sockopt::router_handover, 1);
     router_.set(zmq::sockopt::router_mandatory, 1);
@@ -58,7 +71,10 @@ Status ZmqTransport::start() {
   running_ = true;
   thread_ = std::thread([this] { run(); });
   log::info("zmq", "tracker frames in on ", params_.zmq_in, " (ROUTER), poses out on ",
-            params_.zmq_out, " (PUB)");
+            params_.zmq_out, " (PUB)",
+            curve_public.empty()
+                ? std::string()
+                : cat(", CURVE encrypted: clients use the server key ", curve_public));
   return ok_status();
 }
 

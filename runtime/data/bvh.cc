@@ -1,9 +1,11 @@
 #include "data/bvh.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include "core/strings.h"
@@ -21,6 +23,7 @@ class Tokenizer {
     return pos_ >= text_.size();
   }
   int line() const { return line_; }
+  size_t remaining() const { return text_.size() - pos_; }
 
   std::string_view next() {
     skip_space();
@@ -173,6 +176,16 @@ Result<BvhMotion> BvhMotion::parse(std::string_view text, std::string_view name)
   FUSION_RETURN_IF_ERROR(tokens.expect("Time:"));
   FUSION_ASSIGN_OR_RETURN(motion.frame_time_s_, tokens.number());
   if (motion.frame_time_s_ <= 0) return tokens.error("frame time must be positive");
+  // Every value takes at least two bytes ("0 "): a count the rest of the file cannot hold is
+  // refused before anything is allocated or looped over.
+  if (frames > 0 && motion.num_channels_ == 0)
+    return tokens.error(cat("Frames: ", frames, " but the hierarchy has no channels"));
+  const long most =
+      static_cast<long>(tokens.remaining() / 2 + 1) / std::max(1, motion.num_channels_);
+  if (frames > most || frames > std::numeric_limits<int>::max())
+    return tokens.error(cat("Frames: ", frames, " but the rest of the file holds at most ",
+                            std::min<long>(most, std::numeric_limits<int>::max()), " frames of ",
+                            motion.num_channels_, " values"));
   motion.num_frames_ = static_cast<int>(frames);
 
   // Rows: one line per frame with exactly num_channels values.

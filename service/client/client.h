@@ -29,6 +29,9 @@ struct ClientOptions {
                     protocol::kLeftFingertips | protocol::kRightFingertips;
   int open_timeout_ms = 5000;  // connect() waits this long for the service to accept
   int reconnect_ms = 500;
+  // ZeroMQ with CURVE: the service's public key (Z85, 40 characters; fusion-serve logs it). The
+  // client makes a key pair of its own per connection. Empty: plain TCP.
+  std::string curve_server_key;
 };
 
 class Client {
@@ -55,7 +58,8 @@ class Subscriber {
  public:
   virtual ~Subscriber() = default;
   static Result<std::unique_ptr<Subscriber>> connect(const std::string& endpoint,
-                                                     const std::vector<std::string>& sessions);
+                                                     const std::vector<std::string>& sessions,
+                                                     const std::string& curve_server_key = "");
   // The next pose, or none within timeout_ms.
   virtual std::optional<protocol::PoseFrame> receive(int timeout_ms) = 0;
 };

@@ -7,7 +7,8 @@ namespace fusion::client {
 
 Result<std::unique_ptr<Client>> connect_zmq(const ClientOptions& options);
 Result<std::unique_ptr<Subscriber>> subscribe_zmq(const std::string& endpoint,
-                                                  const std::vector<std::string>& sessions);
+                                                  const std::vector<std::string>& sessions,
+                                                  const std::string& curve_server_key);
 Result<std::unique_ptr<Client>> connect_ws(const ClientOptions& options);
 Result<std::unique_ptr<Subscriber>> subscribe_ws(const std::string& endpoint,
                                                  const std::vector<std::string>& sessions);

@@ -12,6 +12,22 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// A CURVE client towards a server whose public key is `server_key` (Z85), with a fresh key pair.
+Status use_curve(zmq::socket_t& socket, const std::string& server_key) {
+  if (server_key.empty()) return ok_status();
+  if (server_key.size() != 40)
+    return Status::error(
+        ErrorCode::kInvalidArgument,
+        cat("curve_server_key: expected 40 Z85 characters, got ", server_key.size()));
+  char public_key[41], secret_key[41];
+  if (zmq_curve_keypair(public_key, secret_key) != 0)
+    return Status::error(ErrorCode::kUnsupported, "this libzmq has no CURVE support");
+  socket.set(zmq::sockopt::curve_serverkey, server_key);
+  socket.set(zmq::sockopt::curve_publickey, std::string(public_key, 40));
+  socket.set(zmq::sockopt::curve_secretkey, std::string(secret_key, 40));
+  return ok_status();
+}
+
 class ZmqClient final : public Client {
  public:
   explicit ZmqClient(const ClientOptions& o)
@@ -28,6 +44,7 @@ class ZmqClient final : public Client {
       socket_.set(zmq::sockopt::linger, 0);
       socket_.set(zmq::sockopt::sndhwm, 32);
       socket_.set(zmq::sockopt::reconnect_ivl, options_.reconnect_ms);
+      FUSION_RETURN_IF_ERROR(use_curve(socket_, options_.curve_server_key));
       socket_.connect(options_.endpoint);
     } catch (const zmq::error_t& e) {
       return Status::error(ErrorCode::kIoError, cat(options_.endpoint, ": ", e.what()));
@@ -121,8 +138,10 @@ class ZmqSubscriber final : public Subscriber {
  public:
   ZmqSubscriber() : context_(1), socket_(context_, zmq::socket_type::sub) {}
 
-  Status start(const std::string& endpoint, const std::vector<std::string>& sessions) {
+  Status start(const std::string& endpoint, const std::vector<std::string>& sessions,
+               const std::string& curve_server_key) {
     try {
+      FUSION_RETURN_IF_ERROR(use_curve(socket_, curve_server_key));
       socket_.set(zmq::sockopt::linger, 0);
       socket_.set(zmq::sockopt::rcvhwm, 64);
       if (sessions.empty()) socket_.set(zmq::sockopt::subscribe, "");
@@ -163,9 +182,10 @@ Result<std::unique_ptr<Client>> connect_zmq(const ClientOptions& options) {
 }
 
 Result<std::unique_ptr<Subscriber>> subscribe_zmq(const std::string& endpoint,
-                                                  const std::vector<std::string>& sessions) {
+                                                  const std::vector<std::string>& sessions,
+                                                  const std::string& curve_server_key) {
   auto s = std::make_unique<ZmqSubscriber>();
-  FUSION_RETURN_IF_ERROR(s->start(endpoint, sessions));
+  FUSION_RETURN_IF_ERROR(s->start(endpoint, sessions, curve_server_key));
   return std::unique_ptr<Subscriber>(std::move(s));
 }
 
@@ -175,9 +195,10 @@ Result<std::unique_ptr<Client>> Client::connect(const ClientOptions& options) {
 }
 
 Result<std::unique_ptr<Subscriber>> Subscriber::connect(const std::string& endpoint,
-                                                        const std::vector<std::string>& sessions) {
+                                                        const std::vector<std::string>& sessions,
+                                                        const std::string& curve_server_key) {
   if (endpoint.rfind("ws://", 0) == 0) return subscribe_ws(endpoint, sessions);
-  return subscribe_zmq(endpoint, sessions);
+  return subscribe_zmq(endpoint, sessions, curve_server_key);
 }
 
 }  // namespace fusion::client

@@ -2,18 +2,22 @@
 # Builds the fuzz targets (clang, libFuzzer, ASan + UBSan) and runs each on its committed seed
 # corpus (new finds go to build/fuzz/corpus, never into the repository).
 #
-#   tests/fuzz/run.sh [RUNS]    executions per target (default 200000: the short run .ci/run does)
+#   tests/fuzz/run.sh [RUNS [TARGET...]]   executions per target (default 200000: the short run
+#                                          .ci/run does); targets codec, bvh, npz (default all)
 #
 # Prints each target's executions, speed and coverage; exits non-zero on a crash, a leak or a
 # sanitizer report (the reproducer is left in build/fuzz/artifacts).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 runs=${1:-200000}
+shift || true
+targets=("$@")
+[ ${#targets[@]} -gt 0 ] || targets=(codec bvh npz)
 cmake -S tests/fuzz -B build/fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++ \
   -DCMAKE_BUILD_TYPE=RelWithDebInfo > /dev/null
 cmake --build build/fuzz -j2 > /dev/null
 mkdir -p build/fuzz/artifacts
-for target in codec bvh npz; do
+for target in "${targets[@]}"; do
   work=build/fuzz/corpus/$target
   mkdir -p "$work"
   log=build/fuzz/$target.log

@@ -4,6 +4,7 @@
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <unistd.h>
+#include <zmq.h>
 
 #include <chrono>
 #include <cmath>
@@ -105,11 +106,14 @@ protocol::TrackerFrame frame_at(int i) {
   return f;
 }
 
-// Sends `count` frames at 90 Hz from `first`; the poses that answer them.
-int stream_frames(client::Client& c, int first, int count) {
+// Sends `count` frames at 90 Hz from `first` (with only the `parts` given, when not 0); the poses
+// that answer them.
+int stream_frames(client::Client& c, int first, int count, uint32_t parts = 0) {
   int poses = 0;
   for (int i = first; i < first + count; ++i) {
-    EXPECT_TRUE(c.send(frame_at(i)).ok());
+    protocol::TrackerFrame f = frame_at(i);
+    if (parts != 0) f.valid = parts;
+    EXPECT_TRUE(c.send(f).ok());
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(11);
     while (std::chrono::steady_clock::now() < deadline)
       if (auto m = c.receive(2); m && std::holds_alternative<protocol::PoseFrame>(*m)) ++poses;
@@ -380,6 +384,60 @@ std::vector<OscBone> parse_bundle(const std::vector<uint8_t>& b) {
   return out;
 }
 
+// A raw DEALER that opens session `id`, sends frames [first, first + count) and is then dropped
+// without a Close, as a client that crashes or loses its network does.
+void vanishing_client(const ServeParams& p, const std::string& id, int first, int count) {
+  zmq::context_t ctx;
+  zmq::socket_t s(ctx, zmq::socket_type::dealer);
+  s.set(zmq::sockopt::routing_id, id);
+  s.set(zmq::sockopt::linger, 0);
+  s.set(zmq::sockopt::rcvtimeo, 3000);
+  s.connect(p.zmq_in);
+  protocol::SessionOpen open;
+  open.client_name = "vanishing";
+  open.inputs = protocol::kAllParts;
+  EXPECT_TRUE(std::holds_alternative<protocol::SessionList>(ask(s, protocol::encode(open))));
+  for (int i = first; i < first + count; ++i)
+    EXPECT_TRUE(std::holds_alternative<protocol::PoseFrame>(ask(s, protocol::encode(frame_at(i)))));
+}
+
+uint64_t frames_of(Server& server, const std::string& id) {
+  for (const auto& info : server.sessions().list().sessions)
+    if (info.session == id) return info.frames;
+  return 0;
+}
+
+TEST(Service, FaultsOfOneClientLeaveTheOthersServed) {
+  ServeParams p = loopback_params();
+  p.idle_timeout_s = 1.5;
+  Server server(default_model(), p);
+  ASSERT_TRUE(server.start().ok());
+  // A subscriber that never reads: the PUB's high-water mark drops its poses, nobody waits.
+  auto slow = client::Subscriber::connect(p.zmq_out, {});
+  ASSERT_TRUE(slow.ok());
+  auto steady = client::Client::connect(options(p, false, "steady"));
+  ASSERT_TRUE(steady.ok());
+
+  // A client that vanishes mid-stream, then comes back under the same id: its window resumes.
+  vanishing_client(p, "flaky", 0, 20);
+  EXPECT_EQ(frames_of(server, "flaky"), 20u);
+  EXPECT_EQ(stream_frames(*steady.value(), 0, 90), 90);
+  vanishing_client(p, "flaky", 20, 10);
+  EXPECT_EQ(frames_of(server, "flaky"), 30u);
+
+  // Hand tracking lost for two seconds: head-only frames, every one answered, then hands back.
+  EXPECT_EQ(stream_frames(*steady.value(), 90, 180, protocol::kHead), 180);
+  EXPECT_EQ(stream_frames(*steady.value(), 270, 60), 60);
+
+  // The vanished client's session is closed after the idle timeout; the steady one is not.
+  for (int i = 0; i < 60 && frames_of(server, "flaky") != 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    if (i % 5 == 0) stream_frames(*steady.value(), 330 + i, 1);
+  }
+  EXPECT_EQ(frames_of(server, "flaky"), 0u);
+  EXPECT_GT(frames_of(server, "steady"), 300u);
+}
+
 TEST(Vmc, APoseIsEveryHumanoidBoneInUnityAxesInSmallBundles) {
   const auto model = body::BodyModel::default_body();
   protocol::PoseFrame pose;
@@ -469,6 +527,56 @@ TEST(Service, DrivesAVmcReceiverAndRecordsEverySession) {
   ASSERT_TRUE(sink.ok());
   EXPECT_EQ(sink.value()->path_of("../../etc/passwd"),
             (dir.path() / "takes" / ".._.._etc_passwd.fsnrec").string());
+}
+
+TEST(Service, CurveEncryptsZeroMqAndAPlainClientGetsNothing) {
+  testing::ScopedTempDir dir;
+  const std::string key_file = (dir.path() / "server.key").string();
+  Result<std::string> server_key = write_curve_key(key_file);
+  ASSERT_TRUE(server_key.ok()) << server_key.status().message();
+  EXPECT_EQ(std::filesystem::status(key_file).permissions() & std::filesystem::perms::group_read,
+            std::filesystem::perms::none);
+  ServeParams p = loopback_params();
+  p.curve_key_file = key_file;
+  Server server(default_model(), p);
+  ASSERT_TRUE(server.start().ok());
+
+  client::ClientOptions o = options(p, false, "sealed");
+  o.curve_server_key = server_key.value();
+  auto sealed = client::Client::connect(o);
+  ASSERT_TRUE(sealed.ok()) << sealed.status().message();
+  auto sub = client::Subscriber::connect(p.zmq_out, {"sealed"}, server_key.value());
+  ASSERT_TRUE(sub.ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_EQ(stream_frames(*sealed.value(), 0, 20), 20);
+  int seen = 0;
+  while (sub.value()->receive(200)) ++seen;
+  EXPECT_GE(seen, 15);
+
+  // Without the key the handshake never completes: no session, no poses.
+  client::ClientOptions plain = options(p, false, "plain");
+  plain.open_timeout_ms = 800;
+  EXPECT_FALSE(client::Client::connect(plain).ok());
+  client::ClientOptions wrong = plain;
+  char other_public[41], other_secret[41];
+  ASSERT_EQ(zmq_curve_keypair(other_public, other_secret), 0);
+  wrong.curve_server_key = std::string(other_public, 40);
+  EXPECT_FALSE(client::Client::connect(wrong).ok());
+  auto plain_sub = client::Subscriber::connect(p.zmq_out, {});
+  ASSERT_TRUE(plain_sub.ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(stream_frames(*sealed.value(), 20, 10), 10);
+  EXPECT_FALSE(plain_sub.value()->receive(300).has_value());
+
+  // A key file that is not a key fails at start, naming the file and not echoing its content.
+  std::ofstream(dir.path() / "bad.key") << "not-a-key-but-a-secret\n";
+  ServeParams q = loopback_params();
+  q.curve_key_file = (dir.path() / "bad.key").string();
+  Server broken(default_model(), q);
+  const Status s = broken.start();
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("bad.key': not a CURVE secret key"), std::string::npos) << s.message();
+  EXPECT_EQ(s.message().find("not-a-key-but-a-secret"), std::string::npos);
 }
 
 TEST(Params, FlagsConfigAndLoopbackRules) {

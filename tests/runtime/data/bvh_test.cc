@@ -62,6 +62,21 @@ TEST(BvhTest, TruncatedFileNamesFrameAndLine) {
   EXPECT_NE(s.message().find("file ends in frame 1"), std::string::npos) << s.message();
 }
 
+// Found by tests/fuzz (fuzz_bvh): a frame count the file cannot hold looped (or allocated) first.
+TEST(BvhTest, AFrameCountTheFileCannotHoldIsRefusedAtOnce) {
+  std::string text = kTwoJoints;
+  text.replace(text.find("Frames: 2"), 9, "Frames: 366666666666666");
+  Status s = parse_error(text);
+  EXPECT_NE(s.message().find("Frames: 366666666666666 but the rest of the file holds at most 2 "
+                             "frames of 9 values"),
+            std::string::npos)
+      << s.message();
+  s = parse_error("HIERARCHY\nROOT p\n{\n}\nMOTION\nFrames: 3666666\nFrame Time: 1.\n");
+  EXPECT_NE(s.message().find("Frames: 3666666 but the hierarchy has no channels"),
+            std::string::npos)
+      << s.message();
+}
+
 TEST(BvhTest, WrongChannelCountOnALineIsReported) {
   std::string text = kTwoJoints;
   text.replace(text.find("1 90 2 0 0 0 0 0 0"), 18, "1 90 2 0 0 0 0 0");
