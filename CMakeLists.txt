@@ -14,6 +14,16 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 option(FUSION_WERROR "Treat compiler warnings as errors" OFF)
 option(FUSION_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(FUSION_BUILD_BENCH "Build fusion-bench (Google Benchmark)" ON)
+# "address,undefined" or "thread": every target built and linked with that sanitizer
+# (tools/sanitize.sh runs the test suite so).
+set(FUSION_SANITIZE "" CACHE STRING "Sanitizers for every target (address,undefined | thread)")
+if(FUSION_SANITIZE)
+  add_compile_options(-fsanitize=${FUSION_SANITIZE} -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=${FUSION_SANITIZE})
+  if(FUSION_SANITIZE MATCHES "undefined")
+    add_compile_options(-fno-sanitize-recover=undefined)
+  endif()
+endif()
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)

@@ -218,6 +218,16 @@ Result<Message> read(const w::Envelope& envelope, const Limits& limits) {
       }
       return Message(std::move(out));
     }
+    case w::Message::Action: {
+      const w::Action& m = *envelope.message_as_Action();
+      Action out;
+      FUSION_ASSIGN_OR_RETURN(out.name, read_string(m.name(), "Action.name", limits));
+      if (out.name.empty()) return bad("Action.name", "empty");
+      out.delay_s = m.delay_s();
+      if (!std::isfinite(out.delay_s) || out.delay_s < 0 || out.delay_s > kMaxActionDelayS)
+        return bad("Action.delay_s", cat(out.delay_s, " not in [0, ", kMaxActionDelayS, "] s"));
+      return Message(std::move(out));
+    }
     case w::Message::NONE:
       return bad("Envelope.message", "empty");
   }
@@ -303,6 +313,9 @@ struct Writer {
     }
     return w::CreateSessionList(b, b.CreateVector(infos)).Union();
   }
+  fb::Offset<void> operator()(const Action& m) {
+    return w::CreateAction(b, b.CreateString(m.name), m.delay_s).Union();
+  }
 };
 
 w::Message type_of(const Message& m) {
@@ -319,8 +332,10 @@ w::Message type_of(const Message& m) {
       return w::Message::Close;
     case 5:
       return w::Message::Subscribe;
-    default:
+    case 6:
       return w::Message::SessionList;
+    default:
+      return w::Message::Action;
   }
 }
 

@@ -114,8 +114,15 @@ struct SessionList {
   std::vector<SessionInfo> sessions;
 };
 
-using Message =
-    std::variant<SessionOpen, TrackerFrame, PoseFrame, ErrorMessage, Close, Subscribe, SessionList>;
+// Act out the service's contact plan `name` from delay_s after the newest tracker frame.
+struct Action {
+  std::string name;
+  float delay_s = 0;
+};
+inline constexpr float kMaxActionDelayS = 10;
+
+using Message = std::variant<SessionOpen, TrackerFrame, PoseFrame, ErrorMessage, Close, Subscribe,
+                             SessionList, Action>;
 
 // "SessionOpen", "TrackerFrame", ...
 const char* message_name(const Message& message);

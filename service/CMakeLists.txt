@@ -13,7 +13,8 @@ add_executable(fusion-serve main.cc)
 target_link_libraries(fusion-serve PRIVATE fusion::service)
 target_compile_definitions(fusion-serve PRIVATE
   FUSION_DEFAULT_MODEL="${PROJECT_SOURCE_DIR}/models/fusion-stream.pt"
-  FUSION_WEB_ROOT="${PROJECT_BINARY_DIR}/web_viewer/dist")
+  FUSION_WEB_ROOT="${PROJECT_BINARY_DIR}/web_viewer/dist"
+  FUSION_CONTACT_PLANS="${PROJECT_SOURCE_DIR}/models/contact_plans")
 fusion_warnings(fusion-serve)
 fusion_use_torch_pch(fusion-serve)
 

@@ -3,7 +3,7 @@
 //   fusion-serve [--model FILE] [--zmq-in URL] [--zmq-out URL] [--http HOST:PORT] [--bind ADDR]
 //                [--token TOKEN] [--config FILE] [--web-root DIR] [--max-sessions N]
 //                [--idle-timeout S] [--threads N] [--vmc HOST:PORT [--vmc-session ID]]
-//                [--record-dir DIR] [--curve-key-file FILE]
+//                [--record-dir DIR] [--curve-key-file FILE] [--plans DIR]
 //   fusion-serve --curve-keygen FILE   (a CURVE secret key for ZeroMQ encryption; prints the
 //                                       public key clients need)
 //
@@ -29,7 +29,7 @@ constexpr const char* kUsage =
     "                    [--bind ADDR] [--token TOKEN] [--config FILE] [--web-root DIR]\n"
     "                    [--max-sessions N] [--idle-timeout S] [--threads N]\n"
     "                    [--vmc HOST:PORT [--vmc-session ID]] [--record-dir DIR]\n"
-    "                    [--curve-key-file FILE]\n"
+    "                    [--curve-key-file FILE] [--plans DIR]\n"
     "       fusion-serve --curve-keygen FILE\n";
 
 int serve(int argc, char** argv) {
@@ -54,6 +54,8 @@ int serve(int argc, char** argv) {
   if (params.model.empty()) params.model = FUSION_DEFAULT_MODEL;
   if (params.web_root.empty() && std::filesystem::is_directory(FUSION_WEB_ROOT))
     params.web_root = FUSION_WEB_ROOT;
+  if (params.plans_dir.empty() && std::filesystem::is_directory(FUSION_CONTACT_PLANS))
+    params.plans_dir = FUSION_CONTACT_PLANS;
 
   // Signals go to the main thread only, which waits for them below.
   sigset_t signals;

@@ -82,6 +82,7 @@ Status apply_config(const std::string& path, ServeParams* p) {
   run(get(j, "vmc_session", &p->vmc_session, &seen));
   run(get(j, "record_dir", &p->record_dir, &seen));
   run(get(j, "curve_key_file", &p->curve_key_file, &seen));
+  run(get(j, "plans_dir", &p->plans_dir, &seen));
   seen.insert("stream");
   if (j.contains("stream")) {
     const json& js = j.at("stream");
@@ -96,6 +97,9 @@ Status apply_config(const std::string& path, ServeParams* p) {
     run(get(js, "prior_weight", &sp.prior_weight, &stream_seen));
     run(get(js, "max_gap_s", &sp.max_gap_s, &stream_seen));
     run(get(js, "arm_blend_s", &sp.arm_blend_s, &stream_seen));
+    run(get(js, "contact_weight", &sp.contact_weight, &stream_seen));
+    run(get(js, "action_lead_s", &sp.action_lead_s, &stream_seen));
+    run(get(js, "action_tail_s", &sp.action_tail_s, &stream_seen));
     run(get(js, "refill_repeat", &sp.refill_repeat, &stream_seen));
     run(get(js, "output_lag", &sp.output_lag, &stream_seen));
     run(get(js, "warm_start_t", &sp.warm_start_t, &stream_seen));
@@ -204,6 +208,8 @@ Result<ServeParams> parse_serve_args(int argc, char** argv) {
       p.record_dir = value;
     else if (name == "--curve-key-file")
       p.curve_key_file = value;
+    else if (name == "--plans")
+      p.plans_dir = value;
     else if (name == "--max-sessions")
       FUSION_RETURN_IF_ERROR(number(&p.max_sessions));
     else if (name == "--idle-timeout")

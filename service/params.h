@@ -27,12 +27,13 @@ struct ServeParams {
   std::string vmc_session;         // the session that drives it; empty: the first with a pose
   std::string record_dir;          // every session's poses to DIR/<session>.fsnrec; empty: none
   std::string curve_key_file;      // ZeroMQ CURVE: a file holding the service's secret key (Z85)
+  std::string plans_dir;           // contact plans live actions name; fusion-serve: the library
   stream::StreamParams stream;
 };
 
 // Flags: --model FILE --zmq-in URL --zmq-out URL --http HOST:PORT --bind ADDR --token TOKEN
 // --config FILE --web-root DIR --max-sessions N --idle-timeout S --threads N --vmc HOST:PORT
-// --vmc-session ID --record-dir DIR --curve-key-file FILE. --bind replaces
+// --vmc-session ID --record-dir DIR --curve-key-file FILE --plans DIR. --bind replaces
 // the host of all three endpoints. A non-loopback endpoint without a token is refused.
 Result<ServeParams> parse_serve_args(int argc, char** argv);
 

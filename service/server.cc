@@ -18,6 +18,11 @@ Server::Server(const stream::StreamModel& model, ServeParams params)
 
 Status Server::start() {
   FUSION_RETURN_IF_ERROR(validate(params_));
+  if (!params_.plans_dir.empty()) {
+    FUSION_ASSIGN_OR_RETURN(auto plans, dno::load_contact_plans(params_.plans_dir, model_.body()));
+    log::info("serve", plans.size(), " contact plans for live actions from ", params_.plans_dir);
+    sessions_.set_plans(std::move(plans));
+  }
   if (!params_.vmc.empty() && !vmc_) {
     FUSION_ASSIGN_OR_RETURN(vmc_, VmcSink::open(params_.vmc, params_.vmc_session, model_.body()));
     fanout_.add(vmc_.get());

@@ -146,6 +146,49 @@ Result<std::string> SessionManager::open(const std::string& requested,
   return id;
 }
 
+void SessionManager::set_plans(std::vector<dno::ContactPlan> plans) {
+  std::lock_guard lock(mutex_);
+  for (dno::ContactPlan& p : plans) plans_[p.name] = std::move(p);
+}
+
+Status SessionManager::act(const std::string& id, const protocol::Action& action) {
+  std::shared_ptr<SessionEntry> e;
+  const dno::ContactPlan* plan = nullptr;
+  {
+    std::lock_guard lock(mutex_);
+    const auto it = sessions_.find(id);
+    if (it == sessions_.end())
+      return Status::error(ErrorCode::kNotFound,
+                           cat("session '", id, "' is not open: send SessionOpen first"));
+    e = it->second;
+    const auto p = plans_.find(action.name);
+    if (p == plans_.end()) {
+      std::vector<std::string> names;
+      for (const auto& [name, unused] : plans_) names.push_back(name);
+      return Status::error(
+          ErrorCode::kInvalidArgument,
+          names.empty() ? cat("no action '", action.name, "': this service has no contact plans")
+                        : cat("no action '", action.name, "' (did you mean ",
+                              closest_names(action.name, names), "?)"));
+    }
+    plan = &p->second;
+  }
+  const int64_t now = e->session->newest_time_us();
+  if (now < 0)
+    return Status::error(ErrorCode::kOutOfRange,
+                         cat("session '", id, "': send tracker frames before an action"));
+  const body::BodyModel& body = model_.body();
+  const int64_t start = now + static_cast<int64_t>(action.delay_s * 1e6);
+  std::vector<stream::TimedContact> contacts;
+  for (const dno::PlannedContact& c : plan->contacts)
+    contacts.push_back({body.find_site(c.a), body.find_site(c.b),
+                        start + static_cast<int64_t>(c.start_s * 1e6),
+                        start + static_cast<int64_t>(c.end_s * 1e6)});
+  e->session->act(std::move(contacts));
+  log::info("sessions", "'", id, "' acts out '", action.name, "' in ", action.delay_s, " s");
+  return ok_status();
+}
+
 Result<protocol::PoseFrame> SessionManager::frame(const std::string& id,
                                                   const protocol::TrackerFrame& f, int64_t now_us) {
   std::shared_ptr<SessionEntry> e;

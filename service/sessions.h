@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "core/status.h"
+#include "dno/contact_plan.h"
 #include "protocol/messages.h"
 #include "service/metrics.h"
 #include "service/params.h"
@@ -49,6 +50,13 @@ class SessionManager {
   Result<protocol::PoseFrame> frame(const std::string& id, const protocol::TrackerFrame& frame,
                                     int64_t now_us);
 
+  // The body of session `id` acts out the library plan `action.name` (see set_plans), from
+  // action.delay_s after its newest tracker frame. kInvalidArgument for an unknown plan (naming
+  // the closest), kNotFound for an unknown session, kOutOfRange before the session's first frame.
+  Status act(const std::string& id, const protocol::Action& action);
+  // The contact plans live actions can name (by plan name). Set before any session acts.
+  void set_plans(std::vector<dno::ContactPlan> plans);
+
   bool close(const std::string& id);
   // Sessions with no frame for idle_timeout_s are closed; their ids.
   std::vector<std::string> expire(int64_t now_us);
@@ -63,6 +71,7 @@ class SessionManager {
   Metrics* metrics_;
   mutable std::mutex mutex_;
   std::map<std::string, std::shared_ptr<SessionEntry>> sessions_;
+  std::map<std::string, dno::ContactPlan> plans_;
   uint64_t next_id_ = 1;
 };
 

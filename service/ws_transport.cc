@@ -261,6 +261,9 @@ void WsTransport::on_message(Connection* c, const std::vector<uint8_t>& bytes) {
     c->watching = true;
     c->watched = {sub->sessions.begin(), sub->sessions.end()};
     reply(protocol::encode(sessions_->list()));
+  } else if (auto* action = std::get_if<protocol::Action>(&m.value())) {
+    if (Status st = sessions_->act(c->session, *action); !st.ok())
+      error(wire_error(st), st.message());
   } else if (std::holds_alternative<protocol::Close>(m.value())) {
     if (!c->session.empty()) sessions_->close(c->session);
     c->session.clear();

@@ -143,6 +143,8 @@ void ZmqTransport::handle(const std::string& identity, const zmq::message_t& pay
     metrics_->poses_out++;
     metrics_->frame_latency.observe_us(now_us() - received);
     fanout_->publish(id, bytes);
+  } else if (auto* action = std::get_if<protocol::Action>(&m.value())) {
+    if (Status st = sessions_->act(id, *action); !st.ok()) error(wire_error(st), st.message());
   } else if (std::holds_alternative<protocol::Close>(m.value())) {
     sessions_->close(id);
   } else if (std::holds_alternative<protocol::Subscribe>(m.value())) {

@@ -41,6 +41,8 @@ fusion_use_torch_pch(fusion-eval)
 add_executable(fusion-replay replay/fusion_replay.cc)
 target_link_libraries(fusion-replay PRIVATE fusion::client fusion::stream fusion::data
                       fusion_tool_flags)
+target_compile_definitions(fusion-replay PRIVATE
+  FUSION_CONTACT_PLANS="${PROJECT_SOURCE_DIR}/models/contact_plans")
 fusion_warnings(fusion-replay)
 fusion_use_torch_pch(fusion-replay)
 

@@ -116,7 +116,8 @@ class Contact : public Objective {
   at::Tensor loss(const Evaluation& e) const override {
     at::Tensor sum = at::zeros({}, e.sites.options());
     for (const ContactPair& c : pairs_) {
-      const at::Tensor frame = e.sites.select(1, c.frame);  // (B, S, 3)
+      const at::Tensor frame = c.window >= 0 ? e.sites[c.window][c.frame].unsqueeze(0)
+                                             : e.sites.select(1, c.frame);  // (B, S, 3)
       sum = sum + (frame.select(-2, c.a) - frame.select(-2, c.b)).norm(2, -1).mean();
     }
     return sum / static_cast<double>(std::max<size_t>(1, pairs_.size()));

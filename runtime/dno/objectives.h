@@ -60,9 +60,10 @@ std::shared_ptr<const Objective> close(std::vector<Point> points, at::Tensor tar
 // keypoints (P,); targets (B, N, P, 3, 3) world rotations; mask (B, N, P).
 std::shared_ptr<const Objective> orientation(std::vector<int> keypoints, at::Tensor targets,
                                              at::Tensor mask);
-// (site a, site b, frame) triples.
+// (site a, site b, frame) triples, in every window of the batch or (window >= 0) in one.
 struct ContactPair {
   int a = 0, b = 0, frame = 0;
+  int window = -1;
 };
 std::shared_ptr<const Objective> contact(std::vector<ContactPair> pairs);
 std::shared_ptr<const Objective> penetration(const body::BodyModel& model);

@@ -130,4 +130,56 @@ Pose correct(const BodyModel& body, const Pose& base, const Observation& target,
   return pose;
 }
 
+namespace {
+
+// The side whose hand carries keypoint k (its wrist, finger joints or fingertips), else -1.
+int hand_side(int k) {
+  for (int side = 0; side < 2; ++side) {
+    const int wrist = side == 0 ? body::kLeftWrist : body::kRightWrist;
+    const int first = side == 0 ? body::kLeftIndex1 : body::kRightIndex1;
+    const int tips = side == 0 ? body::kLeftThumbTip : body::kRightThumbTip;
+    if (k == wrist || (k >= first && k < first + body::kNumHandJoints) ||
+        (k >= tips && k < tips + 5))
+      return side;
+  }
+  return -1;
+}
+
+}  // namespace
+
+body::Pose reach(const body::BodyModel& body, const body::Pose& pose, const SiteContact& contact,
+                 const CorrectionParams& params) {
+  if (contact.weight <= 0) return pose;
+  body::FkFrame fk;
+  body::forward_kinematics(body, pose, &fk);
+  const auto& sites = body.contact_sites();
+  const body::ContactSite& sa = sites[static_cast<size_t>(contact.a)];
+  const body::ContactSite& sb = sites[static_cast<size_t>(contact.b)];
+  const Vector3f a = fk.positions[sa.joint] + fk.rotations[sa.joint] * sa.offset;
+  const Vector3f b = fk.positions[sb.joint] + fk.rotations[sb.joint] * sb.offset;
+  const int side_a = hand_side(sa.joint), side_b = hand_side(sb.joint);
+  Observation target;
+  std::array<float, 2> weight{};
+  if (side_a >= 0 && side_a == side_b) return pose;  // one hand: moving it moves both sites
+  auto move = [&](int side, const Vector3f& shift) {
+    const int wrist = side == 0 ? body::kLeftWrist : body::kRightWrist;
+    target.parts |= wrist_part(side);
+    target.wrist[static_cast<size_t>(side)] = fk.positions[wrist] + shift;
+    target.wrist_rotation[static_cast<size_t>(side)] = fk.rotations[wrist];
+    weight[static_cast<size_t>(side)] = contact.weight;
+  };
+  if (side_a >= 0 && side_b >= 0 && side_a != side_b) {
+    const Vector3f middle = 0.5f * (a + b);
+    move(side_a, middle - a);
+    move(side_b, middle - b);
+  } else if (side_a >= 0) {
+    move(side_a, b - a);
+  } else if (side_b >= 0) {
+    move(side_b, a - b);
+  } else {
+    return pose;
+  }
+  return correct(body, pose, target, weight, params);
+}
+
 }  // namespace fusion::stream

@@ -26,4 +26,14 @@ struct CorrectionParams {
 body::Pose correct(const body::BodyModel& body, const body::Pose& base, const Observation& target,
                    const std::array<float, 2>& arm_weight, const CorrectionParams& params = {});
 
+// A contact the per-frame path makes: sites a and b meet with `weight` (0..1). A site on a hand
+// (wrist, fingers, fingertips) is brought to the other by moving that hand rigidly with its arm's
+// two-bone IK; two hands meet halfway; sites that are on neither hand are left alone.
+struct SiteContact {
+  int a = 0, b = 0;
+  float weight = 0;
+};
+body::Pose reach(const body::BodyModel& body, const body::Pose& pose, const SiteContact& contact,
+                 const CorrectionParams& params = {});
+
 }  // namespace fusion::stream

@@ -102,6 +102,7 @@ struct TickAccess {
     at::Tensor z, targets, mask, rotations, rotation_mask;
     float yaw;
     Vector3f origin;
+    std::vector<dno::ContactPair> contacts;  // window -1 until tick() knows its batch index
   };
 
   static bool prepare(const StreamModel& model, Session* s, Prepared* p);
@@ -124,9 +125,14 @@ Session::Session(const StreamModel& model, float body_height_m, uint64_t seed)
 BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
   const body::BodyModel& body = model_.body();
   const StreamParams& params = model_.params();
-  const Observation o = to_observation(input, body, scale_);
+  const Observation observed = to_observation(input, body, scale_);
   std::lock_guard lock(mutex_);
-  if (buffer_.push(o)) ++frames_;
+  if (buffer_.push(observed)) ++frames_;
+  // During an action the hands are the window's: the correction sees the head only.
+  Observation o = observed;
+  if (acting_locked(o.time_us))
+    o.parts &= ~(kPartLeftWrist | kPartRightWrist | kPartLeftFingertips | kPartRightFingertips |
+                 kPartLeftHandJoints | kPartRightHandJoints);
   last_input_us_ = now_us;
   std::array<float, 2> arm_weight{};
   for (int side = 0; side < 2; ++side) {
@@ -146,6 +152,20 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
   BodyFrame out;
   out.time_us = input.time_us;
   out.pose = correct(body, base, o, arm_weight, params.correction);
+  if (acting_locked(o.time_us)) {
+    // The contact most in force now, eased in over action_lead_s and out over action_tail_s.
+    SiteContact strongest;
+    const double lead = std::max(1e-3, params.action_lead_s) * 1e6;
+    const double tail = std::max(1e-3, params.action_tail_s) * 1e6;
+    for (const TimedContact& c : action_) {
+      const double t = static_cast<double>(o.time_us);
+      const double w = t < c.start_us ? 1 - (static_cast<double>(c.start_us) - t) / lead
+                       : t > c.end_us ? 1 - (t - static_cast<double>(c.end_us)) / tail
+                                      : 1.0;
+      if (w > strongest.weight) strongest = {c.a, c.b, static_cast<float>(w)};
+    }
+    out.pose = reach(body, out.pose, strongest, params.correction);
+  }
   body::FkFrame fk;
   body::forward_kinematics(body, out.pose, &fk);
   out.timings = solve_;
@@ -186,6 +206,28 @@ std::vector<std::array<Vector3f, body::kNumKeypoints>> Session::window_keypoints
 int64_t Session::newest_time_us() const {
   std::lock_guard lock(mutex_);
   return buffer_.empty() ? -1 : buffer_.newest().time_us;
+}
+
+void Session::act(std::vector<TimedContact> contacts) {
+  std::lock_guard lock(mutex_);
+  action_ = std::move(contacts);
+  if (action_.empty()) {
+    action_to_us_ = -1;
+    return;
+  }
+  int64_t first = action_.front().start_us, last = action_.front().end_us;
+  for (const TimedContact& c : action_) {
+    first = std::min(first, c.start_us);
+    last = std::max(last, c.end_us);
+  }
+  const StreamParams& params = model_.params();
+  action_from_us_ = first - static_cast<int64_t>(params.action_lead_s * 1e6);
+  action_to_us_ = last + static_cast<int64_t>(params.action_tail_s * 1e6);
+}
+
+bool Session::acting(int64_t time_us) const {
+  std::lock_guard lock(mutex_);
+  return acting_locked(time_us);
 }
 
 int64_t Session::last_input_us() const {
@@ -285,6 +327,19 @@ bool TickAccess::prepare(const StreamModel& model, Session* s, Prepared* p) {
       rm[i][k] = 1;
     }
   }
+  // A live action: its contacts on the frames they cover; the hands give way around them.
+  if (s->action_to_us_ >= p->end_us - (n - 1) * kFrameUs) {
+    for (int i = 0; i < n; ++i) {
+      const int64_t time = p->end_us - (n - 1 - i) * kFrameUs;
+      for (const TimedContact& c : s->action_)
+        if (time >= c.start_us && time <= c.end_us) p->contacts.push_back({c.a, c.b, i});
+      if (!s->acting_locked(time)) continue;
+      for (int k = 1; k < kNumTracked; ++k) m[i][k] = 0;
+      rm[i][1] = rm[i][2] = 0;
+    }
+  } else if (!s->action_.empty()) {
+    s->action_.clear();  // over and out of the window
+  }
   return true;
 }
 
@@ -350,13 +405,20 @@ TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int
   }
   std::vector<dno::Point> points;
   for (int k : kTracked) points.push_back({dno::Point::kKeypoint, k});
-  const dno::Task task = {dno::likelihood(),
-                          dno::decorrelation(),
-                          dno::foot_skating(),
-                          dno::foot_height(),
-                          dno::close(points, at::stack(targets), at::stack(mask)),
-                          dno::orientation({kOriented[0], kOriented[1], kOriented[2]},
-                                           at::stack(rotations), at::stack(rotation_mask))};
+  std::vector<dno::ContactPair> contacts;
+  for (size_t b = 0; b < prepared.size(); ++b)
+    for (dno::ContactPair c : prepared[b].contacts) {
+      c.window = static_cast<int>(b);
+      contacts.push_back(c);
+    }
+  dno::Task task = {dno::likelihood(),
+                    dno::decorrelation(),
+                    dno::foot_skating(),
+                    dno::foot_height(),
+                    dno::close(points, at::stack(targets), at::stack(mask)),
+                    dno::orientation({kOriented[0], kOriented[1], kOriented[2]},
+                                     at::stack(rotations), at::stack(rotation_mask))};
+  if (!contacts.empty()) task.push_back(dno::contact(std::move(contacts)));
   dno::Stage stage;
   stage.steps = std::max(1, steps);
   stage.ddim_steps = params.ddim_steps;
@@ -369,7 +431,8 @@ TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int
                    {"foot_height", params.prior_weight},
                    {"decorrelation", 1.0},
                    {"close", 1.0},
-                   {"orientation", params.orientation_weight}};
+                   {"orientation", params.orientation_weight},
+                   {"contact", params.contact_weight}};
   const dno::DnoResult result =
       dno::optimize(model.prior(), model.torch_body(), task, at::stack(z), {"stream", {stage}, 0});
   torch::NoGradGuard no_grad;

@@ -45,8 +45,11 @@ struct StreamParams {
   double learning_rate = 0.03;
   double prior_weight = 0.1;  // likelihood, foot and foot-height weights
   double orientation_weight = 1.0;
-  double max_gap_s = 0.25;   // observations further apart are not interpolated
-  double arm_blend_s = 0.3;  // a regained wrist eases back in over this long
+  double contact_weight = 1.0;  // L_contact of a live action, against close's 1
+  double action_lead_s = 0.4;   // the hands leave their tracked targets this early for an action
+  double action_tail_s = 0.4;   // and come back this long after it
+  double max_gap_s = 0.25;      // observations further apart are not interpolated
+  double arm_blend_s = 0.3;     // a regained wrist eases back in over this long
   double tick_budget = 0.8;
   bool refill_repeat = false;
   int output_lag = 0;  // answer from the window frame this many frames before its end  // new
@@ -94,6 +97,12 @@ struct BodyFrame {
   Timings timings;
 };
 
+// A self-contact to hold between two contact sites over [start_us, end_us], client clock.
+struct TimedContact {
+  int a = 0, b = 0;
+  int64_t start_us = 0, end_us = 0;
+};
+
 class Session {
  public:
   // body_height_m 0: the default body's height.
@@ -112,6 +121,14 @@ class Session {
   int64_t last_input_us() const;
   // Client time of the newest stored observation; -1 before any.
   int64_t newest_time_us() const;  // now_us of the newest observe(); 0 before any
+
+  // A live action (paper, section 4, streamed): the contacts become L_contact on the window
+  // frames they cover at each tick, and from action_lead_s before the first to action_tail_s
+  // after the last the hands leave their tracked targets (in the window and in the per-frame
+  // correction; the head stays tracked) and then ease back. Replaces an action in progress.
+  void act(std::vector<TimedContact> contacts);
+  // Whether `time_us` falls in the current action's span.
+  bool acting(int64_t time_us) const;
 
  private:
   friend struct TickAccess;
@@ -135,6 +152,11 @@ class Session {
   Timings solve_;
   int64_t solved_at_us_ = 0;
   std::array<int64_t, 2> wrist_since_us_{-1, -1};  // when each wrist was regained
+  std::vector<TimedContact> action_;
+  int64_t action_from_us_ = 0, action_to_us_ = -1;  // the span the hands give way in
+  bool acting_locked(int64_t time_us) const {
+    return time_us >= action_from_us_ && time_us <= action_to_us_;
+  }
 };
 
 struct TickStats {

@@ -43,6 +43,9 @@ class Client {
   static Result<std::unique_ptr<Client>> connect(const ClientOptions& options);
 
   virtual Status send(const protocol::TrackerFrame& frame) = 0;
+  // Asks the body to act out the service's contact plan `name` ("clap_twice") from delay_s after
+  // the newest frame sent, while tracking goes on; an unknown name comes back as an Error.
+  virtual Status act(const std::string& name, float delay_s = 0) = 0;
   // The next message from the service (a PoseFrame, or an Error about a frame), or none within
   // timeout_ms. Session bookkeeping (re-opening after a restart, acks) is handled inside.
   virtual std::optional<protocol::Message> receive(int timeout_ms) = 0;

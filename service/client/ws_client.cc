@@ -262,7 +262,13 @@ class WsClient final : public Client {
   }
 
   Status send(const protocol::TrackerFrame& frame) override {
-    if (!link_->send(protocol::encode(frame)))
+    return send_message(protocol::encode(frame));
+  }
+  Status act(const std::string& name, float delay_s) override {
+    return send_message(protocol::encode(protocol::Action{name, delay_s}));
+  }
+  Status send_message(std::vector<uint8_t> bytes) {
+    if (!link_->send(std::move(bytes)))
       return Status::error(ErrorCode::kResourceExhausted, "not connected (reconnecting)");
     return ok_status();
   }

@@ -69,6 +69,9 @@ class ZmqClient final : public Client {
   Status send(const protocol::TrackerFrame& frame) override {
     return send_bytes(protocol::encode(frame));
   }
+  Status act(const std::string& name, float delay_s) override {
+    return send_bytes(protocol::encode(protocol::Action{name, delay_s}));
+  }
 
   std::optional<protocol::Message> receive(int timeout_ms) override {
     const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);

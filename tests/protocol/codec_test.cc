@@ -163,6 +163,17 @@ TEST(Codec, RefusesAnEmptyEnvelopeAndBadSessionOpen) {
   expect_error(encode(SessionOpen{std::string(300, 'x'), "", 0, 0, ""}), "SessionOpen.client_name");
 }
 
+TEST(Codec, ActionRoundTripsAndItsFieldsAreChecked) {
+  const auto m = decode(encode(Action{"clap_twice", 0.5f}));
+  ASSERT_TRUE(m.ok()) << m.status().message();
+  EXPECT_EQ(std::get<Action>(m.value()).name, "clap_twice");
+  EXPECT_FLOAT_EQ(std::get<Action>(m.value()).delay_s, 0.5f);
+  EXPECT_STREQ(message_name(m.value()), "Action");
+  expect_error(encode(Action{"", 0}), "Action.name: empty");
+  expect_error(encode(Action{"x", -1}), "Action.delay_s");
+  expect_error(encode(Action{"x", 60}), "Action.delay_s");
+}
+
 // Found by tests/fuzz (fuzz_codec): a union type with no table behind it passes the verifier.
 TEST(Codec, RefusesAUnionTypeWithoutItsTable) {
   for (w::Message type :

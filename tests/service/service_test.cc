@@ -438,6 +438,32 @@ TEST(Service, FaultsOfOneClientLeaveTheOthersServed) {
   EXPECT_GT(frames_of(server, "steady"), 300u);
 }
 
+TEST(Service, ASessionActsOutALibraryPlanAndAnUnknownOneIsNamed) {
+  ServeParams p = loopback_params();
+  p.plans_dir = FUSION_SOURCE_DIR "/models/contact_plans";
+  Server server(default_model(), p);
+  ASSERT_TRUE(server.start().ok());
+  for (bool ws : {false, true}) {
+    auto c = client::Client::connect(options(p, ws, ws ? "actor-ws" : "actor"));
+    ASSERT_TRUE(c.ok());
+    auto next_error = [&] {
+      for (int i = 0; i < 50; ++i)
+        if (auto m = c.value()->receive(20))
+          if (auto* e = std::get_if<protocol::ErrorMessage>(&*m)) return e->text;
+      return std::string("(no error)");
+    };
+    ASSERT_TRUE(c.value()->act("clap_twice").ok());
+    EXPECT_NE(next_error().find("send tracker frames before an action"), std::string::npos);
+    EXPECT_EQ(stream_frames(*c.value(), 0, 20), 20);
+    ASSERT_TRUE(c.value()->act("clpa_twice", 0.5f).ok());
+    EXPECT_NE(next_error().find("no action 'clpa_twice' (did you mean clap_twice"),
+              std::string::npos);
+    ASSERT_TRUE(c.value()->act("clap_twice", 0.2f).ok());
+    // Tracking goes on through the action: every frame answered.
+    EXPECT_EQ(stream_frames(*c.value(), 20, 90), 90);
+  }
+}
+
 TEST(Vmc, APoseIsEveryHumanoidBoneInUnityAxesInSmallBundles) {
   const auto model = body::BodyModel::default_body();
   protocol::PoseFrame pose;

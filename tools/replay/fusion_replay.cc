@@ -4,7 +4,7 @@
 //   fusion-replay --source PATH --endpoint URL [--subscribe URL] [--rate HZ] [--seconds S]
 //                 [--sessions N] [--hands tips|joints|none] [--noise-cm X]
 //                 [--dropout-every S --dropout-seconds S] [--record FILE] [--token T]
-//                 --out report.json
+//                 [--action NAME [--action-at S] [--action-send no]] --out report.json
 //   fusion-replay --subscribe URL --record FILE --seconds S        (record a live stream only)
 //
 // PATH: a .bvh (any skeleton the data pipeline maps), an AMASS-style .npz, a prepared dataset
@@ -14,7 +14,10 @@
 //
 // Each session runs on its own thread: it sends a frame every 1/rate s (the clip looped when it
 // is shorter than --seconds), receives the answering poses, and compares each with the clip at
-// the frame's time. Latency is frame sent to pose received on the same clock.
+// the frame's time. Latency is frame sent to pose received on the same clock. --action asks the
+// service, at --action-at seconds (default 1), to act out that plan of models/contact_plans; the
+// report then gives the distance of its site pairs in the answered poses at the planned times
+// (--action-send no measures the same without asking: the baseline).
 #include <ATen/ATen.h>
 
 #include <algorithm>
@@ -40,6 +43,7 @@
 #include "data/joint_map.h"
 #include "data/retarget.h"
 #include "data/sources.h"
+#include "dno/contact_plan.h"
 #include "flags.h"
 #include "motion/features.h"
 #include "protocol/record.h"
@@ -225,7 +229,29 @@ struct Options {
   std::string endpoint, token, record;
   double rate = 90, seconds = 10, noise_m = 0, dropout_every = 0, dropout_seconds = 0;
   uint32_t hand_parts = protocol::kFingertipParts;
+  const dno::ContactPlan* action = nullptr;  // asked for at action_at_s
+  double action_at_s = 1;
+  bool send_action = true;  // false: only measure the plan's sites (the baseline)
 };
+
+// The distance of two contact sites in a pose, metres.
+double site_distance(const body::BodyModel& model, const protocol::PoseFrame& p, int a, int b) {
+  body::Pose pose = body::Pose::rest();
+  pose.translation = p.translation;
+  pose.axis_angle[0] = p.global_orient;
+  for (int j = 0; j < body::kNumBodyJoints; ++j) pose.axis_angle[1 + j] = p.body_pose[j];
+  for (int j = 0; j < body::kNumHandJoints; ++j) {
+    pose.axis_angle[body::kLeftIndex1 + j] = p.left_hand_pose[j];
+    pose.axis_angle[body::kRightIndex1 + j] = p.right_hand_pose[j];
+  }
+  body::FkFrame fk;
+  body::forward_kinematics(model, pose, &fk);
+  auto at = [&](int site) {
+    const body::ContactSite& s = model.contact_sites()[static_cast<size_t>(site)];
+    return Eigen::Vector3f(fk.positions[s.joint] + fk.rotations[s.joint] * s.offset);
+  };
+  return static_cast<double>((at(a) - at(b)).norm());
+}
 
 // What one session measured.
 struct SessionReport {
@@ -234,6 +260,7 @@ struct SessionReport {
   double tracked_sum = 0, mpjpe_sum = 0, lower_sum = 0, head_wrists_sum = 0, tips_sum = 0;
   double rest_lower_sum = 0;  // the same for legs standing at rest under the head
   int64_t tracked_n = 0, compared = 0, tips_n = 0;
+  std::vector<double> contact_m;  // per answered pose at a planned contact time
   std::string error;
 };
 
@@ -264,6 +291,7 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
     double clip_time;
   };
   std::map<uint32_t, Sent> in_flight;
+  int64_t action_us = -1;  // the tracker time the action was asked at
   const auto record = [&](const protocol::Message& m) {
     if (recorder == nullptr || index != 0) return;
     std::lock_guard lock(*record_mutex);
@@ -283,6 +311,14 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
     if (it == in_flight.end()) return;
     ++report->received;
     report->latency_ms.push_back(static_cast<double>(t - it->second.at_us) * 1e-3);
+    if (o.action != nullptr && action_us >= 0) {
+      const double since =
+          static_cast<double>(static_cast<int64_t>(pose->timestamp_us) - action_us) * 1e-6;
+      for (const dno::PlannedContact& pc : o.action->contacts)
+        if (since >= pc.start_s && since <= pc.end_s)
+          report->contact_m.push_back(
+              site_distance(model, *pose, model.find_site(pc.a), model.find_site(pc.b)));
+    }
     if (clip != nullptr && pose->joints.size() == static_cast<size_t>(body::kNumKeypoints)) {
       const body::FkFrame truth = at_time(*clip, it->second.clip_time);
       const auto err = [&](int k) {
@@ -369,6 +405,10 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
       frame.timestamp_us = static_cast<uint64_t>(now_us());
     }
     in_flight[frame.sequence] = {now_us(), clip_time};
+    if (o.action != nullptr && action_us < 0 && clip_time >= o.action_at_s) {
+      action_us = static_cast<int64_t>(frame.timestamp_us);
+      if (o.send_action && !c.act(o.action->name).ok()) action_us = -1;
+    }
     if (c.send(frame).ok()) {
       ++report->sent;
       record(frame);
@@ -398,6 +438,15 @@ Status run(const tools::Flags& a) {
   o.noise_m = noise_cm * 0.01;
   o.token = a.has("--token") ? a.get("--token") : "";
   o.record = a.has("--record") ? a.get("--record") : "";
+  dno::ContactPlan action;
+  if (a.has("--action")) {
+    FUSION_ASSIGN_OR_RETURN(
+        action, dno::load_contact_plan(cat(FUSION_CONTACT_PLANS, "/", a.get("--action"), ".json"),
+                                       *body::BodyModel::default_body()));
+    o.action = &action;
+    FUSION_ASSIGN_OR_RETURN(o.action_at_s, a.number("--action-at", 1.0));
+    o.send_action = a.get("--action-send", "yes") != "no";
+  }
   if (o.rate <= 0 || o.rate > 1000 || o.seconds <= 0)
     return Status::error(ErrorCode::kInvalidArgument,
                          "--rate must be in (0, 1000] and --seconds > 0");
@@ -513,6 +562,18 @@ Status run(const tools::Flags& a) {
   report["mpjpe_lower_cm"] = mean_cm(all.lower_sum, all.compared);
   report["mpjpe_lower_standing_cm"] = mean_cm(all.rest_lower_sum, all.compared);
   if (subscriber) report["subscriber_poses"] = subscribed.load();
+  if (o.action != nullptr) {
+    std::vector<double> contact;
+    for (const SessionReport& r : reports)
+      contact.insert(contact.end(), r.contact_m.begin(), r.contact_m.end());
+    report["action"] = o.action->name;
+    report["action_at_s"] = o.action_at_s;
+    report["action_sent"] = o.send_action;
+    report["action_poses"] = contact.size();
+    report["action_contact_cm_median"] = 100 * percentile(contact, 0.5);
+    report["action_contact_cm_min"] = 100 * percentile(contact, 0.0);
+    report["action_contact_cm_max"] = 100 * percentile(contact, 1.0);
+  }
   const std::string out = a.get("--out");
   if (!fs::path(out).parent_path().empty()) fs::create_directories(fs::path(out).parent_path());
   std::ofstream f(out);
@@ -534,6 +595,7 @@ int main(int argc, char** argv) {
   return tools::run_tool(
       "fusion-replay", kUsage, argc, argv,
       {"--source", "--endpoint", "--subscribe", "--rate", "--seconds", "--sessions", "--hands",
-       "--noise-cm", "--dropout-every", "--dropout-seconds", "--record", "--token", "--out"},
+       "--noise-cm", "--dropout-every", "--dropout-seconds", "--record", "--token", "--out",
+       "--action", "--action-at", "--action-send"},
       {}, run);
 }

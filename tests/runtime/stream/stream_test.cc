@@ -193,6 +193,41 @@ TEST_F(SolverTest, BatchesSessionsAndSurvivesLostHands) {
   EXPECT_GT(fb.keypoints[body::kHead].y(), 1.0f);
 }
 
+TEST_F(SolverTest, AnActionTakesTheHandsForItsSpanAndTicksWithItsContacts) {
+  Session s(*model_, 0, 1);
+  for (int i = 0; i < 10; ++i) send(s, i * kFrameUs);
+  Session* batch[] = {&s};
+  tick(*model_, batch, 1, 0);
+  const int palms_a = model_->body().find_site("left_palm");
+  const int palms_b = model_->body().find_site("right_palm");
+  ASSERT_GE(palms_a, 0);
+  ASSERT_GE(palms_b, 0);
+  // Clap from 0.5 s to 0.7 s after the newest frame: the hands give way 0.4 s around it.
+  const int64_t now = 9 * kFrameUs;
+  s.act({{palms_a, palms_b, now + 500'000, now + 700'000}});
+  EXPECT_FALSE(s.acting(now));
+  EXPECT_TRUE(s.acting(now + 200'000));
+  EXPECT_TRUE(s.acting(now + 1'000'000));
+  EXPECT_FALSE(s.acting(now + 1'200'000));
+  // Inside the span the answer follows the window, not the tracked wrists: head target only.
+  const int first = static_cast<int>((now + 200'000) / kFrameUs) + 1;
+  BodyFrame during;
+  for (int i = 10; i <= first; ++i) during = send(s, i * kFrameUs);
+  EXPECT_EQ(during.targets.size(), 1u);
+  for (int i = first + 1; i < first + 12; ++i) {
+    send(s, i * kFrameUs);
+    if (s.due()) {
+      EXPECT_EQ(tick(*model_, batch, 2, i * kFrameUs).sessions, 1);
+    }
+  }
+  for (const auto& p : send(s, (first + 12) * kFrameUs).keypoints) EXPECT_TRUE(p.allFinite());
+  // After it the hands are tracked again.
+  const int after = static_cast<int>((now + 1'300'000) / kFrameUs);
+  EXPECT_EQ(send(s, after * kFrameUs).targets.size(), 13u);
+  s.act({});
+  EXPECT_FALSE(s.acting(now + 600'000));
+}
+
 TEST_F(SolverTest, WarmStartsInMotionSpace) {
   StreamParams params = model_->params();
   params.warm_start_t = 100;
