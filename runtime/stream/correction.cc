@@ -147,39 +147,50 @@ int hand_side(int k) {
 
 }  // namespace
 
-body::Pose reach(const body::BodyModel& body, const body::Pose& pose, const SiteContact& contact,
-                 const CorrectionParams& params) {
-  if (contact.weight <= 0) return pose;
+body::Pose reach(const body::BodyModel& body, const body::Pose& pose,
+                 std::span<const SiteContact> contacts, const CorrectionParams& params) {
+  body::Pose out = pose;
   body::FkFrame fk;
-  body::forward_kinematics(body, pose, &fk);
-  const auto& sites = body.contact_sites();
-  const body::ContactSite& sa = sites[static_cast<size_t>(contact.a)];
-  const body::ContactSite& sb = sites[static_cast<size_t>(contact.b)];
-  const Vector3f a = fk.positions[sa.joint] + fk.rotations[sa.joint] * sa.offset;
-  const Vector3f b = fk.positions[sb.joint] + fk.rotations[sb.joint] * sb.offset;
-  const int side_a = hand_side(sa.joint), side_b = hand_side(sb.joint);
-  Observation target;
-  std::array<float, 2> weight{};
-  if (side_a >= 0 && side_a == side_b) return pose;  // one hand: moving it moves both sites
-  auto move = [&](int side, const Vector3f& shift) {
-    const int wrist = side == 0 ? body::kLeftWrist : body::kRightWrist;
-    target.parts |= wrist_part(side);
-    target.wrist[static_cast<size_t>(side)] = fk.positions[wrist] + shift;
-    target.wrist_rotation[static_cast<size_t>(side)] = fk.rotations[wrist];
-    weight[static_cast<size_t>(side)] = contact.weight;
-  };
-  if (side_a >= 0 && side_b >= 0 && side_a != side_b) {
-    const Vector3f middle = 0.5f * (a + b);
-    move(side_a, middle - a);
-    move(side_b, middle - b);
-  } else if (side_a >= 0) {
-    move(side_a, b - a);
-  } else if (side_b >= 0) {
-    move(side_b, a - b);
-  } else {
-    return pose;
+  // A site's partner may sit on the other arm (crossed arms): moving that arm moves it, so a few
+  // passes let both settle.
+  for (int pass = 0; pass < 3; ++pass) {
+    std::array<bool, 2> moved{};
+    for (const SiteContact& contact : contacts) {
+      if (contact.weight <= 0) continue;
+      const auto& sites = body.contact_sites();
+      const body::ContactSite& sa = sites[static_cast<size_t>(contact.a)];
+      const body::ContactSite& sb = sites[static_cast<size_t>(contact.b)];
+      const int side_a = hand_side(sa.joint), side_b = hand_side(sb.joint);
+      if ((side_a < 0 && side_b < 0) || side_a == side_b) continue;  // no hand, or one hand
+      if ((side_a >= 0 && moved[static_cast<size_t>(side_a)]) ||
+          (side_b >= 0 && moved[static_cast<size_t>(side_b)]))
+        continue;
+      body::forward_kinematics(body, out, &fk);
+      const Vector3f a = fk.positions[sa.joint] + fk.rotations[sa.joint] * sa.offset;
+      const Vector3f b = fk.positions[sb.joint] + fk.rotations[sb.joint] * sb.offset;
+      Observation target;
+      std::array<float, 2> weight{};
+      auto move = [&](int side, const Vector3f& shift) {
+        const int wrist = side == 0 ? body::kLeftWrist : body::kRightWrist;
+        target.parts |= wrist_part(side);
+        target.wrist[static_cast<size_t>(side)] = fk.positions[wrist] + shift;
+        target.wrist_rotation[static_cast<size_t>(side)] = fk.rotations[wrist];
+        weight[static_cast<size_t>(side)] = contact.weight;
+        moved[static_cast<size_t>(side)] = true;
+      };
+      if (side_a >= 0 && side_b >= 0) {
+        const Vector3f middle = 0.5f * (a + b);
+        move(side_a, middle - a);
+        move(side_b, middle - b);
+      } else if (side_a >= 0) {
+        move(side_a, b - a);
+      } else {
+        move(side_b, a - b);
+      }
+      out = correct(body, out, target, weight, params);
+    }
   }
-  return correct(body, pose, target, weight, params);
+  return out;
 }
 
 }  // namespace fusion::stream

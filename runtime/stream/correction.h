@@ -12,6 +12,7 @@
 #pragma once
 
 #include <array>
+#include <span>
 
 #include "body/body_model.h"
 #include "body/kinematics.h"
@@ -28,12 +29,13 @@ body::Pose correct(const body::BodyModel& body, const body::Pose& base, const Ob
 
 // A contact the per-frame path makes: sites a and b meet with `weight` (0..1). A site on a hand
 // (wrist, fingers, fingertips) is brought to the other by moving that hand rigidly with its arm's
-// two-bone IK; two hands meet halfway; sites that are on neither hand are left alone.
+// two-bone IK; two hands meet halfway; sites that are on neither hand, or both on one hand, are
+// left alone. Contacts are made in order, each hand by the first contact that moves it.
 struct SiteContact {
   int a = 0, b = 0;
   float weight = 0;
 };
-body::Pose reach(const body::BodyModel& body, const body::Pose& pose, const SiteContact& contact,
-                 const CorrectionParams& params = {});
+body::Pose reach(const body::BodyModel& body, const body::Pose& pose,
+                 std::span<const SiteContact> contacts, const CorrectionParams& params = {});
 
 }  // namespace fusion::stream

@@ -153,8 +153,9 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
   out.time_us = input.time_us;
   out.pose = correct(body, base, o, arm_weight, params.correction);
   if (acting_locked(o.time_us)) {
-    // The contact most in force now, eased in over action_lead_s and out over action_tail_s.
-    SiteContact strongest;
+    // Every contact in force now, eased in over action_lead_s and out over action_tail_s, the
+    // strongest first (each hand goes to the first contact that wants it).
+    std::vector<SiteContact> now;
     const double lead = std::max(1e-3, params.action_lead_s) * 1e6;
     const double tail = std::max(1e-3, params.action_tail_s) * 1e6;
     for (const TimedContact& c : action_) {
@@ -162,9 +163,12 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
       const double w = t < c.start_us ? 1 - (static_cast<double>(c.start_us) - t) / lead
                        : t > c.end_us ? 1 - (t - static_cast<double>(c.end_us)) / tail
                                       : 1.0;
-      if (w > strongest.weight) strongest = {c.a, c.b, static_cast<float>(w)};
+      if (w > 0) now.push_back({c.a, c.b, static_cast<float>(w)});
     }
-    out.pose = reach(body, out.pose, strongest, params.correction);
+    std::stable_sort(now.begin(), now.end(), [](const SiteContact& x, const SiteContact& y) {
+      return x.weight > y.weight;
+    });
+    out.pose = reach(body, out.pose, now, params.correction);
   }
   body::FkFrame fk;
   body::forward_kinematics(body, out.pose, &fk);

@@ -51,6 +51,7 @@ int main(int argc, char** argv) {
       {"close", Close{"bye"}},
       {"subscribe", Subscribe{{"s-1", "s-2"}}},
       {"sessions", SessionList{{SessionInfo{"s-1", "app", kAllParts, 30}}}},
+      {"action", Action{"clap_twice", 0.5f}},
   };
   for (const auto& [name, m] : messages) write(dir / "codec" / (name + ".bin"), encode(m));
 

@@ -324,6 +324,47 @@ TEST(Service, ServesMetricsAndViewerFilesButNothingOutsideTheRoot) {
     EXPECT_EQ(http_get(server.http_port(), path).find("TOP-SECRET"), std::string::npos) << path;
 }
 
+// The status line of a raw WebSocket upgrade with the given Origin header.
+std::string upgrade_status(int port, const std::string& origin) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<uint16_t>(port));
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+    ::close(fd);
+    return "";
+  }
+  const std::string request =
+      cat("GET / HTTP/1.1\r\nHost: 127.0.0.1:", port,
+          "\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Version: 13\r\n"
+          "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Protocol: fusion.v1\r\n",
+          origin.empty() ? "" : cat("Origin: ", origin, "\r\n"), "\r\n");
+  (void)::send(fd, request.data(), request.size(), 0);
+  timeval tv{2, 0};
+  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  char buf[512];
+  const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+  ::close(fd);
+  const std::string response = n > 0 ? std::string(buf, static_cast<size_t>(n)) : "";
+  return response.substr(0, response.find("\r\n"));
+}
+
+TEST(Service, WebSocketsFromOtherOriginsAreRefusedUnlessAllowed) {
+  ServeParams p = loopback_params();
+  p.origins = {"https://app.example"};
+  Server server(default_model(), p);
+  ASSERT_TRUE(server.start().ok());
+  const int port = server.http_port();
+  EXPECT_NE(upgrade_status(port, "").find("101"), std::string::npos);  // not a browser
+  EXPECT_NE(upgrade_status(port, cat("http://127.0.0.1:", port)).find("101"), std::string::npos);
+  EXPECT_NE(upgrade_status(port, "https://app.example").find("101"), std::string::npos);
+  // A page elsewhere must not drive a user's avatar through their browser.
+  EXPECT_EQ(upgrade_status(port, "https://evil.example").find("101"), std::string::npos);
+  EXPECT_EQ(upgrade_status(port, "https://app.example.evil.example").find("101"),
+            std::string::npos);
+}
+
 TEST(Service, ClientsCarryOnWhenTheServiceRestarts) {
   const ServeParams p = loopback_params();
   auto server = std::make_unique<Server>(default_model(), p);

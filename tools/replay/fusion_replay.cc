@@ -260,7 +260,8 @@ struct SessionReport {
   double tracked_sum = 0, mpjpe_sum = 0, lower_sum = 0, head_wrists_sum = 0, tips_sum = 0;
   double rest_lower_sum = 0;  // the same for legs standing at rest under the head
   int64_t tracked_n = 0, compared = 0, tips_n = 0;
-  std::vector<double> contact_m;  // per answered pose at a planned contact time
+  std::vector<double> contact_m;      // per answered pose at a planned contact time
+  std::vector<double> window_age_ms;  // how old the window each pose came from was
   std::string error;
 };
 
@@ -311,6 +312,7 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
     if (it == in_flight.end()) return;
     ++report->received;
     report->latency_ms.push_back(static_cast<double>(t - it->second.at_us) * 1e-3);
+    report->window_age_ms.push_back(static_cast<double>(pose->timings.window_age_us) * 1e-3);
     if (o.action != nullptr && action_us >= 0) {
       const double since =
           static_cast<double>(static_cast<int64_t>(pose->timestamp_us) - action_us) * 1e-6;
@@ -525,6 +527,8 @@ Status run(const tools::Flags& a) {
     all.errors += r.errors;
     all.reopened += r.reopened;
     all.latency_ms.insert(all.latency_ms.end(), r.latency_ms.begin(), r.latency_ms.end());
+    all.window_age_ms.insert(all.window_age_ms.end(), r.window_age_ms.begin(),
+                             r.window_age_ms.end());
     all.tracked_sum += r.tracked_sum;
     all.tracked_n += r.tracked_n;
     all.mpjpe_sum += r.mpjpe_sum;
@@ -554,6 +558,8 @@ Status run(const tools::Flags& a) {
   report["latency_ms_p95"] = percentile(all.latency_ms, 0.95);
   report["latency_ms_p99"] = percentile(all.latency_ms, 0.99);
   report["latency_ms_max"] = percentile(all.latency_ms, 1.0);
+  report["window_age_ms_p50"] = percentile(all.window_age_ms, 0.50);
+  report["window_age_ms_p99"] = percentile(all.window_age_ms, 0.99);
   const auto mean_cm = [](double sum, int64_t n) { return n > 0 ? 100 * sum / n : 0.0; };
   report["tracked_error_cm"] = mean_cm(all.tracked_sum, all.tracked_n);
   report["head_wrists_error_cm"] = mean_cm(all.head_wrists_sum, all.compared);

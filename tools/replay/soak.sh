@@ -1,0 +1,87 @@
+#!/usr/bin/env bash
+# Load and soak on loopback (README "Reliability"): fusion-serve with the default model;
+#   1. a ramp: 1, 2, 4, 8 sessions at 30 Hz for RAMP_S each (test windows), then one session
+#      more than --max-sessions to show how the service refuses it;
+#   2. a soak: SESSIONS sessions at 30 Hz for SOAK_S, the service's resident memory sampled
+#      every 10 s.
+# Writes build/soak/{ramp.md,soak.md,rss.csv} and one JSON per replay.
+#
+#   tools/replay/soak.sh [SESSIONS] [SOAK_S] [RAMP_S]      (defaults 4, 600, 20)
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+sessions=${1:-4}
+soak_s=${2:-600}
+ramp_s=${3:-20}
+bin=build/bin
+out=build/soak
+data=build/datasets/full
+mkdir -p "$out"
+[ -d "$data" ] || { echo "prepare the dataset first (fusion-data prepare ... --out $data)"; exit 1; }
+port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
+zin=tcp://127.0.0.1:$(port); zout=tcp://127.0.0.1:$(port); http=127.0.0.1:$(port)
+"$bin/fusion-serve" --zmq-in "$zin" --zmq-out "$zout" --http "$http" --max-sessions 8 \
+  --idle-timeout 2 2> "$out/serve.log" &
+pid=$!
+trap 'kill $pid 2> /dev/null || true' EXIT
+for _ in $(seq 100); do grep -q "ready: open" "$out/serve.log" && break; sleep 0.2; done
+metric() { curl -sf "http://$http/metrics" | awk -v m="$1" '$1 == m {print $2}'; }
+
+summary() {  # json -> "p50 | p99 | max | dropped | errors | window age p50 | p99"
+  python3 - "$1" << 'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+print("%.2f | %.2f | %.2f | %d | %d | %.0f | %.0f" % (r["latency_ms_p50"], r["latency_ms_p99"],
+      r["latency_ms_max"], r["dropped"], r["errors"], r["window_age_ms_p50"],
+      r["window_age_ms_p99"]))
+PY
+}
+
+{
+  echo "| sessions at 30 Hz | p50 ms | p99 ms | max ms | dropped | errors | window age p50 ms | window age p99 ms | steps a tick | tick s (mean) |"
+  echo "|---|---|---|---|---|---|---|---|---|---|"
+  for n in 1 2 4 8; do
+    t0=$(metric fusion_tick_seconds_sum); c0=$(metric fusion_tick_seconds_count)
+    "$bin/fusion-replay" --source "$data" --endpoint "$zin" --rate 30 --sessions "$n" \
+      --seconds "$ramp_s" --out "$out/ramp-$n.json" >&2
+    t1=$(metric fusion_tick_seconds_sum); c1=$(metric fusion_tick_seconds_count)
+    tick=$(python3 -c "print('%.3f' % (($t1 - $t0) / max(1, $c1 - $c0)))")
+    echo "| $n | $(summary "$out/ramp-$n.json") | $(metric fusion_optimizer_steps_per_tick) | $tick |"
+    sleep 3  # the sessions expire (idle timeout 2 s) before the next step
+  done
+} > "$out/ramp.md"
+# One session over the limit: 9 at once against --max-sessions 8.
+"$bin/fusion-replay" --source "$data" --endpoint "$zin" --rate 30 --sessions 9 --seconds 5 \
+  --out "$out/over.json" >&2 || true
+python3 - "$out/over.json" >> "$out/ramp.md" << 'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+print("\n9 sessions against `--max-sessions 8`: %d frames sent, %d answered; the refused session's"
+      " error: \"%s\"" % (r["frames_sent"], r["poses_received"], r.get("first_error", "")))
+PY
+sleep 3
+
+echo "seconds,rss_kib" > "$out/rss.csv"
+"$bin/fusion-replay" --source "$data" --endpoint "$zin" --rate 30 --sessions "$sessions" \
+  --seconds "$soak_s" --out "$out/soak.json" >&2 &
+replay=$!
+start=$(date +%s)
+while kill -0 $replay 2> /dev/null; do
+  echo "$(( $(date +%s) - start )),$(awk '/VmRSS/ {print $2}' /proc/$pid/status)" >> "$out/rss.csv"
+  sleep 10
+done
+wait $replay
+python3 - "$out/soak.json" "$out/rss.csv" "$sessions" > "$out/soak.md" << 'PY'
+import csv, json, sys
+r = json.load(open(sys.argv[1]))
+rows = [(int(a), int(b)) for a, b in list(csv.reader(open(sys.argv[2])))[1:]]
+after = [kib for s, kib in rows if s >= 60]
+base = after[0] if after else rows[-1][1]
+print("%s sessions at 30 Hz for %.0f s: %d frames sent, %d answered (%d dropped), p50 %.2f ms,"
+      " p99 %.2f ms, max %.2f ms, window age p99 %.0f ms." % (sys.argv[3], r["seconds"],
+      r["frames_sent"], r["poses_received"], r["dropped"], r["latency_ms_p50"],
+      r["latency_ms_p99"], r["latency_ms_max"], r["window_age_ms_p99"]))
+print("Resident memory: %.1f MiB at 60 s (after warm-up), at most %.1f MiB after it, %.1f MiB at"
+      " the end: growth %+.1f%% (target at most 5%%)." % (base / 1024, max(after) / 1024,
+      rows[-1][1] / 1024, 100 * (max(after) - base) / base))
+PY
+cat "$out/ramp.md" "$out/soak.md"
