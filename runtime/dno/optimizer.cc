@@ -23,7 +23,8 @@ double learning_rate(const Stage& s, int step) {
   return lr;
 }
 
-Stage stage(int steps, int k, double lr, int warmup, int decay, double prior_weight) {
+Stage stage(int steps, int k, double lr, int warmup, int decay, double prior_weight,
+            double foot_weight = -1) {
   Stage s;
   s.steps = steps;
   s.ddim_steps = k;
@@ -31,7 +32,7 @@ Stage stage(int steps, int k, double lr, int warmup, int decay, double prior_wei
   s.warmup = warmup;
   s.decay = decay;
   s.weights = {{"likelihood", prior_weight},
-               {"foot", prior_weight},
+               {"foot", foot_weight >= 0 ? foot_weight : prior_weight},
                {"foot_height", prior_weight},
                {"close", 1},
                {"decorrelation", 1},
@@ -53,13 +54,21 @@ Schedule fast_schedule() {
   return {"fast", {stage(80, 2, 4e-2, 5, 20, 0.5), stage(80, 2, 1e-2, 10, 20, 0.1)}, 0};
 }
 
+Schedule plans_schedule() {
+  // `fast` with the foot-skating term at 5 in both stages: with no tracked feet a plan's body
+  // otherwise sways. Chosen over 2 and fast's 0.5/0.1 on half of the plan library (README).
+  return {"plans", {stage(80, 2, 4e-2, 5, 20, 0.5, 5), stage(80, 2, 1e-2, 10, 20, 0.1, 5)}, 0};
+}
+
 Result<Schedule> schedule(const std::string& name_or_file) {
   if (name_or_file == "paper") return paper_schedule();
   if (name_or_file == "fast") return fast_schedule();
+  if (name_or_file == "plans") return plans_schedule();
   std::ifstream in(name_or_file);
   if (!in)
-    return Status::error(ErrorCode::kNotFound, cat("schedule '", name_or_file,
-                                                   "': not paper, fast, nor a readable file"));
+    return Status::error(
+        ErrorCode::kNotFound,
+        cat("schedule '", name_or_file, "': not paper, fast, plans, nor a readable file"));
   try {
     const auto j = nlohmann::json::parse(in);
     Schedule s;

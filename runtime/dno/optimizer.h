@@ -42,8 +42,11 @@ struct Schedule {
 Schedule paper_schedule();
 // The same shape with 1/50 of the network passes: 2 stages of 80 steps at K = 2.
 Schedule fast_schedule();
-// "paper", "fast", or a JSON file: {"name": ..., "tolerance": ..., "stages": [{"steps": ...,
-// "ddim_steps": ..., "learning_rate": ..., "warmup": ..., "decay": ..., "weights": {...}}]}.
+// `fast` with the foot-skating weight at 5 in both stages, for the applications (self-contact
+// plans), whose feet nothing tracks.
+Schedule plans_schedule();
+// "paper", "fast", "plans", or a JSON file: {"name": ..., "tolerance": ..., "stages": [{"steps":
+// ..., "ddim_steps": ..., "learning_rate": ..., "warmup": ..., "decay": ..., "weights": {...}}]}.
 Result<Schedule> schedule(const std::string& name_or_file);
 
 struct DnoResult {

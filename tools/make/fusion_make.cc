@@ -1,6 +1,6 @@
 // fusion-make: motion from a self-contact plan (paper, section 4), by DNO on the prior.
 //
-//   fusion-make --model FILE --plan FILE.json|DIR [--schedule fast|paper|FILE] [--seed S]
+//   fusion-make --model FILE --plan FILE.json|DIR [--schedule plans|fast|paper|FILE] [--seed S]
 //               --out DIR
 //   fusion-make --model FILE --instruction "clap twice" --out DIR   (a language model plans it:
 //               FUSION_LLM_URL, FUSION_LLM_MODEL, FUSION_LLM_API_KEY; the plan is saved too)
@@ -43,7 +43,8 @@ namespace fusion::tools {
 namespace {
 
 constexpr const char* kUsage =
-    "usage: fusion-make --model FILE --plan FILE.json|DIR [--schedule fast|paper|FILE] [--seed S]"
+    "usage: fusion-make --model FILE --plan FILE.json|DIR [--schedule plans|fast|paper|FILE] "
+    "[--seed S]"
     " --out DIR\n"
     "       fusion-make --model FILE --instruction TEXT --out DIR\n"
     "       fusion-make --model FILE --object SESSION|DIR [--windows N] [--grasp-frame F]"
@@ -153,7 +154,7 @@ Status run(const Flags& a) {
     plans.push_back(std::move(p));
   }
   FUSION_ASSIGN_OR_RETURN(const dno::Schedule schedule,
-                          dno::schedule(a.has("--schedule") ? a.get("--schedule") : "fast"));
+                          dno::schedule(a.has("--schedule") ? a.get("--schedule") : "plans"));
   FUSION_ASSIGN_OR_RETURN(const int seed, a.positive("--seed", 1));
   FUSION_ASSIGN_OR_RETURN(const diffusion::Prior prior, diffusion::load_prior(a.get("--model")));
   const body::TorchBody tb(*model);

@@ -145,7 +145,11 @@ TEST(OptimizerTest, SchedulesAreData) {
   for (const auto& st : paper->stages) paper_passes += st.steps * st.ddim_steps;
   for (const auto& st : fast->stages) fast_passes += st.steps * st.ddim_steps;
   EXPECT_LE(fast_passes * 50, paper_passes);
-  EXPECT_NE(schedule("slow").status().message().find("not paper, fast"), std::string::npos);
+  const auto plans = schedule("plans");
+  ASSERT_TRUE(plans.ok());
+  EXPECT_DOUBLE_EQ(plans->stages[1].weights.at("foot"), 5);
+  EXPECT_EQ(plans->stages[1].ddim_steps, fast->stages[1].ddim_steps);
+  EXPECT_NE(schedule("slow").status().message().find("not paper, fast, plans"), std::string::npos);
 }
 
 }  // namespace

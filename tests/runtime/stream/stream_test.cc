@@ -133,6 +133,46 @@ TEST(Correction, FullHandsSetTheFingersAndLostHandsLeaveTheArms) {
   EXPECT_TRUE(out.axis_angle[body::kLeftElbow].isApprox(base.axis_angle[body::kLeftElbow]));
 }
 
+TEST(Correction, ReachBringsHandSitesToTheirPartners) {
+  const auto model = body::BodyModel::default_body();
+  const body::Pose base = test_pose(0.5f);
+  auto site = [&](const char* name) {
+    const int s = model->find_site(name);
+    EXPECT_GE(s, 0) << name;
+    return s;
+  };
+  auto distance = [&](const body::Pose& p, int a, int b) {
+    body::FkFrame fk;
+    body::forward_kinematics(*model, p, &fk);
+    auto at = [&](int i) {
+      const body::ContactSite& c = model->contact_sites()[static_cast<size_t>(i)];
+      return Vector3f(fk.positions[c.joint] + fk.rotations[c.joint] * c.offset);
+    };
+    return (at(a) - at(b)).norm();
+  };
+  const int lp = site("left_palm"), rp = site("right_palm");
+  const int head = site("top_of_head");
+  // Two hands meet; a hand reaches the head; both in one call, each hand once.
+  const SiteContact clap[] = {{lp, rp, 1.0f}};
+  EXPECT_GT(distance(base, lp, rp), 0.2f);
+  EXPECT_LT(distance(reach(*model, base, clap), lp, rp), 0.01f);
+  const SiteContact both[] = {{rp, head, 1.0f}, {lp, rp, 1.0f}};
+  const body::Pose touched = reach(*model, base, both);
+  EXPECT_LT(distance(touched, rp, head), 0.01f);
+  // Half weight: part of the way. Zero weight, or no hand involved: the pose as it was.
+  const SiteContact half[] = {{lp, rp, 0.5f}};
+  const float part = distance(reach(*model, base, half), lp, rp);
+  EXPECT_GT(part, 0.02f);
+  EXPECT_LT(part, distance(base, lp, rp));
+  const SiteContact none[] = {{lp, rp, 0.0f}, {head, site("left_knee"), 1.0f}};
+  const body::Pose same = reach(*model, base, none);
+  for (int j = 0; j < body::kNumJoints; ++j)
+    EXPECT_TRUE(same.axis_angle[j].isApprox(base.axis_angle[j]));
+  // The legs and the head are never moved.
+  EXPECT_TRUE(touched.axis_angle[body::kLeftKnee].isApprox(base.axis_angle[body::kLeftKnee]));
+  EXPECT_TRUE(touched.axis_angle[body::kHead].isApprox(base.axis_angle[body::kHead]));
+}
+
 class SolverTest : public ::testing::Test {
  protected:
   SolverTest() {
