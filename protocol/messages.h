@@ -124,6 +124,36 @@ inline constexpr float kMaxActionDelayS = 10;
 using Message = std::variant<SessionOpen, TrackerFrame, PoseFrame, ErrorMessage, Close, Subscribe,
                              SessionList, Action>;
 
+// A pose frame's rotations as the 55 SMPL-X joints' axis-angles in SMPL-X order ([0] global,
+// 1-21 body, 22 jaw, 23-24 eyes, 25-39 left hand, 40-54 right hand), and back: the one place that
+// knows how the wire splits them.
+inline constexpr int kNumSmplxJoints = 55;
+inline std::array<Eigen::Vector3f, kNumSmplxJoints> joint_axis_angles(const PoseFrame& p) {
+  std::array<Eigen::Vector3f, kNumSmplxJoints> aa;
+  aa[0] = p.global_orient;
+  for (int j = 0; j < kNumBodyJoints; ++j) aa[1 + j] = p.body_pose[j];
+  aa[22] = p.jaw_pose;
+  aa[23] = p.leye_pose;
+  aa[24] = p.reye_pose;
+  for (int j = 0; j < kNumHandJoints; ++j) {
+    aa[25 + j] = p.left_hand_pose[j];
+    aa[40 + j] = p.right_hand_pose[j];
+  }
+  return aa;
+}
+inline void set_joint_axis_angles(const std::array<Eigen::Vector3f, kNumSmplxJoints>& aa,
+                                  PoseFrame* p) {
+  p->global_orient = aa[0];
+  for (int j = 0; j < kNumBodyJoints; ++j) p->body_pose[j] = aa[1 + j];
+  p->jaw_pose = aa[22];
+  p->leye_pose = aa[23];
+  p->reye_pose = aa[24];
+  for (int j = 0; j < kNumHandJoints; ++j) {
+    p->left_hand_pose[j] = aa[25 + j];
+    p->right_hand_pose[j] = aa[40 + j];
+  }
+}
+
 // "SessionOpen", "TrackerFrame", ...
 const char* message_name(const Message& message);
 

@@ -121,17 +121,7 @@ const std::array<std::string_view, body::kNumJoints>& unity_bone_names() {
 
 std::vector<std::vector<uint8_t>> vmc_packets(const protocol::PoseFrame& pose,
                                               const body::BodyModel& body, float time_s) {
-  std::array<Eigen::Vector3f, body::kNumJoints> local{};
-  local[0] = pose.global_orient;
-  for (int j = 0; j < body::kNumBodyJoints; ++j)
-    local[static_cast<size_t>(1 + j)] = pose.body_pose[j];
-  local[body::kJaw] = pose.jaw_pose;
-  local[body::kLeftEye] = pose.leye_pose;
-  local[body::kRightEye] = pose.reye_pose;
-  for (int j = 0; j < body::kNumHandJoints; ++j) {
-    local[static_cast<size_t>(body::kLeftIndex1 + j)] = pose.left_hand_pose[j];
-    local[static_cast<size_t>(body::kRightIndex1 + j)] = pose.right_hand_pose[j];
-  }
+  const auto local = protocol::joint_axis_angles(pose);
   std::vector<std::vector<uint8_t>> messages;
   {
     OscWriter ok;

@@ -67,23 +67,16 @@ stream::TrackerInput to_input(const protocol::TrackerFrame& f) {
   return in;
 }
 
+static_assert(protocol::kNumSmplxJoints == body::kNumJoints);
+
 protocol::PoseFrame to_pose_frame(const std::string& session, const protocol::TrackerFrame& f,
                                   const stream::BodyFrame& b, int64_t received_us) {
   protocol::PoseFrame p;
   p.session = session;
   p.timestamp_us = f.timestamp_us;
   p.sequence = f.sequence;
-  const auto& aa = b.pose.axis_angle;
   p.translation = b.pose.translation;
-  p.global_orient = aa[0];
-  for (int j = 0; j < protocol::kNumBodyJoints; ++j) p.body_pose[j] = aa[1 + j];
-  p.jaw_pose = aa[body::kJaw];
-  p.leye_pose = aa[body::kLeftEye];
-  p.reye_pose = aa[body::kRightEye];
-  for (int j = 0; j < protocol::kNumHandJoints; ++j) {
-    p.left_hand_pose[j] = aa[body::kLeftIndex1 + j];
-    p.right_hand_pose[j] = aa[body::kRightIndex1 + j];
-  }
+  protocol::set_joint_axis_angles(b.pose.axis_angle, &p);
   p.joints.assign(b.keypoints.begin(), b.keypoints.end());
   p.targets = b.targets;
   p.timings.received_us = static_cast<uint64_t>(received_us);

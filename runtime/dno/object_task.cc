@@ -2,6 +2,7 @@
 
 #include <ATen/ATen.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -84,6 +85,38 @@ std::vector<Eigen::Vector3d> held_positions(const Grasp& grasp, const Eigen::Iso
   std::vector<Eigen::Vector3d> out;
   for (const Eigen::Vector3d& p : grasp.local) out.push_back(object * p);
   return out;
+}
+
+double finger_penetration_m(const body::BodyModel& body,
+                            const std::array<Eigen::Vector3f, body::kNumKeypoints>& keypoints,
+                            const std::vector<int>& hands) {
+  double deepest = 0;
+  for (int side : hands) {
+    const bool left = side == 0;
+    const int wrist = left ? body::kLeftWrist : body::kRightWrist;
+    const int elbow = left ? body::kLeftElbow : body::kRightElbow;
+    const int first = left ? body::kLeftIndex1 : body::kRightIndex1;
+    const int tips = left ? body::kLeftThumbTip : body::kRightThumbTip;
+    auto own_arm = [&](int k) {
+      return k == wrist || k == elbow || (k >= first && k < first + body::kNumHandJoints) ||
+             (k >= tips && k < tips + 5);
+    };
+    std::vector<int> fingers;
+    for (int j = 0; j < body::kNumHandJoints; ++j) fingers.push_back(first + j);
+    for (int t = 0; t < 5; ++t) fingers.push_back(tips + t);
+    for (int k : fingers) {
+      const Eigen::Vector3d x = keypoints[static_cast<size_t>(k)].cast<double>();
+      for (const body::Capsule& c : body.capsules()) {
+        if (own_arm(c.a) || own_arm(c.b)) continue;
+        const Eigen::Vector3d a = keypoints[static_cast<size_t>(c.a)].cast<double>();
+        const Eigen::Vector3d ab = keypoints[static_cast<size_t>(c.b)].cast<double>() - a;
+        const double t =
+            ab.squaredNorm() > 1e-12 ? std::clamp((x - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0;
+        deepest = std::max(deepest, c.radius_m - (x - (a + t * ab)).norm());
+      }
+    }
+  }
+  return deepest;
 }
 
 Task object_task(const std::vector<Eigen::Isometry3d>& object, const Grasp& grasp,

@@ -12,6 +12,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <array>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -38,6 +39,13 @@ Grasp grasp_from_points(int frame, const std::vector<int>& keypoints,
 
 // The grasp's keypoints where `object` (its pose in the world) carries them.
 std::vector<Eigen::Vector3d> held_positions(const Grasp& grasp, const Eigen::Isometry3d& object);
+
+// How deep the deepest finger keypoint (finger joints and fingertips) of the given hands
+// (0 left, 1 right) sits inside a body capsule away from its own arm, metres (0: none inside).
+// keypoints: the 65 keypoint positions of one frame.
+double finger_penetration_m(const body::BodyModel& body,
+                            const std::array<Eigen::Vector3f, body::kNumKeypoints>& keypoints,
+                            const std::vector<int>& hands);
 
 // The prior terms, L_close on the grasp's keypoints at every frame from grasp.frame to the end of
 // `object` (the object's pose per window frame, canonical frame), and self-penetration.

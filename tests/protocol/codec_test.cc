@@ -163,6 +163,19 @@ TEST(Codec, RefusesAnEmptyEnvelopeAndBadSessionOpen) {
   expect_error(encode(SessionOpen{std::string(300, 'x'), "", 0, 0, ""}), "SessionOpen.client_name");
 }
 
+TEST(PoseFrame, JointAxisAnglesRoundTripInSmplxOrder) {
+  std::array<Eigen::Vector3f, kNumSmplxJoints> aa;
+  for (int j = 0; j < kNumSmplxJoints; ++j) aa[j] = Eigen::Vector3f(0.01f * j, -0.02f * j, 0.5f);
+  PoseFrame p;
+  set_joint_axis_angles(aa, &p);
+  EXPECT_TRUE(p.body_pose[0].isApprox(aa[1]));
+  EXPECT_TRUE(p.jaw_pose.isApprox(aa[22]));
+  EXPECT_TRUE(p.left_hand_pose[0].isApprox(aa[25]));
+  EXPECT_TRUE(p.right_hand_pose[14].isApprox(aa[54]));
+  const auto back = joint_axis_angles(p);
+  for (int j = 0; j < kNumSmplxJoints; ++j) EXPECT_TRUE(back[j].isApprox(aa[j])) << j;
+}
+
 TEST(Codec, ActionRoundTripsAndItsFieldsAreChecked) {
   const auto m = decode(encode(Action{"clap_twice", 0.5f}));
   ASSERT_TRUE(m.ok()) << m.status().message();

@@ -593,7 +593,7 @@ TEST(Service, DrivesAVmcReceiverAndRecordsEverySession) {
   auto sink = RecordSink::open((dir.path() / "takes").string());
   ASSERT_TRUE(sink.ok());
   EXPECT_EQ(sink.value()->path_of("../../etc/passwd"),
-            (dir.path() / "takes" / ".._.._etc_passwd.fsnrec").string());
+            (dir.path() / "takes" / "______etc_passwd.fsnrec").string());
 }
 
 TEST(Service, CurveEncryptsZeroMqAndAPlainClientGetsNothing) {

@@ -191,17 +191,9 @@ Result<Sequence> sequence_from_recording(const std::string& path, std::string se
     const uint64_t t = t0 + static_cast<uint64_t>(std::llround(f * 1e6 / fps));
     while (i + 1 < poses.size() && poses[i + 1]->timestamp_us <= t) ++i;
     const protocol::PoseFrame& p = *poses[i];
-    body::Pose pose = body::Pose::rest();
+    body::Pose pose;
     pose.translation = p.translation;
-    pose.axis_angle[0] = p.global_orient;
-    for (int j = 0; j < body::kNumBodyJoints; ++j) pose.axis_angle[1 + j] = p.body_pose[j];
-    pose.axis_angle[body::kJaw] = p.jaw_pose;
-    pose.axis_angle[body::kLeftEye] = p.leye_pose;
-    pose.axis_angle[body::kRightEye] = p.reye_pose;
-    for (int j = 0; j < body::kNumHandJoints; ++j) {
-      pose.axis_angle[body::kLeftIndex1 + j] = p.left_hand_pose[j];
-      pose.axis_angle[body::kRightIndex1 + j] = p.right_hand_pose[j];
-    }
+    pose.axis_angle = protocol::joint_axis_angles(p);
     seq.frames.push_back(pose);
   }
   return seq;

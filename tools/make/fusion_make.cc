@@ -100,15 +100,7 @@ Status write_preview(const data::Sequence& seq, const at::Tensor& positions,
         static_cast<uint64_t>(std::llround(1e6 * static_cast<double>(f) / seq.fps));
     frame.sequence = static_cast<uint32_t>(f);
     frame.translation = pose.translation;
-    frame.global_orient = pose.axis_angle[0];
-    for (int j = 0; j < body::kNumBodyJoints; ++j) frame.body_pose[j] = pose.axis_angle[1 + j];
-    frame.jaw_pose = pose.axis_angle[body::kJaw];
-    frame.leye_pose = pose.axis_angle[body::kLeftEye];
-    frame.reye_pose = pose.axis_angle[body::kRightEye];
-    for (int j = 0; j < body::kNumHandJoints; ++j) {
-      frame.left_hand_pose[j] = pose.axis_angle[body::kLeftIndex1 + j];
-      frame.right_hand_pose[j] = pose.axis_angle[body::kRightIndex1 + j];
-    }
+    protocol::set_joint_axis_angles(pose.axis_angle, &frame);
     const int64_t fi = static_cast<int64_t>(f);
     for (int j = 0; j < body::kNumKeypoints; ++j)
       frame.joints.emplace_back(k[fi][j][0], k[fi][j][1], k[fi][j][2]);

@@ -108,37 +108,6 @@ std::vector<Window> most_held(std::vector<Window> found, int count) {
   return chosen;
 }
 
-// Depth of the deepest finger keypoint of `hands` inside a body capsule away from its own arm,
-// metres.
-double finger_penetration_m(const body::BodyModel& model, const at::Tensor& positions,
-                            const std::vector<int>& hands) {
-  auto p = positions.accessor<float, 2>();
-  auto at = [&](int k) { return Vector3d(p[k][0], p[k][1], p[k][2]); };
-  auto own_arm = [](int k, bool left) {
-    const int elbow = left ? body::kLeftElbow : body::kRightElbow;
-    for (int a : data::hand_keypoints(left))
-      if (a == k) return true;
-    return k == elbow;
-  };
-  double deepest = 0;
-  for (int side : hands) {
-    const bool left = side == 0;
-    const auto keys = data::hand_keypoints(left);
-    for (size_t i = 1; i < keys.size(); ++i) {
-      const Vector3d x = at(keys[i]);
-      for (const body::Capsule& cap : model.capsules()) {
-        if (own_arm(cap.a, left) || own_arm(cap.b, left)) continue;
-        const Vector3d a = at(cap.a), ab = at(cap.b) - a;
-        const double t = ab.squaredNorm() > 1e-12
-                             ? std::clamp((x - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0)
-                             : 0.0;
-        deepest = std::max(deepest, cap.radius_m - (x - (a + t * ab)).norm());
-      }
-    }
-  }
-  return deepest;
-}
-
 struct Outcome {
   json row;
   std::string md;
@@ -171,7 +140,9 @@ Result<Outcome> make_window(const diffusion::Prior& prior, const body::TorchBody
     const auto held = dno::held_positions(grasp, object[static_cast<size_t>(f)]);
     for (size_t k = 0; k < held.size(); ++k, ++nt)
       target += (ours(f, grasp.keypoints[k]) - held[k]).norm();
-    penetration += finger_penetration_m(model, positions[f], hands);
+    std::array<Eigen::Vector3f, body::kNumKeypoints> frame;
+    for (int k = 0; k < body::kNumKeypoints; ++k) frame[k] = ours(f, k).cast<float>();
+    penetration += dno::finger_penetration_m(model, frame, hands);
     if (reference == nullptr) continue;
     const auto& captured = reference->hands[static_cast<size_t>(start + f)];
     for (int side : hands) {

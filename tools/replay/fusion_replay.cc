@@ -236,14 +236,9 @@ struct Options {
 
 // The distance of two contact sites in a pose, metres.
 double site_distance(const body::BodyModel& model, const protocol::PoseFrame& p, int a, int b) {
-  body::Pose pose = body::Pose::rest();
+  body::Pose pose;
   pose.translation = p.translation;
-  pose.axis_angle[0] = p.global_orient;
-  for (int j = 0; j < body::kNumBodyJoints; ++j) pose.axis_angle[1 + j] = p.body_pose[j];
-  for (int j = 0; j < body::kNumHandJoints; ++j) {
-    pose.axis_angle[body::kLeftIndex1 + j] = p.left_hand_pose[j];
-    pose.axis_angle[body::kRightIndex1 + j] = p.right_hand_pose[j];
-  }
+  pose.axis_angle = protocol::joint_axis_angles(p);
   body::FkFrame fk;
   body::forward_kinematics(model, pose, &fk);
   auto at = [&](int site) {

@@ -5,6 +5,7 @@
 
 #include <cmath>
 
+#include "body/kinematics.h"
 #include "body/skeleton.h"
 
 namespace fusion::dno {
@@ -98,6 +99,17 @@ TEST(ObjectTask, TargetsHoldFromTheGraspFrameOnly) {
   positions[0][frames - 1][body::kRightWrist][0] += 0.03f;
   const double loss = (*close_term)->loss(e).item<double>();
   EXPECT_NEAR(loss, 0.03 / (2 * (frames - g.frame)), 1e-6);
+}
+
+TEST(ObjectTask, FingerPenetrationSeesAFingerInsideTheBodyOnly) {
+  body::FkFrame fk;
+  body::forward_kinematics(body(), body::Pose::rest(), &fk);
+  EXPECT_LT(finger_penetration_m(body(), fk.positions, {0, 1}), 0.005);  // T-pose: fingers free
+  // The right index tip on the pelvis: as deep as the capsule there is wide (at least 5 cm).
+  auto inside = fk.positions;
+  inside[body::kRightIndexTip] = fk.positions[body::kSpine1];
+  EXPECT_GT(finger_penetration_m(body(), inside, {1}), 0.05);
+  EXPECT_LT(finger_penetration_m(body(), inside, {0}), 0.005);  // the other hand is not asked
 }
 
 }  // namespace
