@@ -139,6 +139,14 @@ Result<std::string> SessionManager::open(const std::string& requested,
   return id;
 }
 
+Result<std::shared_ptr<SessionEntry>> SessionManager::find_locked(const std::string& id) const {
+  const auto it = sessions_.find(id);
+  if (it == sessions_.end())
+    return Status::error(ErrorCode::kNotFound,
+                         cat("session '", id, "' is not open: send SessionOpen first"));
+  return it->second;
+}
+
 void SessionManager::set_plans(std::vector<dno::ContactPlan> plans) {
   std::lock_guard lock(mutex_);
   for (dno::ContactPlan& p : plans) plans_[p.name] = std::move(p);
@@ -149,11 +157,7 @@ Status SessionManager::act(const std::string& id, const protocol::Action& action
   const dno::ContactPlan* plan = nullptr;
   {
     std::lock_guard lock(mutex_);
-    const auto it = sessions_.find(id);
-    if (it == sessions_.end())
-      return Status::error(ErrorCode::kNotFound,
-                           cat("session '", id, "' is not open: send SessionOpen first"));
-    e = it->second;
+    FUSION_ASSIGN_OR_RETURN(e, find_locked(id));
     const auto p = plans_.find(action.name);
     if (p == plans_.end()) {
       std::vector<std::string> names;
@@ -187,11 +191,7 @@ Result<protocol::PoseFrame> SessionManager::frame(const std::string& id,
   std::shared_ptr<SessionEntry> e;
   {
     std::lock_guard lock(mutex_);
-    const auto it = sessions_.find(id);
-    if (it == sessions_.end())
-      return Status::error(ErrorCode::kNotFound,
-                           cat("session '", id, "' is not open: send SessionOpen first"));
-    e = it->second;
+    FUSION_ASSIGN_OR_RETURN(e, find_locked(id));
     const double capacity = std::max(10.0, params_.max_frame_rate_hz / 10);
     e->tokens =
         std::min(capacity, e->tokens + params_.max_frame_rate_hz *

@@ -66,6 +66,9 @@ class SessionManager {
   size_t size() const;
 
  private:
+  // The open session `id`, or kNotFound; mutex_ held.
+  Result<std::shared_ptr<SessionEntry>> find_locked(const std::string& id) const;
+
   const stream::StreamModel& model_;
   const ServeParams& params_;
   Metrics* metrics_;

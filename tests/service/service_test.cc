@@ -41,8 +41,8 @@ int free_port() {
   return ntohs(a.sin_port);
 }
 
-// A raw HTTP/1.1 GET on loopback: the whole response.
-std::string http_get(int port, const std::string& path) {
+// A TCP connection to loopback `port` with a 2 s receive timeout, or -1.
+int connect_loopback(int port) {
   const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
   sockaddr_in a{};
   a.sin_family = AF_INET;
@@ -50,15 +50,22 @@ std::string http_get(int port, const std::string& path) {
   a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
   if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
     ::close(fd);
-    return "";
+    return -1;
   }
+  timeval tv{2, 0};
+  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  return fd;
+}
+
+// A raw HTTP/1.1 GET on loopback: the whole response.
+std::string http_get(int port, const std::string& path) {
+  const int fd = connect_loopback(port);
+  if (fd < 0) return "";
   const std::string request =
       cat("GET ", path, " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
   (void)::send(fd, request.data(), request.size(), 0);
   std::string response;
   char buf[4096];
-  timeval tv{2, 0};
-  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
   for (ssize_t n; (n = ::recv(fd, buf, sizeof buf, 0)) > 0;)
     response.append(buf, static_cast<size_t>(n));
   ::close(fd);
@@ -326,23 +333,14 @@ TEST(Service, ServesMetricsAndViewerFilesButNothingOutsideTheRoot) {
 
 // The status line of a raw WebSocket upgrade with the given Origin header.
 std::string upgrade_status(int port, const std::string& origin) {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_port = htons(static_cast<uint16_t>(port));
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
-    ::close(fd);
-    return "";
-  }
+  const int fd = connect_loopback(port);
+  if (fd < 0) return "";
   const std::string request =
       cat("GET / HTTP/1.1\r\nHost: 127.0.0.1:", port,
           "\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Version: 13\r\n"
           "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Protocol: fusion.v1\r\n",
           origin.empty() ? "" : cat("Origin: ", origin, "\r\n"), "\r\n");
   (void)::send(fd, request.data(), request.size(), 0);
-  timeval tv{2, 0};
-  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
   char buf[512];
   const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
   ::close(fd);

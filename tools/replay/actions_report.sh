@@ -16,12 +16,8 @@ plans=("$@")
 if [ ${#plans[@]} -eq 0 ]; then
   for f in models/contact_plans/*.json; do plans+=("$(basename "$f" .json)"); done
 fi
-port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
-zin=tcp://127.0.0.1:$(port); zout=tcp://127.0.0.1:$(port); http=127.0.0.1:$(port)
-"$bin/fusion-serve" --zmq-in "$zin" --zmq-out "$zout" --http "$http" 2> "$out/serve.log" &
-pid=$!
-trap 'kill $pid 2> /dev/null || true' EXIT
-for _ in $(seq 100); do grep -q "ready: open" "$out/serve.log" && break; sleep 0.2; done
+source tools/replay/serve_lib.sh
+start_service "$out/serve.log"
 {
   echo "| plan | poses at planned times | contact cm (median) | contact cm (max) | without the action cm (median) | p99 latency ms |"
   echo "|---|---|---|---|---|---|"

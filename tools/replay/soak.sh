@@ -17,13 +17,8 @@ out=build/soak
 data=build/datasets/full
 mkdir -p "$out"
 [ -d "$data" ] || { echo "prepare the dataset first (fusion-data prepare ... --out $data)"; exit 1; }
-port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
-zin=tcp://127.0.0.1:$(port); zout=tcp://127.0.0.1:$(port); http=127.0.0.1:$(port)
-"$bin/fusion-serve" --zmq-in "$zin" --zmq-out "$zout" --http "$http" --max-sessions 8 \
-  --idle-timeout 2 2> "$out/serve.log" &
-pid=$!
-trap 'kill $pid 2> /dev/null || true' EXIT
-for _ in $(seq 100); do grep -q "ready: open" "$out/serve.log" && break; sleep 0.2; done
+source tools/replay/serve_lib.sh
+start_service "$out/serve.log" --max-sessions 8 --idle-timeout 2
 metric() { curl -sf "http://$http/metrics" | awk -v m="$1" '$1 == m {print $2}'; }
 
 summary() {  # json -> "p50 | p99 | max | dropped | errors | window age p50 | p99"

@@ -12,12 +12,8 @@ out=build/stream_report
 mkdir -p "$out"
 walk=$( (find build/data -name '*walk-turn-left*.bvh' -path '*bandai*' || true) | sort | sed -n 1p)
 [ -n "$walk" ] || { echo "unpack the captures first (tools/test.sh does)"; exit 1; }
-port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
-zin=tcp://127.0.0.1:$(port); zout=tcp://127.0.0.1:$(port); http=127.0.0.1:$(port)
-"$bin/fusion-serve" --zmq-in "$zin" --zmq-out "$zout" --http "$http" 2> "$out/serve.log" &
-pid=$!
-trap 'kill $pid 2> /dev/null || true' EXIT
-for _ in $(seq 100); do grep -q "ready: open" "$out/serve.log" && break; sleep 0.2; done
+source tools/replay/serve_lib.sh
+start_service "$out/serve.log"
 
 row() {  # name source endpoint rate sessions hands [extra flags]
   local name=$1 source=$2 endpoint=$3 rate=$4 sessions=$5 hands=$6; shift 6
