@@ -57,9 +57,16 @@ DType dtype_from_descr(std::string_view descr, size_t* item_size) {
 template <typename Out>
 Result<std::vector<Out>> convert(const NpyArray& a) {
   const int64_t n = a.numel();
-  std::vector<Out> out(static_cast<size_t>(n));
+  std::vector<Out> out;
+  bool short_data = false;
   auto copy = [&](auto tag) {
     using In = decltype(tag);
+    // Arrays built by hand may not hold what their shape says: check before allocating.
+    if (a.bytes.size() / sizeof(In) < static_cast<size_t>(n)) {
+      short_data = true;
+      return;
+    }
+    out.resize(static_cast<size_t>(n));
     for (int64_t i = 0; i < n; ++i) {
       In value;
       std::memcpy(&value, a.bytes.data() + i * sizeof(In), sizeof(In));
@@ -104,6 +111,10 @@ Result<std::vector<Out>> convert(const NpyArray& a) {
     case DType::kUnsupported:
       return Status::error(ErrorCode::kUnsupported, cat("dtype '", a.descr, "' holds no numbers"));
   }
+  if (short_data)
+    return Status::error(ErrorCode::kParseError,
+                         cat("array of shape ", a.shape_string(), " holds ", a.bytes.size(),
+                             " bytes, too few for its '", a.descr, "' values"));
   return out;
 }
 
@@ -333,6 +344,13 @@ Result<NpyArray> parse_npy(std::span<const uint8_t> image, std::string_view what
     p = end;
   }
 
+  // The element count must not overflow (numel() multiplies the dimensions).
+  int64_t count = 1;
+  for (int64_t dim : a.shape)
+    if (__builtin_mul_overflow(count, dim, &count))
+      return Status::error(ErrorCode::kParseError,
+                           cat(what, ": shape '", dims, "' holds more elements than any file"));
+
   const size_t data_offset = offset + header_len;
   const size_t available = image.size() - data_offset;
   if (a.dtype == DType::kUnsupported) {
@@ -340,12 +358,13 @@ Result<NpyArray> parse_npy(std::span<const uint8_t> image, std::string_view what
     a.bytes.assign(image.begin() + static_cast<std::ptrdiff_t>(data_offset), image.end());
     return a;
   }
-  const size_t expected = static_cast<size_t>(a.numel()) * item;
-  if (available < expected) {
-    return Status::error(ErrorCode::kParseError,
-                         cat(what, ": truncated data: shape ", a.shape_string(), " of '", a.descr,
-                             "' needs ", expected, " bytes, found ", available));
+  if (item > 0 && static_cast<uint64_t>(count) > available / item) {
+    return Status::error(
+        ErrorCode::kParseError,
+        cat(what, ": truncated data: shape ", a.shape_string(), " of '", a.descr, "' needs ",
+            static_cast<double>(count) * static_cast<double>(item), " bytes, found ", available));
   }
+  const size_t expected = static_cast<size_t>(count) * item;
   a.bytes.assign(image.begin() + static_cast<std::ptrdiff_t>(data_offset),
                  image.begin() + static_cast<std::ptrdiff_t>(data_offset + expected));
   if (fortran && a.shape.size() > 1) a.bytes = fortran_to_c(a.bytes, a.shape, item);

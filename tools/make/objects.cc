@@ -208,7 +208,7 @@ Status run_objects(const Flags& a) {
   const auto model = body::BodyModel::default_body();
   const std::string path = a.get("--object"), out = a.get("--out");
   FUSION_ASSIGN_OR_RETURN(const dno::Schedule schedule,
-                          dno::schedule(a.has("--schedule") ? a.get("--schedule") : "fast"));
+                          dno::schedule(a.has("--schedule") ? a.get("--schedule") : "plans"));
   FUSION_ASSIGN_OR_RETURN(const int seed, a.positive("--seed", 1));
   FUSION_ASSIGN_OR_RETURN(const int windows, a.positive("--windows", 2));
   FUSION_ASSIGN_OR_RETURN(const double grasp_at, a.number("--grasp-frame", 40));

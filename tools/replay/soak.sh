@@ -44,15 +44,12 @@ PY
     sleep 3  # the sessions expire (idle timeout 2 s) before the next step
   done
 } > "$out/ramp.md"
-# One session over the limit: 9 at once against --max-sessions 8.
-"$bin/fusion-replay" --source "$data" --endpoint "$zin" --rate 30 --sessions 9 --seconds 5 \
-  --out "$out/over.json" >&2 || true
-python3 - "$out/over.json" >> "$out/ramp.md" << 'PY'
-import json, sys
-r = json.load(open(sys.argv[1]))
-print("\n9 sessions against `--max-sessions 8`: %d frames sent, %d answered; the refused session's"
-      " error: \"%s\"" % (r["frames_sent"], r["poses_received"], r.get("first_error", "")))
-PY
+# One session over the limit: 9 at once against --max-sessions 8; the refused client is told.
+if "$bin/fusion-replay" --source "$data" --endpoint "$zin" --rate 30 --sessions 9 --seconds 5 \
+    --out "$out/over.json" 2> "$out/over.txt"; then
+  echo "9 sessions against --max-sessions 8 were all served" >&2; exit 1
+fi
+echo -e "\n9 sessions against \`--max-sessions 8\`: $(grep -o 'refused the session: .*' "$out/over.txt" | head -1)" >> "$out/ramp.md"
 sleep 3
 
 echo "seconds,rss_kib" > "$out/rss.csv"

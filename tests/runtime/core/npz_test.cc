@@ -134,5 +134,33 @@ TEST_F(NpzTest, TruncatedNpyDataIsReported) {
   EXPECT_NE(parsed.status().message().find("truncated data"), std::string::npos);
 }
 
+// Found by tests/fuzz (fuzz_npz): a shape whose element count overflows int64.
+TEST_F(NpzTest, AShapeTooLargeForAnyFileIsRefused) {
+  std::vector<uint8_t> image =
+      serialize_npy(NpyArray::from_float({4}, std::vector<float>{1, 2, 3, 4}));
+  std::string text(image.begin(), image.end());
+  const size_t at = text.find("(4,)");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, 4, "(9223372036854775807, 2)");
+  const auto parsed =
+      parse_npy({reinterpret_cast<const uint8_t*>(text.data()), text.size()}, "arr");
+  ASSERT_FALSE(parsed.ok());
+  EXPECT_NE(parsed.status().message().find("holds more elements than any file"), std::string::npos)
+      << parsed.status().message();
+  text.replace(text.find("(9223372036854775807, 2)"), 24, "(1000000000000, 2)");
+  const auto big = parse_npy({reinterpret_cast<const uint8_t*>(text.data()), text.size()}, "arr");
+  ASSERT_FALSE(big.ok());
+  EXPECT_NE(big.status().message().find("truncated data"), std::string::npos);
+  // An array whose bytes do not cover its shape (an unread dtype keeps its raw payload) refuses
+  // its values instead of allocating for them.
+  NpyArray odd;
+  odd.dtype = DType::kFloat64;
+  odd.descr = "<f8";
+  odd.shape = {1'000'000'000'000};
+  EXPECT_FALSE(odd.to_double().ok());
+  odd.dtype = DType::kUnsupported;
+  EXPECT_FALSE(odd.to_double().ok());
+}
+
 }  // namespace
 }  // namespace fusion

@@ -1,0 +1,39 @@
+#!/usr/bin/env python3
+"""The README's evaluation table from tables.sh's reports: every task, every method that ran,
+one row each, with where the row comes from (windows).
+
+    python3 tools/eval/readme_table.py [build/eval]
+"""
+import json
+import os
+import sys
+
+d = sys.argv[1] if len(sys.argv) > 1 else "build/eval"
+tasks = ["vr", "pelvis", "head", "left_wrist", "right_wrist", "left_foot", "right_foot",
+         "all_joints", "fingertips"]
+methods = ["ik", "sequential", "fast", "paper"]
+reports = {}
+for name in ("report.json", "vr8.json", "paper2.json"):
+    path = os.path.join(d, name)
+    if os.path.exists(path):
+        reports[name] = json.load(open(path))["results"]
+
+
+def number(v):
+    return "%.3g" % v if abs(v) < 100 else "%.0f" % v
+
+
+cols = ["avg_error_cm", "traj_err_50", "traj_err_10", "traj_err_5", "loc_err_50", "loc_err_10",
+        "loc_err_5", "skating_ratio", "mpjpe_cm", "mpjpe_lower_cm", "mpjpe_hands_cm",
+        "mpjve_cm_s", "jitter", "seconds_per_window", "windows"]
+print("| task | method | avg err | traj 50 | traj 10 | traj 5 | loc 50 | loc 10 | loc 5 | skating % "
+      "| MPJPE | lower | hands | MPJVE | jitter | s/window | windows | report |")
+print("|" + "---|" * 18)
+for t in tasks:
+    for m in methods:
+        for name, r in reports.items():
+            row = r.get(t, {}).get(m)
+            if row is None:
+                continue
+            cells = [number(row[c]) if c != "windows" else str(row[c]) for c in cols]
+            print("| %s | %s | %s | %s |" % (t, m, " | ".join(cells), name))
