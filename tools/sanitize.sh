@@ -30,4 +30,4 @@ esac
 cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFUSION_SANITIZE="$flags" \
   -DFUSION_BUILD_BENCH=OFF > /dev/null
 cmake --build "$dir" -j2
-ctest --test-dir "$dir" -j1 --output-on-failure --timeout 1800 "${tests[@]}"
+ctest --test-dir "$dir" -j2 --output-on-failure --timeout 1800 "${tests[@]}"
