@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
-"""The README's evaluation table from tables.sh's reports: every task, every method that ran,
-one row each, with where the row comes from (windows).
+"""The README's evaluation table from tables.sh's reports (and paper1_<task>.json, the paper
+schedule on one window of a task): every task, every method that ran, one row each, with where
+the row comes from (windows).
 
     python3 tools/eval/readme_table.py [build/eval]
 """
@@ -13,7 +14,9 @@ tasks = ["vr", "pelvis", "head", "left_wrist", "right_wrist", "left_foot", "righ
          "all_joints", "fingertips"]
 methods = ["ik", "sequential", "fast", "paper"]
 reports = {}
-for name in ("report.json", "vr8.json", "paper2.json"):
+names = ["report.json", "vr8.json", "paper2.json"]
+names += sorted(n for n in os.listdir(d) if n.startswith("paper1_") and n.endswith(".json"))
+for name in names:
     path = os.path.join(d, name)
     if os.path.exists(path):
         reports[name] = json.load(open(path))["results"]

@@ -8,6 +8,7 @@
 #   OUT_DIR/report.json (.md): every task with ik (64 windows) and fast (16 windows);
 #   OUT_DIR/vr8.json (.md): the VR task with ik, fast and paper on the same 8 windows (the
 #     targets' comparison), and the sequential ablation on 2 of them;
+#   OUT_DIR/paper1_<task>.json (.md): the paper schedule on 1 window of every other task;
 #   OUT_DIR/paper2.json (.md): the paper schedule on 2 windows of every other task.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -38,6 +39,10 @@ for t in "${tasks[@]}"; do run "$dir/report.json" "$t" ik 64 64; done
 for t in "${tasks[@]}"; do run "$dir/report.json" "$t" fast 16 16; done
 for m in ik fast paper; do run "$dir/vr8.json" vr "$m" 8 8; done
 run "$dir/vr8.json" vr sequential 2 2
+# The paper schedule on 1 window of every other task, one report each (runs can go in parallel).
+for t in fingertips all_joints head pelvis left_wrist right_wrist left_foot right_foot; do
+  run "$dir/paper1_$t.json" "$t" paper 1 1
+done
 for t in fingertips all_joints head pelvis left_wrist right_wrist left_foot right_foot; do
   run "$dir/paper2.json" "$t" paper 2 2
 done
