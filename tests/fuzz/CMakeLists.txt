@@ -40,4 +40,5 @@ endforeach()
 # Writes the seed corpus (committed under corpus/); run by hand when the formats change.
 add_executable(fuzz_seeds fuzz_seeds.cc)
 target_link_libraries(fuzz_seeds PRIVATE fuzzed)
+target_include_directories(fuzz_seeds PRIVATE ${ROOT}/tests)
 target_link_options(fuzz_seeds PRIVATE -fsanitize=fuzzer-no-link)

@@ -1,5 +1,5 @@
 // Writes the seed corpus: one encoded message of each type, small BVH files (a two-joint body,
-// an object root, a hand skeleton's head) and small .npz files (an AMASS-style sequence, every
+// an object root) and small .npz files (an AMASS-style sequence, every
 // dtype the reader takes). Usage: fuzz_seeds CORPUS_DIR
 #include <cstdio>
 #include <filesystem>
@@ -8,6 +8,7 @@
 
 #include "core/npz.h"
 #include "protocol/codec.h"
+#include "support/bvh_text.h"
 
 namespace fs = std::filesystem;
 using namespace fusion;
@@ -55,42 +56,26 @@ int main(int argc, char** argv) {
   };
   for (const auto& [name, m] : messages) write(dir / "codec" / (name + ".bin"), encode(m));
 
-  std::ofstream(dir / "bvh" / "two_joints.bvh") << R"(HIERARCHY
-ROOT Hips
+  // BVH seeds are synthetic (never the shared captures), and not named .bvh: the repository
+  // tracks no motion files.
+  std::ofstream(dir / "bvh" / "two_joints.txt")
+      << testing::bvh_text({{"Hips", -1, {0, 0, 0}}, {"Knee", 0, {0, -40, 0}}},
+                           {{1, 90, 2, 0, 0, 0, 0, 0, 0}, {1, 90, 2, 90, 0, 0, 0, 90, 0}});
+  std::ofstream(dir / "bvh" / "object.txt") << R"(HIERARCHY
+ROOT cup
 {
-  OFFSET 0 0 0
-  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
-  JOINT Knee
-  {
-    OFFSET 0 -40 0
-    CHANNELS 3 Yrotation Xrotation Zrotation
-    End Site
-    {
-      OFFSET 0 -40 0
-    }
-  }
-}
-MOTION
-Frames: 2
-Frame Time: 0.0333333
-1 90 2 0 0 0 0 0 0
-1 90 2 90 0 0 0 90 0
-)";
-  std::ofstream(dir / "bvh" / "object.bvh") << R"(HIERARCHY
-ROOT cup1
-{
-	OFFSET 0.000000 0.000000 0.000000
+	OFFSET 0.0 0.0 0.0
 	CHANNELS 6 Xposition Yposition Zposition Yrotation Xrotation Zrotation
 	End Site
 	{
-		OFFSET 0.000000 0.000000 0.000000
+		OFFSET 0.0 0.0 0.0
 	}
 }
 MOTION
 Frames: 2
 Frame Time: 0.008333334
-1.137328 3.518722 2.831842 -24.467830 -0.819305 1.091572
-1.137433 3.518728 2.832032 -24.484530 -0.831238 1.088178
+1.0 3.5 2.8 -24.5 -0.8 1.1
+1.0 3.5 2.9 -24.0 -0.9 1.0
 )";
 
   NpzArchive amass;
