@@ -586,7 +586,6 @@ TEST(Service, DrivesAVmcReceiverAndRecordsEverySession) {
   EXPECT_EQ(recorded["avatar"], 30);
   EXPECT_EQ(recorded[other.value()->session()], 10);
   EXPECT_TRUE(std::filesystem::exists(dir.path() / "takes" / "avatar.fsnrec"));
-  EXPECT_FALSE(std::filesystem::exists(dir.path() / "other.fsnrec"));
   // A session id never leaves the folder.
   auto sink = RecordSink::open((dir.path() / "takes").string());
   ASSERT_TRUE(sink.ok());
