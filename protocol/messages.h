@@ -13,6 +13,8 @@
 #include <variant>
 #include <vector>
 
+#include "core/eigen_arrays.h"
+
 namespace fusion::protocol {
 
 // Tracked parts, as bit flags (fusion.fbs: Parts).
@@ -62,8 +64,9 @@ struct TrackerFrame {
   uint32_t sequence = 0;
   uint32_t valid = 0;  // Part flags present in this frame
   RigidPose head, left_wrist, right_wrist;
-  std::array<Eigen::Vector3f, kNumFingertips> fingertips{};           // when a fingertip part is
-  std::array<RigidPose, kNumOpenXrJoints> left_hand{}, right_hand{};  // when a joint part is
+  // The fingertips when a fingertip part is valid, the hands' joints when a joint part is.
+  std::array<Eigen::Vector3f, kNumFingertips> fingertips = zeros<Eigen::Vector3f, kNumFingertips>();
+  std::array<RigidPose, kNumOpenXrJoints> left_hand{}, right_hand{};
 };
 
 struct Timings {
@@ -80,11 +83,14 @@ struct PoseFrame {
   uint32_t sequence = 0;
   Eigen::Vector3f translation = Eigen::Vector3f::Zero();
   Eigen::Vector3f global_orient = Eigen::Vector3f::Zero();
-  std::array<Eigen::Vector3f, kNumBodyJoints> body_pose{};
+  std::array<Eigen::Vector3f, kNumBodyJoints> body_pose = zeros<Eigen::Vector3f, kNumBodyJoints>();
   Eigen::Vector3f jaw_pose = Eigen::Vector3f::Zero();
   Eigen::Vector3f leye_pose = Eigen::Vector3f::Zero();
   Eigen::Vector3f reye_pose = Eigen::Vector3f::Zero();
-  std::array<Eigen::Vector3f, kNumHandJoints> left_hand_pose{}, right_hand_pose{};
+  std::array<Eigen::Vector3f, kNumHandJoints> left_hand_pose =
+      zeros<Eigen::Vector3f, kNumHandJoints>();
+  std::array<Eigen::Vector3f, kNumHandJoints> right_hand_pose =
+      zeros<Eigen::Vector3f, kNumHandJoints>();
   std::vector<Eigen::Vector3f> joints;   // kNumKeypoints, or empty
   std::vector<Eigen::Vector3f> targets;  // the tracked points it was given
   Timings timings;

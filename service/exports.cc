@@ -182,11 +182,8 @@ VmcSink::~VmcSink() {
   if (socket_ >= 0) ::close(socket_);
 }
 
-void VmcSink::publish(const std::string& session, Buffer pose) {
-  const auto decoded = protocol::decode(*pose);
-  if (!decoded.ok()) return;
-  const auto* frame = std::get_if<protocol::PoseFrame>(&decoded.value());
-  if (frame == nullptr) return;
+void VmcSink::publish(const std::string& session, const PublishedPose& pose) {
+  const protocol::PoseFrame* frame = &pose.frame;
   std::lock_guard lock(mu_);
   if (session_.empty()) session_ = session;
   if (session != session_) return;
@@ -223,7 +220,7 @@ std::string RecordSink::path_of(std::string_view session) const {
   return cat(dir_, "/", safe_file_name(session), ".fsnrec");
 }
 
-void RecordSink::publish(const std::string& session, Buffer pose) {
+void RecordSink::publish(const std::string& session, const PublishedPose& pose) {
   std::lock_guard lock(mu_);
   auto it = writers_.find(session);
   if (it == writers_.end()) {
@@ -235,9 +232,7 @@ void RecordSink::publish(const std::string& session, Buffer pose) {
     it = writers_.emplace(session, std::move(w).value()).first;
   }
   // The pose's own timestamp orders the records (the client's clock, microseconds).
-  const auto decoded = protocol::decode(*pose);
-  const auto* frame = decoded.ok() ? std::get_if<protocol::PoseFrame>(&decoded.value()) : nullptr;
-  if (Status s = it->second.write(frame ? frame->timestamp_us : 0, *pose); !s.ok())
+  if (Status s = it->second.write(pose.frame.timestamp_us, *pose.bytes); !s.ok())
     log::warning("record", s.message());
 }
 

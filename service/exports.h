@@ -44,7 +44,7 @@ class VmcSink : public PoseSink {
   static Result<std::unique_ptr<VmcSink>> open(const std::string& target, std::string session,
                                                const body::BodyModel& body);
   ~VmcSink() override;
-  void publish(const std::string& session, Buffer pose) override;
+  void publish(const std::string& session, const PublishedPose& pose) override;
 
   uint64_t packets_sent() const;
   uint64_t packets_dropped() const;
@@ -64,7 +64,7 @@ class VmcSink : public PoseSink {
 class RecordSink : public PoseSink {
  public:
   static Result<std::unique_ptr<RecordSink>> open(const std::string& dir);
-  void publish(const std::string& session, Buffer pose) override;
+  void publish(const std::string& session, const PublishedPose& pose) override;
   // The file a session's poses go to.
   std::string path_of(std::string_view session) const;
 

@@ -7,21 +7,30 @@
 #include <string>
 #include <vector>
 
+#include "protocol/messages.h"
+
 namespace fusion::service {
 
 using Buffer = std::shared_ptr<const std::vector<uint8_t>>;
+
+// A pose as the answering thread made it: the frame itself (valid during publish() only) and its
+// encoded bytes (shared: a sink that sends later keeps the buffer, never re-encodes or decodes).
+struct PublishedPose {
+  const protocol::PoseFrame& frame;
+  Buffer bytes;
+};
 
 class PoseSink {
  public:
   virtual ~PoseSink() = default;
   // Must not block: a sink that cannot keep up keeps only the newest pose per session.
-  virtual void publish(const std::string& session, Buffer pose) = 0;
+  virtual void publish(const std::string& session, const PublishedPose& pose) = 0;
 };
 
 class Fanout {
  public:
   void add(PoseSink* sink) { sinks_.push_back(sink); }
-  void publish(const std::string& session, const Buffer& pose) const {
+  void publish(const std::string& session, const PublishedPose& pose) const {
     for (PoseSink* s : sinks_) s->publish(session, pose);
   }
 

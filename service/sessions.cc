@@ -119,7 +119,9 @@ Result<std::string> SessionManager::open(const std::string& requested,
   if (static_cast<int>(sessions_.size()) >= params_.max_sessions) {
     metrics_->rejected++;
     return Status::error(ErrorCode::kResourceExhausted,
-                         cat("the service is full (", params_.max_sessions, " sessions)"));
+                         cat("the service is full: ", params_.max_sessions,
+                             params_.max_sessions == 1 ? " session" : " sessions",
+                             " open, the most --max-sessions allows"));
   }
   auto e = std::make_shared<SessionEntry>();
   e->id = id;

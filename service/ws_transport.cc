@@ -157,11 +157,11 @@ void WsTransport::stop() {
   context_ = nullptr;
 }
 
-void WsTransport::publish(const std::string& session, Buffer pose) {
+void WsTransport::publish(const std::string& session, const PublishedPose& pose) {
   {
     std::lock_guard lock(mutex_);
     if (inbox_.size() >= 1024) inbox_.pop_front();
-    inbox_.emplace_back(session, std::move(pose));
+    inbox_.emplace_back(session, pose.bytes);
   }
   if (context_ != nullptr) lws_cancel_service(context_);
 }
@@ -256,7 +256,7 @@ void WsTransport::on_message(Connection* c, const std::vector<uint8_t>& bytes) {
     reply(*buffer);
     metrics_->poses_out++;
     metrics_->frame_latency.observe_us(now_us() - received);
-    fanout_->publish(c->session, buffer);
+    fanout_->publish(c->session, {pose.value(), std::move(buffer)});
   } else if (auto* sub = std::get_if<protocol::Subscribe>(&m.value())) {
     c->watching = true;
     c->watched = {sub->sessions.begin(), sub->sessions.end()};

@@ -36,7 +36,7 @@ class WsTransport : public PoseSink {
   Status start();  // binds (a taken port fails here) and starts the service thread
   void stop();
   int port() const { return port_; }
-  void publish(const std::string& session, Buffer pose) override;
+  void publish(const std::string& session, const PublishedPose& pose) override;
 
   struct Connection;
 

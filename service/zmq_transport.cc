@@ -85,11 +85,11 @@ void ZmqTransport::stop() {
   if (thread_.joinable()) thread_.join();
 }
 
-void ZmqTransport::publish(const std::string& session, Buffer pose) {
+void ZmqTransport::publish(const std::string& session, const PublishedPose& pose) {
   {
     std::lock_guard lock(mutex_);
     if (outbox_.size() >= kMaxOutbox) outbox_.pop_front();
-    outbox_.emplace_back(session, std::move(pose));
+    outbox_.emplace_back(session, pose.bytes);
   }
   const uint64_t one = 1;
   [[maybe_unused]] const auto n = ::write(wake_fd_, &one, sizeof one);
@@ -142,7 +142,7 @@ void ZmqTransport::handle(const std::string& identity, const zmq::message_t& pay
     reply(identity, *bytes);
     metrics_->poses_out++;
     metrics_->frame_latency.observe_us(now_us() - received);
-    fanout_->publish(id, bytes);
+    fanout_->publish(id, {pose.value(), std::move(bytes)});
   } else if (auto* action = std::get_if<protocol::Action>(&m.value())) {
     if (Status st = sessions_->act(id, *action); !st.ok()) error(wire_error(st), st.message());
   } else if (std::holds_alternative<protocol::Close>(m.value())) {

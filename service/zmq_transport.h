@@ -29,7 +29,7 @@ class ZmqTransport : public PoseSink {
   // Binds both endpoints (a taken port fails here) and starts the thread.
   Status start();
   void stop();
-  void publish(const std::string& session, Buffer pose) override;
+  void publish(const std::string& session, const PublishedPose& pose) override;
 
  private:
   void run();

@@ -12,15 +12,17 @@
 
 #include "body/body_model.h"
 #include "body/skeleton.h"
+#include "core/eigen_arrays.h"
 
 namespace fusion::body {
 
 // SMPL-X pose parameters of one frame.
 struct Pose {
   Eigen::Vector3f translation = Eigen::Vector3f::Zero();  // world, metres (SMPL-X `transl`)
-  std::array<Eigen::Vector3f, kNumJoints> axis_angle;     // local rotations, radians; [0] global
+  std::array<Eigen::Vector3f, kNumJoints> axis_angle =    // local rotations, radians; [0] global
+      zeros<Eigen::Vector3f, kNumJoints>();
 
-  // The rest pose at the origin.
+  // The rest pose at the origin (what a default Pose is).
   static Pose rest();
 };
 

@@ -14,6 +14,7 @@
 
 #include "body/body_model.h"
 #include "body/kinematics.h"
+#include "core/eigen_arrays.h"
 #include "stream/xr.h"
 
 namespace fusion::stream {
@@ -42,12 +43,16 @@ struct TrackerInput {
   uint32_t parts = 0;
   Eigen::Vector3f view_position = Eigen::Vector3f::Zero();
   Eigen::Quaternionf view_orientation = Eigen::Quaternionf::Identity();
-  std::array<Eigen::Vector3f, 2> wrist_position{};  // [0] left, [1] right (XR wrist joint)
-  std::array<Eigen::Quaternionf, 2> wrist_orientation{Eigen::Quaternionf::Identity(),
-                                                      Eigen::Quaternionf::Identity()};
-  std::array<Eigen::Vector3f, 10> fingertips{};  // left thumb..pinky, then right
-  std::array<std::array<Eigen::Vector3f, kNumXrHandJoints>, 2> hand_positions{};
-  std::array<std::array<Eigen::Quaternionf, kNumXrHandJoints>, 2> hand_orientations{};
+  // [0] left, [1] right (XR wrist joint)
+  std::array<Eigen::Vector3f, 2> wrist_position = zeros<Eigen::Vector3f, 2>();
+  std::array<Eigen::Quaternionf, 2> wrist_orientation = identities<Eigen::Quaternionf, 2>();
+  // left thumb..pinky, then right
+  std::array<Eigen::Vector3f, 10> fingertips = zeros<Eigen::Vector3f, 10>();
+  std::array<std::array<Eigen::Vector3f, kNumXrHandJoints>, 2> hand_positions{
+      zeros<Eigen::Vector3f, kNumXrHandJoints>(), zeros<Eigen::Vector3f, kNumXrHandJoints>()};
+  std::array<std::array<Eigen::Quaternionf, kNumXrHandJoints>, 2> hand_orientations{
+      identities<Eigen::Quaternionf, kNumXrHandJoints>(),
+      identities<Eigen::Quaternionf, kNumXrHandJoints>()};
 };
 
 struct Observation {
@@ -55,13 +60,14 @@ struct Observation {
   uint32_t parts = 0;  // kPartHead, kLeft/RightWrist, kLeft/RightFingertips, kLeft/RightHandJoints
   Eigen::Vector3f head = Eigen::Vector3f::Zero();  // SMPL-X head joint
   Eigen::Matrix3f head_rotation = Eigen::Matrix3f::Identity();
-  std::array<Eigen::Vector3f, 2> wrist{};
+  std::array<Eigen::Vector3f, 2> wrist = zeros<Eigen::Vector3f, 2>();
   std::array<Eigen::Matrix3f, 2> wrist_rotation{Eigen::Matrix3f::Identity(),
                                                 Eigen::Matrix3f::Identity()};
-  std::array<Eigen::Vector3f, 10> fingertips{};
+  std::array<Eigen::Vector3f, 10> fingertips = zeros<Eigen::Vector3f, 10>();
   // World rotations of the 15 finger joints per hand (SMPL-X order: index, middle, pinky, ring,
   // thumb; 3 each), when that hand's joints were sent.
-  std::array<std::array<Eigen::Matrix3f, 15>, 2> fingers{};
+  std::array<std::array<Eigen::Matrix3f, 15>, 2> fingers{identities<Eigen::Matrix3f, 15>(),
+                                                         identities<Eigen::Matrix3f, 15>()};
 };
 
 // scale: the user's height over the default body's (positions are divided by it).

@@ -94,7 +94,8 @@ at::Tensor noised_motion(const StreamModel& model, const at::Tensor& translation
 
 }  // namespace
 
-// tick() reaches into sessions through this, under their locks.
+// tick() reaches into sessions through this: their state under their locks; the generator, which
+// only tick() uses (one tick at a time, the scheduler's thread), outside them.
 struct TickAccess {
   struct Prepared {
     Session* session;
@@ -155,7 +156,8 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
   if (acting_locked(o.time_us)) {
     // Every contact in force now, eased in over action_lead_s and out over action_tail_s, the
     // strongest first (each hand goes to the first contact that wants it).
-    std::vector<SiteContact> now;
+    std::vector<SiteContact>& now = reaching_;
+    now.clear();
     const double lead = std::max(1e-3, params.action_lead_s) * 1e6;
     const double tail = std::max(1e-3, params.action_tail_s) * 1e6;
     for (const TimedContact& c : action_) {
@@ -215,6 +217,7 @@ int64_t Session::newest_time_us() const {
 void Session::act(std::vector<TimedContact> contacts) {
   std::lock_guard lock(mutex_);
   action_ = std::move(contacts);
+  reaching_.reserve(action_.size());
   if (action_.empty()) {
     action_to_us_ = -1;
     return;
@@ -243,21 +246,55 @@ bool TickAccess::prepare(const StreamModel& model, Session* s, Prepared* p) {
   const StreamParams& params = model.params();
   const int n = params.window;
   const int64_t d = motion::kFeatureDim;
-  std::lock_guard lock(s->mutex_);
-  if (s->buffer_.empty()) return false;
-  const int64_t newest = s->buffer_.newest().time_us;
-  const int64_t shift = s->solved_ ? (newest - s->end_us_) / kFrameUs : n;
-  if (s->solved_ && shift < params.hop) return false;
-  p->session = s;
+  const auto max_gap = static_cast<int64_t>(params.max_gap_s * 1e6);
+  // Under the session's lock only what the window needs of the session: its observations, the
+  // last solution (tensors are replaced by finish(), never written, so holding them is safe)
+  // and the action. The tensor work below runs without it, so a tracker frame arriving now is
+  // answered at once instead of waiting for the tick (it did: the per-frame p99 was that wait).
+  std::vector<Observation> observed(static_cast<size_t>(n));
+  std::vector<uint8_t> given_way(static_cast<size_t>(n), 0);  // hands free for an action
+  Observation first, newest_observed;
+  at::Tensor last_translation, last_rotations, last_z;
+  Vector3f last_pelvis = Vector3f::Zero();
+  float last_heading = 0;
+  int64_t shift = 0;
+  {
+    std::lock_guard lock(s->mutex_);
+    if (s->buffer_.empty()) return false;
+    const int64_t newest = s->buffer_.newest().time_us;
+    shift = s->solved_ ? (newest - s->end_us_) / kFrameUs : n;
+    if (s->solved_ && shift < params.hop) return false;
+    p->session = s;
+    p->end_us = shift >= n ? newest : s->end_us_ + shift * kFrameUs;
+    const int64_t start = p->end_us - (n - 1) * kFrameUs;
+    newest_observed = s->buffer_.newest();
+    first = s->buffer_.sample(shift >= n ? std::max(start, s->buffer_.oldest().time_us) : start,
+                              max_gap);
+    for (int i = 0; i < n; ++i) observed[i] = s->buffer_.sample(start + i * kFrameUs, max_gap);
+    if (shift < n) {
+      last_translation = s->motion_translation_;
+      last_rotations = s->motion_rotations_;
+      last_z = s->z_;
+      last_pelvis = s->pelvis_[static_cast<size_t>(shift)];
+      last_heading = s->heading_[static_cast<size_t>(shift)];
+    }
+    // A live action: its contacts on the frames they cover; the hands give way around them.
+    if (s->action_to_us_ >= start) {
+      for (int i = 0; i < n; ++i) {
+        const int64_t time = start + i * kFrameUs;
+        for (const TimedContact& c : s->action_)
+          if (time >= c.start_us && time <= c.end_us) p->contacts.push_back({c.a, c.b, i});
+        given_way[i] = s->acting_locked(time) ? 1 : 0;
+      }
+    } else if (!s->action_.empty()) {
+      s->action_.clear();  // over and out of the window
+    }
+  }
   if (params.warm_start_t > 0) {
     torch::NoGradGuard no_grad;
     at::Tensor translation, rotations;
     if (shift >= n) {  // standing under the head, facing its heading
-      p->end_us = newest;
-      const int64_t start = newest - (n - 1) * kFrameUs;
-      const Observation first = s->buffer_.sample(std::max(start, s->buffer_.oldest().time_us),
-                                                  static_cast<int64_t>(params.max_gap_s * 1e6));
-      const body::Pose rest = rest_under(model.body(), first.parts ? first : s->buffer_.newest());
+      const body::Pose rest = rest_under(model.body(), first.parts ? first : newest_observed);
       translation = at::tensor({rest.translation.x(), rest.translation.y(), rest.translation.z()})
                         .expand({n, 3})
                         .clone();
@@ -267,9 +304,8 @@ bool TickAccess::prepare(const StreamModel& model, Session* s, Prepared* p) {
         for (int b = 0; b < 3; ++b)
           rotations.select(1, 0).select(1, a).select(1, b).fill_(root(a, b));
     } else {
-      p->end_us = s->end_us_ + shift * kFrameUs;
-      const at::Tensor& tr = s->motion_translation_;
-      const at::Tensor& rot = s->motion_rotations_;
+      const at::Tensor& tr = last_translation;
+      const at::Tensor& rot = last_rotations;
       const at::Tensor velocity = tr[n - 1] - tr[n - 2];
       const at::Tensor steps = at::arange(1, shift + 1, tr.options()).unsqueeze(1);
       translation = at::cat({tr.narrow(0, shift, n - shift), tr[n - 1] + steps * velocity});
@@ -279,29 +315,21 @@ bool TickAccess::prepare(const StreamModel& model, Session* s, Prepared* p) {
     p->z = noised_motion(model, translation, rotations, params.warm_start_t, s->generator_, &p->yaw,
                          &p->origin);
   } else if (shift >= n) {  // nothing of the old window survives: start afresh
-    p->end_us = newest;
     p->z = at::randn({n, d}, s->generator_);
     // Anchor at the oldest observation the window covers.
-    const int64_t start = newest - (n - 1) * kFrameUs;
-    const Observation first = s->buffer_.sample(std::max(start, s->buffer_.oldest().time_us),
-                                                static_cast<int64_t>(params.max_gap_s * 1e6));
-    if (!anchor(first, &p->origin, &p->yaw) && !anchor(s->buffer_.newest(), &p->origin, &p->yaw))
+    if (!anchor(first, &p->origin, &p->yaw) && !anchor(newest_observed, &p->origin, &p->yaw))
       return false;
   } else {
-    p->end_us = s->end_us_ + shift * kFrameUs;
     const at::Tensor fresh = params.refill_repeat
-                                 ? s->z_.narrow(0, n - 1, 1).expand({shift, d}).clone()
+                                 ? last_z.narrow(0, n - 1, 1).expand({shift, d}).clone()
                                  : at::randn({shift, d}, s->generator_);
-    p->z = at::cat({s->z_.narrow(0, shift, n - shift), fresh});
+    p->z = at::cat({last_z.narrow(0, shift, n - shift), fresh});
     // The canonical frame sits under the observed head at the window's first frame, as training
     // windows sit under their first pelvis; only without a head there does it follow the
     // decoded pelvis (which would otherwise carry any drift of the solution along).
-    const Observation first = s->buffer_.sample(p->end_us - (n - 1) * kFrameUs,
-                                                static_cast<int64_t>(params.max_gap_s * 1e6));
     if (!(first.parts & kPartHead) || !anchor(first, &p->origin, &p->yaw)) {
-      const Vector3f& pelvis = s->pelvis_[static_cast<size_t>(shift)];
-      p->origin = Vector3f(pelvis.x(), 0, pelvis.z());
-      p->yaw = s->heading_[static_cast<size_t>(shift)];
+      p->origin = Vector3f(last_pelvis.x(), 0, last_pelvis.z());
+      p->yaw = last_heading;
     }
   }
   // Targets in the window's canonical frame.
@@ -314,9 +342,8 @@ bool TickAccess::prepare(const StreamModel& model, Session* s, Prepared* p) {
   auto m = p->mask.accessor<float, 2>();
   auto r = p->rotations.accessor<float, 4>();
   auto rm = p->rotation_mask.accessor<float, 2>();
-  const auto max_gap = static_cast<int64_t>(params.max_gap_s * 1e6);
   for (int i = 0; i < n; ++i) {
-    const Observation o = s->buffer_.sample(p->end_us - (n - 1 - i) * kFrameUs, max_gap);
+    const Observation& o = observed[i];
     for (int k = 0; k < kNumTracked; ++k) {
       if (!(o.parts & tracked_part(k))) continue;
       const Vector3f c = unyaw * (tracked_position(o, k) - p->origin);
@@ -330,19 +357,10 @@ bool TickAccess::prepare(const StreamModel& model, Session* s, Prepared* p) {
         for (int b = 0; b < 3; ++b) r[i][k][a][b] = c(a, b);
       rm[i][k] = 1;
     }
-  }
-  // A live action: its contacts on the frames they cover; the hands give way around them.
-  if (s->action_to_us_ >= p->end_us - (n - 1) * kFrameUs) {
-    for (int i = 0; i < n; ++i) {
-      const int64_t time = p->end_us - (n - 1 - i) * kFrameUs;
-      for (const TimedContact& c : s->action_)
-        if (time >= c.start_us && time <= c.end_us) p->contacts.push_back({c.a, c.b, i});
-      if (!s->acting_locked(time)) continue;
+    if (given_way[i]) {  // the head only: the hands are the action's
       for (int k = 1; k < kNumTracked; ++k) m[i][k] = 0;
       rm[i][1] = rm[i][2] = 0;
     }
-  } else if (!s->action_.empty()) {
-    s->action_.clear();  // over and out of the window
   }
   return true;
 }

@@ -138,7 +138,7 @@ class Session {
   ObservationBuffer buffer_;
   int64_t frames_ = 0;
   int64_t last_input_us_ = 0;
-  at::Generator generator_;
+  at::Generator generator_;  // tick()'s alone: used outside the lock
   // The window: valid once solved.
   bool solved_ = false;
   int64_t end_us_ = 0;                   // time of the window's last frame, on the client's clock
@@ -154,6 +154,7 @@ class Session {
   std::array<int64_t, 2> wrist_since_us_{-1, -1};  // when each wrist was regained
   std::vector<TimedContact> action_;
   int64_t action_from_us_ = 0, action_to_us_ = -1;  // the span the hands give way in
+  std::vector<SiteContact> reaching_;  // the contacts in force this frame (kept: no allocation)
   bool acting_locked(int64_t time_us) const {
     return time_us >= action_from_us_ && time_us <= action_to_us_;
   }

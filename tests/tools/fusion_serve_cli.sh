@@ -79,4 +79,25 @@ wait "$pid"
 pid=
 grep -q "SIGTERM: stopping" "$out/serve.txt"
 grep -q "stopped after" "$out/serve.txt"
+
+# A full service refuses the session over its limit; the client is told why and the others'
+# figures still come back.
+if [ -n "$clip" ]; then
+  "$bin/fusion-serve" --zmq-in "$zin" --zmq-out "$zout" --http "$http" --max-sessions 1 \
+    2> "$out/serve.txt" &
+  pid=$!
+  for _ in $(seq 100); do grep -q "ready: open" "$out/serve.txt" && break; sleep 0.2; done
+  "$bin/fusion-replay" --source "$out/live.fsnrec" --endpoint "$zin" --sessions 2 \
+    --out "$out/full.json" | grep -q "1 of 2 sessions refused"
+  python3 - "$out/full.json" << 'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+assert r["sessions_refused"] == 1, r
+assert "the service is full: 1 session open" in r["refusal"], r
+assert r["frames_sent"] > 0 and r["poses_received"] == r["frames_sent"], r
+PY
+  kill -TERM "$pid"
+  wait "$pid"
+  pid=
+fi
 echo "fusion-serve CLI: ok"

@@ -495,6 +495,9 @@ Status run(const tools::Flags& a) {
   std::thread watcher;
   if (a.has("--subscribe")) {
     FUSION_ASSIGN_OR_RETURN(subscriber, client::Subscriber::connect(a.get("--subscribe"), {}));
+    // ZeroMQ's subscription reaches the publisher after the connect returns: poses published
+    // before it arrives are not this subscriber's ("slow joiner"). Let it settle first.
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
     watcher = std::thread([&] {
       while (!done)
         if (subscriber->receive(50)) ++subscribed;
@@ -513,10 +516,16 @@ Status run(const tools::Flags& a) {
   done = true;
   if (watcher.joinable()) watcher.join();
 
+  // A session the service refused (full, wrong token) is counted and reported, not fatal:
+  // the over-the-limit run needs the others' figures and the refusal's text.
   SessionReport all;
+  int refused = 0;
+  std::string refusal;
   for (const SessionReport& r : reports) {
-    if (!r.error.empty() && r.sent == 0)
-      return Status::error(ErrorCode::kIoError, cat("session failed: ", r.error));
+    if (!r.error.empty() && r.sent == 0) {
+      if (refused++ == 0) refusal = r.error;
+      continue;
+    }
     all.sent += r.sent;
     all.received += r.received;
     all.errors += r.errors;
@@ -535,12 +544,16 @@ Status run(const tools::Flags& a) {
     all.compared += r.compared;
     if (all.error.empty()) all.error = r.error;
   }
+  if (refused == sessions)
+    return Status::error(ErrorCode::kIoError, cat("every session failed: ", refusal));
   json report;
   report["source"] = a.get("--source");
   report["endpoint"] = o.endpoint;
   report["rate_hz"] = o.rate;
   report["seconds"] = o.seconds;
   report["sessions"] = sessions;
+  report["sessions_refused"] = refused;
+  if (refused > 0) report["refusal"] = refusal;
   report["hands"] = hands;
   report["noise_cm"] = noise_cm;
   report["frames_sent"] = all.sent;
@@ -580,6 +593,8 @@ Status run(const tools::Flags& a) {
   std::ofstream f(out);
   f << report.dump(2) << "\n";
   if (!f) return Status::error(ErrorCode::kIoError, cat("'", out, "': cannot write"));
+  if (refused > 0)
+    std::printf("%d of %d sessions refused: %s\n", refused, sessions, refusal.c_str());
   std::printf(
       "%lld frames sent, %lld poses back; latency p50 %.2f ms p99 %.2f ms; tracked %.2f cm, "
       "MPJPE %.2f cm (lower %.2f cm; standing legs %.2f cm)\n",

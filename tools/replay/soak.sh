@@ -45,11 +45,17 @@ PY
   done
 } > "$out/ramp.md"
 # One session over the limit: 9 at once against --max-sessions 8; the refused client is told.
-if "$bin/fusion-replay" --source "$data" --endpoint "$zin" --rate 30 --sessions 9 --seconds 5 \
-    --out "$out/over.json" 2> "$out/over.txt"; then
-  echo "9 sessions against --max-sessions 8 were all served" >&2; exit 1
-fi
-echo -e "\n9 sessions against \`--max-sessions 8\`: $(grep -o 'refused the session: .*' "$out/over.txt" | head -1)" >> "$out/ramp.md"
+"$bin/fusion-replay" --source "$data" --endpoint "$zin" --rate 30 --sessions 9 --seconds 5 \
+  --out "$out/over.json" >&2
+python3 - "$out/over.json" >> "$out/ramp.md" << 'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+if r["sessions_refused"] != 1:
+    sys.exit(f"expected one of 9 sessions refused, got {r['sessions_refused']}")
+print(f"\n9 sessions against `--max-sessions 8`: {r['sessions'] - 1} served "
+      f"({r['frames_sent']} frames sent, {r['dropped']} dropped, p99 {r['latency_ms_p99']:.2f} ms), "
+      f"1 refused: {r['refusal']}")
+PY
 sleep 3
 
 echo "seconds,rss_kib" > "$out/rss.csv"

@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# Per-frame latency of two builds of fusion-serve, measured alternately on the same machine in
+# one run (A, B, A, B, ...), so that a change's effect is a ratio, not two runs on two days.
+# Each round starts the build's service on free loopback ports with the default model and
+# replays the prepared test windows (fusion-replay of build/bin) for SECONDS.
+#
+#   tools/replay/latency_ab.sh BIN_A BIN_B [ROUNDS] [SECONDS] [SESSIONS] [HZ]
+#
+# BIN_A/BIN_B: folders holding a fusion-serve (e.g. a copy of build/bin before the change).
+# Prints each round and the median over rounds of p50, p99 and max, per build.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+a=$1 b=$2 rounds=${3:-3} seconds=${4:-20} sessions=${5:-1} hz=${6:-30}
+data=build/datasets/full
+[ -d "$data" ] || { echo "prepare the test windows first (tools/test.sh does)"; exit 1; }
+out=$(mktemp -d)
+trap 'rm -rf "$out"' EXIT
+port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
+run() {  # BIN NAME
+  local zin=tcp://127.0.0.1:$(port) zout=tcp://127.0.0.1:$(port) http=127.0.0.1:$(port)
+  "$1/fusion-serve" --zmq-in "$zin" --zmq-out "$zout" --http "$http" 2> "$out/serve.log" &
+  local pid=$!
+  for _ in $(seq 100); do grep -q "ready: open" "$out/serve.log" && break; sleep 0.2; done
+  build/bin/fusion-replay --source "$data" --endpoint "$zin" --rate "$hz" --sessions "$sessions" \
+    --seconds "$seconds" --out "$out/$2.json" > /dev/null
+  kill "$pid"; wait "$pid" || true
+}
+for i in $(seq "$rounds"); do
+  run "$a" "a$i"
+  run "$b" "b$i"
+done
+python3 - "$out" "$rounds" "$a" "$b" << 'PY'
+import json, statistics, sys
+out, rounds, names = sys.argv[1], int(sys.argv[2]), {"a": sys.argv[3], "b": sys.argv[4]}
+print("| build | rounds | p50 ms | p99 ms | max ms | dropped |")
+print("|---|---|---|---|---|---|")
+for k in "ab":
+    rs = [json.load(open(f"{out}/{k}{i}.json")) for i in range(1, rounds + 1)]
+    med = lambda key: statistics.median(r[key] for r in rs)
+    print(f"| {names[k]} | {rounds} | {med('latency_ms_p50'):.2f} | {med('latency_ms_p99'):.2f} | "
+          f"{med('latency_ms_max'):.2f} | {sum(r['dropped'] for r in rs)} |")
+    print("  rounds' p99: " + ", ".join(f"{r['latency_ms_p99']:.2f}" for r in rs), file=sys.stderr)
+PY
