@@ -125,8 +125,14 @@ int stream_frames(client::Client& c, int first, int count, uint32_t parts = 0) {
     while (std::chrono::steady_clock::now() < deadline)
       if (auto m = c.receive(2); m && std::holds_alternative<protocol::PoseFrame>(*m)) ++poses;
   }
-  for (int i = 0; i < 50 && poses < count; ++i)
-    if (auto m = c.receive(20); m && std::holds_alternative<protocol::PoseFrame>(*m)) ++poses;
+  // The stragglers: until every pose is in or none has come for a second (a slow build, such as
+  // a sanitizer's, answers later, never not at all).
+  auto heard = std::chrono::steady_clock::now();
+  while (poses < count && std::chrono::steady_clock::now() - heard < std::chrono::seconds(1))
+    if (auto m = c.receive(20); m && std::holds_alternative<protocol::PoseFrame>(*m)) {
+      ++poses;
+      heard = std::chrono::steady_clock::now();
+    }
   return poses;
 }
 
