@@ -1,6 +1,11 @@
 #include "service/scheduler.h"
 
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 
 #include "core/log.h"
 
@@ -26,6 +31,12 @@ void Scheduler::stop() {
 }
 
 void Scheduler::run() {
+  // The optimiser is throughput work, the transports' answers latency work: on a machine with
+  // few cores a tracker frame's answer must not wait for the tick's time slice to end. Linux
+  // applies a thread id's priority to that thread alone (and to threads it starts later).
+  constexpr int kOptimizerNice = 10;
+  if (::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), kOptimizerNice) != 0)
+    log::warning("scheduler", "cannot lower the optimiser's priority: ", std::strerror(errno));
   stream::StepController steps(model_.params());
   int64_t last_expiry = now_us();
   while (running_) {

@@ -67,7 +67,8 @@ assert r["poses_received"] == r["frames_sent"], r
 PY
   # Every session was recorded by the service; one becomes BVH and AMASS-style .npz.
   take=$(ls "$out/takes"/*.fsnrec | sed -n 1p)
-  "$bin/fusion-data" convert "$take" --out "$out/take.bvh" | grep -q "frames at 30 fps"
+  "$bin/fusion-data" convert "$take" --out "$out/take.bvh" > "$out/convert.txt"
+  grep -q "frames at 30 fps" "$out/convert.txt"
   "$bin/fusion-data" convert "$take" --out "$out/take.npz" > /dev/null
   [ -s "$out/take.bvh" ] && [ -s "$out/take.npz" ]
   [ "$(ls "$out/takes"/*.fsnrec | wc -l)" -eq 3 ]
@@ -90,7 +91,8 @@ if [ -n "$clip" ]; then
   pid=$!
   for _ in $(seq 100); do grep -q "ready: open" "$out/serve.txt" && break; sleep 0.2; done
   "$bin/fusion-replay" --source "$out/live.fsnrec" --endpoint "$zin" --sessions 2 \
-    --out "$out/full.json" | grep -q "1 of 2 sessions refused"
+    --out "$out/full.json" > "$out/full.txt"
+  grep -q "1 of 2 sessions refused" "$out/full.txt"
   python3 - "$out/full.json" << 'PY'
 import json, sys
 r = json.load(open(sys.argv[1]))
