@@ -249,8 +249,8 @@ bool TickAccess::prepare(const StreamModel& model, Session* s, Prepared* p) {
   const auto max_gap = static_cast<int64_t>(params.max_gap_s * 1e6);
   // Under the session's lock only what the window needs of the session: its observations, the
   // last solution (tensors are replaced by finish(), never written, so holding them is safe)
-  // and the action. The tensor work below runs without it, so a tracker frame arriving now is
-  // answered at once instead of waiting for the tick (it did: the per-frame p99 was that wait).
+  // and the action. The tensor work below runs without it, so a tracker frame arriving
+  // meanwhile is answered without waiting for the tick.
   std::vector<Observation> observed(static_cast<size_t>(n));
   std::vector<uint8_t> given_way(static_cast<size_t>(n), 0);  // hands free for an action
   Observation first, newest_observed;
