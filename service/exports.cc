@@ -183,13 +183,13 @@ VmcSink::~VmcSink() {
 }
 
 void VmcSink::publish(const std::string& session, const PublishedPose& pose) {
-  const protocol::PoseFrame* frame = &pose.frame;
+  const protocol::PoseFrame& frame = pose.frame;
   std::lock_guard lock(mu_);
   if (session_.empty()) session_ = session;
   if (session != session_) return;
-  if (first_us_ == 0) first_us_ = frame->timestamp_us;
-  const float t = static_cast<float>(static_cast<double>(frame->timestamp_us - first_us_) * 1e-6);
-  for (const auto& packet : vmc_packets(*frame, *body_, t)) {
+  if (first_us_ == 0) first_us_ = frame.timestamp_us;
+  const float t = static_cast<float>(static_cast<double>(frame.timestamp_us - first_us_) * 1e-6);
+  for (const auto& packet : vmc_packets(frame, *body_, t)) {
     const ssize_t n = ::sendto(socket_, packet.data(), packet.size(), MSG_DONTWAIT,
                                reinterpret_cast<const sockaddr*>(&to_), sizeof to_);
     (n == static_cast<ssize_t>(packet.size()) ? sent_ : dropped_) += 1;
