@@ -288,6 +288,13 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
   };
   std::map<uint32_t, Sent> in_flight;
   int64_t action_us = -1;  // the tracker time the action was asked at
+  // The service ignores a frame not after the session's newest, and frames sent back to back
+  // (catching up after a stall) can read the same microsecond: the tracker clock never repeats.
+  int64_t last_stamp_us = 0;
+  const auto tracker_now_us = [&] {
+    last_stamp_us = std::max(now_us(), last_stamp_us + 1);
+    return last_stamp_us;
+  };
   const auto record = [&](const protocol::Message& m) {
     if (recorder == nullptr || index != 0) return;
     std::lock_guard lock(*record_mutex);
@@ -395,11 +402,11 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
         for (int k = body::kNumJoints; k < body::kNumKeypoints; ++k)
           fk.positions[k] += Eigen::Vector3f(noise(rng), noise(rng), noise(rng));
       }
-      frame = tracker_frame(stream::tracker_input(model, fk, parts, now_us()),
+      frame = tracker_frame(stream::tracker_input(model, fk, parts, tracker_now_us()),
                             static_cast<uint32_t>(i));
     } else {
       frame.sequence = static_cast<uint32_t>(i);
-      frame.timestamp_us = static_cast<uint64_t>(now_us());
+      frame.timestamp_us = static_cast<uint64_t>(tracker_now_us());
     }
     in_flight[frame.sequence] = {now_us(), clip_time};
     if (o.action != nullptr && action_us < 0 && clip_time >= o.action_at_s) {
