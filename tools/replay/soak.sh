@@ -1,24 +1,27 @@
 #!/usr/bin/env bash
 # Load and soak on loopback (README "Reliability"): fusion-serve with the default model;
-#   1. a ramp: 1, 2, 4, 8 sessions at 30 Hz for RAMP_S each (test windows), then one session
-#      more than --max-sessions to show how the service refuses it;
+#   1. a ramp: the session counts in RAMP at 30 Hz for RAMP_S each (test windows), served with
+#      --max-sessions at RAMP's last count, then one session more than that to show how the
+#      service refuses it;
 #   2. a soak: SESSIONS sessions at 30 Hz for SOAK_S, the service's resident memory sampled
 #      every 10 s.
 # Writes build/soak/{ramp.md,soak.md,rss.csv} and one JSON per replay.
 #
-#   tools/replay/soak.sh [SESSIONS] [SOAK_S] [RAMP_S]      (defaults 4, 600, 20)
+#   tools/replay/soak.sh [SESSIONS] [SOAK_S] [RAMP_S] [RAMP]   (defaults 8, 600, 20, "1 2 4 8 12 16")
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-sessions=${1:-4}
+sessions=${1:-8}
 soak_s=${2:-600}
 ramp_s=${3:-20}
+ramp=${4:-1 2 4 8 12 16}
+limit=${ramp##* }
 bin=build/bin
 out=build/soak
 data=build/datasets/full
 mkdir -p "$out"
 [ -d "$data" ] || { echo "prepare the dataset first (fusion-data prepare ... --out $data)"; exit 1; }
 source tools/replay/serve_lib.sh
-start_service "$out/serve.log" --max-sessions 8 --idle-timeout 2
+start_service "$out/serve.log" --max-sessions "$limit" --idle-timeout 2
 metric() { curl -sf "http://$http/metrics" | awk -v m="$1" '$1 == m {print $2}'; }
 
 summary() {  # json -> "p50 | p99 | max | dropped | errors | window age p50 | p99"
@@ -34,7 +37,7 @@ PY
 {
   echo "| sessions at 30 Hz | p50 ms | p99 ms | max ms | dropped | errors | window age p50 ms | window age p99 ms | steps a tick | tick s (mean) |"
   echo "|---|---|---|---|---|---|---|---|---|---|"
-  for n in 1 2 4 8; do
+  for n in $ramp; do
     t0=$(metric fusion_tick_seconds_sum); c0=$(metric fusion_tick_seconds_count)
     "$bin/fusion-replay" --source "$data" --endpoint "$zin" --rate 30 --sessions "$n" \
       --seconds "$ramp_s" --out "$out/ramp-$n.json" >&2
@@ -44,15 +47,16 @@ PY
     sleep 3  # the sessions expire (idle timeout 2 s) before the next step
   done
 } > "$out/ramp.md"
-# One session over the limit: 9 at once against --max-sessions 8; the refused client is told.
-"$bin/fusion-replay" --source "$data" --endpoint "$zin" --rate 30 --sessions 9 --seconds 5 \
-  --out "$out/over.json" >&2
-python3 - "$out/over.json" >> "$out/ramp.md" << 'PY'
+# One session over the limit at once; the refused client is told.
+"$bin/fusion-replay" --source "$data" --endpoint "$zin" --rate 30 --sessions $((limit + 1)) \
+  --seconds 5 --out "$out/over.json" >&2
+python3 - "$out/over.json" "$limit" >> "$out/ramp.md" << 'PY'
 import json, sys
 r = json.load(open(sys.argv[1]))
+limit = int(sys.argv[2])
 if r["sessions_refused"] != 1:
-    sys.exit(f"expected one of 9 sessions refused, got {r['sessions_refused']}")
-print(f"\n9 sessions against `--max-sessions 8`: {r['sessions'] - 1} served "
+    sys.exit(f"expected one of {limit + 1} sessions refused, got {r['sessions_refused']}")
+print(f"\n{limit + 1} sessions against `--max-sessions {limit}`: {r['sessions'] - 1} served "
       f"({r['frames_sent']} frames sent, {r['dropped']} dropped, p99 {r['latency_ms_p99']:.2f} ms), "
       f"1 refused: {r['refusal']}")
 PY
