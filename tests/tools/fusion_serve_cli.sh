@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # fusion-serve and fusion-replay end to end, as a user runs them: the service on loopback ports
 # with the default model, a real capture replayed over ZeroMQ (recorded) and the recording
-# replayed over WebSocket, /metrics, a clean SIGTERM; and the start-up errors a user meets first.
+# replayed over WebSocket, /metrics, a clean SIGTERM, a full service, no secret in the log; and
+# the start-up errors a user meets first.
 # Usage: fusion_serve_cli.sh BIN_DIR DATA_DIR
 set -euo pipefail
 bin=$1
@@ -103,5 +104,42 @@ PY
   kill -TERM "$pid"
   wait "$pid"
   pid=
+fi
+
+# Secrets never reach the log, even at debug level: the session token (right and wrong), the
+# CURVE secret key and the language model's API key, with clients refused and served.
+if [ -n "$clip" ]; then
+  export FUSION_LOG_LEVEL=debug FUSION_LLM_API_KEY=llm-key-must-not-leak
+  "$bin/fusion-serve" --zmq-in "$zin" --zmq-out "$zout" --http "$http" \
+    --token tok-must-not-leak 2> "$out/secrets.txt" &
+  pid=$!
+  for _ in $(seq 100); do grep -q "ready: open" "$out/secrets.txt" && break; sleep 0.2; done
+  if "$bin/fusion-replay" --source "$clip" --endpoint "$zin" --seconds 1 \
+      --token wrong-tok-must-not-leak --out "$out/wrong.json" > "$out/wrong.txt" 2>&1; then
+    echo "a wrong token must be refused"; exit 1
+  fi
+  grep -q "wrong token" "$out/wrong.txt"
+  "$bin/fusion-replay" --source "$clip" --endpoint "ws://$http" --seconds 1 \
+    --token tok-must-not-leak --out "$out/right.json" > /dev/null
+  python3 -c 'import json, sys; r = json.load(open(sys.argv[1])); assert r["poses_received"] > 0, r' \
+    "$out/right.json"
+  kill -TERM "$pid"
+  wait "$pid"
+  "$bin/fusion-serve" --curve-keygen "$out/server.key" > /dev/null
+  "$bin/fusion-serve" --zmq-in "$zin" --zmq-out "$zout" --http "$http" \
+    --curve-key-file "$out/server.key" 2>> "$out/secrets.txt" &
+  pid=$!
+  for _ in $(seq 100); do [ "$(grep -c "ready: open" "$out/secrets.txt")" -eq 2 ] && break; sleep 0.2; done
+  kill -TERM "$pid"
+  wait "$pid"
+  pid=
+  unset FUSION_LOG_LEVEL FUSION_LLM_API_KEY
+  grep -q "refused" "$out/secrets.txt"
+  [ "$(grep -c "stopped after" "$out/secrets.txt")" -eq 2 ]
+  secret=$(head -1 "$out/server.key")
+  [ ${#secret} -eq 40 ]
+  if grep -n -F -e "must-not-leak" -e "$secret" "$out/secrets.txt"; then
+    echo "a secret reached the service's log"; exit 1
+  fi
 fi
 echo "fusion-serve CLI: ok"
