@@ -38,8 +38,9 @@ class Client {
  public:
   virtual ~Client() = default;
 
-  // Connects and opens the session; fails with the service's answer (wrong token, full) or
-  // when no answer comes within open_timeout_ms.
+  // Connects and opens the session; fails with kFailedPrecondition and the service's answer
+  // when it refuses the session (wrong token, full), with kIoError when no answer comes within
+  // open_timeout_ms.
   static Result<std::unique_ptr<Client>> connect(const ClientOptions& options);
 
   virtual Status send(const protocol::TrackerFrame& frame) = 0;

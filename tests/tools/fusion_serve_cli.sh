@@ -97,13 +97,19 @@ if [ -n "$clip" ]; then
   python3 - "$out/full.json" << 'PY'
 import json, sys
 r = json.load(open(sys.argv[1]))
-assert r["sessions_refused"] == 1, r
+assert r["sessions_refused"] == 1 and r["sessions_unanswered"] == 0, r
 assert "the service is full: 1 session open" in r["refusal"], r
 assert r["frames_sent"] > 0 and r["poses_received"] == r["frames_sent"], r
 PY
   kill -TERM "$pid"
   wait "$pid"
   pid=
+  # Nothing listening: no session is refused, none answered, and the replay says so.
+  if "$bin/fusion-replay" --source "$clip" --endpoint "$zin" --seconds 1 --out "$out/none.json" \
+      > "$out/none.txt" 2>&1; then
+    echo "a replay into nothing must fail"; exit 1
+  fi
+  grep -q "every session failed: .*no answer within" "$out/none.txt"
 fi
 
 # Secrets never reach the log, even at debug level: the session token (right and wrong), the

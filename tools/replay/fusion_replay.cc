@@ -258,6 +258,8 @@ struct SessionReport {
   std::vector<double> contact_m;      // per answered pose at a planned contact time
   std::vector<double> window_age_ms;  // how old the window each pose came from was
   std::string error;
+  bool refused = false;     // the service answered the open with a refusal
+  bool unanswered = false;  // no session: the service did not answer, or could not be reached
 };
 
 int64_t now_us() {
@@ -277,6 +279,10 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
   Result<std::unique_ptr<client::Client>> connected = client::Client::connect(co);
   if (!connected.ok()) {
     report->error = connected.status().message();
+    if (connected.status().code() == ErrorCode::kFailedPrecondition)
+      report->refused = true;
+    else
+      report->unanswered = true;
     return;
   }
   client::Client& c = *connected.value();
@@ -523,14 +529,18 @@ Status run(const tools::Flags& a) {
   done = true;
   if (watcher.joinable()) watcher.join();
 
-  // A session the service refused (full, wrong token) is counted and reported, not fatal:
-  // the over-the-limit run needs the others' figures and the refusal's text.
+  // A session the service refused (full, wrong token) or that got no answer is counted and
+  // reported, not fatal: the over-the-limit run needs the others' figures and the refusal's text.
   SessionReport all;
-  int refused = 0;
-  std::string refusal;
+  int refused = 0, unanswered = 0;
+  std::string refusal, no_answer;
   for (const SessionReport& r : reports) {
-    if (!r.error.empty() && r.sent == 0) {
+    if (r.refused) {
       if (refused++ == 0) refusal = r.error;
+      continue;
+    }
+    if (r.unanswered) {
+      if (unanswered++ == 0) no_answer = r.error;
       continue;
     }
     all.sent += r.sent;
@@ -551,8 +561,9 @@ Status run(const tools::Flags& a) {
     all.compared += r.compared;
     if (all.error.empty()) all.error = r.error;
   }
-  if (refused == sessions)
-    return Status::error(ErrorCode::kIoError, cat("every session failed: ", refusal));
+  if (refused + unanswered == sessions)
+    return Status::error(ErrorCode::kIoError,
+                         cat("every session failed: ", refused > 0 ? refusal : no_answer));
   json report;
   report["source"] = a.get("--source");
   report["endpoint"] = o.endpoint;
@@ -561,6 +572,8 @@ Status run(const tools::Flags& a) {
   report["sessions"] = sessions;
   report["sessions_refused"] = refused;
   if (refused > 0) report["refusal"] = refusal;
+  report["sessions_unanswered"] = unanswered;
+  if (unanswered > 0) report["no_answer"] = no_answer;
   report["hands"] = hands;
   report["noise_cm"] = noise_cm;
   report["frames_sent"] = all.sent;
@@ -602,6 +615,8 @@ Status run(const tools::Flags& a) {
   if (!f) return Status::error(ErrorCode::kIoError, cat("'", out, "': cannot write"));
   if (refused > 0)
     std::printf("%d of %d sessions refused: %s\n", refused, sessions, refusal.c_str());
+  if (unanswered > 0)
+    std::printf("%d of %d sessions got no answer: %s\n", unanswered, sessions, no_answer.c_str());
   std::printf(
       "%lld frames sent, %lld poses back; latency p50 %.2f ms p99 %.2f ms; tracked %.2f cm, "
       "MPJPE %.2f cm (lower %.2f cm; standing legs %.2f cm)\n",
