@@ -112,10 +112,11 @@ PY
   grep -q "every session failed: .*no answer within" "$out/none.txt"
 fi
 
-# Secrets never reach the log, even at debug level: the session token (right and wrong), the
-# CURVE secret key and the language model's API key, with clients refused and served.
+# Secrets never reach the log, even at debug level: the session token (right and wrong) and the
+# CURVE secret key, with clients refused and served. (fusion-serve never reads the language
+# model's API key; planner_test holds that its errors never echo it.)
 if [ -n "$clip" ]; then
-  export FUSION_LOG_LEVEL=debug FUSION_LLM_API_KEY=llm-key-must-not-leak
+  export FUSION_LOG_LEVEL=debug
   "$bin/fusion-serve" --zmq-in "$zin" --zmq-out "$zout" --http "$http" \
     --token tok-must-not-leak 2> "$out/secrets.txt" &
   pid=$!
@@ -139,7 +140,7 @@ if [ -n "$clip" ]; then
   kill -TERM "$pid"
   wait "$pid"
   pid=
-  unset FUSION_LOG_LEVEL FUSION_LLM_API_KEY
+  unset FUSION_LOG_LEVEL
   grep -q "refused" "$out/secrets.txt"
   [ "$(grep -c "stopped after" "$out/secrets.txt")" -eq 2 ]
   secret=$(head -1 "$out/server.key")
