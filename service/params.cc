@@ -9,6 +9,7 @@
 #include <set>
 
 #include "core/strings.h"
+#include "diffusion/schedule.h"
 
 namespace fusion::service {
 namespace {
@@ -100,11 +101,10 @@ Status apply_config(const std::string& path, ServeParams* p) {
     run(get(js, "contact_weight", &sp.contact_weight, &stream_seen));
     run(get(js, "action_lead_s", &sp.action_lead_s, &stream_seen));
     run(get(js, "action_tail_s", &sp.action_tail_s, &stream_seen));
-    run(get(js, "refill_repeat", &sp.refill_repeat, &stream_seen));
-    run(get(js, "output_lag", &sp.output_lag, &stream_seen));
-    run(get(js, "warm_start_t", &sp.warm_start_t, &stream_seen));
+    run(get(js, "noise_t", &sp.noise_t, &stream_seen));
+    run(get(js, "past_noise_t", &sp.past_noise_t, &stream_seen));
+    run(get(js, "ramp_frames", &sp.ramp_frames, &stream_seen));
     run(get(js, "max_lift_m", &sp.correction.max_lift_m, &stream_seen));
-    run(get(js, "window", &sp.window, &stream_seen));
     if (js.is_object())
       for (const auto& [k, v] : js.items())
         if (!stream_seen.count(k)) run(bad(cat("unknown key 'stream.", k, "'")));
@@ -124,6 +124,10 @@ Status validate(const ServeParams& p) {
     return bad("stream.window must be in [2 hop, 120] and hop at least 1");
   if (s.ddim_steps < 1 || s.min_steps < 1 || s.max_steps < s.min_steps)
     return bad("stream: ddim_steps and min_steps at least 1, max_steps at least min_steps");
+  if (s.noise_t < 1 || s.noise_t >= diffusion::kDiffusionSteps || s.past_noise_t < 0 ||
+      s.past_noise_t > s.noise_t || s.ramp_frames < 1 || s.ramp_frames > s.window)
+    return bad(cat("stream: noise_t must be in [1, ", diffusion::kDiffusionSteps - 1,
+                   "], past_noise_t in [0, noise_t] and ramp_frames in [1, window]"));
   for (const std::string& e : {p.zmq_in, p.zmq_out, p.http}) {
     if (!is_loopback(e) && p.token.empty())
       return bad(cat("'", e, "' is reachable from other machines: set a token (--token or ",

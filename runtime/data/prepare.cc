@@ -229,8 +229,14 @@ Result<PrepareReport> prepare_dataset(const PrepareParams& params,
     std::string first_member, licence;
     const std::string_view suffixes[] = {".bvh", ".npz", "LICENSE", "LICENSE.txt", "LICENSE.md"};
     FUSION_ASSIGN_OR_RETURN(std::vector<std::string> members, list_source_files(path, suffixes));
-    std::erase_if(members, [](const std::string& m) {
-      return lower(fs::path(m).filename().string()).starts_with("license");
+    std::erase_if(members, [&](const std::string& m) {
+      const std::string name = fs::path(m).filename().string();
+      auto named = [&](const std::vector<std::string>& patterns) {
+        return std::any_of(patterns.begin(), patterns.end(),
+                           [&](const std::string& p) { return name.find(p) != std::string::npos; });
+      };
+      return lower(name).starts_with("license") || named(params.exclude) ||
+             (!params.only.empty() && !named(params.only));
     });
     // --limit takes an even spread, so a quick run still sees every kind of take.
     const std::set<std::string> chosen = to_set(spread_evenly(members, params.limit));
@@ -438,6 +444,8 @@ Result<PrepareReport> prepare_dataset(const PrepareParams& params,
       {"failures", report.failures},
       {"seed", params.seed},
       {"limit", params.limit},
+      {"exclude", params.exclude},
+      {"only", params.only},
       {"joint_map", params.joint_map.empty() ? json(nullptr) : json(params.joint_map)},
       {"seconds", report.seconds},
   };

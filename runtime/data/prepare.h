@@ -33,6 +33,10 @@ struct PrepareParams {
   std::string out_dir;
   std::string joint_map;  // optional JSON joint map for body BVH files (data/joint_map.h)
   int limit = 0;          // at most this many files per source, spread evenly; 0: all
+  // Whole categories held out: body files whose name contains one of `exclude` are skipped;
+  // when `only` is set, only body files whose name contains one of it are read (the held-out
+  // categories as a dataset of their own).
+  std::vector<std::string> exclude, only;
   uint64_t seed = 1;
   std::string split_all;  // "train", "val" or "test": every take there; "" splits
   double val_fraction = 0.1;

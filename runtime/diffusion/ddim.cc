@@ -56,6 +56,24 @@ at::Tensor ddim_step(const Denoiser& model, const NoiseSchedule& schedule, const
   return std::sqrt(a_prev) * x0 + std::sqrt(1 - a_prev) * eps;
 }
 
+at::Tensor ddim_sample_levels(const Denoiser& model, const NoiseSchedule& schedule,
+                              const at::Tensor& x_t, const at::Tensor& levels, int k) {
+  const at::Tensor abar = schedule.alpha_bar().to(torch::kFloat);
+  auto level_at = [&](int step) { return torch::floor_divide(levels * (k - step), k); };
+  at::Tensor x = x_t;
+  for (int step = 0;; ++step) {
+    const at::Tensor t = level_at(step);
+    const at::Tensor x0 = model.forward(x, t);
+    if (step + 1 == k) return x0;
+    const at::Tensor t_prev = level_at(step + 1);
+    const at::Tensor a = abar.index_select(0, t.reshape({-1})).view(t.sizes()).unsqueeze(-1);
+    const at::Tensor a_prev =
+        abar.index_select(0, t_prev.reshape({-1})).view(t.sizes()).unsqueeze(-1);
+    const at::Tensor eps = (x - a.sqrt() * x0) / (1 - a).sqrt();
+    x = a_prev.sqrt() * x0 + (1 - a_prev).sqrt() * eps;
+  }
+}
+
 at::Tensor ddim_sample(const Denoiser& model, const NoiseSchedule& schedule, const at::Tensor& x_T,
                        const DdimOptions& options) {
   const std::vector<int> ts = ddim_timesteps(schedule.steps(), options.steps, options.start);

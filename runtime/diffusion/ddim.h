@@ -35,6 +35,12 @@ struct DdimOptions {
 at::Tensor ddim_sample(const Denoiser& model, const NoiseSchedule& schedule, const at::Tensor& x_T,
                        const DdimOptions& options = {});
 
+// A chain whose noise level differs per frame: x_t (B, N, D) at levels (B, N) int64 -> x0
+// (B, N, D) in K steps, frame i going through floor(level_i (K - k) / K) for k = 0..K-1 (a frame
+// whose level stays put keeps its state). K = 1 is one network pass. Differentiable.
+at::Tensor ddim_sample_levels(const Denoiser& model, const NoiseSchedule& schedule,
+                              const at::Tensor& x_t, const at::Tensor& levels, int k);
+
 // One update from step t to t_prev (t_prev < 0: return the x0 prediction).
 at::Tensor ddim_step(const Denoiser& model, const NoiseSchedule& schedule, const at::Tensor& x_t,
                      int t, int t_prev);

@@ -6,6 +6,7 @@
 #include <map>
 
 #include "core/strings.h"
+#include "diffusion/schedule.h"
 
 namespace fusion::diffusion {
 namespace {
@@ -23,6 +24,39 @@ torch::Tensor sinusoid_table(int64_t length, int64_t width) {
   return table;
 }
 
+// One pre-norm encoder layer: h + Attn(LN(h)), then h + MLP(LN(h)).
+struct EncoderLayer : torch::nn::Module {
+  EncoderLayer(const DenoiserConfig& c)
+      : heads(c.heads),
+        norm1(
+            register_module("norm1", torch::nn::LayerNorm(torch::nn::LayerNormOptions({c.width})))),
+        qkv(register_module("qkv", torch::nn::Linear(c.width, 3 * c.width))),
+        projection(register_module("projection", torch::nn::Linear(c.width, c.width))),
+        norm2(
+            register_module("norm2", torch::nn::LayerNorm(torch::nn::LayerNormOptions({c.width})))),
+        mlp1(register_module("mlp1", torch::nn::Linear(c.width, c.feedforward))),
+        mlp2(register_module("mlp2", torch::nn::Linear(c.feedforward, c.width))),
+        dropout(register_module("dropout", torch::nn::Dropout(c.dropout))) {}
+
+  // h (B, N, W) -> (B, N, W).
+  torch::Tensor forward(torch::Tensor h) {
+    const int64_t b = h.size(0), n = h.size(1), w = h.size(2), d = w / heads;
+    // (3, B, H, N, d): queries, keys and values per head.
+    const auto parts = qkv(norm1(h)).view({b, n, 3, heads, d}).permute({2, 0, 3, 1, 4});
+    const auto scores = torch::matmul(parts[0], parts[1].transpose(-2, -1)) / std::sqrt(double(d));
+    const auto attended = torch::matmul(torch::softmax(scores, -1), parts[2]);  // (B, H, N, d)
+    h = h + dropout(projection(attended.transpose(1, 2).reshape({b, n, w})));
+    return h + dropout(mlp2(dropout(torch::gelu(mlp1(norm2(h))))));
+  }
+
+  int64_t heads;
+  torch::nn::LayerNorm norm1;
+  torch::nn::Linear qkv, projection;
+  torch::nn::LayerNorm norm2;
+  torch::nn::Linear mlp1, mlp2;
+  torch::nn::Dropout dropout;
+};
+
 }  // namespace
 
 struct DenoiserNet : torch::nn::Module {
@@ -30,49 +64,80 @@ struct DenoiserNet : torch::nn::Module {
       : input(register_module("input", torch::nn::Linear(c.feature_dim, c.width))),
         time1(register_module("time1", torch::nn::Linear(c.width, c.width))),
         time2(register_module("time2", torch::nn::Linear(c.width, c.width))),
-        encoder(register_module("encoder",
-                                torch::nn::TransformerEncoder(torch::nn::TransformerEncoderOptions(
-                                    torch::nn::TransformerEncoderLayerOptions(c.width, c.heads)
-                                        .dim_feedforward(c.feedforward)
-                                        .dropout(c.dropout)
-                                        .activation(torch::kGELU),
-                                    c.layers)))),
+        final_norm(register_module("final_norm",
+                                   torch::nn::LayerNorm(torch::nn::LayerNormOptions({c.width})))),
         output(register_module("output", torch::nn::Linear(c.width, c.feature_dim))) {
+    for (int i = 0; i < c.layers; ++i)
+      layers.push_back(register_module(cat("layer", i), std::make_shared<EncoderLayer>(c)));
     time_table = register_buffer("time_table", sinusoid_table(steps, c.width));
-    position_table = register_buffer("position_table", sinusoid_table(c.frames + 1, c.width));
+    position_table = register_buffer("position_table", sinusoid_table(c.frames, c.width));
+    // F starts at zero, so an untrained model predicts the posterior mean c_skip x_t.
+    torch::NoGradGuard no_grad;
+    output->weight.zero_();
+    output->bias.zero_();
   }
 
+  // x (B, N, D) preconditioned input, t (B, N) int64 -> F (B, N, D).
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& t) {
     const int64_t n = x.size(1);
-    auto time = time2(torch::silu(time1(time_table.index_select(0, t))));  // (B, W)
-    auto tokens = torch::cat({time.unsqueeze(1), input(x)}, 1);            // (B, N + 1, W)
-    tokens = tokens + position_table.slice(0, 0, n + 1).unsqueeze(0);
-    auto h = encoder(tokens.transpose(0, 1)).transpose(0, 1);  // the encoder is sequence-first
-    return output(h.slice(1, 1, n + 1));
+    const auto level = time_table.index_select(0, t.reshape({-1})).view({t.size(0), t.size(1), -1});
+    auto h = input(x) + time2(torch::silu(time1(level))) + position_table.slice(0, 0, n);
+    for (auto& layer : layers) h = layer->forward(h);
+    return output(final_norm(h));
   }
 
   torch::nn::Linear input, time1, time2;
-  torch::nn::TransformerEncoder encoder;
+  std::vector<std::shared_ptr<EncoderLayer>> layers;
+  torch::nn::LayerNorm final_norm;
   torch::nn::Linear output;
   torch::Tensor time_table, position_table;
 };
 
 struct Denoiser::Impl {
   std::shared_ptr<DenoiserNet> net;
+  at::Tensor alpha_bar;  // (T,) float64, the schedule's
 };
 
 Denoiser::Denoiser(const DenoiserConfig& config)
     : config_(config), impl_(std::make_unique<Impl>()) {
-  impl_->net = std::make_shared<DenoiserNet>(config, 300);
+  const NoiseSchedule schedule;
+  impl_->net = std::make_shared<DenoiserNet>(config, schedule.steps());
   impl_->net->eval();
+  impl_->alpha_bar = schedule.alpha_bar();
 }
 
 Denoiser::~Denoiser() = default;
 Denoiser::Denoiser(Denoiser&&) noexcept = default;
 Denoiser& Denoiser::operator=(Denoiser&&) noexcept = default;
 
+Preconditioning Denoiser::preconditioning(const at::Tensor& t) const {
+  const double s2 = config_.sigma_data * config_.sigma_data;
+  const at::Tensor a = impl_->alpha_bar.index_select(0, t.reshape({-1})).view(t.sizes());
+  const at::Tensor c_in = (1 - a + a * s2).rsqrt();
+  Preconditioning p;
+  p.c_in = c_in.to(torch::kFloat).unsqueeze(-1);
+  p.c_skip = (s2 * a.sqrt() * c_in * c_in).to(torch::kFloat).unsqueeze(-1);
+  p.c_out = (config_.sigma_data * (1 - a).sqrt() * c_in).to(torch::kFloat).unsqueeze(-1);
+  return p;
+}
+
+namespace {
+// t (B,) or (B, N) -> (B, N).
+at::Tensor per_frame(const at::Tensor& t, int64_t frames) {
+  FUSION_CHECK(t.dim() == 1 || (t.dim() == 2 && t.size(1) == frames), "t must be (B,) or (B, N)");
+  return t.dim() == 1 ? t.unsqueeze(1).expand({t.size(0), frames}) : t;
+}
+}  // namespace
+
+at::Tensor Denoiser::network(const at::Tensor& x_t, const at::Tensor& t) const {
+  const at::Tensor steps = per_frame(t, x_t.size(1));
+  return impl_->net->forward(preconditioning(steps).c_in * x_t, steps);
+}
+
 at::Tensor Denoiser::forward(const at::Tensor& x_t, const at::Tensor& t) const {
-  return impl_->net->forward(x_t, t);
+  const at::Tensor steps = per_frame(t, x_t.size(1));
+  const Preconditioning p = preconditioning(steps);
+  return p.c_skip * x_t + p.c_out * impl_->net->forward(p.c_in * x_t, steps);
 }
 
 std::vector<at::Tensor> Denoiser::parameters() const { return impl_->net->parameters(); }

@@ -25,9 +25,10 @@ NoiseSchedule::NoiseSchedule(int steps) : steps_(steps) {
 
 at::Tensor NoiseSchedule::add_noise(const at::Tensor& x0, const at::Tensor& noise,
                                     const at::Tensor& t) const {
+  // t (B,) or (B, N): one level per window or per frame.
   std::vector<int64_t> shape(static_cast<size_t>(x0.dim()), 1);
-  shape[0] = x0.size(0);
-  const at::Tensor a = alpha_bar_.index_select(0, t).to(x0.scalar_type()).view(shape);
+  for (int64_t i = 0; i < t.dim(); ++i) shape[static_cast<size_t>(i)] = t.size(i);
+  const at::Tensor a = alpha_bar_.index_select(0, t.reshape({-1})).to(x0.scalar_type()).view(shape);
   return a.sqrt() * x0 + (1 - a).sqrt() * noise;
 }
 

@@ -19,7 +19,8 @@ class NoiseSchedule {
   const at::Tensor& alpha_bar() const { return alpha_bar_; }
   double alpha_bar(int t) const { return alpha_bar_values_[static_cast<size_t>(t)]; }
 
-  // x_t = sqrt(abar_t) x0 + sqrt(1 - abar_t) noise; t (B,) int64, x0 and noise (B, ...).
+  // x_t = sqrt(abar_t) x0 + sqrt(1 - abar_t) noise; t (B,) or (B, N) int64 (a level per window
+  // or per frame), x0 and noise (B, N, ...).
   at::Tensor add_noise(const at::Tensor& x0, const at::Tensor& noise, const at::Tensor& t) const;
 
  private:

@@ -1,8 +1,11 @@
 #include "diffusion/trainer.h"
 
+#include <ATen/autocast_mode.h>
 #include <torch/torch.h>
 
+#include <cmath>
 #include <filesystem>
+#include <functional>
 #include <nlohmann/json.hpp>
 
 #include "core/strings.h"
@@ -10,7 +13,8 @@
 namespace fusion::diffusion {
 namespace {
 
-constexpr int kCheckpointVersion = 1;
+// 2: the preconditioned pre-norm denoiser with per-frame noise levels, and the averaged weights.
+constexpr int kCheckpointVersion = 2;
 
 Status corrupt(const std::string& path, const std::string& what) {
   return Status::error(ErrorCode::kParseError,
@@ -38,18 +42,23 @@ struct Loaded {
   std::string options_json, metadata_json;
 };
 
-Result<Loaded> load_model(torch::serialize::InputArchive& archive, const std::string& path) {
+// `prefix`: "model." for the trained weights, "ema." for their average.
+Result<Loaded> load_model(torch::serialize::InputArchive& archive, const std::string& path,
+                          const std::string& prefix = "model.") {
   Loaded out;
   try {
-    if (read_int(archive, "fusion_checkpoint_version") != kCheckpointVersion)
-      return corrupt(path, "unknown version");
+    const int64_t version = read_int(archive, "fusion_checkpoint_version");
+    if (version != kCheckpointVersion) {
+      return corrupt(path, cat("format version ", version, "; this build reads version ",
+                               kCheckpointVersion, ": retrain or use the matching build"));
+    }
     FUSION_ASSIGN_OR_RETURN(
         out.config, denoiser_config_from_json(read_string(archive, "config"), path + ": config"));
     out.model = std::make_unique<Denoiser>(out.config);
     std::vector<std::pair<std::string, at::Tensor>> state;
     for (const auto& [name, tensor] : out.model->named_state()) {
       at::Tensor value;
-      archive.read("model." + name, value);
+      archive.read(prefix + name, value);
       state.emplace_back(name, value);
     }
     FUSION_RETURN_IF_ERROR(out.model->load_state(state, path));
@@ -80,14 +89,33 @@ Result<torch::serialize::InputArchive> open_archive(const std::string& path) {
   return archive;
 }
 
+bool has_tensor(torch::serialize::InputArchive& archive, const std::string& key) {
+  at::Tensor ignored;
+  return archive.try_read(key, ignored);
+}
+
 }  // namespace
+
+double TrainOptions::learning_rate_at(int64_t n) const {
+  if (n < warmup_steps) return learning_rate * static_cast<double>(n + 1) / warmup_steps;
+  const double span = std::max(1, decay_steps - warmup_steps);
+  const double progress = std::min(1.0, static_cast<double>(n - warmup_steps) / span);
+  const double floor = final_lr_fraction * learning_rate;
+  return floor + (learning_rate - floor) * 0.5 * (1 + std::cos(M_PI * progress));
+}
 
 std::string TrainOptions::to_json() const {
   return nlohmann::json({{"learning_rate", learning_rate},
                          {"weight_decay", weight_decay},
                          {"batch", batch},
                          {"seed", seed},
-                         {"reconstruction_weight", reconstruction_weight}})
+                         {"reconstruction_weight", reconstruction_weight},
+                         {"warmup_steps", warmup_steps},
+                         {"decay_steps", decay_steps},
+                         {"final_lr_fraction", final_lr_fraction},
+                         {"ema_decay", ema_decay},
+                         {"frame_noise", frame_noise},
+                         {"bf16", bf16}})
       .dump();
 }
 
@@ -100,6 +128,12 @@ Result<TrainOptions> TrainOptions::from_json(const std::string& text, const std:
     o.batch = j.at("batch").get<int>();
     o.seed = j.at("seed").get<uint64_t>();
     o.reconstruction_weight = j.at("reconstruction_weight").get<double>();
+    o.warmup_steps = j.at("warmup_steps").get<int>();
+    o.decay_steps = j.at("decay_steps").get<int>();
+    o.final_lr_fraction = j.at("final_lr_fraction").get<double>();
+    o.ema_decay = j.at("ema_decay").get<double>();
+    o.frame_noise = j.at("frame_noise").get<double>();
+    o.bf16 = j.at("bf16").get<bool>();
   } catch (const nlohmann::json::exception& e) {
     return Status::error(ErrorCode::kParseError, cat(what, ": ", e.what()));
   }
@@ -108,7 +142,15 @@ Result<TrainOptions> TrainOptions::from_json(const std::string& text, const std:
 
 Result<Prior> load_prior(const std::string& path) {
   FUSION_ASSIGN_OR_RETURN(auto archive, open_archive(path));
-  FUSION_ASSIGN_OR_RETURN(Loaded loaded, load_model(archive, path));
+  // A training checkpoint holds the average beside the weights; an exported prior only the
+  // average, under "model.".
+  std::string prefix = "model.";
+  try {
+    if (has_tensor(archive, "ema.input.weight")) prefix = "ema.";
+  } catch (const c10::Error& e) {
+    return corrupt(path, e.what_without_backtrace());
+  }
+  FUSION_ASSIGN_OR_RETURN(Loaded loaded, load_model(archive, path, prefix));
   Prior prior;
   prior.denoiser = std::move(loaded.model);
   prior.denoiser->train(false);
@@ -131,9 +173,11 @@ Trainer::Trainer(const DenoiserConfig& config, const TrainOptions& options, at::
     : config_(config),
       options_(options),
       model_(std::make_unique<Denoiser>(config)),
+      ema_(std::make_unique<Denoiser>(config)),
       mean_(std::move(mean)),
       std_(std::move(std)),
       extra_(std::move(extra)) {
+  FUSION_CHECK(ema_->load_state(model_->named_state(), "average").ok(), "average of the weights");
   optimizer_ = std::make_unique<Optimizer>(*model_, options_);
 }
 
@@ -141,12 +185,24 @@ Trainer::~Trainer() = default;
 Trainer::Trainer(Trainer&&) noexcept = default;
 Trainer& Trainer::operator=(Trainer&&) noexcept = default;
 
-StepLosses Trainer::losses(const at::Tensor& x0, const at::Tensor& t, const at::Tensor& noise,
-                           at::Tensor* total) const {
+StepLosses Trainer::losses(const Denoiser& model, const at::Tensor& x0, const at::Tensor& t,
+                           const at::Tensor& noise, at::Tensor* total) const {
   const at::Tensor x_t = schedule_.add_noise(x0, noise, t);
-  const at::Tensor predicted = model_->forward(x_t, t);
+  const Preconditioning p = model.preconditioning(t.dim() == 1 ? t.unsqueeze(1) : t);
+  at::Tensor f;
+  {
+    // bf16 matrix products under autocast; the loss and everything after it in FP32.
+    const bool autocast = options_.bf16 && model.is_training();
+    at::autocast::set_cpu_enabled(autocast);
+    at::autocast::set_autocast_cpu_dtype(at::kBFloat16);
+    f = model.network(x_t, t).to(torch::kFloat);
+    at::autocast::set_cpu_enabled(false);
+    if (autocast) at::autocast::clear_cache();
+  }
+  const at::Tensor predicted = p.c_skip * x_t + p.c_out * f;
   StepLosses out;
-  at::Tensor sum = options_.reconstruction_weight * torch::mse_loss(predicted, x0);
+  at::Tensor sum =
+      options_.reconstruction_weight * torch::mse_loss(f, (x0 - p.c_skip * x_t) / p.c_out);
   out.terms.emplace_back("reconstruction", sum.item<double>());
   if (extra_) {
     for (auto& [name, value] : extra_(predicted, x0)) {
@@ -159,50 +215,77 @@ StepLosses Trainer::losses(const at::Tensor& x0, const at::Tensor& t, const at::
   return out;
 }
 
+at::Tensor Trainer::draw_levels(int64_t batch, int64_t frames) const {
+  const int64_t top = schedule_.steps() - 1;
+  // One level per window, broadcast over its frames.
+  at::Tensor levels =
+      torch::randint(schedule_.steps(), {batch, 1}, torch::kLong).expand({batch, frames}).clone();
+  const at::Tensor per_frame = torch::rand({batch}) < options_.frame_noise;
+  const at::Tensor ramp = torch::rand({batch}) < 0.5;
+  // Independent per frame.
+  const at::Tensor independent = torch::randint(schedule_.steps(), {batch, frames}, torch::kLong);
+  // A ramp a + b i / (N - 1), clamped to [0, 1]: a in [-1, 1], b in [0, 2].
+  const at::Tensor a = torch::rand({batch, 1}) * 2 - 1, b = torch::rand({batch, 1}) * 2;
+  const at::Tensor position = torch::linspace(0, 1, frames).unsqueeze(0);
+  const at::Tensor ramps =
+      ((a + b * position).clamp(0, 1) * static_cast<double>(top)).round().to(torch::kLong);
+  const at::Tensor framed = torch::where(ramp.unsqueeze(1), ramps, independent);
+  return torch::where(per_frame.unsqueeze(1), framed, levels);
+}
+
+void Trainer::update_average() {
+  torch::NoGradGuard no_grad;
+  const double n = static_cast<double>(step_);
+  const double decay = std::min(options_.ema_decay, (1 + n) / (10 + n));
+  const auto raw = model_->parameters();
+  auto averaged = ema_->parameters();
+  for (size_t i = 0; i < raw.size(); ++i) averaged[i].mul_(decay).add_(raw[i], 1 - decay);
+}
+
 StepLosses Trainer::step(const at::Tensor& x0) {
   model_->train(true);
-  const at::Tensor t = torch::randint(schedule_.steps(), {x0.size(0)}, torch::kLong);
+  const at::Tensor t = draw_levels(x0.size(0), x0.size(1));
   const at::Tensor noise = torch::randn_like(x0);
   at::Tensor total;
-  StepLosses out = losses(x0, t, noise, &total);
+  StepLosses out = losses(*model_, x0, t, noise, &total);
+  auto& group = optimizer_->adam.param_groups()[0];
+  static_cast<torch::optim::AdamWOptions&>(group.options()).lr(options_.learning_rate_at(step_));
   optimizer_->adam.zero_grad();
   total.backward();
   optimizer_->adam.step();
   ++step_;
+  update_average();
   return out;
 }
 
 StepLosses Trainer::evaluate(const at::Tensor& x0, uint64_t seed) const {
   torch::NoGradGuard no_grad;
-  const bool was_training = model_->is_training();
-  model_->train(false);
   auto generator = at::make_generator<at::CPUGeneratorImpl>(seed);
   const at::Tensor t = torch::randint(schedule_.steps(), {x0.size(0)}, generator,
                                       torch::TensorOptions(torch::kLong));
   const at::Tensor noise = torch::randn(x0.sizes(), generator, x0.options());
   at::Tensor total;
-  StepLosses out = losses(x0, t, noise, &total);
-  model_->train(was_training);
-  return out;
+  return losses(*ema_, x0, t, noise, &total);
 }
 
-Status Trainer::save(const std::string& path, const std::string& metadata_json) const {
+at::Tensor Trainer::reconstruct(const at::Tensor& x0, int t, uint64_t seed) const {
+  torch::NoGradGuard no_grad;
+  auto generator = at::make_generator<at::CPUGeneratorImpl>(seed);
+  const at::Tensor noise = torch::randn(x0.sizes(), generator, x0.options());
+  const at::Tensor steps = torch::full({x0.size(0)}, t, torch::kLong);
+  return ema_->forward(schedule_.add_noise(x0, noise, steps), steps);
+}
+
+namespace {
+
+// Writes the archive `fill` builds to `path` through a temporary file, so a stopped run never
+// leaves half a checkpoint.
+Status save_atomically(const std::string& path,
+                       const std::function<void(torch::serialize::OutputArchive&)>& fill) {
   const std::string temporary = path + ".partial";
   try {
     torch::serialize::OutputArchive archive;
-    archive.write("fusion_checkpoint_version",
-                  c10::IValue(static_cast<int64_t>(kCheckpointVersion)));
-    archive.write("config", c10::IValue(config_.to_json()));
-    archive.write("train_options", c10::IValue(options_.to_json()));
-    archive.write("metadata", c10::IValue(metadata_json));
-    archive.write("step", c10::IValue(step_));
-    for (const auto& [name, tensor] : model_->named_state()) archive.write("model." + name, tensor);
-    archive.write("normalization.mean", mean_);
-    archive.write("normalization.std", std_);
-    archive.write("rng", at::detail::getDefaultCPUGenerator().get_state());
-    torch::serialize::OutputArchive optimizer;
-    optimizer_->adam.save(optimizer);
-    archive.write("optimizer", optimizer);
+    fill(archive);
     archive.save_to(temporary);
   } catch (const std::exception& e) {
     std::error_code ignored;
@@ -215,6 +298,40 @@ Status Trainer::save(const std::string& path, const std::string& metadata_json) 
   return ok_status();
 }
 
+// What both kinds of file hold: version, config, options, metadata, step, statistics, and the
+// weights `model` under "model.".
+void write_prior(torch::serialize::OutputArchive& archive, const DenoiserConfig& config,
+                 const TrainOptions& options, const std::string& metadata_json, int64_t step,
+                 const Denoiser& model, const at::Tensor& mean, const at::Tensor& std) {
+  archive.write("fusion_checkpoint_version", c10::IValue(static_cast<int64_t>(kCheckpointVersion)));
+  archive.write("config", c10::IValue(config.to_json()));
+  archive.write("train_options", c10::IValue(options.to_json()));
+  archive.write("metadata", c10::IValue(metadata_json));
+  archive.write("step", c10::IValue(step));
+  for (const auto& [name, tensor] : model.named_state()) archive.write("model." + name, tensor);
+  archive.write("normalization.mean", mean);
+  archive.write("normalization.std", std);
+}
+
+}  // namespace
+
+Status Trainer::save(const std::string& path, const std::string& metadata_json) const {
+  return save_atomically(path, [&](torch::serialize::OutputArchive& archive) {
+    write_prior(archive, config_, options_, metadata_json, step_, *model_, mean_, std_);
+    for (const auto& [name, tensor] : ema_->named_state()) archive.write("ema." + name, tensor);
+    archive.write("rng", at::detail::getDefaultCPUGenerator().get_state());
+    torch::serialize::OutputArchive optimizer;
+    optimizer_->adam.save(optimizer);
+    archive.write("optimizer", optimizer);
+  });
+}
+
+Status Trainer::export_prior(const std::string& path, const std::string& metadata_json) const {
+  return save_atomically(path, [&](torch::serialize::OutputArchive& archive) {
+    write_prior(archive, config_, options_, metadata_json, step_, *ema_, mean_, std_);
+  });
+}
+
 Result<Trainer> Trainer::resume(const std::string& path, ExtraLosses extra) {
   FUSION_ASSIGN_OR_RETURN(auto archive, open_archive(path));
   FUSION_ASSIGN_OR_RETURN(Loaded loaded, load_model(archive, path));
@@ -222,6 +339,8 @@ Result<Trainer> Trainer::resume(const std::string& path, ExtraLosses extra) {
                           TrainOptions::from_json(loaded.options_json, path + ": train_options"));
   Trainer trainer(loaded.config, options, loaded.mean, loaded.std, std::move(extra));
   trainer.model_ = std::move(loaded.model);
+  FUSION_ASSIGN_OR_RETURN(Loaded averaged, load_model(archive, path, "ema."));
+  trainer.ema_ = std::move(averaged.model);
   trainer.optimizer_ = std::make_unique<Optimizer>(*trainer.model_, options);
   trainer.step_ = loaded.step;
   try {

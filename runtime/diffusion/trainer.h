@@ -1,11 +1,24 @@
-// Training the denoiser: one step draws t and noise, predicts x0 and takes an AdamW step on
-// reconstruction (MSE of normalised features) plus whatever body-aware terms the caller adds
-// (fusion-train adds geometry and foot skating); the diffusion module knows nothing of bodies.
+// Training the denoiser. One step draws noise levels and noise, predicts x0 and takes an AdamW
+// step on reconstruction plus whatever body-aware terms the caller adds (fusion-train adds
+// geometry and foot skating); the diffusion module knows nothing of bodies.
 //
-// A checkpoint is one file (LibTorch archive) with the weights, the optimiser state, the step,
-// the denoiser config, the training options, the normalisation statistics, the random
-// generator's state and free-form metadata (JSON text): resuming from it gives bit-identical
-// next steps. Single-threaded use.
+//  - Reconstruction is EDM's: the MSE of the network's output F against its unit-variance
+//    target (x0 - c_skip x_t) / c_out, i.e. the x0 error weighted by 1 / c_out(t)^2.
+//  - Noise levels: one per window, or (for a share `frame_noise` of the batch) one per frame,
+//    half of those drawn independently and half as a ramp that rises toward the window's end
+//    (the shapes a streaming window holds: a clean past, a noisy future).
+//  - Learning rate: linear warm-up, then cosine decay to `final_lr_fraction` of the peak at
+//    `decay_steps`, constant after.
+//  - An exponential moving average of the weights (decay min(ema_decay, (1 + n) / (10 + n))
+//    after n steps) is what evaluate(), the reconstruction curve and load_prior() use.
+//  - `bf16`: the forward and backward passes under LibTorch's CPU autocast (bf16 matrix
+//    products), FP32 master weights, optimiser and loss.
+//
+// A checkpoint is one file (LibTorch archive) with the weights, their average, the optimiser
+// state, the step, the denoiser config, the training options, the normalisation statistics, the
+// random generator's state and free-form metadata (JSON text): resuming from it gives
+// bit-identical next steps. export_prior() writes the inference file: the averaged weights
+// alone. Single-threaded use.
 #pragma once
 
 #include <ATen/core/Tensor.h>
@@ -22,11 +35,20 @@
 namespace fusion::diffusion {
 
 struct TrainOptions {
-  double learning_rate = 1e-4;
+  double learning_rate = 2e-4;  // peak, after the warm-up
   double weight_decay = 0.01;
   int batch = 32;
   uint64_t seed = 1;
   double reconstruction_weight = 1;
+  int warmup_steps = 500;
+  int decay_steps = 40000;          // the cosine reaches its floor here
+  double final_lr_fraction = 0.05;  // of the peak
+  double ema_decay = 0.999;
+  double frame_noise = 0.5;  // share of each batch noised per frame
+  bool bf16 = false;
+
+  // The learning rate at step n (0-based).
+  double learning_rate_at(int64_t n) const;
 
   std::string to_json() const;
   static Result<TrainOptions> from_json(const std::string& text, const std::string& what);
@@ -62,12 +84,16 @@ class Trainer {
 
   // One optimisation step on a batch of normalised clean windows (B, N, D).
   StepLosses step(const at::Tensor& x0);
-  // Losses without a step, with noise and t drawn from `seed` (the same every call), dropout
-  // off: comparable across the run.
+  // Losses of the averaged model without a step, with noise and t drawn from `seed` (the same
+  // every call), one level per window, dropout off: comparable across the run.
   StepLosses evaluate(const at::Tensor& x0, uint64_t seed) const;
+  // The averaged model's x0 from x0 noised to step t with noise drawn from `seed`: (B, N, D).
+  at::Tensor reconstruct(const at::Tensor& x0, int t, uint64_t seed) const;
 
   int64_t steps_done() const { return step_; }
   const Denoiser& model() const { return *model_; }
+  // The exponential moving average of the weights (evaluation mode).
+  const Denoiser& averaged_model() const { return *ema_; }
   const TrainOptions& options() const { return options_; }
   const at::Tensor& mean() const { return mean_; }
   const at::Tensor& std() const { return std_; }
@@ -76,16 +102,22 @@ class Trainer {
   // checkpoint is never half-written.
   Status save(const std::string& path, const std::string& metadata_json) const;
   static Result<Trainer> resume(const std::string& path, ExtraLosses extra = nullptr);
+  // The inference file: config, statistics, step, metadata and the averaged weights; no
+  // optimiser state (about a quarter of the checkpoint). load_prior() reads both kinds.
+  Status export_prior(const std::string& path, const std::string& metadata_json) const;
 
  private:
-  StepLosses losses(const at::Tensor& x0, const at::Tensor& t, const at::Tensor& noise,
-                    at::Tensor* total) const;
+  StepLosses losses(const Denoiser& model, const at::Tensor& x0, const at::Tensor& t,
+                    const at::Tensor& noise, at::Tensor* total) const;
+  at::Tensor draw_levels(int64_t batch, int64_t frames) const;
+  void update_average();
 
   struct Optimizer;
   DenoiserConfig config_;
   TrainOptions options_;
   NoiseSchedule schedule_;
   std::unique_ptr<Denoiser> model_;
+  std::unique_ptr<Denoiser> ema_;
   std::unique_ptr<Optimizer> optimizer_;
   at::Tensor mean_, std_;
   ExtraLosses extra_;

@@ -98,12 +98,22 @@ Result<Schedule> schedule(const std::string& name_or_file) {
 }
 
 Evaluation evaluate(const diffusion::Prior& prior, const body::TorchBody& body, const at::Tensor& z,
-                    int ddim_steps, bool sites, int start_t) {
+                    int ddim_steps, bool sites, int start_t, const WarmStart* warm) {
   static const diffusion::NoiseSchedule kSchedule;
   Evaluation e;
   e.z = z;
-  const at::Tensor x0 =
-      diffusion::ddim_sample(*prior.denoiser, kSchedule, z, {ddim_steps, false, start_t});
+  at::Tensor x0;
+  if (warm != nullptr) {
+    const at::Tensor a = kSchedule.alpha_bar()
+                             .to(torch::kFloat)
+                             .index_select(0, warm->levels.reshape({-1}))
+                             .view(warm->levels.sizes())
+                             .unsqueeze(-1);
+    const at::Tensor x_t = a.sqrt() * warm->x0 + (1 - a).sqrt() * z;
+    x0 = diffusion::ddim_sample_levels(*prior.denoiser, kSchedule, x_t, warm->levels, ddim_steps);
+  } else {
+    x0 = diffusion::ddim_sample(*prior.denoiser, kSchedule, z, {ddim_steps, false, start_t});
+  }
   e.features = x0 * prior.std + prior.mean;
   e.decoded = motion::decode_canonical(body, e.features);
   if (sites) e.sites = body::site_positions(body, e.decoded.fk);
@@ -111,7 +121,7 @@ Evaluation evaluate(const diffusion::Prior& prior, const body::TorchBody& body, 
 }
 
 DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, const Task& task,
-                   const at::Tensor& z0, const Schedule& schedule) {
+                   const at::Tensor& z0, const Schedule& schedule, const WarmStart* warm) {
   for (auto& p : prior.denoiser->parameters()) p.requires_grad_(false);
   bool sites = false;
   for (const auto& o : task) sites = sites || o->needs_sites();
@@ -127,7 +137,7 @@ DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, c
       const bool last = step == st.steps;
       std::optional<torch::NoGradGuard> no_grad;
       if (last) no_grad.emplace();
-      const Evaluation e = evaluate(prior, body, z, st.ddim_steps, sites, st.start_t);
+      const Evaluation e = evaluate(prior, body, z, st.ddim_steps, sites, st.start_t, warm);
       at::Tensor loss = torch::zeros({}, z.options());
       for (const auto& o : task) {
         const auto w = st.weights.find(o->name());

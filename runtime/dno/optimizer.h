@@ -49,6 +49,15 @@ Schedule plans_schedule();
 // ..., "ddim_steps": ..., "learning_rate": ..., "warmup": ..., "decay": ..., "weights": {...}}]}.
 Result<Schedule> schedule(const std::string& name_or_file);
 
+// A warm start in motion space: z is then the noise of a known clean motion noised part of the
+// way, per frame x_t = sqrt(abar_t) x0 + sqrt(1 - abar_t) z, and a chain with per-frame levels
+// (ddim_sample_levels) decodes it. z stays standard normal, so the likelihood and decorrelation
+// terms keep their meaning, while the motion starts from x0 rather than from the data mean.
+struct WarmStart {
+  at::Tensor x0;      // (B, N, D) normalised clean motion
+  at::Tensor levels;  // (B, N) int64 noise level of each frame
+};
+
 struct DnoResult {
   at::Tensor z;                // (B, N, D) best noise
   at::Tensor features;         // (B, N, 508) its decoded, denormalised features
@@ -56,11 +65,12 @@ struct DnoResult {
   int steps = 0;               // optimiser updates taken
 };
 
-// Decodes z through the prior with K DDIM steps (canonical frame, floor 0).
+// Decodes z through the prior with K DDIM steps (canonical frame, floor 0); from the warm start
+// when one is given (then start_t is unused).
 Evaluation evaluate(const diffusion::Prior& prior, const body::TorchBody& body, const at::Tensor& z,
-                    int ddim_steps, bool sites, int start_t = -1);
+                    int ddim_steps, bool sites, int start_t = -1, const WarmStart* warm = nullptr);
 
 DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, const Task& task,
-                   const at::Tensor& z0, const Schedule& schedule);
+                   const at::Tensor& z0, const Schedule& schedule, const WarmStart* warm = nullptr);
 
 }  // namespace fusion::dno

@@ -37,6 +37,30 @@ double position_consistency_m(const body::TorchBody& body, const at::Tensor& fea
   return (local.slice(1, 1) - stated.slice(1, 1)).norm(2, -1).mean().item<double>();
 }
 
+double jitter(const at::Tensor& joints, double fps) {
+  if (joints.size(0) < 4) return 0;
+  const at::Tensor a = joints.slice(0, 1) - joints.slice(0, 0, -1);
+  const at::Tensor b = a.slice(0, 1) - a.slice(0, 0, -1);
+  const at::Tensor jerk = (b.slice(0, 1) - b.slice(0, 0, -1)) * (fps * fps * fps);
+  return jerk.norm(2, -1).mean().item<double>();
+}
+
+ReconstructionErrors reconstruction_errors(const body::TorchBody& body, const at::Tensor& predicted,
+                                           const at::Tensor& truth) {
+  at::NoGradGuard no_grad;
+  const int64_t joints = body::kNumJoints;
+  const at::Tensor p = decode_canonical(body, predicted).fk.positions.slice(-2, 0, joints);
+  const at::Tensor q = decode_canonical(body, truth).fk.positions.slice(-2, 0, joints);
+  const at::Tensor distance = (p - q).norm(2, -1);  // (B, T, 55)
+  const at::Tensor relative = ((p - p.slice(-2, 0, 1)) - (q - q.slice(-2, 0, 1))).norm(2, -1);
+  ReconstructionErrors e;
+  e.mpjpe_cm = 100 * distance.mean().item<double>();
+  e.body_mpjpe_cm = 100 * distance.slice(-1, 0, 22).mean().item<double>();
+  e.root_relative_cm = 100 * relative.mean().item<double>();
+  e.last_frame_cm = 100 * distance.select(-2, -1).mean().item<double>();
+  return e;
+}
+
 double skating_ratio(const at::Tensor& positions, double fps, double floor_height_m) {
   const int64_t frames = positions.size(0);
   if (frames < 2) return 0;
@@ -94,12 +118,7 @@ WindowErrors window_errors(const at::Tensor& predicted, const at::Tensor& truth,
   const at::Tensor vp = (joints_p.slice(0, 1) - joints_p.slice(0, 0, -1)) * fps;
   const at::Tensor vt = (joints_t.slice(0, 1) - joints_t.slice(0, 0, -1)) * fps;
   e.mpjve_cm_s = (vp - vt).norm(2, -1).mean().item<double>() * 100;
-  if (p.size(0) >= 4) {
-    const at::Tensor a = joints_p.slice(0, 1) - joints_p.slice(0, 0, -1);
-    const at::Tensor b = a.slice(0, 1) - a.slice(0, 0, -1);
-    const at::Tensor jerk = (b.slice(0, 1) - b.slice(0, 0, -1)) * (fps * fps * fps);
-    e.jitter = jerk.norm(2, -1).mean().item<double>();
-  }
+  e.jitter = jitter(joints_p, fps);
   e.skating_ratio = skating_ratio(p, fps);
   return e;
 }

@@ -32,6 +32,9 @@ double position_consistency_m(const body::TorchBody& body, const at::Tensor& fea
 // 0.5 m/s both at t and as a 5-frame centred average; ratio = skating steps / (T - 1).
 double skating_ratio(const at::Tensor& positions, double fps, double floor_height_m = 0);
 
+// Mean jerk (third finite difference times fps^3) of joints (T, J, 3), m/s^3; 0 when T < 4.
+double jitter(const at::Tensor& joints, double fps);
+
 // A predicted window against the recorded one (both (T, 65, 3), the same frame), the paper's
 // tracking figures at the observed keypoints plus whole-body errors.
 struct WindowErrors {
@@ -46,6 +49,17 @@ struct WindowErrors {
   double skating_ratio = 0;                   // of the prediction
 };
 inline constexpr double kTrackingThresholdsCm[3] = {50, 10, 5};
+
+// How far decoded windows lie from the truth, both (B, T, 508) denormalised features decoded in
+// their canonical frame: the reconstruction curve's figures.
+struct ReconstructionErrors {
+  double mpjpe_cm = 0;          // all 55 joints
+  double body_mpjpe_cm = 0;     // the 22 body joints (0-21), the sparse-VR papers' figure
+  double root_relative_cm = 0;  // all 55 joints, each frame's pelvis subtracted
+  double last_frame_cm = 0;     // all 55 joints on the window's last frame
+};
+ReconstructionErrors reconstruction_errors(const body::TorchBody& body, const at::Tensor& predicted,
+                                           const at::Tensor& truth);
 
 WindowErrors window_errors(const at::Tensor& predicted, const at::Tensor& truth,
                            const std::vector<int>& observed, double fps);

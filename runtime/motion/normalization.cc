@@ -4,6 +4,7 @@
 
 #include "core/npz.h"
 #include "core/strings.h"
+#include "motion/features.h"
 
 namespace fusion::motion {
 
@@ -56,6 +57,17 @@ Result<Normalizer> Normalizer::load(const std::string& path, int64_t expected_di
                     at::from_blob(s.data(), {n}, at::kFloat).clone());
 }
 
+at::Tensor feature_std_floor() {
+  at::Tensor floor = at::empty({kFeatureDim}, at::kFloat);
+  floor.slice(0, kRootVelocity, kRootOrientation).fill_(0.005);
+  floor.slice(0, kRootOrientation, kHeadingChange).fill_(0.05);
+  floor.slice(0, kHeadingChange, kLocalRotations).fill_(0.01);
+  floor.slice(0, kLocalRotations, kJointPositions).fill_(0.05);
+  floor.slice(0, kJointPositions, kContacts).fill_(0.02);
+  floor.slice(0, kContacts, kFeatureDim).fill_(0.1);
+  return floor;
+}
+
 NormalizerFit::NormalizerFit(int64_t dim)
     : dim_(dim), sum_(at::zeros({dim}, at::kDouble)), sum_sq_(at::zeros({dim}, at::kDouble)) {}
 
@@ -73,7 +85,9 @@ Result<Normalizer> NormalizerFit::finish() const {
   }
   const auto mean = sum_ / static_cast<double>(count_);
   const auto var = (sum_sq_ / static_cast<double>(count_) - mean * mean).clamp_min(0);
-  return Normalizer(mean, at::sqrt(var));
+  at::Tensor std = at::sqrt(var).to(at::kFloat);
+  if (dim_ == kFeatureDim) std = at::maximum(std, feature_std_floor());
+  return Normalizer(mean, std);
 }
 
 }  // namespace fusion::motion

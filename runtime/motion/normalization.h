@@ -40,13 +40,22 @@ class Normalizer {
   at::Tensor std_;   // (D,) float32, >= kMinStd
 };
 
+// The smallest scale each block of the 508-D motion feature is normalised by, from the block's
+// physical range rather than the training set's accident (features that hardly vary in the
+// training captures, such as collar and toe rotations, vary a little in other people's, and
+// divided by a 1e-4 spread they reach thousands): root velocity 5 mm a frame, 6D rotation
+// entries and heading changes 0.05 (about 3 degrees) and 0.01, joint positions 2 cm,
+// contacts 0.1. (508,) float32.
+at::Tensor feature_std_floor();
+
 // Accumulates mean and standard deviation over batches of (..., D) features, in float64.
 class NormalizerFit {
  public:
   explicit NormalizerFit(int64_t dim);
   void add(const at::Tensor& features);
   int64_t count() const { return count_; }
-  // Fails when nothing was added.
+  // Fails when nothing was added. A fit of the 508-D motion feature floors each dimension's
+  // standard deviation at feature_std_floor().
   Result<Normalizer> finish() const;
 
  private:

@@ -77,19 +77,28 @@ body::Pose rest_under(const body::BodyModel& body, const Observation& o) {
   return pose;
 }
 
-// A window's noise from a world motion (N frames): encoded in its own canonical frame,
-// normalised, noised to step t. Returns the canonical frame through yaw and origin.
-at::Tensor noised_motion(const StreamModel& model, const at::Tensor& translation,
-                         const at::Tensor& rotations, int t, at::Generator& gen, float* yaw,
-                         Vector3f* origin) {
-  static const diffusion::NoiseSchedule kSchedule;
+// A world motion (N frames) as the prior sees it: encoded in its own canonical frame and
+// normalised, (N, D). Returns the canonical frame through yaw and origin.
+at::Tensor encoded_motion(const StreamModel& model, const at::Tensor& translation,
+                          const at::Tensor& rotations, float* yaw, Vector3f* origin) {
   const motion::Encoded e = motion::encode(model.torch_body(), {translation, rotations});
-  const at::Tensor x0 = (e.features - model.prior().mean) / model.prior().std;
-  const double a = kSchedule.alpha_bar(t);
   *yaw = e.canonicalization.yaw.item<float>();
   const at::Tensor o = e.canonicalization.origin.contiguous();
   *origin = Vector3f(o[0].item<float>(), o[1].item<float>(), o[2].item<float>());
-  return std::sqrt(a) * x0 + std::sqrt(1 - a) * at::randn(x0.sizes(), gen);
+  return (e.features - model.prior().mean) / model.prior().std;
+}
+
+// A pose held over n frames: translation (n, 3), local rotations (n, 55, 3, 3).
+void held_pose(const body::Pose& pose, int64_t n, at::Tensor* translation, at::Tensor* rotations) {
+  *translation = at::tensor({pose.translation.x(), pose.translation.y(), pose.translation.z()})
+                     .expand({n, 3})
+                     .clone();
+  *rotations = at::empty({n, body::kNumJoints, 3, 3});
+  for (int j = 0; j < body::kNumJoints; ++j) {
+    const Matrix3f m = axis_angle_to_matrix<float>(pose.axis_angle[j]);
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) rotations->select(1, j).select(1, a).select(1, b).fill_(m(a, b));
+  }
 }
 
 }  // namespace
@@ -97,16 +106,36 @@ at::Tensor noised_motion(const StreamModel& model, const at::Tensor& translation
 // tick() reaches into sessions through this: their state under their locks; the generator, which
 // only tick() uses (one tick at a time, the scheduler's thread), outside them.
 struct TickAccess {
+  // What a tick needs of a session, copied under its lock.
+  struct Snapshot {
+    int64_t shift = 0;   // model frames since the last window ended (>= window: a first window)
+    int64_t end_us = 0;  // the new window's last frame, client clock
+    std::vector<Observation> observed;       // (window) resampled at the window's frames
+    std::vector<uint8_t> given_way;          // (window) the hands are free for an action
+    Observation first, newest;               // the oldest the window covers, the newest stored
+    at::Tensor translation, rotations;       // the last decoded world motion (window, 3) and
+                                             // (window, 55, 3, 3); undefined before one
+    at::Tensor z;                            // (window, D) its noise
+    std::vector<dno::ContactPair> contacts;  // window -1 until tick() knows its batch index
+  };
   struct Prepared {
     Session* session;
     int64_t end_us;
-    at::Tensor z, targets, mask, rotations, rotation_mask;
-    float yaw;
-    Vector3f origin;
-    std::vector<dno::ContactPair> contacts;  // window -1 until tick() knows its batch index
+    at::Tensor x0;             // (window, D) normalised warm start, in its canonical frame
+    at::Tensor levels;         // (window,) int64 noise level per frame
+    at::Tensor z;              // (window, D) the initial noise
+    at::Tensor targets, mask;  // (window, 13, 3) canonical, (window, 13)
+    at::Tensor rotations, rotation_mask;  // (window, 3, 3, 3) canonical, (window, 3)
+    float yaw;        // the canonical frame: heading of the window's first frame
+    Vector3f origin;  // and the ground point under its pelvis, world
+    std::vector<dno::ContactPair> contacts;
   };
 
   static bool prepare(const StreamModel& model, Session* s, Prepared* p);
+  static bool snapshot(const StreamModel& model, Session* s, Snapshot* snap);
+  static void warm_start(const StreamModel& model, const Snapshot& snap, at::Generator& generator,
+                         Prepared* p);
+  static void targets(const StreamModel& model, const Snapshot& snap, Prepared* p);
   static void finish(Session* s, const Prepared& p, const at::Tensor& z,
                      const motion::Decoded& world, int64_t b, const Timings& solve, int64_t now_us);
 };
@@ -243,95 +272,88 @@ int64_t Session::last_input_us() const {
 }
 
 bool TickAccess::prepare(const StreamModel& model, Session* s, Prepared* p) {
+  Snapshot snap;
+  if (!snapshot(model, s, &snap)) return false;
+  // The tensor work runs without the session's lock, so a tracker frame arriving meanwhile is
+  // answered without waiting for the tick.
+  p->session = s;
+  p->end_us = snap.end_us;
+  p->contacts = std::move(snap.contacts);
+  warm_start(model, snap, s->generator_, p);
+  targets(model, snap, p);
+  return true;
+}
+
+bool TickAccess::snapshot(const StreamModel& model, Session* s, Snapshot* snap) {
   const StreamParams& params = model.params();
   const int n = params.window;
-  const int64_t d = motion::kFeatureDim;
   const auto max_gap = static_cast<int64_t>(params.max_gap_s * 1e6);
-  // Under the session's lock only what the window needs of the session: its observations, the
-  // last solution (tensors are replaced by finish(), never written, so holding them is safe)
-  // and the action. The tensor work below runs without it, so a tracker frame arriving
-  // meanwhile is answered without waiting for the tick.
-  std::vector<Observation> observed(static_cast<size_t>(n));
-  std::vector<uint8_t> given_way(static_cast<size_t>(n), 0);  // hands free for an action
-  Observation first, newest_observed;
-  at::Tensor last_translation, last_rotations, last_z;
-  Vector3f last_pelvis = Vector3f::Zero();
-  float last_heading = 0;
-  int64_t shift = 0;
-  {
-    std::lock_guard lock(s->mutex_);
-    if (s->buffer_.empty()) return false;
-    const int64_t newest = s->buffer_.newest().time_us;
-    shift = s->solved_ ? (newest - s->end_us_) / kFrameUs : n;
-    if (s->solved_ && shift < params.hop) return false;
-    p->session = s;
-    p->end_us = shift >= n ? newest : s->end_us_ + shift * kFrameUs;
-    const int64_t start = p->end_us - (n - 1) * kFrameUs;
-    newest_observed = s->buffer_.newest();
-    first = s->buffer_.sample(shift >= n ? std::max(start, s->buffer_.oldest().time_us) : start,
-                              max_gap);
-    for (int i = 0; i < n; ++i) observed[i] = s->buffer_.sample(start + i * kFrameUs, max_gap);
-    if (shift < n) {
-      last_translation = s->motion_translation_;
-      last_rotations = s->motion_rotations_;
-      last_z = s->z_;
-      last_pelvis = s->pelvis_[static_cast<size_t>(shift)];
-      last_heading = s->heading_[static_cast<size_t>(shift)];
-    }
-    // A live action: its contacts on the frames they cover; the hands give way around them.
-    if (s->action_to_us_ >= start) {
-      for (int i = 0; i < n; ++i) {
-        const int64_t time = start + i * kFrameUs;
-        for (const TimedContact& c : s->action_)
-          if (time >= c.start_us && time <= c.end_us) p->contacts.push_back({c.a, c.b, i});
-        given_way[i] = s->acting_locked(time) ? 1 : 0;
-      }
-    } else if (!s->action_.empty()) {
-      s->action_.clear();  // over and out of the window
-    }
+  std::lock_guard lock(s->mutex_);
+  if (s->buffer_.empty()) return false;
+  const int64_t newest = s->buffer_.newest().time_us;
+  snap->shift = s->solved_ ? (newest - s->end_us_) / kFrameUs : n;
+  if (s->solved_ && snap->shift < params.hop) return false;
+  snap->end_us = snap->shift >= n ? newest : s->end_us_ + snap->shift * kFrameUs;
+  const int64_t start = snap->end_us - (n - 1) * kFrameUs;
+  snap->newest = s->buffer_.newest();
+  snap->first = s->buffer_.sample(
+      snap->shift >= n ? std::max(start, s->buffer_.oldest().time_us) : start, max_gap);
+  snap->observed.resize(static_cast<size_t>(n));
+  snap->given_way.assign(static_cast<size_t>(n), 0);
+  for (int i = 0; i < n; ++i) snap->observed[i] = s->buffer_.sample(start + i * kFrameUs, max_gap);
+  if (snap->shift < n) {
+    // Tensors are replaced by finish(), never written, so holding them is safe.
+    snap->translation = s->motion_translation_;
+    snap->rotations = s->motion_rotations_;
+    snap->z = s->z_;
   }
-  if (params.warm_start_t > 0) {
-    torch::NoGradGuard no_grad;
-    at::Tensor translation, rotations;
-    if (shift >= n) {  // standing under the head, facing its heading
-      const body::Pose rest = rest_under(model.body(), first.parts ? first : newest_observed);
-      translation = at::tensor({rest.translation.x(), rest.translation.y(), rest.translation.z()})
-                        .expand({n, 3})
-                        .clone();
-      rotations = at::eye(3).expand({n, body::kNumJoints, 3, 3}).clone();
-      const Matrix3f root = axis_angle_to_matrix<float>(rest.axis_angle[0]);
-      for (int a = 0; a < 3; ++a)
-        for (int b = 0; b < 3; ++b)
-          rotations.select(1, 0).select(1, a).select(1, b).fill_(root(a, b));
-    } else {
-      const at::Tensor& tr = last_translation;
-      const at::Tensor& rot = last_rotations;
-      const at::Tensor velocity = tr[n - 1] - tr[n - 2];
-      const at::Tensor steps = at::arange(1, shift + 1, tr.options()).unsqueeze(1);
-      translation = at::cat({tr.narrow(0, shift, n - shift), tr[n - 1] + steps * velocity});
-      rotations = at::cat({rot.narrow(0, shift, n - shift),
-                           rot[n - 1].unsqueeze(0).expand({shift, body::kNumJoints, 3, 3})});
+  // A live action: its contacts on the frames they cover; the hands give way around them.
+  if (s->action_to_us_ >= start) {
+    for (int i = 0; i < n; ++i) {
+      const int64_t time = start + i * kFrameUs;
+      for (const TimedContact& c : s->action_)
+        if (time >= c.start_us && time <= c.end_us) snap->contacts.push_back({c.a, c.b, i});
+      snap->given_way[i] = s->acting_locked(time) ? 1 : 0;
     }
-    p->z = noised_motion(model, translation, rotations, params.warm_start_t, s->generator_, &p->yaw,
-                         &p->origin);
-  } else if (shift >= n) {  // nothing of the old window survives: start afresh
-    p->z = at::randn({n, d}, s->generator_);
-    // Anchor at the oldest observation the window covers.
-    if (!anchor(first, &p->origin, &p->yaw) && !anchor(newest_observed, &p->origin, &p->yaw))
-      return false;
-  } else {
-    const at::Tensor fresh = params.refill_repeat
-                                 ? last_z.narrow(0, n - 1, 1).expand({shift, d}).clone()
-                                 : at::randn({shift, d}, s->generator_);
-    p->z = at::cat({last_z.narrow(0, shift, n - shift), fresh});
-    // The canonical frame sits under the observed head at the window's first frame, as training
-    // windows sit under their first pelvis; only without a head there does it follow the
-    // decoded pelvis (which would otherwise carry any drift of the solution along).
-    if (!(first.parts & kPartHead) || !anchor(first, &p->origin, &p->yaw)) {
-      p->origin = Vector3f(last_pelvis.x(), 0, last_pelvis.z());
-      p->yaw = last_heading;
-    }
+  } else if (!s->action_.empty()) {
+    s->action_.clear();  // over and out of the window
   }
+  return true;
+}
+
+void TickAccess::warm_start(const StreamModel& model, const Snapshot& snap,
+                            at::Generator& generator, Prepared* p) {
+  torch::NoGradGuard no_grad;
+  const StreamParams& params = model.params();
+  const int64_t n = params.window, d = motion::kFeatureDim;
+  const bool first_window = snap.shift >= n;
+  at::Tensor translation, rotations;
+  if (first_window) {  // standing under the head, facing its heading
+    held_pose(rest_under(model.body(), snap.first.parts ? snap.first : snap.newest), n,
+              &translation, &rotations);
+    p->z = at::randn({n, d}, generator);
+  } else {  // the last motion shifted; its new frames at constant root velocity, last pose held
+    const at::Tensor& tr = snap.translation;
+    const at::Tensor& rot = snap.rotations;
+    const int64_t shift = snap.shift;
+    const at::Tensor velocity = tr[n - 1] - tr[n - 2];
+    const at::Tensor steps = at::arange(1, shift + 1, tr.options()).unsqueeze(1);
+    translation = at::cat({tr.narrow(0, shift, n - shift), tr[n - 1] + steps * velocity});
+    rotations = at::cat({rot.narrow(0, shift, n - shift),
+                         rot[n - 1].unsqueeze(0).expand({shift, body::kNumJoints, 3, 3})});
+    p->z = at::cat({snap.z.narrow(0, shift, n - shift), at::randn({shift, d}, generator)});
+  }
+  p->x0 = encoded_motion(model, translation, rotations, &p->yaw, &p->origin);
+  // Noise levels: past_noise_t, rising to noise_t over the newest ramp_frames.
+  const int64_t ramp = std::clamp<int64_t>(params.ramp_frames, 1, n);
+  const double past = first_window ? params.noise_t : params.past_noise_t;
+  const at::Tensor rise =
+      ((at::arange(n, at::kDouble) - static_cast<double>(n - ramp) + 1) / ramp).clamp(0, 1);
+  p->levels = (past + (params.noise_t - past) * rise).round().to(at::kLong);
+}
+
+void TickAccess::targets(const StreamModel& model, const Snapshot& snap, Prepared* p) {
+  const int n = model.params().window;
   // Targets in the window's canonical frame.
   const Matrix3f unyaw = yaw_matrix<float>(-p->yaw);
   p->targets = at::zeros({n, kNumTracked, 3});
@@ -343,7 +365,7 @@ bool TickAccess::prepare(const StreamModel& model, Session* s, Prepared* p) {
   auto r = p->rotations.accessor<float, 4>();
   auto rm = p->rotation_mask.accessor<float, 2>();
   for (int i = 0; i < n; ++i) {
-    const Observation& o = observed[i];
+    const Observation& o = snap.observed[i];
     for (int k = 0; k < kNumTracked; ++k) {
       if (!(o.parts & tracked_part(k))) continue;
       const Vector3f c = unyaw * (tracked_position(o, k) - p->origin);
@@ -357,12 +379,11 @@ bool TickAccess::prepare(const StreamModel& model, Session* s, Prepared* p) {
         for (int b = 0; b < 3; ++b) r[i][k][a][b] = c(a, b);
       rm[i][k] = 1;
     }
-    if (given_way[i]) {  // the head only: the hands are the action's
+    if (snap.given_way[i]) {  // the head only: the hands are the action's
       for (int k = 1; k < kNumTracked; ++k) m[i][k] = 0;
       rm[i][1] = rm[i][2] = 0;
     }
   }
-  return true;
 }
 
 void TickAccess::finish(Session* s, const Prepared& p, const at::Tensor& z,
@@ -371,23 +392,13 @@ void TickAccess::finish(Session* s, const Prepared& p, const at::Tensor& z,
   const int n = static_cast<int>(z.size(1));
   const at::Tensor rotations = world.motion.local_rotations[b].contiguous();  // (N, 55, 3, 3)
   const at::Tensor translation = world.motion.translation[b].contiguous();    // (N, 3)
-  const at::Tensor pelvis = world.fk.positions[b].select(1, body::kPelvis).contiguous();
-  const at::Tensor heading = fusion::heading_angle(rotations.select(1, 0)).contiguous();
   auto rot = rotations.accessor<float, 4>();
   auto tr = translation.accessor<float, 2>();
-  auto pv = pelvis.accessor<float, 2>();
-  auto hd = heading.accessor<float, 1>();
   std::lock_guard lock(s->mutex_);
   s->z_ = z[b].clone();
   s->end_us_ = p.end_us;
-  s->pelvis_.resize(static_cast<size_t>(n));
-  s->heading_.resize(static_cast<size_t>(n));
-  for (int i = 0; i < n; ++i) {
-    s->pelvis_[i] = Vector3f(pv[i][0], pv[i][1], pv[i][2]);
-    s->heading_[i] = hd[i];
-  }
   body::Pose& pose = s->newest_;
-  const int f = n - 1 - std::clamp(s->model_.params().output_lag, 0, n - 1);
+  const int f = n - 1;  // the newest frame answers
   pose.translation = Vector3f(tr[f][0], tr[f][1], tr[f][2]);
   for (int j = 0; j < body::kNumJoints; ++j) {
     Matrix3f m;
@@ -414,10 +425,12 @@ TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int
   TickStats stats;
   if (prepared.empty()) return stats;
   const StreamParams& params = model.params();
-  std::vector<at::Tensor> z, targets, mask, rotations, rotation_mask;
+  std::vector<at::Tensor> z, x0, levels, targets, mask, rotations, rotation_mask;
   std::vector<float> yaw, origin;
   for (const auto& p : prepared) {
     z.push_back(p.z);
+    x0.push_back(p.x0);
+    levels.push_back(p.levels);
     targets.push_back(p.targets);
     mask.push_back(p.mask);
     rotations.push_back(p.rotations);
@@ -444,7 +457,6 @@ TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int
   dno::Stage stage;
   stage.steps = std::max(1, steps);
   stage.ddim_steps = params.ddim_steps;
-  stage.start_t = params.warm_start_t > 0 ? params.warm_start_t : -1;
   stage.learning_rate = params.learning_rate;
   stage.warmup = 0;
   stage.decay = 0;
@@ -455,8 +467,9 @@ TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int
                    {"close", 1.0},
                    {"orientation", params.orientation_weight},
                    {"contact", params.contact_weight}};
-  const dno::DnoResult result =
-      dno::optimize(model.prior(), model.torch_body(), task, at::stack(z), {"stream", {stage}, 0});
+  const dno::WarmStart warm{at::stack(x0), at::stack(levels)};
+  const dno::DnoResult result = dno::optimize(model.prior(), model.torch_body(), task, at::stack(z),
+                                              {"stream", {stage}, 0}, &warm);
   torch::NoGradGuard no_grad;
   const motion::Decoded world = motion::decode(model.torch_body(), result.features,
                                                {at::tensor(yaw), at::tensor(origin).view({-1, 3})});

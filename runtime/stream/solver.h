@@ -1,13 +1,17 @@
 // The streaming solver: sliding-window, warm-started noise optimisation for many sessions.
 //
 // Each Session keeps the last seconds of tracker observations and a window of `window` model
-// frames (30 fps) ending at the newest observation, with the optimised noise that decodes it.
-// A tick (tick() below, one batched pass for every due session) slides each window by the frames
-// that have passed: the noise is shifted by as many frames and refilled with fresh noise at the
-// end, the window's canonical frame moves to where the decoded pelvis was at the new first
-// frame, and a few Adam steps through a short DDIM chain pull the decoded motion towards the
-// observations (head, wrists and fingertips by position, head and wrists by orientation). Each
-// frame stays in the window for window / hop ticks, so it is refined many times.
+// frames (30 fps) ending at the newest observation: the decoded motion and the noise that
+// decoded it. A tick (tick() below, one batched pass for every due session) warm-starts each
+// window in motion space, where shifting is exact: the last decoded motion is shifted by the
+// frames that have passed and extrapolated over the new ones (constant root velocity, last pose
+// held), re-encoded in its own canonical frame (heading and ground point of its first frame, as
+// training windows are), and noised again per frame, from past_noise_t on the frames already
+// solved up to noise_t on the newest (the previous noise shifted, fresh noise for the new
+// frames). A few Adam steps on that noise, through a one-pass (or K-pass) chain with per-frame
+// noise levels, pull the decoded motion towards the observations (head, wrists and fingertips
+// by position, head and wrists by orientation). Each frame stays in the window for window / hop
+// ticks, so it is refined many times.
 //
 // Every tracker frame is answered at once (Session::observe): the newest decoded frame, made to
 // meet that frame by the analytic correction (correction.h). Nothing queues: a tick always
@@ -50,17 +54,14 @@ struct StreamParams {
   double action_tail_s = 0.4;   // and come back this long after it
   double max_gap_s = 0.25;      // observations further apart are not interpolated
   double arm_blend_s = 0.3;     // a regained wrist eases back in over this long
-  double tick_budget = 0.8;
-  bool refill_repeat = false;
-  int output_lag = 0;  // answer from the window frame this many frames before its end  // new
-  // Warm start in motion space (> 0): instead of shifting the optimised noise, the last decoded
-  // motion is shifted, its new frames extrapolated (constant root velocity, last pose held),
-  // re-encoded in the new window's canonical frame and noised to this diffusion step, and the
-  // chain runs from there; a first window starts from standing under the head. 0: the shifted
-  // noise of x_T, from pure noise.
-  int warm_start_t = 0;
-  // frames' noise: the last frame's (true) or fresh (false)    // fraction of
-  // hop frames' time a tick may take before steps drop
+  double tick_budget = 0.8;     // fraction of hop frames' time a tick may take before steps drop
+  // Noise levels of the warm start: the newest frames at noise_t, the frames already solved at
+  // past_noise_t, rising linearly over the newest ramp_frames. Equal levels noise the whole
+  // window alike (SDEdit-style); a lower past keeps what earlier ticks solved (a rolling,
+  // diffusion-forcing window). A first window starts from standing under the head, at noise_t.
+  int noise_t = 200;
+  int past_noise_t = 200;
+  int ramp_frames = 30;
   CorrectionParams correction;
 };
 
@@ -141,14 +142,12 @@ class Session {
   at::Generator generator_;  // tick()'s alone: used outside the lock
   // The window: valid once solved.
   bool solved_ = false;
-  int64_t end_us_ = 0;                   // time of the window's last frame, on the client's clock
-  at::Tensor z_;                         // (window, D)
-  std::vector<Eigen::Vector3f> pelvis_;  // world pelvis position per window frame
-  std::vector<float> heading_;           // world heading of the root per window frame
-  at::Tensor window_keypoints_;          // (window, 65, 3) world, model size
-  at::Tensor motion_translation_;        // (window, 3) the decoded world motion
-  at::Tensor motion_rotations_;          // (window, 55, 3, 3)
-  body::Pose newest_;                    // the window's last frame, world, model size
+  int64_t end_us_ = 0;             // time of the window's last frame, on the client's clock
+  at::Tensor z_;                   // (window, D) the noise that decoded the window
+  at::Tensor window_keypoints_;    // (window, 65, 3) world, model size
+  at::Tensor motion_translation_;  // (window, 3) the decoded world motion
+  at::Tensor motion_rotations_;    // (window, 55, 3, 3)
+  body::Pose newest_;              // the window's last frame, world, model size
   Timings solve_;
   int64_t solved_at_us_ = 0;
   std::array<int64_t, 2> wrist_since_us_{-1, -1};  // when each wrist was regained

@@ -2,7 +2,7 @@
 //
 //   fusion-data prepare --body PATH... --hands PATH... --out DIR [--limit N] [--seed S]
 //                       [--split-all train|val|test] [--window N] [--stride N] [--no-mirror]
-//                       [--joint-map FILE]
+//                       [--joint-map FILE] [--exclude NAME...] [--only NAME...]
 //   fusion-data convert IN --out OUT [--joint-map FILE] [--fps F] [--session ID]
 //   fusion-data fidelity FILE... [--joint-map FILE]
 //   fusion-data render IN --out FILE.svg [--frames A,B,...] [--hands HAND.bvh] [--joint-map FILE]
@@ -40,12 +40,14 @@ constexpr const char* kUsage =
     "usage:\n"
     "  fusion-data prepare --body PATH... --hands PATH... --out DIR [--limit N] [--seed S]\n"
     "                      [--split-all train|val|test] [--window N] [--stride N] [--no-mirror]\n"
-    "                      [--joint-map FILE]\n"
+    "                      [--joint-map FILE] [--exclude NAME...] [--only NAME...]\n"
     "  fusion-data convert IN --out OUT [--joint-map FILE] [--fps F]\n"
     "  fusion-data fidelity FILE... [--joint-map FILE]\n"
     "  fusion-data render IN --out FILE.svg [--frames A,B,...] [--hands HAND.bvh] [--joint-map "
     "FILE]\n"
-    "PATH: a folder or .tar.xz of .bvh / AMASS-style .npz files; IN, OUT: .bvh or .npz\n";
+    "PATH: a folder or .tar.xz of .bvh / AMASS-style .npz files; IN, OUT: .bvh or .npz\n"
+    "NAME: body files whose name contains it are left out (--exclude) or alone read (--only):\n"
+    "  whole motion categories held out, such as walk-turn-left\n";
 
 // Flags with their values; positional arguments; values of repeated multi-value flags append.
 struct Args {
@@ -73,7 +75,8 @@ Result<Args> parse_args(int argc, char** argv, const std::vector<std::string>& k
       current = is_switch ? "" : a;
     } else if (!current.empty()) {
       args.flags[current].push_back(a);
-      if (current != "--body" && current != "--hands") current.clear();
+      static const std::set<std::string> kMultiValue = {"--body", "--hands", "--exclude", "--only"};
+      if (!kMultiValue.count(current)) current.clear();
     } else {
       args.positional.push_back(a);
     }
@@ -118,9 +121,14 @@ Result<Sequence> load_motion(const std::string& path, const std::string& joint_m
 }
 
 Status run_prepare(const Args& a) {
+  if (!a.positional.empty())
+    return Status::error(ErrorCode::kInvalidArgument,
+                         cat("prepare: unexpected argument '", a.positional.front(), "'"));
   PrepareParams p;
   if (a.has("--body")) p.body_paths = a.flags.at("--body");
   if (a.has("--hands")) p.hand_paths = a.flags.at("--hands");
+  if (a.has("--exclude")) p.exclude = a.flags.at("--exclude");
+  if (a.has("--only")) p.only = a.flags.at("--only");
   p.out_dir = a.one("--out");
   if (p.out_dir.empty())
     return Status::error(ErrorCode::kInvalidArgument, "prepare: --out DIR is required");
@@ -322,9 +330,9 @@ int main(int argc, char** argv) {
     return 2;
   }
   const std::string command = argv[1];
-  const std::vector<std::string> known = {"--body",      "--hands",     "--out",    "--limit",
-                                          "--seed",      "--split-all", "--window", "--stride",
-                                          "--joint-map", "--fps",       "--frames", "--session"};
+  const std::vector<std::string> known = {
+      "--body", "--hands",  "--out",    "--limit",     "--seed", "--split-all", "--exclude",
+      "--only", "--window", "--stride", "--joint-map", "--fps",  "--frames",    "--session"};
   auto args = parse_args(argc, argv, known, {"--no-mirror"});
   if (!args.ok()) {
     std::fprintf(stderr, "fusion-data: %s\n%s", args.status().message().c_str(), kUsage);

@@ -46,6 +46,7 @@
 #include "dno/contact_plan.h"
 #include "flags.h"
 #include "motion/features.h"
+#include "motion/metrics.h"
 #include "protocol/record.h"
 #include "service/client/client.h"
 #include "stream/observation.h"
@@ -254,13 +255,77 @@ struct SessionReport {
   std::vector<double> latency_ms;
   double tracked_sum = 0, mpjpe_sum = 0, lower_sum = 0, head_wrists_sum = 0, tips_sum = 0;
   double rest_lower_sum = 0;  // the same for legs standing at rest under the head
+  double body_sum = 0;        // the 22 body joints
   int64_t tracked_n = 0, compared = 0, tips_n = 0;
+  // The answered stream and the capture at the same times, in the order answered: for the
+  // figures of the motion as a whole (skating, foot contact, jitter).
+  std::vector<std::array<Eigen::Vector3f, body::kNumKeypoints>> answered, captured;
   std::vector<double> contact_m;      // per answered pose at a planned contact time
   std::vector<double> window_age_ms;  // how old the window each pose came from was
   std::string error;
   bool refused = false;     // the service answered the open with a refusal
   bool unanswered = false;  // no session: the service did not answer, or could not be reached
 };
+
+constexpr int kNumBodyJoints = 22;  // SMPL-X joints 0-21: the sparse-VR papers' MPJPE
+
+// The motion as a whole, for the answered stream and for the capture at the same times:
+// skating (DESIGN.md's definition), jitter (mean jerk of the 55 joints), and how far the
+// answered feet (joints 10, 11) are from the capture's height while the capture's foot is in
+// contact (below 8 cm and slower than 0.3 m/s, the training data's contact rule).
+struct StreamQuality {
+  double skating = 0, capture_skating = 0, jitter = 0, capture_jitter = 0;
+  double contact_height_sum_m = 0;
+  int64_t frames = 0, contact_frames = 0;
+
+  void merge(const StreamQuality& q) {
+    const auto weighted = [&](double a, double b) {
+      return frames + q.frames > 0
+                 ? (a * static_cast<double>(frames) + b * static_cast<double>(q.frames)) /
+                       static_cast<double>(frames + q.frames)
+                 : 0.0;
+    };
+    skating = weighted(skating, q.skating);
+    capture_skating = weighted(capture_skating, q.capture_skating);
+    jitter = weighted(jitter, q.jitter);
+    capture_jitter = weighted(capture_jitter, q.capture_jitter);
+    contact_height_sum_m += q.contact_height_sum_m;
+    frames += q.frames;
+    contact_frames += q.contact_frames;
+  }
+};
+
+StreamQuality stream_quality(
+    const std::vector<std::array<Eigen::Vector3f, body::kNumKeypoints>>& answered,
+    const std::vector<std::array<Eigen::Vector3f, body::kNumKeypoints>>& captured, double rate) {
+  StreamQuality q;
+  const auto n = static_cast<int64_t>(answered.size());
+  if (n < 6) return q;
+  const auto tensor = [&](const auto& frames) {  // (n, 65, 3)
+    at::Tensor t = at::empty({n, body::kNumKeypoints, 3});
+    auto a = t.accessor<float, 3>();
+    for (int64_t i = 0; i < n; ++i)
+      for (int k = 0; k < body::kNumKeypoints; ++k)
+        for (int c = 0; c < 3; ++c) a[i][k][c] = frames[static_cast<size_t>(i)][k][c];
+    return t;
+  };
+  const at::Tensor mine = tensor(answered), theirs = tensor(captured);
+  q.frames = n;
+  q.skating = motion::skating_ratio(mine, rate);
+  q.capture_skating = motion::skating_ratio(theirs, rate);
+  q.jitter = motion::jitter(mine.slice(1, 0, body::kNumJoints), rate);
+  q.capture_jitter = motion::jitter(theirs.slice(1, 0, body::kNumJoints), rate);
+  for (size_t i = 1; i < answered.size(); ++i) {
+    for (int foot : {body::kLeftFoot, body::kRightFoot}) {
+      const Eigen::Vector3f& c = captured[i][foot];
+      const double speed = static_cast<double>((c - captured[i - 1][foot]).norm()) * rate;
+      if (c.y() >= 0.08f || speed >= 0.3) continue;
+      q.contact_height_sum_m += std::abs(static_cast<double>(answered[i][foot].y() - c.y()));
+      ++q.contact_frames;
+    }
+  }
+  return q;
+}
 
 int64_t now_us() {
   return std::chrono::duration_cast<std::chrono::microseconds>(Clock::now().time_since_epoch())
@@ -347,8 +412,13 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
           ++report->tips_n;
         }
       }
-      double all = 0, lower = 0;
+      double all = 0, lower = 0, body_joints = 0;
       for (int k = 0; k < body::kNumJoints; ++k) all += err(k);
+      for (int k = 0; k < kNumBodyJoints; ++k) body_joints += err(k);
+      std::array<Eigen::Vector3f, body::kNumKeypoints> answer;
+      std::copy(pose->joints.begin(), pose->joints.end(), answer.begin());
+      report->answered.push_back(answer);
+      report->captured.push_back(truth.positions);
       constexpr int kLower[] = {body::kLeftHip,   body::kRightHip,  body::kLeftKnee,
                                 body::kRightKnee, body::kLeftAnkle, body::kRightAnkle,
                                 body::kLeftFoot,  body::kRightFoot};
@@ -370,6 +440,7 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
       }
       report->rest_lower_sum += rest_lower / 8;
       report->mpjpe_sum += all / body::kNumJoints;
+      report->body_sum += body_joints / kNumBodyJoints;
       report->lower_sum += lower / 8;
       ++report->compared;
     }
@@ -532,6 +603,7 @@ Status run(const tools::Flags& a) {
   // A session the service refused (full, wrong token) or that got no answer is counted and
   // reported, not fatal: the over-the-limit run needs the others' figures and the refusal's text.
   SessionReport all;
+  StreamQuality quality;
   int refused = 0, unanswered = 0;
   std::string refusal, no_answer;
   for (const SessionReport& r : reports) {
@@ -558,6 +630,8 @@ Status run(const tools::Flags& a) {
     all.tips_n += r.tips_n;
     all.lower_sum += r.lower_sum;
     all.rest_lower_sum += r.rest_lower_sum;
+    all.body_sum += r.body_sum;
+    quality.merge(stream_quality(r.answered, r.captured, o.rate));
     all.compared += r.compared;
     if (all.error.empty()) all.error = r.error;
   }
@@ -595,6 +669,13 @@ Status run(const tools::Flags& a) {
   report["mpjpe_cm"] = mean_cm(all.mpjpe_sum, all.compared);
   report["mpjpe_lower_cm"] = mean_cm(all.lower_sum, all.compared);
   report["mpjpe_lower_standing_cm"] = mean_cm(all.rest_lower_sum, all.compared);
+  report["mpjpe_body_cm"] = mean_cm(all.body_sum, all.compared);
+  report["skating_ratio"] = quality.skating;
+  report["capture_skating_ratio"] = quality.capture_skating;
+  report["jitter"] = quality.jitter;
+  report["capture_jitter"] = quality.capture_jitter;
+  report["foot_contact_height_error_cm"] =
+      mean_cm(quality.contact_height_sum_m, quality.contact_frames);
   if (subscriber) report["subscriber_poses"] = subscribed.load();
   if (o.action != nullptr) {
     std::vector<double> contact;
@@ -619,11 +700,15 @@ Status run(const tools::Flags& a) {
     std::printf("%d of %d sessions got no answer: %s\n", unanswered, sessions, no_answer.c_str());
   std::printf(
       "%lld frames sent, %lld poses back; latency p50 %.2f ms p99 %.2f ms; tracked %.2f cm, "
-      "MPJPE %.2f cm (lower %.2f cm; standing legs %.2f cm)\n",
+      "MPJPE %.2f cm (body %.2f, lower %.2f cm; standing legs %.2f cm); skating %.1f%% "
+      "(capture %.1f%%), jitter %.0f (capture %.0f), feet in contact off by %.2f cm\n",
       static_cast<long long>(all.sent), static_cast<long long>(all.received),
       report["latency_ms_p50"].get<double>(), report["latency_ms_p99"].get<double>(),
       report["tracked_error_cm"].get<double>(), report["mpjpe_cm"].get<double>(),
-      report["mpjpe_lower_cm"].get<double>(), report["mpjpe_lower_standing_cm"].get<double>());
+      report["mpjpe_body_cm"].get<double>(), report["mpjpe_lower_cm"].get<double>(),
+      report["mpjpe_lower_standing_cm"].get<double>(), 100 * quality.skating,
+      100 * quality.capture_skating, quality.jitter, quality.capture_jitter,
+      report["foot_contact_height_error_cm"].get<double>());
   return ok_status();
 }
 

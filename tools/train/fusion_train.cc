@@ -2,13 +2,19 @@
 //
 //   fusion-train --data DIR --config NAME|FILE --steps N --out FILE [--resume FILE]
 //                [--batch B] [--lr LR] [--seed S] [--val-every N] [--save-every N]
+//                [--warmup N] [--decay-steps N] [--frame-noise F] [--precision fp32|bf16]
+//                [--export FILE]
 //
-// Writes FILE (checkpoint), FILE.csv (losses) and FILE.svg (their plot). SIGINT / SIGTERM save a
-// checkpoint and stop; --resume continues exactly where a checkpoint stopped.
+// Writes FILE (checkpoint), FILE.csv (losses), FILE.svg (their plot) and FILE.recon.csv (the
+// reconstruction curve of the averaged weights at each validation: keypoint error of x0
+// predicted from validation windows noised to t = 0, 50, ..., 250). SIGINT / SIGTERM save a
+// checkpoint and stop; --resume continues exactly where a checkpoint stopped. --export writes
+// the inference file (the averaged weights, no optimiser state) at every checkpoint.
 #include <torch/torch.h>
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -28,6 +34,7 @@
 #include "flags.h"
 #include "loss_plot.h"
 #include "motion/losses.h"
+#include "motion/metrics.h"
 #include "motion/normalization.h"
 
 namespace fs = std::filesystem;
@@ -38,8 +45,13 @@ namespace {
 constexpr const char* kUsage =
     "usage: fusion-train --data DIR --config NAME|FILE --steps N --out FILE [--resume FILE]\n"
     "                    [--batch B] [--lr LR] [--seed S] [--val-every N] [--save-every N]\n"
-    "  NAME: paper, stream or tiny; FILE: a JSON denoiser config\n";
+    "                    [--warmup N] [--decay-steps N] [--frame-noise F] [--precision fp32|bf16]\n"
+    "                    [--export FILE]\n"
+    "  NAME: paper, stream or tiny; FILE: a JSON denoiser config\n"
+    "  --frame-noise: share of each batch noised per frame (0-1); --export: the inference file\n";
 constexpr int kValidationWindows = 128;
+constexpr int kCurveWindows = 32;  // of the validation batch, for the reconstruction curve
+constexpr int kCurveLevels[] = {0, 50, 100, 150, 200, 250};
 constexpr int kLogEvery = 10;
 
 std::atomic<bool> g_stop{false};
@@ -122,7 +134,8 @@ Status run(const tools::Flags& a) {
   std::unique_ptr<diffusion::Trainer> trainer;
   double previous_seconds = 0;
   if (!a.get("--resume").empty()) {
-    for (const char* ignored : {"--config", "--batch", "--lr", "--seed"})
+    for (const char* ignored : {"--config", "--batch", "--lr", "--seed", "--warmup",
+                                "--decay-steps", "--frame-noise", "--precision"})
       if (!a.get(ignored).empty())
         std::fprintf(stderr, "fusion-train: %s ignored: a resumed run keeps its checkpoint's\n",
                      ignored);
@@ -153,6 +166,22 @@ Status run(const tools::Flags& a) {
     options.seed = static_cast<uint64_t>(seed);
     FUSION_ASSIGN_OR_RETURN(options.learning_rate,
                             a.positive_number("--lr", options.learning_rate));
+    FUSION_ASSIGN_OR_RETURN(options.warmup_steps, a.positive("--warmup", options.warmup_steps));
+    FUSION_ASSIGN_OR_RETURN(options.decay_steps, a.positive("--decay-steps", options.decay_steps));
+    if (a.has("--frame-noise")) {
+      char* end = nullptr;
+      const std::string text = a.get("--frame-noise");
+      options.frame_noise = std::strtod(text.c_str(), &end);
+      if (end == text.c_str() || *end != 0 || !(options.frame_noise >= 0) ||
+          options.frame_noise > 1)
+        return Status::error(ErrorCode::kInvalidArgument,
+                             cat("--frame-noise '", text, "': expected a number in [0, 1]"));
+    }
+    const std::string precision = a.get("--precision", "fp32");
+    if (precision != "fp32" && precision != "bf16")
+      return Status::error(ErrorCode::kInvalidArgument,
+                           cat("--precision '", precision, "': expected fp32 or bf16"));
+    options.bf16 = precision == "bf16";
     torch::manual_seed(options.seed);
     trainer = std::make_unique<diffusion::Trainer>(config, options, normalizer.mean(),
                                                    normalizer.std(), extra);
@@ -189,6 +218,29 @@ Status run(const tools::Flags& a) {
   for (const auto& row : kept) log << row << "\n";
   log.flush();
 
+  // The reconstruction curve: the averaged model's x0 from noised validation windows.
+  const std::string curve_csv = out + ".recon.csv";
+  const std::vector<std::string> curve_kept = a.get("--resume").empty()
+                                                  ? std::vector<std::string>{}
+                                                  : kept_rows(curve_csv, trainer->steps_done());
+  std::ofstream curve_log(curve_csv, std::ios::trunc);
+  curve_log << "step,t,mpjpe_cm,body_mpjpe_cm,root_relative_cm,last_frame_cm\n";
+  for (const auto& row : curve_kept) curve_log << row << "\n";
+  auto log_curve = [&](int64_t s) {
+    const at::Tensor clean = val_batch.slice(0, 0, kCurveWindows);
+    std::string line;
+    for (const int t : kCurveLevels) {
+      const at::Tensor predicted = trainer->reconstruct(clean, t, 777);
+      const motion::ReconstructionErrors e = motion::reconstruction_errors(
+          torch_body, predicted * std_dev + mean, clean * std_dev + mean);
+      curve_log << s << "," << t << "," << e.mpjpe_cm << "," << e.body_mpjpe_cm << ","
+                << e.root_relative_cm << "," << e.last_frame_cm << "\n";
+      line += cat(" t", t, " ", static_cast<int>(std::lround(e.mpjpe_cm * 10)) / 10.0);
+    }
+    curve_log.flush();
+    std::fprintf(stderr, "reconstruction MPJPE (cm):%s\n", line.c_str());
+  };
+
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   const auto t0 = std::chrono::steady_clock::now();
@@ -213,6 +265,8 @@ Status run(const tools::Flags& a) {
   };
   auto checkpoint = [&](const diffusion::StepLosses* val) -> Status {
     FUSION_RETURN_IF_ERROR(trainer->save(out, metadata(val)));
+    if (!a.get("--export").empty())
+      FUSION_RETURN_IF_ERROR(trainer->export_prior(a.get("--export"), metadata(val)));
     write_plot(csv, out + ".svg",
                cat("fusion-train ", config.name, ": ", fs::path(out).filename().string()));
     return ok_status();
@@ -239,6 +293,7 @@ Status run(const tools::Flags& a) {
       last_val = trainer->evaluate(val_batch, 12345);
       have_val = true;
       val_cells = cat(last_val.total, ",", last_val.terms[0].second);
+      log_curve(s);
     }
     if (s % kLogEvery == 0 || val_cells != "," || s == steps) {
       const double rate = (s - first) / std::max(elapsed(), 1e-9);
@@ -270,7 +325,8 @@ Status run(const tools::Flags& a) {
 int main(int argc, char** argv) {
   return tools::run_tool("fusion-train", kUsage, argc, argv,
                          {"--data", "--config", "--steps", "--out", "--resume", "--batch", "--lr",
-                          "--seed", "--val-every", "--save-every"},
+                          "--seed", "--val-every", "--save-every", "--warmup", "--decay-steps",
+                          "--frame-noise", "--precision", "--export"},
                          {"--data", "--steps", "--out"}, [](const tools::Flags& a) -> Status {
                            if (!a.has("--config") && !a.has("--resume"))
                              return Status::error(ErrorCode::kInvalidArgument,

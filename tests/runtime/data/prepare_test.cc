@@ -129,6 +129,36 @@ TEST(PrepareTest, SplitAllPutsEveryTakeInOneSplit) {
             std::string::npos);
 }
 
+TEST(PrepareTest, HeldOutCategoriesStayOutOrStandAlone) {
+  FUSION_REQUIRE_CAPTURES();
+  testing::ScopedTempDir dir;
+  PrepareParams seen = small(dir);
+  seen.limit = 12;
+  seen.exclude = {"walk-turn-left", "run"};
+  ASSERT_TRUE(prepare_dataset(seen, body::BodyModel::default_body()).ok());
+  PrepareParams unseen = small(dir);
+  unseen.out_dir = dir.file("unseen");
+  unseen.limit = 4;
+  unseen.only = {"_run_"};
+  unseen.split_all = "test";
+  ASSERT_TRUE(prepare_dataset(unseen, body::BodyModel::default_body()).ok());
+  auto body_files = [](const std::string& out) {
+    std::vector<std::string> files;
+    for (const std::string& line : lines(fs::path(out) / "source_files.txt"))
+      if (line.find("manipnet") == std::string::npos) files.push_back(line);
+    return files;
+  };
+  const auto kept = body_files(seen.out_dir);
+  EXPECT_EQ(kept.size(), 12u);
+  for (const std::string& f : kept) {
+    EXPECT_EQ(f.find("walk-turn-left"), std::string::npos) << f;
+    EXPECT_EQ(f.find("run"), std::string::npos) << f;
+  }
+  const auto alone = body_files(unseen.out_dir);
+  EXPECT_EQ(alone.size(), 4u);
+  for (const std::string& f : alone) EXPECT_NE(f.find("_run_"), std::string::npos) << f;
+}
+
 TEST(PrepareTest, ArchiveAndFolderGiveTheSameFiles) {
   FUSION_REQUIRE_CAPTURES();
   const fs::path archive = testing::shared_data_dir() / "manipnet-hands.tar.xz";

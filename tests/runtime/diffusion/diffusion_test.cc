@@ -2,6 +2,7 @@
 #include <torch/torch.h>
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 
 #include "diffusion/config.h"
@@ -46,7 +47,8 @@ TEST(DdimTest, TimestepsAreEvenAndEndAligned) {
   EXPECT_EQ(ddim_timesteps(300, 300).back(), 0);
 }
 
-// A denoiser whose prediction is a constant: every weight zero but the output bias.
+// A denoiser whose network F is a constant: every weight zero but the output bias. With
+// sigma_data 1 it predicts x0 = sqrt(abar) x_t + sqrt(1 - abar) c.
 Denoiser constant_denoiser(const at::Tensor& c) {
   Denoiser d(toy_config());
   std::vector<std::pair<std::string, at::Tensor>> state;
@@ -65,23 +67,58 @@ TEST(DdimTest, FollowsTheClosedFormUpdate) {
   const NoiseSchedule schedule;
   torch::manual_seed(0);
   const at::Tensor x_T = torch::randn({2, 8, 6});
+  const at::Tensor cd = c.to(torch::kDouble);
   for (int k : {1, 3, 10}) {
     const auto ts = ddim_timesteps(300, k);
-    // By hand: x <- sqrt(a') c + sqrt(1 - a') (x - sqrt(a) c) / sqrt(1 - a); the last step is c.
-    at::Tensor x = x_T.to(torch::kDouble);
-    const at::Tensor cd = c.to(torch::kDouble);
-    for (size_t i = 0; i + 1 < ts.size(); ++i) {
-      const double a = schedule.alpha_bar(ts[i]), ap = schedule.alpha_bar(ts[i + 1]);
-      x = std::sqrt(ap) * cd + std::sqrt(1 - ap) * (x - std::sqrt(a) * cd) / std::sqrt(1 - a);
+    // By hand: x0 = sqrt(a) x + sqrt(1 - a) c; x <- sqrt(a') x0 + sqrt(1 - a') (x - sqrt(a) x0) /
+    // sqrt(1 - a); the last step returns x0.
+    at::Tensor x = x_T.to(torch::kDouble), x0;
+    for (size_t i = 0; i < ts.size(); ++i) {
+      const double a = schedule.alpha_bar(ts[i]);
+      x0 = std::sqrt(a) * x + std::sqrt(1 - a) * cd;
+      if (i + 1 == ts.size()) break;
+      const double ap = schedule.alpha_bar(ts[i + 1]);
+      x = std::sqrt(ap) * x0 + std::sqrt(1 - ap) * (x - std::sqrt(a) * x0) / std::sqrt(1 - a);
     }
-    // Check the chain up to its last noisy state, then the final x0.
-    at::Tensor chain = x_T;
-    for (size_t i = 0; i + 1 < ts.size(); ++i)
-      chain = ddim_step(model, schedule, chain, ts[i], ts[i + 1]);
-    EXPECT_LT((chain.to(torch::kDouble) - x).abs().max().item<double>(), 1e-4) << "K = " << k;
     const at::Tensor out = ddim_sample(model, schedule, x_T, {k, false});
-    EXPECT_LT((out - c).abs().max().item<float>(), 1e-5f) << "K = " << k;
+    EXPECT_LT((out.to(torch::kDouble) - x0).abs().max().item<double>(), 1e-4) << "K = " << k;
   }
+}
+
+TEST(DenoiserTest, UntrainedModelPredictsThePosteriorMean) {
+  // F starts at zero: x0 = c_skip x_t, the posterior mean of x0 for data of variance sigma^2.
+  DenoiserConfig c = toy_config();
+  c.sigma_data = 0.5;
+  const Denoiser model(c);
+  const NoiseSchedule schedule;
+  torch::manual_seed(4);
+  const at::Tensor x = torch::randn({1, 8, 6});
+  for (int t : {0, 100, 299}) {
+    const double a = schedule.alpha_bar(t), s2 = 0.25;
+    const double c_skip = s2 * std::sqrt(a) / (1 - a + a * s2);
+    const at::Tensor out = model.forward(x, torch::tensor({t}, torch::kLong));
+    EXPECT_LT((out - c_skip * x).abs().max().item<float>(), 1e-5f) << "t = " << t;
+  }
+}
+
+TEST(DenoiserTest, PerFrameLevelsAgreeWithOnePerWindow) {
+  torch::manual_seed(5);
+  DenoiserConfig c = toy_config();
+  Denoiser model(c);
+  // Give F something to say.
+  {
+    torch::NoGradGuard no_grad;
+    for (auto& p : model.parameters()) p.normal_(0, 0.3);
+  }
+  const at::Tensor x = torch::randn({2, 8, 6});
+  const at::Tensor one = torch::tensor({40, 210}, torch::kLong);
+  const at::Tensor framed = one.unsqueeze(1).expand({2, 8});
+  EXPECT_TRUE(torch::allclose(model.forward(x, one), model.forward(x, framed), 1e-5, 1e-6));
+  // A different level on one frame changes that frame's prediction.
+  at::Tensor ramp = framed.clone();
+  ramp[0][7] = 290;
+  const at::Tensor changed = (model.forward(x, ramp) - model.forward(x, framed)).abs();
+  EXPECT_GT(changed[0][7].max().item<float>(), 1e-3f);
 }
 
 TEST(DdimTest, GradientToTheNoiseMatchesFiniteDifferences) {
@@ -146,14 +183,16 @@ TEST(TrainerTest, LossFallsOnATinyDataset) {
   TrainOptions o;
   o.learning_rate = 3e-3;
   o.batch = 16;
+  o.warmup_steps = 1;
+  o.ema_decay = 0.8;
   Trainer trainer(c, o, torch::zeros({6}), torch::ones({6}));
   const at::Tensor data = toy_data(256);
   const double before = trainer.evaluate(data.slice(0, 0, 64), 7).total;
-  for (int s = 0; s < 60; ++s)
+  for (int s = 0; s < 200; ++s)
     trainer.step(data.index_select(0, torch::randint(256, {16}, torch::kLong)));
   const double after = trainer.evaluate(data.slice(0, 0, 64), 7).total;
   EXPECT_LT(after, 0.7 * before) << before << " -> " << after;
-  EXPECT_EQ(trainer.steps_done(), 60);
+  EXPECT_EQ(trainer.steps_done(), 200);
 }
 
 TEST(TrainerTest, ResumeGivesBitIdenticalNextSteps) {
@@ -176,10 +215,54 @@ TEST(TrainerTest, ResumeGivesBitIdenticalNextSteps) {
     EXPECT_EQ(b->step(data.slice(0, 8 * s, 8 * s + 8)).total, expected[s - 3]);
   const auto pa = a.model().parameters(), pb = b->model().parameters();
   for (size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pa[i], pb[i]));
+  const auto ea = a.averaged_model().parameters(), eb = b->averaged_model().parameters();
+  for (size_t i = 0; i < ea.size(); ++i) EXPECT_TRUE(torch::equal(ea[i], eb[i]));
   const auto prior = load_prior(dir.file("c.pt"));
   ASSERT_TRUE(prior.ok());
   EXPECT_EQ(prior->metadata_json, R"({"note": "test"})");
   EXPECT_FALSE(prior->denoiser->is_training());
+}
+
+TEST(TrainerTest, LearningRateWarmsUpThenFollowsACosine) {
+  TrainOptions o;
+  o.learning_rate = 1e-3;
+  o.warmup_steps = 10;
+  o.decay_steps = 110;
+  o.final_lr_fraction = 0.1;
+  EXPECT_DOUBLE_EQ(o.learning_rate_at(0), 1e-4);
+  EXPECT_DOUBLE_EQ(o.learning_rate_at(9), 1e-3);
+  EXPECT_NEAR(o.learning_rate_at(10), 1e-3, 1e-12);
+  EXPECT_NEAR(o.learning_rate_at(60), 0.55e-3, 1e-12);  // half way: the mean of peak and floor
+  EXPECT_NEAR(o.learning_rate_at(110), 1e-4, 1e-12);
+  EXPECT_NEAR(o.learning_rate_at(5000), 1e-4, 1e-12);
+}
+
+TEST(TrainerTest, PriorsUseTheAveragedWeights) {
+  testing::ScopedTempDir dir;
+  torch::manual_seed(6);
+  TrainOptions o;
+  o.batch = 8;
+  o.warmup_steps = 1;
+  o.learning_rate = 1e-2;
+  o.ema_decay = 0.5;
+  Trainer trainer(toy_config(), o, torch::zeros({6}), torch::ones({6}));
+  const at::Tensor data = toy_data(32);
+  for (int s = 0; s < 4; ++s) trainer.step(data.slice(0, 8 * s, 8 * s + 8));
+  // The average lags the weights.
+  const auto raw = trainer.model().parameters(), average = trainer.averaged_model().parameters();
+  EXPECT_FALSE(torch::equal(raw[0], average[0]));
+  ASSERT_TRUE(trainer.save(dir.file("train.pt"), "{}").ok());
+  ASSERT_TRUE(trainer.export_prior(dir.file("prior.pt"), "{}").ok());
+  // Both files load as the average; the exported one has no optimiser state to resume from.
+  for (const char* file : {"train.pt", "prior.pt"}) {
+    const auto prior = load_prior(dir.file(file));
+    ASSERT_TRUE(prior.ok()) << prior.status().to_string();
+    const auto loaded = prior->denoiser->parameters();
+    for (size_t i = 0; i < loaded.size(); ++i) EXPECT_TRUE(torch::equal(loaded[i], average[i]));
+  }
+  EXPECT_LT(std::filesystem::file_size(dir.file("prior.pt")),
+            std::filesystem::file_size(dir.file("train.pt")) / 2);
+  EXPECT_FALSE(Trainer::resume(dir.file("prior.pt")).ok());
 }
 
 TEST(TrainerTest, CorruptOrMissingCheckpointsSayWhat) {

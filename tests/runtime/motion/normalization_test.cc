@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "core/npz.h"
+#include "motion/features.h"
 #include "support/temp_dir.h"
 
 namespace fusion::motion {
@@ -42,6 +43,25 @@ TEST_F(NormalizationTest, ConstantDimensionsStayFinite) {
   const auto norm = fit.finish().value();
   EXPECT_TRUE(torch::isfinite(norm.normalize(torch::ones({2, 3}) * 2)).all().item<bool>());
   EXPECT_GE(norm.std().min().item<float>(), static_cast<float>(Normalizer::kMinStd));
+}
+
+TEST_F(NormalizationTest, PlausiblePosesOutsideTheTrainingSpreadEncodeModestly) {
+  // Training motion whose collar rotation (joint 13's 6D block) never moves and whose other
+  // dimensions vary a little: another person's collar, 0.1 off (about 6 degrees), and a
+  // pelvis-relative joint 3 cm off must stay within a few units, not reach thousands.
+  const at::Tensor data = torch::randn({500, kFeatureDim}) * 1e-3 + 0.5;
+  const int collar = kLocalRotations + 6 * 12;  // joint 13 is the 13th of joints 1..54
+  data.slice(1, collar, collar + 6).fill_(0.5);
+  NormalizerFit fit(kFeatureDim);
+  fit.add(data);
+  const Normalizer norm = fit.finish().value();
+  EXPECT_TRUE(torch::equal(norm.std(), feature_std_floor()));
+  at::Tensor other = data[0].clone();
+  other.slice(0, collar, collar + 6) += 0.1;
+  other[kJointPositions + 30] += 0.03;
+  const at::Tensor encoded = norm.normalize(other);
+  EXPECT_LT(encoded.abs().max().item<float>(), 3.0f);
+  EXPECT_GT(encoded.slice(0, collar, collar + 6).abs().min().item<float>(), 1.0f);
 }
 
 TEST_F(NormalizationTest, SaveLoadRoundTrip) {

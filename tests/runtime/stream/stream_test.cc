@@ -268,25 +268,38 @@ TEST_F(SolverTest, AnActionTakesTheHandsForItsSpanAndTicksWithItsContacts) {
   EXPECT_FALSE(s.acting(now + 600'000));
 }
 
-TEST_F(SolverTest, WarmStartsInMotionSpace) {
+TEST_F(SolverTest, ALowNoisePastKeepsWhatEarlierTicksSolved) {
+  // The rolling window: frames already solved at noise level 0, the newest 4 rising to 200.
+  // The untrained prior predicts the posterior mean, c_skip x_t, which at level 0 is the warm
+  // start itself; so the second window's old frames are the first window's, shifted, while its
+  // new frames come from the extrapolated motion.
   StreamParams params = model_->params();
-  params.warm_start_t = 100;
+  params.past_noise_t = 0;
+  params.ramp_frames = 4;
   diffusion::Prior prior;
   prior.denoiser = std::make_unique<diffusion::Denoiser>(*diffusion::denoiser_config("tiny"));
   prior.mean = torch::zeros({motion::kFeatureDim});
-  prior.std = torch::ones({motion::kFeatureDim});
-  const StreamModel warm(std::move(prior), body::BodyModel::default_body(), params);
-  Session s(warm, 0, 1);
-  for (int i = 0; i < 4; ++i) s.observe(tracker_input(warm.body(), truth_, kVr, i * kFrameUs), 0);
+  prior.std = torch::ones({motion::kFeatureDim}) * 1e-3;
+  const StreamModel rolling(std::move(prior), body::BodyModel::default_body(), params);
+  Session s(rolling, 0, 1);
+  for (int i = 0; i < 4; ++i)
+    s.observe(tracker_input(rolling.body(), truth_, kVr, i * kFrameUs), 0);
   Session* batch[] = {&s};
-  ASSERT_EQ(tick(warm, batch, 1, 0).sessions, 1);  // from standing under the head
-  for (int i = 4; i < 8; ++i) s.observe(tracker_input(warm.body(), truth_, kVr, i * kFrameUs), 0);
-  ASSERT_EQ(tick(warm, batch, 1, 0).sessions, 1);  // from the shifted, extrapolated motion
+  ASSERT_EQ(tick(rolling, batch, 1, 0).sessions, 1);  // from standing under the head
   int64_t end = 0;
-  const auto window = s.window_keypoints(&end);
-  ASSERT_EQ(window.size(), 30u);
+  const auto before = s.window_keypoints(&end);
+  for (int i = 4; i < 8; ++i)
+    s.observe(tracker_input(rolling.body(), truth_, kVr, i * kFrameUs), 0);
+  ASSERT_EQ(tick(rolling, batch, 1, 0).sessions, 1);  // from the shifted, extrapolated motion
+  const auto after = s.window_keypoints(&end);
+  ASSERT_EQ(after.size(), 30u);
   EXPECT_EQ(end, 7 * kFrameUs);
-  for (const auto& frame : window)
+  float kept = 0;
+  for (int i = 0; i + 4 < 30 - 4; ++i)
+    for (int k = 0; k < body::kNumKeypoints; ++k)
+      kept = std::max(kept, (after[i][k] - before[i + 4][k]).norm());
+  EXPECT_LT(kept, 0.01f) << "the solved past moved";
+  for (const auto& frame : after)
     for (const auto& p : frame) EXPECT_TRUE(p.allFinite());
 }
 

@@ -1,0 +1,68 @@
+#!/usr/bin/env bash
+# The streaming designs side by side: for each stream configuration in tools/replay/designs
+# (or the ones named), fusion-serve on loopback with MODEL and fusion-replay at 90 Hz with head,
+# wrists and fingertips on the same clips: a walking and a running take of the seen categories'
+# test split, the seen test windows, a turning walk and a two-hand wave of the held-out
+# categories, and their windows. Writes build/design_report/report.md (one JSON per run).
+#
+#   tools/replay/design_report.sh [SECONDS [MODEL [DESIGN.json...]]]   (default 15 s a run)
+#
+# Needs build/datasets/seen and build/datasets/unseen (models/README.md says how they are made).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+seconds=${1:-15}
+model=${2:-models/fusion-stream.pt}
+shift $(( $# > 2 ? 2 : $# ))
+designs=("$@")
+[ ${#designs[@]} -gt 0 ] || designs=(tools/replay/designs/*.json)
+bin=build/bin
+out=build/design_report
+mkdir -p "$out"
+take() {  # take PATTERN: the first unpacked Bandai-Namco take whose name matches
+  (find build/data/bandai2 -name "$1" || true) | sort | sed -n 1p
+}
+test_take() {  # test_take CONTENT: the first take of that content in the seen test split
+  local name
+  name=$(grep -m1 "_$1_" build/datasets/seen/splits/test.txt)
+  take "$name.bvh"
+}
+walk=$(test_take walk) run=$(test_take run)
+turn=$(take '*walk-turn-left_active_001.bvh') wave=$(take '*wave-both-hands_normal_001.bvh')
+for f in "$walk" "$run" "$turn" "$wave"; do
+  [ -n "$f" ] || { echo "unpack the captures first (tools/test.sh does)"; exit 1; }
+done
+for d in build/datasets/seen build/datasets/unseen; do
+  [ -f "$d/dataset.json" ] || { echo "$d missing: prepare it as models/README.md says"; exit 1; }
+done
+source tools/replay/serve_lib.sh
+{
+  echo "model: $model; $seconds s a run at 90 Hz, one session, head + wrists + fingertips"
+  echo
+  echo "| design | clip | p99 ms | head+wrists cm | tips cm | MPJPE cm | body cm | lower cm | standing legs cm | lower / standing | skating % (capture) | jitter (capture) | feet in contact cm | window age p99 ms |"
+  echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+} > "$out/report.md"
+for design in "${designs[@]}"; do
+  name=$(basename "$design" .json)
+  start_service "$out/serve-$name.log" --model "$model" --config "$design"
+  for clip in "seen walk:$walk" "seen run:$run" "seen test windows:build/datasets/seen" \
+              "unseen turn:$turn" "unseen wave:$wave" "unseen windows:build/datasets/unseen"; do
+    label=${clip%%:*} source=${clip#*:}
+    json="$out/$name-${label// /-}.json"
+    echo "+ $name: fusion-replay --source $source --rate 90 --hands tips --seconds $seconds" >&2
+    "$bin/fusion-replay" --source "$source" --endpoint "$zin" --rate 90 --sessions 1 \
+      --hands tips --seconds "$seconds" --out "$json" >&2
+    python3 - "$json" "$name" "$label" >> "$out/report.md" << 'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+print("| %s | %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.1f (%.1f) | %.0f (%.0f) | %.2f | %.0f |" % (
+    sys.argv[2], sys.argv[3], r["latency_ms_p99"], r["head_wrists_error_cm"],
+    r["fingertip_error_cm"], r["mpjpe_cm"], r["mpjpe_body_cm"], r["mpjpe_lower_cm"],
+    r["mpjpe_lower_standing_cm"], r["mpjpe_lower_cm"] / r["mpjpe_lower_standing_cm"],
+    100 * r["skating_ratio"], 100 * r["capture_skating_ratio"], r["jitter"], r["capture_jitter"],
+    r["foot_contact_height_error_cm"], r["window_age_ms_p99"]))
+PY
+  done
+  kill "$pid" 2> /dev/null || true
+  wait "$pid" 2> /dev/null || true
+done
+cat "$out/report.md"
