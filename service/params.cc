@@ -104,6 +104,7 @@ Status apply_config(const std::string& path, ServeParams* p) {
     run(get(js, "noise_t", &sp.noise_t, &stream_seen));
     run(get(js, "past_noise_t", &sp.past_noise_t, &stream_seen));
     run(get(js, "ramp_frames", &sp.ramp_frames, &stream_seen));
+    run(get(js, "bf16", &sp.bf16, &stream_seen));
     run(get(js, "max_lift_m", &sp.correction.max_lift_m, &stream_seen));
     if (js.is_object())
       for (const auto& [k, v] : js.items())

@@ -1,5 +1,6 @@
 #include "dno/optimizer.h"
 
+#include <ATen/autocast_mode.h>
 #include <torch/torch.h>
 
 #include <cmath>
@@ -74,6 +75,7 @@ Result<Schedule> schedule(const std::string& name_or_file) {
     Schedule s;
     s.name = j.value("name", name_or_file);
     s.tolerance = j.value("tolerance", 0.0);
+    s.bf16 = j.value("bf16", false);
     for (const auto& js : j.at("stages")) {
       Stage st;
       st.steps = js.at("steps").get<int>();
@@ -98,11 +100,13 @@ Result<Schedule> schedule(const std::string& name_or_file) {
 }
 
 Evaluation evaluate(const diffusion::Prior& prior, const body::TorchBody& body, const at::Tensor& z,
-                    int ddim_steps, bool sites, int start_t, const WarmStart* warm) {
+                    int ddim_steps, bool sites, int start_t, const WarmStart* warm, bool bf16) {
   static const diffusion::NoiseSchedule kSchedule;
   Evaluation e;
   e.z = z;
   at::Tensor x0;
+  at::autocast::set_cpu_enabled(bf16);
+  at::autocast::set_autocast_cpu_dtype(at::kBFloat16);
   if (warm != nullptr) {
     const at::Tensor a = kSchedule.alpha_bar()
                              .to(torch::kFloat)
@@ -113,6 +117,11 @@ Evaluation evaluate(const diffusion::Prior& prior, const body::TorchBody& body, 
     x0 = diffusion::ddim_sample_levels(*prior.denoiser, kSchedule, x_t, warm->levels, ddim_steps);
   } else {
     x0 = diffusion::ddim_sample(*prior.denoiser, kSchedule, z, {ddim_steps, false, start_t});
+  }
+  if (bf16) {
+    at::autocast::set_cpu_enabled(false);
+    at::autocast::clear_cache();
+    x0 = x0.to(torch::kFloat);
   }
   e.features = x0 * prior.std + prior.mean;
   e.decoded = motion::decode_canonical(body, e.features);
@@ -137,7 +146,8 @@ DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, c
       const bool last = step == st.steps;
       std::optional<torch::NoGradGuard> no_grad;
       if (last) no_grad.emplace();
-      const Evaluation e = evaluate(prior, body, z, st.ddim_steps, sites, st.start_t, warm);
+      const Evaluation e =
+          evaluate(prior, body, z, st.ddim_steps, sites, st.start_t, warm, schedule.bf16);
       at::Tensor loss = torch::zeros({}, z.options());
       for (const auto& o : task) {
         const auto w = st.weights.find(o->name());

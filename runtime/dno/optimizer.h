@@ -35,6 +35,9 @@ struct Schedule {
   std::string name;
   std::vector<Stage> stages;
   double tolerance = 0;  // stop when the weighted loss is below this; 0 never stops early
+  // The denoiser's passes under LibTorch's CPU autocast (bf16 matrix products), the objectives
+  // and the optimiser in FP32.
+  bool bf16 = false;
 };
 
 // The paper's two stages of 800 steps, K = 10, weights likelihood/foot/foot_height/close =
@@ -45,8 +48,9 @@ Schedule fast_schedule();
 // `fast` with the foot-skating weight at 5 in both stages, for the applications (self-contact
 // plans), whose feet nothing tracks.
 Schedule plans_schedule();
-// "paper", "fast", "plans", or a JSON file: {"name": ..., "tolerance": ..., "stages": [{"steps":
-// ..., "ddim_steps": ..., "learning_rate": ..., "warmup": ..., "decay": ..., "weights": {...}}]}.
+// "paper", "fast", "plans", or a JSON file: {"name": ..., "tolerance": ..., "bf16": ...,
+// "stages": [{"steps": ..., "ddim_steps": ..., "learning_rate": ..., "warmup": ..., "decay": ...,
+// "weights": {...}}]}.
 Result<Schedule> schedule(const std::string& name_or_file);
 
 // A warm start in motion space: z is then the noise of a known clean motion noised part of the
@@ -68,7 +72,8 @@ struct DnoResult {
 // Decodes z through the prior with K DDIM steps (canonical frame, floor 0); from the warm start
 // when one is given (then start_t is unused).
 Evaluation evaluate(const diffusion::Prior& prior, const body::TorchBody& body, const at::Tensor& z,
-                    int ddim_steps, bool sites, int start_t = -1, const WarmStart* warm = nullptr);
+                    int ddim_steps, bool sites, int start_t = -1, const WarmStart* warm = nullptr,
+                    bool bf16 = false);
 
 DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, const Task& task,
                    const at::Tensor& z0, const Schedule& schedule, const WarmStart* warm = nullptr);

@@ -102,8 +102,11 @@ Decoded decode(const body::TorchBody& body, const at::Tensor& features,
   const auto yaw = at::cumsum(dyaw, -1);                  // (..., T)
   const auto root_c = at::matmul(yaw_matrix(yaw), tilt);  // (..., T, 3, 3)
 
-  // Translation: frame 0 from the pelvis entry, then the velocities in the previous root frame.
-  const auto pelvis0 = features.narrow(-1, kJointPositions, 3).select(-2, 0);  // (..., 3)
+  // Translation: frame 0 from the pelvis entry's height (the canonical frame puts that frame's
+  // pelvis over the origin, so its x and z are 0 by definition, whatever a prediction says),
+  // then the velocities in the previous root frame.
+  const auto height0 = features.narrow(-1, kJointPositions + 1, 1).select(-2, 0);  // (..., 1)
+  const auto pelvis0 = at::cat({at::zeros_like(height0), height0, at::zeros_like(height0)}, -1);
   const auto vel = features.narrow(-1, kRootVelocity, 3).narrow(-2, 1, t_len - 1);
   const auto step = at::matmul(root_c.narrow(-3, 0, t_len - 1), vel.unsqueeze(-1)).squeeze(-1);
   const auto trans_c = (pelvis0 - j0).unsqueeze(-2) +

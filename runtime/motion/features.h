@@ -64,8 +64,9 @@ struct Decoded {
 };
 
 // Features -> world motion: rotations from 6D (Gram-Schmidt), heading integrated from the
-// heading changes, root translation integrated from the velocities starting at the frame-0
-// pelvis entry, then forward kinematics.
+// heading changes, root translation integrated from the velocities starting over the origin at
+// the frame-0 pelvis entry's height (its x and z are 0 by the canonicalisation), then forward
+// kinematics.
 Decoded decode(const body::TorchBody& body, const at::Tensor& features,
                const Canonicalization& canonicalization);
 

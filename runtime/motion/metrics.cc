@@ -98,6 +98,7 @@ WindowErrors window_errors(const at::Tensor& predicted, const at::Tensor& truth,
   const at::Tensor joints_p = p.slice(1, 0, body::kNumJoints),
                    joints_t = t.slice(1, 0, body::kNumJoints);
   e.mpjpe_cm = (joints_p - joints_t).norm(2, -1).mean().item<double>() * 100;
+  e.mpjpe_body_cm = (p.slice(1, 0, 22) - t.slice(1, 0, 22)).norm(2, -1).mean().item<double>() * 100;
   const at::Tensor lower =
       at::tensor({int64_t{body::kLeftHip}, int64_t{body::kRightHip}, int64_t{body::kLeftKnee},
                   int64_t{body::kRightKnee}, int64_t{body::kLeftAnkle}, int64_t{body::kRightAnkle},

@@ -42,6 +42,7 @@ struct WindowErrors {
   double loc_fail[3] = {0, 0, 0};             // share of observed locations beyond 50, 10, 5 cm
   bool traj_fail[3] = {false, false, false};  // any location beyond 50, 10, 5 cm
   double mpjpe_cm = 0;                        // all 55 joints
+  double mpjpe_body_cm = 0;                   // the 22 body joints (0-21)
   double mpjpe_lower_cm = 0;                  // hips, knees, ankles, feet
   double mpjpe_hands_cm = 0;                  // finger joints relative to their wrist
   double mpjve_cm_s = 0;                      // joint velocity error

@@ -110,13 +110,14 @@ struct TickAccess {
   struct Snapshot {
     int64_t shift = 0;   // model frames since the last window ended (>= window: a first window)
     int64_t end_us = 0;  // the new window's last frame, client clock
-    std::vector<Observation> observed;       // (window) resampled at the window's frames
-    std::vector<uint8_t> given_way;          // (window) the hands are free for an action
-    Observation first, newest;               // the oldest the window covers, the newest stored
-    at::Tensor translation, rotations;       // the last decoded world motion (window, 3) and
-                                             // (window, 55, 3, 3); undefined before one
-    at::Tensor z;                            // (window, D) its noise
-    std::vector<dno::ContactPair> contacts;  // window -1 until tick() knows its batch index
+    std::vector<Observation> observed;           // (window) resampled at the window's frames
+    std::vector<uint8_t> given_way;              // (window) the hands are free for an action
+    Observation first, newest;                   // the oldest the window covers, the newest stored
+    at::Tensor translation, rotations;           // the last decoded world motion (window, 3) and
+                                                 // (window, 55, 3, 3); undefined before one
+    at::Tensor z;                                // (window, D) its noise
+    Vector3f head_over_root = Vector3f::Zero();  // its last frame's head minus translation
+    std::vector<dno::ContactPair> contacts;      // window -1 until tick() knows its batch index
   };
   struct Prepared {
     Session* session;
@@ -306,6 +307,9 @@ bool TickAccess::snapshot(const StreamModel& model, Session* s, Snapshot* snap) 
     snap->translation = s->motion_translation_;
     snap->rotations = s->motion_rotations_;
     snap->z = s->z_;
+    const auto k = s->window_keypoints_.accessor<float, 3>();
+    const auto tr = s->motion_translation_.accessor<float, 2>();
+    for (int a = 0; a < 3; ++a) snap->head_over_root[a] = k[n - 1][body::kHead][a] - tr[n - 1][a];
   }
   // A live action: its contacts on the frames they cover; the hands give way around them.
   if (s->action_to_us_ >= start) {
@@ -332,13 +336,24 @@ void TickAccess::warm_start(const StreamModel& model, const Snapshot& snap,
     held_pose(rest_under(model.body(), snap.first.parts ? snap.first : snap.newest), n,
               &translation, &rotations);
     p->z = at::randn({n, d}, generator);
-  } else {  // the last motion shifted; its new frames at constant root velocity, last pose held
+  } else {
+    // The last motion shifted; its new frames hold the last pose, carried under the observed
+    // head where there is one (the trackers say where the body went), else at the last root
+    // velocity.
     const at::Tensor& tr = snap.translation;
     const at::Tensor& rot = snap.rotations;
     const int64_t shift = snap.shift;
     const at::Tensor velocity = tr[n - 1] - tr[n - 2];
     const at::Tensor steps = at::arange(1, shift + 1, tr.options()).unsqueeze(1);
-    translation = at::cat({tr.narrow(0, shift, n - shift), tr[n - 1] + steps * velocity});
+    at::Tensor fresh = tr[n - 1] + steps * velocity;  // (shift, 3)
+    auto f = fresh.accessor<float, 2>();
+    for (int64_t i = 0; i < shift; ++i) {
+      const Observation& o = snap.observed[static_cast<size_t>(n - shift + i)];
+      if (!(o.parts & kPartHead)) continue;
+      f[i][0] = o.head.x() - snap.head_over_root.x();
+      f[i][2] = o.head.z() - snap.head_over_root.z();
+    }
+    translation = at::cat({tr.narrow(0, shift, n - shift), fresh});
     rotations = at::cat({rot.narrow(0, shift, n - shift),
                          rot[n - 1].unsqueeze(0).expand({shift, body::kNumJoints, 3, 3})});
     p->z = at::cat({snap.z.narrow(0, shift, n - shift), at::randn({shift, d}, generator)});
@@ -469,7 +484,7 @@ TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int
                    {"contact", params.contact_weight}};
   const dno::WarmStart warm{at::stack(x0), at::stack(levels)};
   const dno::DnoResult result = dno::optimize(model.prior(), model.torch_body(), task, at::stack(z),
-                                              {"stream", {stage}, 0}, &warm);
+                                              {"stream", {stage}, 0, params.bf16}, &warm);
   torch::NoGradGuard no_grad;
   const motion::Decoded world = motion::decode(model.torch_body(), result.features,
                                                {at::tensor(yaw), at::tensor(origin).view({-1, 3})});

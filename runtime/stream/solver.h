@@ -62,6 +62,7 @@ struct StreamParams {
   int noise_t = 200;
   int past_noise_t = 200;
   int ramp_frames = 30;
+  bool bf16 = false;  // the tick's network passes in bf16 (dno::Schedule::bf16)
   CorrectionParams correction;
 };
 

@@ -14,6 +14,7 @@
 #include "diffusion/config.h"
 #include "diffusion/ddim.h"
 #include "diffusion/denoiser.h"
+#include "diffusion/trainer.h"
 #include "dno/objectives.h"
 #include "dno/optimizer.h"
 #include "motion/features.h"
@@ -163,6 +164,22 @@ void BM_DenoiserForwardBackward(benchmark::State& state) {
 }
 BENCHMARK(BM_DenoiserForwardBackward)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
+// One training step of the streaming size (batch 32, N = 120, the reconstruction term alone,
+// AdamW and the weight average): FP32 (0) against bf16 autocast (1).
+void BM_TrainStep(benchmark::State& state) {
+  const auto config = *diffusion::denoiser_config("stream");
+  torch::manual_seed(8);
+  diffusion::TrainOptions options;
+  options.bf16 = state.range(0) == 1;
+  diffusion::Trainer trainer(config, options, torch::zeros({config.feature_dim}),
+                             torch::ones({config.feature_dim}));
+  state.SetLabel(options.bf16 ? "bf16 autocast" : "fp32");
+  const auto batch = torch::randn({32, 120, config.feature_dim});
+  trainer.step(batch);
+  for (auto _ : state) benchmark::DoNotOptimize(trainer.step(batch).total);
+}
+BENCHMARK(BM_TrainStep)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->MinTime(5);
+
 // A K-step DDIM chain of the streaming size from x_T to x0 and the gradient back to x_T.
 void BM_DdimChainWithGradient(benchmark::State& state) {
   const auto config = *diffusion::denoiser_config("stream");
@@ -227,7 +244,7 @@ struct StreamBench {
   body::FkFrame rest;
   int64_t t_us = 0;
 
-  explicit StreamBench(int count) {
+  explicit StreamBench(int count, stream::StreamParams params = {}) {
     const auto config = *diffusion::denoiser_config("stream");
     torch::manual_seed(7);
     diffusion::Prior prior;
@@ -235,7 +252,7 @@ struct StreamBench {
     prior.mean = torch::zeros({config.feature_dim});
     prior.std = torch::ones({config.feature_dim});
     model = std::make_unique<stream::StreamModel>(std::move(prior), body::BodyModel::default_body(),
-                                                  stream::StreamParams{});
+                                                  params);
     body::forward_kinematics(model->body(), body::Pose::rest(), &rest);
     for (int i = 0; i < count; ++i)
       sessions.push_back(std::make_unique<stream::Session>(*model, 0, i + 1));
@@ -272,6 +289,26 @@ void BM_StreamTick(benchmark::State& state) {
       benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
 }
 BENCHMARK(BM_StreamTick)->Arg(1)->Arg(2)->Arg(4)->Arg(8)->Unit(benchmark::kMillisecond);
+
+// One session's tick for each streaming design (tools/replay/designs): 0, the whole window
+// noised alike to 200 (A); 1, a rolling window, 50 on the solved past rising to 250 (B).
+void BM_StreamTickDesign(benchmark::State& state) {
+  stream::StreamParams params;
+  params.noise_t = state.range(0) == 0 ? 200 : 250;
+  params.past_noise_t = state.range(0) == 0 ? 200 : 50;
+  state.SetLabel(state.range(0) == 0 ? "A uniform 200" : "B rolling 250/50");
+  StreamBench b(1, params);
+  std::vector<stream::Session*> batch = {b.sessions.front().get()};
+  b.advance(4'000'000);
+  stream::tick(*b.model, batch, 1, b.t_us);
+  for (auto _ : state) {
+    state.PauseTiming();
+    b.advance(100'000);
+    state.ResumeTiming();
+    benchmark::DoNotOptimize(stream::tick(*b.model, batch, 1, b.t_us).duration_us);
+  }
+}
+BENCHMARK(BM_StreamTickDesign)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 // The per-frame answer: buffer the frame, correct the newest decoded pose (head, two-bone arms,
 // fingertip CCD), forward kinematics.

@@ -1,7 +1,8 @@
 // fusion-eval: the paper's keypoint-tracking evaluation on a prepared split.
 //
 //   fusion-eval --model FILE --data DIR --split test --task TASK --method METHOD
-//               [--max-windows N] [--batch B] [--seed S] [--schedule FILE] --out report.json
+//               [--max-windows N] [--batch B] [--seed S] [--schedule FILE]
+//               [--precision fp32|bf16] --out report.json
 //
 // TASK: pelvis head left_wrist right_wrist left_foot right_foot all_joints fingertips vr.
 // METHOD: ik (no prior: per-frame damped least squares), sequential (the paper's ablation: hands
@@ -41,8 +42,8 @@ namespace {
 constexpr const char* kUsage =
     "usage: fusion-eval --model FILE --data DIR --split test --task TASK --method "
     "ik|sequential|paper|fast\n"
-    "                   [--max-windows N] [--batch B] [--seed S] [--schedule FILE] --out "
-    "report.json\n";
+    "                   [--max-windows N] [--batch B] [--seed S] [--schedule FILE]\n"
+    "                   [--precision fp32|bf16] --out report.json\n";
 
 // The paper's Table 1 shape: one table per task, a row per method.
 std::string markdown(const json& report) {
@@ -56,6 +57,7 @@ std::string markdown(const json& report) {
       {"loc_err_5", "loc 5"},
       {"skating_ratio", "skating %"},
       {"mpjpe_cm", "MPJPE"},
+      {"mpjpe_body_cm", "body"},
       {"mpjpe_lower_cm", "lower"},
       {"mpjpe_hands_cm", "hands"},
       {"mpjve_cm_s", "MPJVE"},
@@ -175,6 +177,11 @@ Status run(const tools::Flags& a) {
                                                     : sequential        ? "paper"
                                                                         : method));
     if (sequential) schedule.name = "sequential";
+    const std::string precision = a.get("--precision", "fp32");
+    if (precision != "fp32" && precision != "bf16")
+      return Status::error(ErrorCode::kInvalidArgument,
+                           cat("--precision '", precision, "': expected fp32 or bf16"));
+    schedule.bf16 = precision == "bf16";
   }
   FUSION_ASSIGN_OR_RETURN(const diffusion::Prior prior, diffusion::load_prior(a.get("--model")));
   FUSION_ASSIGN_OR_RETURN(const data::Dataset dataset, data::Dataset::open(a.get("--data")));
@@ -239,6 +246,7 @@ Status run(const tools::Flags& a) {
       for (int k = 0; k < 3; ++k) traj[k] += e.traj_fail[k] ? 100 : 0;
       sums["skating_ratio"] += 100 * e.skating_ratio;
       sums["mpjpe_cm"] += e.mpjpe_cm;
+      sums["mpjpe_body_cm"] += e.mpjpe_body_cm;
       sums["mpjpe_lower_cm"] += e.mpjpe_lower_cm;
       sums["mpjpe_hands_cm"] += e.mpjpe_hands_cm;
       sums["mpjve_cm_s"] += e.mpjve_cm_s;
@@ -265,7 +273,9 @@ Status run(const tools::Flags& a) {
   json report = json::object();
   if (std::ifstream in(out); in) report = json::parse(in, nullptr, false);
   if (!report.is_object() || !report.contains("results")) report = {{"results", json::object()}};
-  report["results"][spec.name][schedule.name == method ? method : schedule.name] = m;
+  const std::string entry =
+      (schedule.name == method ? method : schedule.name) + (schedule.bf16 ? "_bf16" : "");
+  report["results"][spec.name][entry] = m;
   report["model"] = a.get("--model");
   report["model_step"] = prior.step;
   report["data"] = a.get("--data");
@@ -291,6 +301,6 @@ Status run(const tools::Flags& a) {
 int main(int argc, char** argv) {
   return tools::run_tool("fusion-eval", kUsage, argc, argv,
                          {"--model", "--data", "--split", "--task", "--method", "--max-windows",
-                          "--batch", "--seed", "--schedule", "--out"},
+                          "--batch", "--seed", "--schedule", "--precision", "--out"},
                          {"--model", "--data", "--task", "--method", "--out"}, run);
 }

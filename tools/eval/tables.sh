@@ -4,7 +4,7 @@
 #
 #   tools/eval/tables.sh [MODEL] [DATA] [OUT_DIR]
 #
-# Defaults: models/fusion-stream.pt, build/datasets/full, build/eval. Writes
+# Defaults: models/fusion-stream.pt, build/datasets/seen, build/eval. Writes
 #   OUT_DIR/report.json (.md): every task with ik (64 windows) and fast (16 windows);
 #   OUT_DIR/vr8.json (.md): the VR task with ik, fast and paper on the same 8 windows (the
 #     targets' comparison), and the sequential ablation on 2 of them;
@@ -13,7 +13,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 model=${1:-models/fusion-stream.pt}
-data=${2:-build/datasets/full}
+data=${2:-build/datasets/seen}
 dir=${3:-build/eval}
 eval_bin=build/bin/fusion-eval
 mkdir -p "$dir"

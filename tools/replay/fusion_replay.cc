@@ -270,7 +270,9 @@ struct SessionReport {
 constexpr int kNumBodyJoints = 22;  // SMPL-X joints 0-21: the sparse-VR papers' MPJPE
 
 // The motion as a whole, for the answered stream and for the capture at the same times:
-// skating (DESIGN.md's definition), jitter (mean jerk of the 55 joints), and how far the
+// skating (DESIGN.md's definition), jitter (mean jerk of the 55 joints, on every answer nearest
+// the model's 30 fps: at the sending rate the capture itself, interpolated linearly between its
+// frames, has jerk spikes at every frame), and how far the
 // answered feet (joints 10, 11) are from the capture's height while the capture's foot is in
 // contact (below 8 cm and slower than 0.3 m/s, the training data's contact rule).
 struct StreamQuality {
@@ -313,8 +315,13 @@ StreamQuality stream_quality(
   q.frames = n;
   q.skating = motion::skating_ratio(mine, rate);
   q.capture_skating = motion::skating_ratio(theirs, rate);
-  q.jitter = motion::jitter(mine.slice(1, 0, body::kNumJoints), rate);
-  q.capture_jitter = motion::jitter(theirs.slice(1, 0, body::kNumJoints), rate);
+  const int64_t every = std::max<int64_t>(1, std::llround(rate / 30));
+  const double jitter_fps = rate / static_cast<double>(every);
+  const auto sampled = [&](const at::Tensor& t) {
+    return t.slice(0, 0, n, every).slice(1, 0, body::kNumJoints);
+  };
+  q.jitter = motion::jitter(sampled(mine), jitter_fps);
+  q.capture_jitter = motion::jitter(sampled(theirs), jitter_fps);
   for (size_t i = 1; i < answered.size(); ++i) {
     for (int foot : {body::kLeftFoot, body::kRightFoot}) {
       const Eigen::Vector3f& c = captured[i][foot];

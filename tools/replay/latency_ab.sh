@@ -11,7 +11,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 a=$1 b=$2 rounds=${3:-3} seconds=${4:-20} sessions=${5:-1} hz=${6:-30}
-data=build/datasets/full
+data=build/datasets/seen
 [ -d "$data" ] || { echo "prepare the test windows first (tools/test.sh does)"; exit 1; }
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT

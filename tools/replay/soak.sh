@@ -17,7 +17,7 @@ ramp=${4:-1 2 4 8 12 16}
 limit=${ramp##* }
 bin=build/bin
 out=build/soak
-data=build/datasets/full
+data=build/datasets/seen
 mkdir -p "$out"
 [ -d "$data" ] || { echo "prepare the dataset first (fusion-data prepare ... --out $data)"; exit 1; }
 source tools/replay/serve_lib.sh

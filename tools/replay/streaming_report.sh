@@ -38,10 +38,10 @@ PY
   row walk-ws-90hz "$walk" "ws://$http" 90 1 tips
   row walk-zmq-90hz-joints "$walk" "$zin" 90 1 joints
   row walk-zmq-90hz-noise "$walk" "$zin" 90 1 tips --noise-cm 0.5 --dropout-every 5 --dropout-seconds 1
-  row test-zmq-90hz "build/datasets/full" "$zin" 90 1 tips
-  row test-zmq-90hz-x2 "build/datasets/full" "$zin" 90 2 tips
-  row test-zmq-90hz-x4 "build/datasets/full" "$zin" 90 4 tips
-  row test-zmq-30hz-x4 "build/datasets/full" "$zin" 30 4 tips
+  row test-zmq-90hz "build/datasets/seen" "$zin" 90 1 tips
+  row test-zmq-90hz-x2 "build/datasets/seen" "$zin" 90 2 tips
+  row test-zmq-90hz-x4 "build/datasets/seen" "$zin" 90 4 tips
+  row test-zmq-30hz-x4 "build/datasets/seen" "$zin" 30 4 tips
 } > "$out/report.md"
 curl -sf "http://$http/metrics" > "$out/metrics.txt"
 grep -E '^fusion_(tick_seconds_(sum|count)|ticks_total|optimizer_steps_per_tick)' "$out/metrics.txt" >> "$out/report.md" || true

@@ -1,19 +1,27 @@
 // fusion-sample: unconditional motions from a trained prior, and a quality report.
 //
 //   fusion-sample --model FILE --count N --ddim-steps K --out DIR [--seed S]
-//                 [--data DIR] [--report FILE.json]
+//                 [--data DIR] [--report FILE.json] [--curve DATA[,DATA...]]
 //
 // Writes DIR/sample_000.bvh (SMPL-X skeleton) and DIR/sample_000.npz (AMASS-style) per sample
 // (with --out FILE.bvh: FILE_000.bvh and FILE_000.npz).
 // With --data, the report sets the samples against the validation set's real motions: foot
-// skating, position consistency, nearest training window, NaNs.
+// skating, position consistency, nearest training window, NaNs. With --curve, the report also
+// holds the reconstruction curve on each dataset's test split (up to 128 windows spread over
+// it): the keypoint error of x0 predicted in one pass from the windows noised to t = 0, 50, ...,
+// 250, and from the streaming window's ramp (levels 50 on the older frames rising to 250 over
+// the newest 30, design B of tools/replay/designs), on the whole window and on its last frame.
+#include <ATen/CPUGeneratorImpl.h>
 #include <torch/torch.h>
 
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -37,7 +45,94 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: fusion-sample --model FILE --count N --ddim-steps K --out DIR|FILE.bvh [--seed S]\n"
-    "                     [--data DIR] [--report FILE.json]\n";
+    "                     [--data DIR] [--report FILE.json] [--curve DATA[,DATA...]]\n";
+
+constexpr int kCurveWindows = 128;
+constexpr int kCurveLevels[] = {0, 50, 100, 150, 200, 250};
+
+// The reconstruction curve of `prior` on the test split of the dataset in `dir`.
+Result<nlohmann::json> reconstruction_curve(const diffusion::Prior& prior,
+                                            const body::TorchBody& body, const std::string& dir) {
+  FUSION_ASSIGN_OR_RETURN(const data::Dataset dataset, data::Dataset::open(dir));
+  FUSION_ASSIGN_OR_RETURN(const data::Dataset::Split* test, dataset.split("test"));
+  if (test->windows == 0)
+    return Status::error(ErrorCode::kInvalidArgument, cat("'", dir, "': no test windows"));
+  const int64_t n = std::min<int64_t>(kCurveWindows, test->windows);
+  const at::Tensor idx =
+      torch::linspace(0, static_cast<double>(test->windows - 1), n).to(torch::kLong);
+  const at::Tensor clean =
+      torch::from_blob(const_cast<float*>(test->data),
+                       {test->windows, dataset.frames(), dataset.feature_dim()})
+          .index_select(0, idx);
+  const at::Tensor x0 = (clean - prior.mean) / prior.std;
+  const diffusion::NoiseSchedule schedule;
+  auto generator = at::make_generator<at::CPUGeneratorImpl>(777);
+  const at::Tensor noise = torch::randn(x0.sizes(), generator, x0.options());
+  nlohmann::json rows = nlohmann::json::array();
+  auto measure = [&](const std::string& name, const at::Tensor& levels) {
+    torch::NoGradGuard no_grad;
+    const at::Tensor predicted =
+        prior.denoiser->forward(schedule.add_noise(x0, noise, levels), levels);
+    const motion::ReconstructionErrors e =
+        motion::reconstruction_errors(body, predicted * prior.std + prior.mean, clean);
+    rows.push_back({{"t", name},
+                    {"mpjpe_cm", e.mpjpe_cm},
+                    {"body_mpjpe_cm", e.body_mpjpe_cm},
+                    {"root_relative_cm", e.root_relative_cm},
+                    {"last_frame_cm", e.last_frame_cm}});
+    std::printf("  %-10s MPJPE %6.2f cm  body %6.2f  root-relative %6.2f  last frame %6.2f\n",
+                name.c_str(), e.mpjpe_cm, e.body_mpjpe_cm, e.root_relative_cm, e.last_frame_cm);
+  };
+  std::printf("reconstruction curve, %s (%lld test windows)\n", dir.c_str(),
+              static_cast<long long>(n));
+  for (const int t : kCurveLevels) measure(std::to_string(t), torch::full({n}, t, torch::kLong));
+  const int64_t frames = dataset.frames(), ramp = 30;
+  const at::Tensor rise =
+      ((torch::arange(frames, torch::kDouble) - static_cast<double>(frames - ramp) + 1) / ramp)
+          .clamp(0, 1);
+  measure("ramp", (50 + 200 * rise).round().to(torch::kLong).unsqueeze(0).expand({n, frames}));
+  // How far the decoded keypoints move per unit step of the optimised noise (a random direction
+  // of unit RMS per element, as Adam's first step of size lr is lr in every element; central
+  // differences): from pure noise through K = 1 or 2 DDIM
+  // steps, and from these windows warm-started at a uniform level or on the streaming ramp.
+  nlohmann::json sensitivity = nlohmann::json::array();
+  {
+    torch::NoGradGuard no_grad;
+    const int64_t m = std::min<int64_t>(16, n);
+    const at::Tensor clean_m = x0.slice(0, 0, m), z = noise.slice(0, 0, m);
+    at::Tensor u = torch::randn(z.sizes(), generator, z.options());
+    u = u / u.flatten(1).pow(2).mean(1).sqrt().view({-1, 1, 1});
+    const at::Tensor abar = schedule.alpha_bar().to(torch::kFloat);
+    auto keypoints = [&](const at::Tensor& f) {
+      return motion::decode_canonical(body, f * prior.std + prior.mean).fk.positions;
+    };
+    auto measure_step = [&](const std::string& name,
+                            const std::function<at::Tensor(at::Tensor)>& f) {
+      const double eps = 0.01;
+      const at::Tensor d = keypoints(f(z + eps * u)) - keypoints(f(z - eps * u));
+      const double cm = 100 * d.norm(2, -1).mean().item<double>() / (2 * eps);
+      sensitivity.push_back({{"start", name}, {"cm_per_unit_step", cm}});
+      std::printf("  sensitivity %-22s %8.3f cm per unit step of the noise\n", name.c_str(), cm);
+    };
+    for (const int k : {1, 2})
+      measure_step(cat("x_T, K = ", k), [&](const at::Tensor& x) {
+        return diffusion::ddim_sample(*prior.denoiser, schedule, x, {k, false});
+      });
+    auto warm = [&](const at::Tensor& levels) {
+      const at::Tensor a =
+          abar.index_select(0, levels.reshape({-1})).view(levels.sizes()).unsqueeze(-1);
+      return [&, levels, a](const at::Tensor& x) {
+        return prior.denoiser->forward(a.sqrt() * clean_m + (1 - a).sqrt() * x, levels);
+      };
+    };
+    for (const int t : {150, 200, 250})
+      measure_step(cat("warm start at ", t), warm(torch::full({m, frames}, t, torch::kLong)));
+    measure_step("warm start, ramp",
+                 warm((50 + 200 * rise).round().to(torch::kLong).unsqueeze(0).expand({m, frames})));
+  }
+  return nlohmann::json{
+      {"data", dir}, {"windows", n}, {"rows", rows}, {"sensitivity", sensitivity}};
+}
 
 data::Sequence to_sequence(const motion::Decoded& d, int64_t b, const std::string& name) {
   data::Sequence s;
@@ -210,6 +305,14 @@ Status run(const tools::Flags& a) {
   row("position consistency (m)", "position_consistency_m");
   if (train_ptr) row("nearest training window (m)", "nearest_training_window_m");
   std::printf("%-28s %12lld\n", "windows with NaN", static_cast<long long>(gen.nan_windows));
+  if (a.has("--curve")) {
+    report["reconstruction"] = nlohmann::json::array();
+    std::stringstream dirs(a.get("--curve"));
+    for (std::string dir; std::getline(dirs, dir, ',');) {
+      FUSION_ASSIGN_OR_RETURN(nlohmann::json curve, reconstruction_curve(prior, body, dir));
+      report["reconstruction"].push_back(std::move(curve));
+    }
+  }
   if (a.has("--report")) std::ofstream(a.get("--report")) << report.dump(2) << "\n";
   return ok_status();
 }
@@ -219,6 +322,6 @@ Status run(const tools::Flags& a) {
 int main(int argc, char** argv) {
   return tools::run_tool(
       "fusion-sample", kUsage, argc, argv,
-      {"--model", "--count", "--ddim-steps", "--out", "--seed", "--data", "--report"},
+      {"--model", "--count", "--ddim-steps", "--out", "--seed", "--data", "--report", "--curve"},
       {"--model", "--count", "--ddim-steps", "--out"}, run);
 }

@@ -67,6 +67,23 @@ TEST_F(FeaturesTest, RoundTripOfLongSmoothMotionIsBelowOneMillimetre) {
   }
 }
 
+TEST_F(FeaturesTest, DecodeStartsOverTheOriginWhateverThePelvisEntrySays) {
+  // The canonical frame puts the first pelvis over the origin: a predicted window whose frame-0
+  // pelvis entry is off in x and z decodes as if it were not.
+  const body::TorchBody tb(*body_);
+  const auto enc = encode(tb, smooth_motion(30, torch::kFloat32));
+  at::Tensor off = enc.features.clone();
+  off[0][kJointPositions] += 0.4;
+  off[0][kJointPositions + 2] -= 0.3;
+  const auto a = decode_canonical(tb, enc.features).fk.positions;
+  const auto b = decode_canonical(tb, off).fk.positions;
+  EXPECT_LT((a - b).abs().max().item<float>(), 1e-6f);
+  // The height still counts.
+  off[0][kJointPositions + 1] += 0.1;
+  const auto c = decode_canonical(tb, off).fk.positions;
+  EXPECT_NEAR((c - a).select(-1, 1).mean().item<float>(), 0.1f, 1e-5f);
+}
+
 TEST_F(FeaturesTest, FeaturesIgnoreWhereAndWhichWayTheWindowStarts) {
   const body::TorchBody tb(*body_, torch::kFloat64);
   const auto motion = smooth_motion(60, torch::kFloat64);
