@@ -179,7 +179,7 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
         from_start ? 1.0f : static_cast<float>(std::min(1.0, since_s / params.arm_blend_s));
   }
   const int64_t t0 = steady_us();
-  const body::Pose base = solved_ ? newest_ : rest_under(body, o);
+  const body::Pose base = solved_ ? pose_at(o.time_us) : rest_under(body, o);
   BodyFrame out;
   out.time_us = input.time_us;
   out.pose = correct(body, base, o, arm_weight, params.correction);
@@ -214,10 +214,30 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
   return out;
 }
 
+body::Pose Session::pose_at(int64_t time_us) const {
+  // Between the two answer frames around time_us (held before the first and after the last).
+  const double f = std::clamp(static_cast<double>(time_us - answer_from_us_) / kFrameUs, 0.0,
+                              static_cast<double>(answer_frames_.size() - 1));
+  const auto i = std::min(static_cast<size_t>(f), answer_frames_.size() - 1);
+  const size_t k = std::min(i + 1, answer_frames_.size() - 1);
+  const auto w = static_cast<float>(f - static_cast<double>(i));
+  const AnswerFrame& a = answer_frames_[i];
+  const AnswerFrame& b = answer_frames_[k];
+  body::Pose pose;
+  pose.translation = (1 - w) * a.translation + w * b.translation;
+  for (int j = 0; j < body::kNumJoints; ++j) {
+    const Eigen::AngleAxisf r(a.rotations[j].slerp(w, b.rotations[j]));
+    pose.axis_angle[j] = r.angle() * r.axis();
+  }
+  return pose;
+}
+
 bool Session::due() const {
   std::lock_guard lock(mutex_);
   if (buffer_.empty()) return false;
-  return !solved_ || buffer_.newest().time_us - end_us_ >= model_.params().hop * kFrameUs;
+  const StreamParams& params = model_.params();
+  const int64_t observed_end_us = end_us_ - params.lookahead_frames * kFrameUs;
+  return !solved_ || buffer_.newest().time_us - observed_end_us >= params.hop * kFrameUs;
 }
 
 int64_t Session::frames_observed() const {
@@ -292,16 +312,21 @@ bool TickAccess::snapshot(const StreamModel& model, Session* s, Snapshot* snap) 
   std::lock_guard lock(s->mutex_);
   if (s->buffer_.empty()) return false;
   const int64_t newest = s->buffer_.newest().time_us;
-  snap->shift = s->solved_ ? (newest - s->end_us_) / kFrameUs : n;
+  const int64_t ahead_us = params.lookahead_frames * kFrameUs;
+  snap->shift = s->solved_ ? (newest - (s->end_us_ - ahead_us)) / kFrameUs : n;
   if (s->solved_ && snap->shift < params.hop) return false;
-  snap->end_us = snap->shift >= n ? newest : s->end_us_ + snap->shift * kFrameUs;
+  snap->end_us = snap->shift >= n ? newest + ahead_us : s->end_us_ + snap->shift * kFrameUs;
   const int64_t start = snap->end_us - (n - 1) * kFrameUs;
   snap->newest = s->buffer_.newest();
   snap->first = s->buffer_.sample(
       snap->shift >= n ? std::max(start, s->buffer_.oldest().time_us) : start, max_gap);
   snap->observed.resize(static_cast<size_t>(n));
   snap->given_way.assign(static_cast<size_t>(n), 0);
-  for (int i = 0; i < n; ++i) snap->observed[i] = s->buffer_.sample(start + i * kFrameUs, max_gap);
+  for (int i = 0; i < n; ++i) {
+    const int64_t time = start + i * kFrameUs;
+    // Past the newest observation: the look-ahead, nothing to track.
+    if (time <= newest) snap->observed[i] = s->buffer_.sample(time, max_gap);
+  }
   if (snap->shift < n) {
     // Tensors are replaced by finish(), never written, so holding them is safe.
     snap->translation = s->motion_translation_;
@@ -409,18 +434,25 @@ void TickAccess::finish(Session* s, const Prepared& p, const at::Tensor& z,
   const at::Tensor translation = world.motion.translation[b].contiguous();    // (N, 3)
   auto rot = rotations.accessor<float, 4>();
   auto tr = translation.accessor<float, 2>();
+  // The frames answers can fall on until the next tick: the look-ahead and a few hops before it.
+  const StreamParams& params = s->model_.params();
+  const int count = std::min(n, params.lookahead_frames + 3 * params.hop + 2);
+  std::vector<Session::AnswerFrame> frames(static_cast<size_t>(count));
+  for (int i = 0; i < count; ++i) {
+    const int f = n - count + i;
+    frames[i].translation = Vector3f(tr[f][0], tr[f][1], tr[f][2]);
+    for (int j = 0; j < body::kNumJoints; ++j) {
+      Matrix3f m;
+      for (int a = 0; a < 3; ++a)
+        for (int c = 0; c < 3; ++c) m(a, c) = rot[f][j][a][c];
+      frames[i].rotations[j] = Eigen::Quaternionf(m).normalized();
+    }
+  }
   std::lock_guard lock(s->mutex_);
   s->z_ = z[b].clone();
   s->end_us_ = p.end_us;
-  body::Pose& pose = s->newest_;
-  const int f = n - 1;  // the newest frame answers
-  pose.translation = Vector3f(tr[f][0], tr[f][1], tr[f][2]);
-  for (int j = 0; j < body::kNumJoints; ++j) {
-    Matrix3f m;
-    for (int a = 0; a < 3; ++a)
-      for (int c = 0; c < 3; ++c) m(a, c) = rot[f][j][a][c];
-    pose.axis_angle[j] = matrix_to_axis_angle<float>(m);
-  }
+  s->answer_frames_ = std::move(frames);
+  s->answer_from_us_ = p.end_us - (count - 1) * kFrameUs;
   s->window_keypoints_ = world.fk.positions[b].detach().contiguous();
   s->motion_translation_ = world.motion.translation[b].detach().contiguous();
   s->motion_rotations_ = world.motion.local_rotations[b].detach().contiguous();

@@ -59,10 +59,16 @@ struct StreamParams {
   // past_noise_t, rising linearly over the newest ramp_frames. Equal levels noise the whole
   // window alike (SDEdit-style); a lower past keeps what earlier ticks solved (a rolling,
   // diffusion-forcing window). A first window starts from standing under the head, at noise_t.
-  int noise_t = 200;
-  int past_noise_t = 200;
+  int noise_t = 250;  // design B, measured best (README, streaming designs)
+  int past_noise_t = 50;
   int ramp_frames = 30;
   bool bf16 = false;  // the tick's network passes in bf16 (dno::Schedule::bf16)
+  // The window reaches this many frames past the newest observation: the prior's own guess of
+  // what comes next (no targets there, the highest noise level), so frames that arrive between
+  // ticks are answered from the window at their own time instead of from a frozen last frame.
+  // 0 (answers between ticks hold the newest solved frame): with today's prior the guessed
+  // frames raise the answered stream's skating (README, streaming designs).
+  int lookahead_frames = 0;
   CorrectionParams correction;
 };
 
@@ -143,12 +149,21 @@ class Session {
   at::Generator generator_;  // tick()'s alone: used outside the lock
   // The window: valid once solved.
   bool solved_ = false;
-  int64_t end_us_ = 0;             // time of the window's last frame, on the client's clock
-  at::Tensor z_;                   // (window, D) the noise that decoded the window
+  int64_t end_us_ = 0;  // time of the window's last frame, on the client's clock (lookahead
+                        // frames past the newest observation it was solved with)
+  at::Tensor z_;        // (window, D) the noise that decoded the window
   at::Tensor window_keypoints_;    // (window, 65, 3) world, model size
   at::Tensor motion_translation_;  // (window, 3) the decoded world motion
   at::Tensor motion_rotations_;    // (window, 55, 3, 3)
-  body::Pose newest_;              // the window's last frame, world, model size
+  // The window's newest frames as the per-frame path answers from them (world, model size),
+  // the first at answer_from_us_, one model frame apart; observe() interpolates at its time.
+  struct AnswerFrame {
+    Eigen::Vector3f translation;
+    std::array<Eigen::Quaternionf, body::kNumJoints> rotations;
+  };
+  std::vector<AnswerFrame> answer_frames_;
+  int64_t answer_from_us_ = 0;
+  body::Pose pose_at(int64_t time_us) const;
   Timings solve_;
   int64_t solved_at_us_ = 0;
   std::array<int64_t, 2> wrist_since_us_{-1, -1};  // when each wrist was regained

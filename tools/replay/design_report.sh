@@ -7,6 +7,7 @@
 #
 #   tools/replay/design_report.sh [SECONDS [MODEL [DESIGN.json...]]]   (default 15 s a run)
 #
+# CLIPS="seen walk,unseen turn" runs only the clips named (a quick sweep; never for the tables).
 # Needs build/datasets/seen and build/datasets/unseen (models/README.md says how they are made).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -47,6 +48,7 @@ for design in "${designs[@]}"; do
   for clip in "seen walk:$walk" "seen run:$run" "seen test windows:build/datasets/seen" \
               "unseen turn:$turn" "unseen wave:$wave" "unseen windows:build/datasets/unseen"; do
     label=${clip%%:*} source=${clip#*:}
+    if [ -n "${CLIPS:-}" ] && [[ ",$CLIPS," != *",$label,"* ]]; then continue; fi
     json="$out/$name-${label// /-}.json"
     echo "+ $name: fusion-replay --source $source --rate 90 --hands tips --seconds $seconds" >&2
     "$bin/fusion-replay" --source "$source" --endpoint "$zin" --rate 90 --sessions 1 \

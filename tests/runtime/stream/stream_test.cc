@@ -293,7 +293,7 @@ TEST_F(SolverTest, ALowNoisePastKeepsWhatEarlierTicksSolved) {
   ASSERT_EQ(tick(rolling, batch, 1, 0).sessions, 1);  // from the shifted, extrapolated motion
   const auto after = s.window_keypoints(&end);
   ASSERT_EQ(after.size(), 30u);
-  EXPECT_EQ(end, 7 * kFrameUs);
+  EXPECT_EQ(end, (7 + params.lookahead_frames) * kFrameUs);  // the look-ahead past the newest
   float kept = 0;
   for (int i = 0; i + 4 < 30 - 4; ++i)
     for (int k = 0; k < body::kNumKeypoints; ++k)
@@ -301,6 +301,33 @@ TEST_F(SolverTest, ALowNoisePastKeepsWhatEarlierTicksSolved) {
   EXPECT_LT(kept, 0.01f) << "the solved past moved";
   for (const auto& frame : after)
     for (const auto& p : frame) EXPECT_TRUE(p.allFinite());
+}
+
+TEST_F(SolverTest, FramesAreAnsweredFromTheWindowAtTheirOwnTime) {
+  // The window reaches lookahead_frames past the newest observation; a frame is answered from
+  // the window's motion at its own time, so between ticks the legs keep moving as the window
+  // says (the correction slides the body and bends the arms, and leaves the legs' shape alone).
+  StreamParams params = model_->params();
+  params.lookahead_frames = 6;
+  diffusion::Prior prior;
+  prior.denoiser = std::make_unique<diffusion::Denoiser>(*diffusion::denoiser_config("tiny"));
+  prior.mean = torch::zeros({motion::kFeatureDim});
+  prior.std = torch::ones({motion::kFeatureDim}) * 0.1;
+  const StreamModel ahead_model(std::move(prior), body::BodyModel::default_body(), params);
+  Session s(ahead_model, 0, 1);
+  for (int i = 0; i < 4; ++i) send(s, i * kFrameUs);
+  Session* batch[] = {&s};
+  ASSERT_EQ(tick(ahead_model, batch, 1, 0).sessions, 1);
+  int64_t end = 0;
+  const auto window = s.window_keypoints(&end);
+  const int ahead = params.lookahead_frames;
+  EXPECT_EQ(end, (3 + ahead) * kFrameUs);
+  auto shin = [](const auto& k) { return Vector3f(k[body::kLeftAnkle] - k[body::kLeftKnee]); };
+  for (int f : {3, 5}) {  // the newest observed frame, and two frames into the look-ahead
+    const BodyFrame answer = send(s, f * kFrameUs, kPartHead);
+    const auto& frame = window[window.size() - 1 - (3 + ahead - f)];
+    EXPECT_LT((shin(answer.keypoints) - shin(frame)).norm(), 1e-4f) << "frame " << f;
+  }
 }
 
 TEST(StepController, FewerStepsWhenTicksOverrunMoreWhenFast) {
