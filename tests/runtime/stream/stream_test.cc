@@ -183,6 +183,9 @@ class SolverTest : public ::testing::Test {
     prior.std = torch::ones({motion::kFeatureDim}) * 0.1;
     StreamParams params;
     params.window = 30;
+    // The untrained prior predicts the posterior mean, c_skip x_t: at a lower top level than
+    // the default the decoded body stays near the warm start, whose shape the claims below need.
+    params.noise_t = 150;
     model_ =
         std::make_unique<StreamModel>(std::move(prior), body::BodyModel::default_body(), params);
     body::forward_kinematics(model_->body(), test_pose(), &truth_);
