@@ -25,6 +25,16 @@ grep -q "step 30/30" "$out/resume.txt"
 # The loss log keeps the first run's rows and adds the second's; the plot is written next to it.
 [ "$(grep -c '^20,' "$out/m.pt.csv")" -eq 1 ] && grep -q '^30,' "$out/m.pt.csv"
 grep -q "<svg" "$out/m.pt.svg"
+# The reconstruction curve is logged at each validation and kept over the resume; --export
+# writes the inference file (the averaged weights, no optimiser state); bf16 steps run.
+grep -q '^20,250,' "$out/m.pt.recon.csv" && grep -q '^30,0,' "$out/m.pt.recon.csv"
+"$bin/fusion-train" --data "$out/ds" --config tiny --steps 4 --out "$out/b.pt" --batch 4 \
+  --val-every 2 --save-every 2 --precision bf16 --export "$out/b_prior.pt" 2> "$out/bf16.txt"
+grep -q "step 4/4" "$out/bf16.txt"
+[ "$(stat -c %s "$out/b_prior.pt")" -lt "$(stat -c %s "$out/b.pt")" ]
+"$bin/fusion-sample" --model "$out/b_prior.pt" --count 1 --ddim-steps 1 --out "$out/s3" \
+  --curve "$out/ds" --report "$out/curve.json" > "$out/curve.txt"
+grep -q '"sensitivity"' "$out/curve.json" && grep -q "ramp" "$out/curve.txt"
 
 "$bin/fusion-sample" --model "$out/m.pt" --count 2 --ddim-steps 3 --out "$out/samples" \
   --data "$out/ds" --report "$out/report.json"

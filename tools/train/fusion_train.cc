@@ -8,7 +8,9 @@
 // Writes FILE (checkpoint), FILE.csv (losses), FILE.svg (their plot) and FILE.recon.csv (the
 // reconstruction curve of the averaged weights at each validation: keypoint error of x0
 // predicted from validation windows noised to t = 0, 50, ..., 250). SIGINT / SIGTERM save a
-// checkpoint and stop; --resume continues exactly where a checkpoint stopped. --export writes
+// checkpoint and stop; --resume continues exactly where a checkpoint stopped. The log says
+// "plateau" when the validation loss has not improved by 0.5% for 5,000 steps (the checkpoint's
+// metadata keeps the best and its step). --export writes
 // the inference file (the averaged weights, no optimiser state) at every checkpoint.
 #include <torch/torch.h>
 
@@ -19,6 +21,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -50,7 +53,8 @@ constexpr const char* kUsage =
     "  NAME: paper, stream or tiny; FILE: a JSON denoiser config\n"
     "  --frame-noise: share of each batch noised per frame (0-1); --export: the inference file\n";
 constexpr int kValidationWindows = 128;
-constexpr int kCurveWindows = 32;  // of the validation batch, for the reconstruction curve
+constexpr int kCurveWindows = 32;
+constexpr int64_t kPlateauSteps = 5000;  // of the validation batch, for the reconstruction curve
 constexpr int kCurveLevels[] = {0, 50, 100, 150, 200, 250};
 constexpr int kLogEvery = 10;
 
@@ -133,6 +137,10 @@ Status run(const tools::Flags& a) {
 
   std::unique_ptr<diffusion::Trainer> trainer;
   double previous_seconds = 0;
+  // Plateau detection: the best validation loss (fixed batch and noise) and its step; a
+  // plateau is kPlateauSteps without a 0.5% improvement on it.
+  double best_val = std::numeric_limits<double>::infinity();
+  int64_t best_val_step = 0;
   if (!a.get("--resume").empty()) {
     for (const char* ignored : {"--config", "--batch", "--lr", "--seed", "--warmup",
                                 "--decay-steps", "--frame-noise", "--precision"})
@@ -147,6 +155,10 @@ Status run(const tools::Flags& a) {
       const auto meta = nlohmann::json::parse(prior.metadata_json, nullptr, false);
       if (meta.is_object() && meta.contains("wall_seconds"))
         previous_seconds = meta["wall_seconds"].get<double>();
+      if (meta.is_object() && meta.contains("best_val_loss")) {
+        best_val = meta["best_val_loss"].get<double>();
+        best_val_step = meta["best_val_step"].get<int64_t>();
+      }
     }
     FUSION_ASSIGN_OR_RETURN(diffusion::Trainer t,
                             diffusion::Trainer::resume(a.get("--resume"), extra));
@@ -261,6 +273,11 @@ Status run(const tools::Flags& a) {
                         {"threads", torch::get_num_threads()}};
     if (window_count > 0) m["last_train_loss"] = window_total / window_count;
     if (val) m["last_val_loss"] = val->total;
+    if (std::isfinite(best_val)) {
+      m["best_val_loss"] = best_val;
+      m["best_val_step"] = best_val_step;
+      m["plateau"] = trainer->steps_done() - best_val_step >= kPlateauSteps;
+    }
     return m.dump();
   };
   auto checkpoint = [&](const diffusion::StepLosses* val) -> Status {
@@ -294,6 +311,16 @@ Status run(const tools::Flags& a) {
       have_val = true;
       val_cells = cat(last_val.total, ",", last_val.terms[0].second);
       log_curve(s);
+      if (last_val.total < best_val * (1 - 0.005)) {
+        best_val = last_val.total;
+        best_val_step = s;
+      } else if (s - best_val_step >= kPlateauSteps) {
+        std::fprintf(stderr,
+                     "plateau: the validation loss has not improved on %.4f (step %lld) for %lld "
+                     "steps\n",
+                     best_val, static_cast<long long>(best_val_step),
+                     static_cast<long long>(s - best_val_step));
+      }
     }
     if (s % kLogEvery == 0 || val_cells != "," || s == steps) {
       const double rate = (s - first) / std::max(elapsed(), 1e-9);
