@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# The figures of the prior issue and the streaming issue for one model, in one run, on both
+# splits: the seen categories' test split (build/datasets/seen) and the held-out categories
+# (build/datasets/unseen: every walk-turn-left, walk-turn-right and wave-both-hands take).
+#
+#   tools/eval/prior_report.sh [MODEL] [OUT_DIR] [STREAM_SECONDS]
+#
+# Defaults: models/fusion-stream.pt, build/prior_report, 15. Writes OUT_DIR/
+#   samples.json    64 samples at K = 10 against real validation motion, and the reconstruction
+#                   curve and noise sensitivity on both test splits (fusion-sample --curve);
+#   vr_seen.json, vr_unseen.json (.md)   the VR task on 8 windows of each split: ik, fast in
+#                   FP32 and in bf16 (fusion-eval);
+#   designs/report.md                    the streaming designs (tools/replay/design_report.sh);
+#   bench.txt       the training step in both precisions and the tick of each design.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+model=${1:-models/fusion-stream.pt}
+out=${2:-build/prior_report}
+seconds=${3:-15}
+bin=build/bin
+mkdir -p "$out"
+echo "+ fusion-sample --curve" >&2
+"$bin/fusion-sample" --model "$model" --count 64 --ddim-steps 10 --out "$out/samples" \
+  --data build/datasets/seen --curve build/datasets/seen,build/datasets/unseen \
+  --report "$out/samples.json" | tee "$out/samples.txt"
+for split in seen unseen; do
+  for method in ik fast fast_bf16; do
+    precision=fp32 m=$method
+    [ "$method" = fast_bf16 ] && precision=bf16 m=fast
+    echo "+ fusion-eval $split $method" >&2
+    "$bin/fusion-eval" --model "$model" --data "build/datasets/$split" --split test --task vr \
+      --method "$m" --precision "$precision" --max-windows 8 --batch 8 \
+      --out "$out/vr_$split.json"
+  done
+done
+bash tools/replay/design_report.sh "$seconds" "$model" > /dev/null
+cp -r build/design_report "$out/designs"
+"$bin/fusion-bench" --benchmark_filter='TrainStep|StreamTickDesign|DenoiserForward' \
+  --benchmark_repetitions=3 --benchmark_report_aggregates_only=true > "$out/bench.txt"
+cat "$out/vr_seen.md" "$out/vr_unseen.md" "$out/designs/report.md" "$out/bench.txt"
