@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <optional>
 #include <string_view>
 
 #include "core/strings.h"
@@ -103,7 +104,72 @@ Status read_hand(const fb::Vector<const w::Pose3*>* v, std::string_view field,
   return ok_status();
 }
 
-Result<Message> read(const w::TrackerFrame& m) {
+// Whether the frame can be a person: inside the room, hands within reach of the head, fingers
+// within reach of their wrist (the wrist pose, else the hand's wrist joint).
+Status check_body(const TrackerFrame& f, const Limits& limits) {
+  constexpr int kWristJoint = 1;  // XR_HAND_JOINT_WRIST_EXT
+  const auto distance = [](const Eigen::Vector3f& p, const Eigen::Vector3f& from) {
+    return (p.cast<double>() - from.cast<double>()).norm();  // no overflow at 1e30
+  };
+  const auto far = [&](const Eigen::Vector3f& p, const Eigen::Vector3f& from, float limit_m) {
+    return distance(p, from) > limit_m;
+  };
+  const auto where = [](const Eigen::Vector3f& p) {
+    return cat("(", p.x(), ", ", p.y(), ", ", p.z(), ")");
+  };
+  const auto in_room = [&](const Eigen::Vector3f& p, const std::string& field) -> Status {
+    if (!far(p, Eigen::Vector3f::Zero(), limits.room_radius_m)) return ok_status();
+    return bad(field,
+               cat("position ", where(p), " is ", distance(p, Eigen::Vector3f::Zero()),
+                   " m from the origin, beyond ", "the room's ", limits.room_radius_m, " m"));
+  };
+  if (f.valid & kHead) FUSION_RETURN_IF_ERROR(in_room(f.head.position, "TrackerFrame.head"));
+  const char* sides[2] = {"left", "right"};
+  const uint32_t wrist_parts[2] = {kLeftWrist, kRightWrist};
+  const uint32_t tip_parts[2] = {kLeftFingertips, kRightFingertips};
+  const uint32_t joint_parts[2] = {kLeftHandJoints, kRightHandJoints};
+  for (int side = 0; side < 2; ++side) {
+    const auto& hand = side == 0 ? f.left_hand : f.right_hand;
+    const bool joints = f.valid & joint_parts[side];
+    std::optional<Eigen::Vector3f> wrist;
+    std::string wrist_field;
+    if (f.valid & wrist_parts[side]) {
+      wrist = (side == 0 ? f.left_wrist : f.right_wrist).position;
+      wrist_field = cat("TrackerFrame.", sides[side], "_wrist");
+    } else if (joints) {
+      wrist = hand[kWristJoint].position;
+      wrist_field = cat("TrackerFrame.", sides[side], "_hand[", kWristJoint, "]");
+    }
+    if (!wrist) continue;
+    FUSION_RETURN_IF_ERROR(in_room(*wrist, wrist_field));
+    if ((f.valid & kHead) && far(*wrist, f.head.position, limits.max_wrist_reach_m)) {
+      return bad(wrist_field, cat("position ", where(*wrist), " is ",
+                                  distance(*wrist, f.head.position), " m from the head, beyond ",
+                                  limits.max_wrist_reach_m, " m: not a person's hand"));
+    }
+    const auto near_wrist = [&](const Eigen::Vector3f& p, const std::string& field) -> Status {
+      if (!far(p, *wrist, limits.max_finger_reach_m)) return ok_status();
+      return bad(field, cat("position ", where(p), " is ", distance(p, *wrist), " m from ",
+                            wrist_field, ", beyond ", limits.max_finger_reach_m, " m"));
+    };
+    if (f.valid & tip_parts[side]) {
+      for (int i = 0; i < 5; ++i) {
+        const int k = 5 * side + i;
+        FUSION_RETURN_IF_ERROR(
+            near_wrist(f.fingertips[k], cat("TrackerFrame.fingertips[", k, "]")));
+      }
+    }
+    if (joints) {
+      for (int i = 0; i < kNumOpenXrJoints; ++i) {
+        FUSION_RETURN_IF_ERROR(
+            near_wrist(hand[i].position, cat("TrackerFrame.", sides[side], "_hand[", i, "]")));
+      }
+    }
+  }
+  return ok_status();
+}
+
+Result<Message> read(const w::TrackerFrame& m, const Limits& limits) {
   TrackerFrame out;
   out.timestamp_us = m.timestamp_us();
   out.sequence = m.sequence();
@@ -128,6 +194,7 @@ Result<Message> read(const w::TrackerFrame& m) {
   if (out.valid & kRightHandJoints) {
     FUSION_RETURN_IF_ERROR(read_hand(m.right_hand(), "TrackerFrame.right_hand", &out.right_hand));
   }
+  FUSION_RETURN_IF_ERROR(check_body(out, limits));
   return Message(std::move(out));
 }
 
@@ -170,7 +237,7 @@ Result<Message> read(const w::Envelope& envelope, const Limits& limits) {
     case w::Message::SessionOpen:
       return read(*envelope.message_as_SessionOpen(), limits);
     case w::Message::TrackerFrame:
-      return read(*envelope.message_as_TrackerFrame());
+      return read(*envelope.message_as_TrackerFrame(), limits);
     case w::Message::PoseFrame:
       return read(*envelope.message_as_PoseFrame(), limits);
     case w::Message::Error: {

@@ -20,6 +20,12 @@ struct Limits {
   unsigned max_tables = 512;
   size_t max_string = 256;
   size_t max_sessions = 1024;  // Subscribe and SessionList entries
+  // A tracker frame that is not a body is refused: a position farther than this from the
+  // origin, a fingertip or hand joint farther than max_finger_reach_m from its wrist, a wrist
+  // farther than max_wrist_reach_m from the head.
+  float room_radius_m = 1000;
+  float max_finger_reach_m = 0.30f;
+  float max_wrist_reach_m = 1.5f;
 };
 
 Result<Message> decode(std::span<const uint8_t> bytes, const Limits& limits = {});

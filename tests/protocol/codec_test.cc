@@ -23,7 +23,10 @@ TrackerFrame full_frame() {
   f.head.orientation = Eigen::Quaternionf(Eigen::AngleAxisf(0.3f, Eigen::Vector3f::UnitY()));
   f.left_wrist.position = {0.4f, 1.1f, 0.1f};
   f.right_wrist.position = {-0.4f, 1.1f, 0.1f};
-  for (int i = 0; i < kNumFingertips; ++i) f.fingertips[i] = Eigen::Vector3f(0.01f * i, 1, 0);
+  for (int i = 0; i < 5; ++i) {  // a hand's breadth from their wrists
+    f.fingertips[i] = Eigen::Vector3f(0.45f + 0.01f * i, 1, 0.1f);
+    f.fingertips[5 + i] = Eigen::Vector3f(-0.45f - 0.01f * i, 1, 0.1f);
+  }
   for (int j = 0; j < kNumOpenXrJoints; ++j) {
     f.left_hand[j].position = Eigen::Vector3f(0.5f, 1, 0.001f * j);
     f.right_hand[j].position = Eigen::Vector3f(-0.5f, 1, 0.002f * j);
@@ -152,6 +155,28 @@ TEST(Codec, NamesTheFieldThatIsWrong) {
                "TrackerFrame.valid: unknown part flags");
   expect_error(raw_frame(10, 1, w::Parts::LeftHandJoints), "TrackerFrame.left_hand: missing");
   EXPECT_TRUE(decode(raw_frame(10, 1, w::Parts::Head | w::Parts::LeftFingertips)).ok());
+}
+
+TEST(Codec, RefusesFramesThatAreNotABody) {
+  TrackerFrame far = full_frame();
+  far.head.position = {1e30f, 1.6f, 0};
+  expect_error(encode(far), "TrackerFrame.head: position (1e+30, 1.6, 0) is 1e+30 m from the");
+  TrackerFrame tip = full_frame();
+  tip.fingertips[7] = tip.right_wrist.position + Eigen::Vector3f(0, 0.5f, 0);
+  expect_error(encode(tip), "TrackerFrame.fingertips[7]: position");
+  TrackerFrame joint = full_frame();
+  joint.valid = kHead | kLeftHandJoints;  // the hand's own wrist joint is the reference
+  joint.left_hand[9].position += Eigen::Vector3f(0.4f, 0, 0);
+  expect_error(encode(joint), "TrackerFrame.left_hand[9]: position");
+  TrackerFrame reach = full_frame();
+  reach.left_wrist.position = reach.head.position + Eigen::Vector3f(2, 0, 0);
+  reach.valid = kHead | kLeftWrist;
+  expect_error(encode(reach), "TrackerFrame.left_wrist: position");
+  // The limits are the codec's to set.
+  Limits room;
+  room.room_radius_m = 1;
+  EXPECT_FALSE(decode(encode(full_frame()), room).ok());
+  EXPECT_TRUE(decode(encode(full_frame())).ok());
 }
 
 TEST(Codec, RefusesAnEmptyEnvelopeAndBadSessionOpen) {
