@@ -10,6 +10,7 @@
 #                   curve and noise sensitivity on both test splits (fusion-sample --curve);
 #   vr_seen.json, vr_unseen.json (.md)   the VR task on 8 windows of each split: ik, fast in
 #                   FP32 and in bf16 (fusion-eval);
+#   window0_seen.json, window0_unseen.json   `fast` on the test window the design report streams;
 #   designs/report.md                    the streaming designs (tools/replay/design_report.sh);
 #   bench.txt       the training step in both precisions and the tick of each design.
 set -euo pipefail
@@ -32,6 +33,11 @@ for split in seen unseen; do
       --method "$m" --precision "$precision" --max-windows 8 --batch 8 \
       --out "$out/vr_$split.json"
   done
+done
+# The offline `fast` schedule on window 0 of each split: the window the design report streams.
+for split in seen unseen; do
+  "$bin/fusion-eval" --model "$model" --data "build/datasets/$split" --split test --task vr \
+    --method fast --max-windows 1 --batch 1 --out "$out/window0_$split.json"
 done
 bash tools/replay/design_report.sh "$seconds" "$model" > /dev/null
 cp -r build/design_report "$out/designs"
