@@ -46,8 +46,8 @@ struct StreamParams {
   int ddim_steps = 1;  // K of the chain inside the loop
   int min_steps = 1;   // optimiser steps per tick, adapted between these
   int max_steps = 4;
-  double learning_rate = 0.03;
-  double prior_weight = 0.1;  // likelihood, foot and foot-height weights
+  double learning_rate = 0.1;  // measured best of 0.03 and 0.1 (README, streaming designs)
+  double prior_weight = 0.1;   // likelihood, foot and foot-height weights
   double orientation_weight = 1.0;
   double contact_weight = 1.0;  // L_contact of a live action, against close's 1
   double action_lead_s = 0.4;   // the hands leave their tracked targets this early for an action
