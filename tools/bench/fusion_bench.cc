@@ -269,10 +269,9 @@ struct StreamBench {
   }
 };
 
-// One tick of the sliding window for B sessions (range), one optimiser step, K = 1, with the
-// frames of one hop (100 ms at 90 Hz) observed before it.
-void BM_StreamTick(benchmark::State& state) {
-  StreamBench b(static_cast<int>(state.range(0)));
+// Ticks of every session of `b`, one optimiser step each, with the frames of one hop (100 ms at
+// 90 Hz) observed before each (not timed), after 4 s of frames and a first tick.
+void time_ticks(benchmark::State& state, StreamBench& b) {
   std::vector<stream::Session*> batch;
   for (auto& s : b.sessions) batch.push_back(s.get());
   b.advance(4'000'000);
@@ -281,9 +280,14 @@ void BM_StreamTick(benchmark::State& state) {
     state.PauseTiming();
     b.advance(100'000);
     state.ResumeTiming();
-    const auto stats = stream::tick(*b.model, batch, 1, b.t_us);
-    benchmark::DoNotOptimize(stats.duration_us);
+    benchmark::DoNotOptimize(stream::tick(*b.model, batch, 1, b.t_us).duration_us);
   }
+}
+
+// One tick of the sliding window for B sessions (range) in one batch.
+void BM_StreamTick(benchmark::State& state) {
+  StreamBench b(static_cast<int>(state.range(0)));
+  time_ticks(state, b);
   state.counters["per_session_ms"] = benchmark::Counter(
       static_cast<double>(state.range(0)),
       benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
@@ -298,15 +302,7 @@ void BM_StreamTickDesign(benchmark::State& state) {
   params.past_noise_t = state.range(0) == 0 ? 200 : 50;
   state.SetLabel(state.range(0) == 0 ? "A uniform 200" : "B rolling 250/50");
   StreamBench b(1, params);
-  std::vector<stream::Session*> batch = {b.sessions.front().get()};
-  b.advance(4'000'000);
-  stream::tick(*b.model, batch, 1, b.t_us);
-  for (auto _ : state) {
-    state.PauseTiming();
-    b.advance(100'000);
-    state.ResumeTiming();
-    benchmark::DoNotOptimize(stream::tick(*b.model, batch, 1, b.t_us).duration_us);
-  }
+  time_ticks(state, b);
 }
 BENCHMARK(BM_StreamTickDesign)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
