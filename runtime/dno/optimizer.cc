@@ -108,12 +108,7 @@ Evaluation evaluate(const diffusion::Prior& prior, const body::TorchBody& body, 
   at::autocast::set_cpu_enabled(bf16);
   at::autocast::set_autocast_cpu_dtype(at::kBFloat16);
   if (warm != nullptr) {
-    const at::Tensor a = kSchedule.alpha_bar()
-                             .to(torch::kFloat)
-                             .index_select(0, warm->levels.reshape({-1}))
-                             .view(warm->levels.sizes())
-                             .unsqueeze(-1);
-    const at::Tensor x_t = a.sqrt() * warm->x0 + (1 - a).sqrt() * z;
+    const at::Tensor x_t = kSchedule.add_noise(warm->x0, z, warm->levels);
     x0 = diffusion::ddim_sample_levels(*prior.denoiser, kSchedule, x_t, warm->levels, ddim_steps);
   } else {
     x0 = diffusion::ddim_sample(*prior.denoiser, kSchedule, z, {ddim_steps, false, start_t});

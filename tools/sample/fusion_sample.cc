@@ -102,7 +102,6 @@ Result<nlohmann::json> reconstruction_curve(const diffusion::Prior& prior,
     const at::Tensor clean_m = x0.slice(0, 0, m), z = noise.slice(0, 0, m);
     at::Tensor u = torch::randn(z.sizes(), generator, z.options());
     u = u / u.flatten(1).pow(2).mean(1).sqrt().view({-1, 1, 1});
-    const at::Tensor abar = schedule.alpha_bar().to(torch::kFloat);
     auto keypoints = [&](const at::Tensor& f) {
       return motion::decode_canonical(body, f * prior.std + prior.mean).fk.positions;
     };
@@ -119,10 +118,8 @@ Result<nlohmann::json> reconstruction_curve(const diffusion::Prior& prior,
         return diffusion::ddim_sample(*prior.denoiser, schedule, x, {k, false});
       });
     auto warm = [&](const at::Tensor& levels) {
-      const at::Tensor a =
-          abar.index_select(0, levels.reshape({-1})).view(levels.sizes()).unsqueeze(-1);
-      return [&, levels, a](const at::Tensor& x) {
-        return prior.denoiser->forward(a.sqrt() * clean_m + (1 - a).sqrt() * x, levels);
+      return [&, levels](const at::Tensor& x) {
+        return prior.denoiser->forward(schedule.add_noise(clean_m, x, levels), levels);
       };
     };
     for (const int t : {150, 200, 250})
