@@ -106,6 +106,7 @@ Status apply_config(const std::string& path, ServeParams* p) {
     run(get(js, "ramp_frames", &sp.ramp_frames, &stream_seen));
     run(get(js, "bf16", &sp.bf16, &stream_seen));
     run(get(js, "lookahead_frames", &sp.lookahead_frames, &stream_seen));
+    run(get(js, "recentre_m", &sp.recentre_m, &stream_seen));
     run(get(js, "max_lift_m", &sp.correction.max_lift_m, &stream_seen));
     if (js.is_object())
       for (const auto& [k, v] : js.items())
@@ -128,10 +129,10 @@ Status validate(const ServeParams& p) {
     return bad("stream: ddim_steps and min_steps at least 1, max_steps at least min_steps");
   if (s.noise_t < 1 || s.noise_t >= diffusion::kDiffusionSteps || s.past_noise_t < 0 ||
       s.past_noise_t > s.noise_t || s.ramp_frames < 1 || s.ramp_frames > s.window ||
-      s.lookahead_frames < 0 || s.lookahead_frames > s.window - 2 * s.hop)
+      s.lookahead_frames < 0 || s.lookahead_frames > s.window - 2 * s.hop || !(s.recentre_m > 0))
     return bad(cat("stream: noise_t must be in [1, ", diffusion::kDiffusionSteps - 1,
                    "], past_noise_t in [0, noise_t], ramp_frames in [1, window] and ",
-                   "lookahead_frames in [0, window - 2 hop]"));
+                   "lookahead_frames in [0, window - 2 hop], recentre_m positive"));
   for (const std::string& e : {p.zmq_in, p.zmq_out, p.http}) {
     if (!is_loopback(e) && p.token.empty())
       return bad(cat("'", e, "' is reachable from other machines: set a token (--token or ",

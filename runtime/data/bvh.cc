@@ -8,6 +8,7 @@
 #include <limits>
 #include <sstream>
 
+#include "core/log.h"
 #include "core/strings.h"
 
 namespace fusion::data {
@@ -176,50 +177,42 @@ Result<BvhMotion> BvhMotion::parse(std::string_view text, std::string_view name)
   FUSION_RETURN_IF_ERROR(tokens.expect("Time:"));
   FUSION_ASSIGN_OR_RETURN(motion.frame_time_s_, tokens.number());
   if (motion.frame_time_s_ <= 0) return tokens.error("frame time must be positive");
-  // Every value takes at least two bytes ("0 "): a count the rest of the file cannot hold is
-  // refused before anything is allocated or looped over.
   if (frames > 0 && motion.num_channels_ == 0)
     return tokens.error(cat("Frames: ", frames, " but the hierarchy has no channels"));
-  const long most =
-      static_cast<long>(tokens.remaining() / 2 + 1) / std::max(1, motion.num_channels_);
-  if (frames > most || frames > std::numeric_limits<int>::max())
-    return tokens.error(cat("Frames: ", frames, " but the rest of the file holds at most ",
-                            std::min<long>(most, std::numeric_limits<int>::max()), " frames of ",
-                            motion.num_channels_, " values"));
-  motion.num_frames_ = static_cast<int>(frames);
 
-  // Rows: one line per frame with exactly num_channels values.
-  motion.values_.reserve(static_cast<size_t>(frames) * motion.num_channels_);
-  int expected_line = -1;
-  for (long f = 0; f < frames; ++f) {
+  // Rows: one line per frame with exactly num_channels values, as many as the file holds. A
+  // count that disagrees with Frames: is read with a warning (exporters get it wrong by one);
+  // a row with too few or too many values is an error at its line.
+  const size_t most_values = tokens.remaining() / 2 + 1;  // a value takes two bytes at least
+  motion.values_.reserve(std::min<size_t>(static_cast<size_t>(frames) * motion.num_channels_,
+                                          most_values));
+  long rows = 0;
+  while (motion.num_channels_ > 0 && !tokens.done()) {
+    const int row_line = tokens.line();
     for (int c = 0; c < motion.num_channels_; ++c) {
-      if (tokens.done()) {
-        return tokens.error(cat("file ends in frame ", f, " of ", frames, " (", c, " of ",
-                                motion.num_channels_, " values read)"));
+      if (c > 0 && (tokens.done() || tokens.line() != row_line)) {
+        return Status::error(ErrorCode::kParseError,
+                             cat(name, ":", row_line, ": frame ", rows, " has ", c,
+                                 " values, expected ", motion.num_channels_));
       }
       auto value = tokens.number();
       if (!value.ok()) return value.status();
-      if (c == 0) {
-        expected_line = tokens.token_line();
-      } else if (tokens.token_line() != expected_line) {
-        return Status::error(ErrorCode::kParseError,
-                             cat(name, ":", expected_line, ": frame ", f, " has ", c,
-                                 " values, expected ", motion.num_channels_));
-      }
       motion.values_.push_back(*value);
     }
-  }
-  if (!tokens.done()) {
-    const int line = tokens.line();
-    const std::string_view extra = tokens.next();
-    if (tokens.token_line() == expected_line) {
+    if (!tokens.done() && tokens.line() == row_line) {
       return Status::error(ErrorCode::kParseError,
-                           cat(name, ":", expected_line, ": frame ", frames - 1, " has more than ",
+                           cat(name, ":", row_line, ": frame ", rows, " has more than ",
                                motion.num_channels_, " values"));
     }
-    return Status::error(ErrorCode::kParseError, cat(name, ":", line, ": data after the last of ",
-                                                     frames, " frames: '", extra, "'"));
+    if (++rows > std::numeric_limits<int>::max())
+      return tokens.error("more frames than this reader can index");
   }
+  if (rows != frames) {
+    motion.warnings_.push_back(cat(name, ": Frames: says ", frames, " but the motion section has ",
+                                   rows, " rows; read ", rows));
+    log::warning("bvh", motion.warnings_.back());
+  }
+  motion.num_frames_ = static_cast<int>(rows);
   return motion;
 }
 

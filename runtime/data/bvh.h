@@ -36,6 +36,9 @@ class BvhMotion {
   int num_frames() const { return num_frames_; }
   int num_channels() const { return num_channels_; }
   double frame_time_s() const { return frame_time_s_; }
+  // What was read but looked wrong (a Frames: count that disagrees with the rows), for the
+  // caller to log; empty for a clean file.
+  const std::vector<std::string>& warnings() const { return warnings_; }
   // Index of the joint called `name`, or -1.
   int find(std::string_view name) const;
 
@@ -56,6 +59,7 @@ class BvhMotion {
   int num_channels_ = 0;
   double frame_time_s_ = 0;
   std::vector<double> values_;  // (num_frames, num_channels), row-major
+  std::vector<std::string> warnings_;
 };
 
 }  // namespace fusion::data

@@ -31,7 +31,8 @@ const std::vector<Aliases>& alias_table() {
       {kHead, false, {"head"}},
       {kJaw, false, {"jaw"}},
       {kLeftEye, true, {"eye"}},
-      // "LeftShoulder" is the collar in the CMU, Mixamo and LAFAN1 namings.
+      // "LeftShoulder" is the collar in the CMU, Mixamo and LAFAN1 namings (the table for
+      // skeletons that have a "Collar" is below).
       {kLeftCollar, true, {"shoulder", "collar", "clavicle"}},
       {kLeftShoulder, true, {"arm", "upperarm"}},
       {kLeftElbow, true, {"forearm", "lowerarm", "elbow"}},
@@ -55,10 +56,32 @@ const std::vector<Aliases>& alias_table() {
   return kTable;
 }
 
+// The MotionBuilder / Vicon family (Hips, Ab, Chest, LeftCollar, LeftShoulder, LeftElbow,
+// LeftWrist, LeftHip, LeftKnee, LeftAnkle, LeftToes): a "Collar" exists, so "Shoulder" is the
+// upper arm.
+const std::vector<Aliases>& collar_alias_table() {
+  static const std::vector<Aliases> kTable = [] {
+    std::vector<Aliases> t = alias_table();
+    for (Aliases& a : t) {
+      if (a.left == kLeftCollar) a.stems = {"collar", "clavicle"};
+      if (a.left == kLeftShoulder) a.stems = {"shoulder", "arm", "upperarm"};
+    }
+    return t;
+  }();
+  return kTable;
+}
+
 std::vector<std::string> sided_names(const std::string& stem, bool left) {
   const std::string s = left ? "left" : "right";
   const std::string c = left ? "l" : "r";
   return {s + stem, c + stem, stem + c, stem + s};
+}
+
+bool has_collar_name(const std::string& normalized) {
+  for (const bool left : {true, false})
+    for (const auto& n : sided_names("collar", left))
+      if (normalized == n) return true;
+  return false;
 }
 
 std::string naming_of(const BvhMotion& bvh) {
@@ -68,6 +91,8 @@ std::string naming_of(const BvhMotion& bvh) {
     if (j.name == "LeftToe") return "lafan1";
     if (j.name == "LeftToeBase" || j.name == "LowerBack") return "cmu";
   }
+  for (const auto& j : bvh.joints())
+    if (has_collar_name(normalized_joint_name(j.name))) return "motionbuilder";
   return "generic";
 }
 
@@ -164,7 +189,8 @@ JointMap guess_names(const BvhMotion& bvh) {
   const auto& mirror = mirrored_keypoints();
   // The table is in priority order, so a stem claimed by an earlier joint ("hip" for the pelvis,
   // "shoulder" for the collar) is not taken again by a later one.
-  for (const Aliases& a : alias_table()) {
+  const auto& table = map.naming == "motionbuilder" ? collar_alias_table() : alias_table();
+  for (const Aliases& a : table) {
     if (!a.sided) {
       map.source[a.left] = take(a.stems);
       continue;

@@ -4,7 +4,10 @@
 // and any "namespace:" prefix ignored): Bandai-Namco (Hips, Spine, Chest, UpperArm_L, ...),
 // CMU / cgspeed (Hips, LeftUpLeg, LeftLeg, LeftFoot, LeftToeBase, Spine, Spine1, LeftShoulder,
 // LeftArm, LeftForeArm, LeftHand, ...), Mixamo ("mixamorig:" names, fingers included) and
-// LAFAN1 (LeftToe, Spine2, ...). The spine is not matched by name: it is every joint on the
+// LAFAN1 (LeftToe, Spine2, ...), the CMU release's extra joints (LHipJoint, LowerBack, Neck1,
+// LeftFingerBase, LThumb: unmapped, looked through) and the MotionBuilder / Vicon family (Hips,
+// Ab, Chest, LeftCollar, LeftShoulder = upper arm, LeftElbow, LeftWrist, LeftHip, LeftKnee,
+// LeftAnkle, LeftToes). The spine is not matched by name: it is every joint on the
 // path from the pelvis to the neck, however many there are.
 //
 // A JSON map file overrides the guess:

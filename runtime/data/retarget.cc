@@ -79,17 +79,25 @@ Matrix3d swing(const Vector3d& a, const Vector3d& b) {
 
 Vector3d rest(const BodyModel& model, int k) { return model.rest_positions()[k].cast<double>(); }
 
-// Candidate metres-per-unit scales for guessing a file's units.
+// Common metres-per-unit scales: metres, decimetres, centimetres, millimetres, inches.
 constexpr double kUnits[] = {1.0, 0.1, 0.01, 0.001, 0.0254};
 
+// Metres per file unit from a source length and the body's: a common unit when the ratio is
+// within a factor 1.5 of one (people from 1.2 to 2.6 m tall keep their file's centimetres),
+// else the ratio itself (CMU's release is in about 1/0.45 inch, 0.0564 m, between inches and
+// decimetres).
 double guess_units(double source_length, double body_length_m) {
-  double best = 1, best_error = 1e30;
+  const double ratio = body_length_m / source_length;
+  double best = ratio, best_error = std::log(1.5);
   for (double u : kUnits) {
-    const double error = std::abs(std::log(source_length * u / body_length_m));
+    const double error = std::abs(std::log(ratio / u));
     if (error < best_error) best = u, best_error = error;
   }
   return best;
 }
+
+// Bones shorter than this (file units) have no direction.
+constexpr double kZeroBone = 1e-6;
 
 // Bones within this angle of the body's rest bones count as a T-pose.
 constexpr double kTPoseTolerance = 3 * M_PI / 180;
@@ -101,6 +109,14 @@ bool is_ancestor(const BvhMotion& bvh, int ancestor, int joint) {
 }
 
 }  // namespace
+
+Result<UpAxis> parse_up_axis(std::string_view text, std::string_view flag) {
+  if (text == "y") return UpAxis::kY;
+  if (text == "z") return UpAxis::kZ;
+  if (text == "detect") return UpAxis::kDetect;
+  return Status::error(ErrorCode::kInvalidArgument,
+                       cat(flag, " '", text, "': expected y, z or detect"));
+}
 
 Retargeter::Retargeter(const BvhMotion& bvh, std::shared_ptr<const BodyModel> model)
     : bvh_(&bvh),
@@ -134,22 +150,33 @@ Result<Retargeter> Retargeter::body(const BvhMotion& bvh, const JointMap& map,
     r.drivers_[kSpine3].source = s[0];
   }
 
-  // Units: the map's, the caller's, or the one that gives the legs the body's length.
+  // Units: the caller's, the map's, or found from the skeleton's height: its legs (hip to
+  // ankle) and trunk (pelvis to head, through however many spine joints) against the body's.
   const auto& joints = bvh.joints();
-  auto length = [&](int j) { return joints[static_cast<size_t>(map.source[j])].offset.norm(); };
-  const double source_leg = length(kLeftKnee) + length(kLeftAnkle);
-  const double body_leg = (rest(*r.model_, kLeftKnee) - rest(*r.model_, kLeftHip)).norm() +
-                          (rest(*r.model_, kLeftAnkle) - rest(*r.model_, kLeftKnee)).norm();
+  auto chain = [&](int top, int bottom) {  // bone lengths from source joint bottom up to top
+    double sum = 0;
+    for (int k = bottom; k >= 0 && k != top; k = joints[static_cast<size_t>(k)].parent)
+      sum += joints[static_cast<size_t>(k)].offset.norm();
+    return sum;
+  };
+  const double source_height = chain(map.source[kLeftHip], map.source[kLeftAnkle]) +
+                               chain(map.source[kPelvis], map.source[kHead]);
+  auto bone = [&](int a, int b) { return (rest(*r.model_, a) - rest(*r.model_, b)).norm(); };
+  const double body_height = bone(kLeftKnee, kLeftHip) + bone(kLeftAnkle, kLeftKnee) +
+                             bone(kSpine1, kPelvis) + bone(kSpine2, kSpine1) +
+                             bone(kSpine3, kSpine2) + bone(kNeck, kSpine3) + bone(kHead, kNeck);
   r.units_m_ = params.units_m > 0 ? params.units_m
                : map.units_m > 0  ? map.units_m
-                                  : guess_units(source_leg, body_leg);
+                                  : guess_units(source_height, body_height);
 
   // Up axis: the spine of the first frame points up.
   std::vector<Eigen::Isometry3d> world;
   bvh.world_transforms(0, &world);
   const Vector3d spine =
       world[map.source[kNeck]].translation() - world[map.source[kPelvis]].translation();
-  if (std::abs(spine.z()) > std::abs(spine.y())) {
+  const bool z_up = params.up == UpAxis::kDetect ? std::abs(spine.z()) > std::abs(spine.y())
+                                                 : params.up == UpAxis::kZ;
+  if (z_up) {
     r.z_up_ = true;
     r.up_ = Eigen::AngleAxisd(-M_PI / 2, Vector3d::UnitX()).toRotationMatrix();
   }
@@ -306,12 +333,15 @@ Status Retargeter::align(std::string_view file) {
     Vector3d u = Vector3d::Zero(), d = Vector3d::Zero();
     for (int c = primary_child(j); c >= 0; c = c < kNumJoints ? primary_child(c) : -1) {
       const int sc = c < kNumJoints ? drivers_[c].source : -1;
-      if (sc >= 0 && is_ancestor(*bvh_, s, sc) && local(s, sc).norm() > 1e-6) {
+      const bool below = sc >= 0 && is_ancestor(*bvh_, s, sc);
+      if (below && local(s, sc).norm() > kZeroBone) {
         u = local(s, sc);
         d = rest(model, c) - rest(model, j);
         break;
       }
-      if (c >= kNumJoints || drivers_[c].spread_to < 0) break;
+      // Past a spread joint, or a driven child at the joint's own place (a bone of zero length,
+      // as CMU's LowerBack under Hips), the next driven joint down gives the direction.
+      if (c >= kNumJoints || (drivers_[c].spread_to < 0 && !below)) break;
     }
     const bool driven_child = u.norm() > 0;
     if (!driven_child) {
@@ -319,11 +349,12 @@ Status Retargeter::align(std::string_view file) {
       const int c = primary_child(j);
       d = Vector3d::UnitY();
       if (c >= 0) d = rest(model, c) - rest(model, j);
-      for (size_t k = 0; k < joints.size(); ++k) {
-        if (joints[k].parent == s && joints[k].offset.norm() > 1e-9) {
-          u = to_world * joints[k].offset;
-          break;
-        }
+      // The first descendant away from the joint: children at its own place (zero-length
+      // bones, as the hip joints CMU's Hips carries) are looked through.
+      for (size_t k = 0; k < joints.size() && u.norm() == 0; ++k) {
+        if (is_ancestor(*bvh_, s, static_cast<int>(k)) &&
+            local(s, static_cast<int>(k)).norm() > kZeroBone)
+          u = local(s, static_cast<int>(k));
       }
       if (u.norm() == 0) u = to_world * joints[s].offset;
       if (u.norm() == 0) {

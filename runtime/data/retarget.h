@@ -33,10 +33,16 @@
 
 namespace fusion::data {
 
+enum class UpAxis { kDetect, kY, kZ };
+
 struct RetargetParams {
   double fps = 30;     // output frame rate; 0 keeps the source's
-  double units_m = 0;  // metres per file unit; 0: the joint map's, else guessed from leg length
+  double units_m = 0;  // metres per file unit; 0: the joint map's, else found from the height
+  UpAxis up = UpAxis::kDetect;  // kDetect: Z when the first frame's spine points along Z
 };
+
+// "y", "z" or "detect" (for command-line flags); errors name the flag.
+Result<UpAxis> parse_up_axis(std::string_view text, std::string_view flag);
 
 // Source joint positions against the retargeted body's, per joint group, over every frame.
 struct RetargetFidelity {

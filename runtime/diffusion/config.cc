@@ -16,8 +16,7 @@ std::string DenoiserConfig::to_json() const {
                             {"width", width},
                             {"feedforward", feedforward},
                             {"heads", heads},
-                            {"dropout", dropout},
-                            {"sigma_data", sigma_data}};
+                            {"dropout", dropout}};
   return j.dump();
 }
 
@@ -61,16 +60,11 @@ Result<DenoiserConfig> denoiser_config_from_json(const std::string& json_text,
         return Status::error(ErrorCode::kInvalidArgument,
                              cat(what, ": 'dropout' must be in [0, 1)"));
       c.dropout = value.get<double>();
-    } else if (key == "sigma_data") {
-      if (!value.is_number() || value.get<double>() <= 0)
-        return Status::error(ErrorCode::kInvalidArgument,
-                             cat(what, ": 'sigma_data' must be a positive number"));
-      c.sigma_data = value.get<double>();
     } else {
       return Status::error(ErrorCode::kInvalidArgument,
                            cat(what, ": unknown key '", key,
                                "' (expected name, feature_dim, frames, layers, width, ",
-                               "feedforward, heads, dropout, sigma_data)"));
+                               "feedforward, heads, dropout)"));
     }
   }
   if (c.width % c.heads != 0) {

@@ -6,7 +6,7 @@
 //   tiny    2 layers, width 64, feed-forward 128, 2 heads: tests
 //
 // JSON: {"name": "mine", "layers": 6, "width": 384, "feedforward": 768, "heads": 6,
-//        "dropout": 0.1, "sigma_data": 1.0, "frames": 120, "feature_dim": 508}; missing keys keep
+//        "dropout": 0.1, "frames": 120, "feature_dim": 508}; missing keys keep
 //        the stream size's.
 #pragma once
 
@@ -25,8 +25,6 @@ struct DenoiserConfig {
   int feedforward = 512;
   int heads = 4;
   double dropout = 0.1;
-  // Standard deviation of the (normalised) data, for the EDM preconditioning (denoiser.h).
-  double sigma_data = 1.0;
 
   std::string to_json() const;
 };

@@ -71,13 +71,13 @@ struct DenoiserNet : torch::nn::Module {
       layers.push_back(register_module(cat("layer", i), std::make_shared<EncoderLayer>(c)));
     time_table = register_buffer("time_table", sinusoid_table(steps, c.width));
     position_table = register_buffer("position_table", sinusoid_table(c.frames, c.width));
-    // F starts at zero, so an untrained model predicts the posterior mean c_skip x_t.
+    // The output starts at zero: an untrained model predicts the data mean.
     torch::NoGradGuard no_grad;
     output->weight.zero_();
     output->bias.zero_();
   }
 
-  // x (B, N, D) preconditioned input, t (B, N) int64 -> F (B, N, D).
+  // x_t (B, N, D), t (B, N) int64 -> x0 (B, N, D).
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& t) {
     const int64_t n = x.size(1);
     const auto level = time_table.index_select(0, t.reshape({-1})).view({t.size(0), t.size(1), -1});
@@ -95,7 +95,6 @@ struct DenoiserNet : torch::nn::Module {
 
 struct Denoiser::Impl {
   std::shared_ptr<DenoiserNet> net;
-  at::Tensor alpha_bar;  // (T,) float64, the schedule's
 };
 
 Denoiser::Denoiser(const DenoiserConfig& config)
@@ -103,23 +102,11 @@ Denoiser::Denoiser(const DenoiserConfig& config)
   const NoiseSchedule schedule;
   impl_->net = std::make_shared<DenoiserNet>(config, schedule.steps());
   impl_->net->eval();
-  impl_->alpha_bar = schedule.alpha_bar();
 }
 
 Denoiser::~Denoiser() = default;
 Denoiser::Denoiser(Denoiser&&) noexcept = default;
 Denoiser& Denoiser::operator=(Denoiser&&) noexcept = default;
-
-Preconditioning Denoiser::preconditioning(const at::Tensor& t) const {
-  const double s2 = config_.sigma_data * config_.sigma_data;
-  const at::Tensor a = impl_->alpha_bar.index_select(0, t.reshape({-1})).view(t.sizes());
-  const at::Tensor c_in = (1 - a + a * s2).rsqrt();
-  Preconditioning p;
-  p.c_in = c_in.to(torch::kFloat).unsqueeze(-1);
-  p.c_skip = (s2 * a.sqrt() * c_in * c_in).to(torch::kFloat).unsqueeze(-1);
-  p.c_out = (config_.sigma_data * (1 - a).sqrt() * c_in).to(torch::kFloat).unsqueeze(-1);
-  return p;
-}
 
 namespace {
 // t (B,) or (B, N) -> (B, N).
@@ -129,15 +116,8 @@ at::Tensor per_frame(const at::Tensor& t, int64_t frames) {
 }
 }  // namespace
 
-at::Tensor Denoiser::network(const at::Tensor& x_t, const at::Tensor& t) const {
-  const at::Tensor steps = per_frame(t, x_t.size(1));
-  return impl_->net->forward(preconditioning(steps).c_in * x_t, steps);
-}
-
 at::Tensor Denoiser::forward(const at::Tensor& x_t, const at::Tensor& t) const {
-  const at::Tensor steps = per_frame(t, x_t.size(1));
-  const Preconditioning p = preconditioning(steps);
-  return p.c_skip * x_t + p.c_out * impl_->net->forward(p.c_in * x_t, steps);
+  return impl_->net->forward(x_t, per_frame(t, x_t.size(1)));
 }
 
 std::vector<at::Tensor> Denoiser::parameters() const { return impl_->net->parameters(); }

@@ -1,17 +1,18 @@
 // The FUSION denoiser: a transformer encoder that predicts the clean motion x0 from a noisy
-// window x_t and its diffusion step t (paper, figure 2; supplementary), preconditioned as in
-// EDM (Karras et al., 2022) so that at low noise it only learns a correction:
+// window x_t and its diffusion step t (paper, figure 2; supplementary), directly, as MDM and the
+// paper do: x0 = F(x_t, t).
 //
-//   x0 = c_skip(t) x_t + c_out(t) F(c_in(t) x_t, t),   with s = sigma_data and a = abar_t:
-//   c_in = 1 / sqrt(1 - a + a s^2),  c_skip = s^2 sqrt(a) c_in^2,  c_out = s sqrt(1 - a) c_in
-//
-// (the variance-preserving form of EDM's coefficients: c_skip x_t is the posterior mean of x0 for
-// data of variance s^2, and c_out the posterior standard deviation). F is
+// (An EDM-preconditioned form, x0 = c_skip x_t + c_out F, was tried and measured worse: at low
+// and middle noise it must output the noise itself, 508 numbers per frame through a 256-wide
+// network, and could not; its x0 error at t = 50 was the untrained posterior mean's, 0.067 per
+// normalised feature. An x0 output only has to span the motion's own, lower-dimensional space.)
+// F is
 //   frames (B, N, D) --Linear--> tokens (B, N, W)
 //     + noise-level embedding per frame: t --sinusoid--Linear-SiLU-Linear--> (B, N, W)
 //     + sinusoidal position of the frame in the window
 //   --> pre-norm encoder layers (LayerNorm, attention, residual; LayerNorm, GELU MLP, residual;
-//       dropout on both branches) --> LayerNorm --> Linear (zero at initialisation) --> (B, N, D).
+//       dropout on both branches) --> LayerNorm --> Linear (zero at initialisation, so an
+//       untrained model predicts the data mean) --> (B, N, D).
 //
 // The noise level may differ per frame (t of shape (B, N)): a window with a clean past and a
 // noisier future (diffusion forcing) uses the same network as a uniformly noised one.
@@ -31,12 +32,6 @@
 
 namespace fusion::diffusion {
 
-// The preconditioning coefficients for steps t (any shape, int64): each (t.sizes()..., 1)
-// float32, ready to broadcast over a frame's features.
-struct Preconditioning {
-  at::Tensor c_in, c_skip, c_out;
-};
-
 class Denoiser {
  public:
   explicit Denoiser(const DenoiserConfig& config);
@@ -47,10 +42,6 @@ class Denoiser {
   // x_t (B, N, D) float, N <= config.frames; t (B,) or (B, N) int64 in [0, T): one noise level
   // per window, or one per frame. Returns x0 (B, N, D).
   at::Tensor forward(const at::Tensor& x_t, const at::Tensor& t) const;
-  // The network alone: F (B, N, D) for the preconditioned input, as forward() uses it (the
-  // training loss is on F, EDM's unit-variance target).
-  at::Tensor network(const at::Tensor& x_t, const at::Tensor& t) const;
-  Preconditioning preconditioning(const at::Tensor& t) const;
 
   const DenoiserConfig& config() const { return config_; }
   std::vector<at::Tensor> parameters() const;

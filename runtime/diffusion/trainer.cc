@@ -13,8 +13,10 @@
 namespace fusion::diffusion {
 namespace {
 
-// 2: the preconditioned pre-norm denoiser with per-frame noise levels, and the averaged weights.
-constexpr int kCheckpointVersion = 2;
+// 3: the x0-predicting pre-norm denoiser with per-frame noise levels and the averaged weights,
+// on features that state the root's heading per frame. (2: EDM-preconditioned, on heading
+// changes; its outputs mean something else, so it is refused.)
+constexpr int kCheckpointVersion = 3;
 
 Status corrupt(const std::string& path, const std::string& what) {
   return Status::error(ErrorCode::kParseError,
@@ -115,6 +117,7 @@ std::string TrainOptions::to_json() const {
                          {"final_lr_fraction", final_lr_fraction},
                          {"ema_decay", ema_decay},
                          {"frame_noise", frame_noise},
+                         {"snr_weight_cap", snr_weight_cap},
                          {"bf16", bf16}})
       .dump();
 }
@@ -133,6 +136,7 @@ Result<TrainOptions> TrainOptions::from_json(const std::string& text, const std:
     o.final_lr_fraction = j.at("final_lr_fraction").get<double>();
     o.ema_decay = j.at("ema_decay").get<double>();
     o.frame_noise = j.at("frame_noise").get<double>();
+    o.snr_weight_cap = j.at("snr_weight_cap").get<double>();
     o.bf16 = j.at("bf16").get<bool>();
   } catch (const nlohmann::json::exception& e) {
     return Status::error(ErrorCode::kParseError, cat(what, ": ", e.what()));
@@ -188,21 +192,26 @@ Trainer& Trainer::operator=(Trainer&&) noexcept = default;
 StepLosses Trainer::losses(const Denoiser& model, const at::Tensor& x0, const at::Tensor& t,
                            const at::Tensor& noise, at::Tensor* total) const {
   const at::Tensor x_t = schedule_.add_noise(x0, noise, t);
-  const Preconditioning p = model.preconditioning(t.dim() == 1 ? t.unsqueeze(1) : t);
-  at::Tensor f;
+  at::Tensor predicted;
   {
     // bf16 matrix products under autocast; the loss and everything after it in FP32.
     const bool autocast = options_.bf16 && model.is_training();
     at::autocast::set_cpu_enabled(autocast);
     at::autocast::set_autocast_cpu_dtype(at::kBFloat16);
-    f = model.network(x_t, t).to(torch::kFloat);
+    predicted = model.forward(x_t, t).to(torch::kFloat);
     at::autocast::set_cpu_enabled(false);
     if (autocast) at::autocast::clear_cache();
   }
-  const at::Tensor predicted = p.c_skip * x_t + p.c_out * f;
+  // Each frame's x0 error weighted by 1 + min(SNR_t, cap), SNR = abar / (1 - abar): EDM's
+  // weighting 1 + SNR, capped as in min-SNR weighting so the nearly clean levels do not swamp
+  // the rest.
+  const at::Tensor levels = t.dim() == 1 ? t.unsqueeze(1).expand({x0.size(0), x0.size(1)}) : t;
+  const at::Tensor a = schedule_.alpha_bar().index_select(0, levels.reshape({-1}));
+  const at::Tensor weight =
+      (1 + (a / (1 - a)).clamp_max(options_.snr_weight_cap)).to(torch::kFloat).view(levels.sizes());
+  const at::Tensor error = (predicted - x0).pow(2).mean(-1);  // (B, N)
   StepLosses out;
-  at::Tensor sum =
-      options_.reconstruction_weight * torch::mse_loss(f, (x0 - p.c_skip * x_t) / p.c_out);
+  at::Tensor sum = options_.reconstruction_weight * (weight * error).mean();
   out.terms.emplace_back("reconstruction", sum.item<double>());
   if (extra_) {
     for (auto& [name, value] : extra_(predicted, x0)) {

@@ -2,8 +2,8 @@
 // step on reconstruction plus whatever body-aware terms the caller adds (fusion-train adds
 // geometry and foot skating); the diffusion module knows nothing of bodies.
 //
-//  - Reconstruction is EDM's: the MSE of the network's output F against its unit-variance
-//    target (x0 - c_skip x_t) / c_out, i.e. the x0 error weighted by 1 / c_out(t)^2.
+//  - Reconstruction: the squared x0 error per frame, weighted by 1 + min(SNR_t, snr_weight_cap)
+//    (EDM's weighting, capped as min-SNR weighting caps it).
 //  - Noise levels: one per window, or (for a share `frame_noise` of the batch) one per frame,
 //    half of those drawn independently and half as a ramp that rises toward the window's end
 //    (the shapes a streaming window holds: a clean past, a noisy future).
@@ -45,6 +45,7 @@ struct TrainOptions {
   double final_lr_fraction = 0.05;  // of the peak
   double ema_decay = 0.999;
   double frame_noise = 0.5;  // share of each batch noised per frame
+  double snr_weight_cap = 5;  // reconstruction weight 1 + min(SNR_t, cap)
   bool bf16 = false;
 
   // The learning rate at step n (0-based).

@@ -17,9 +17,6 @@ at::Tensor rotate(const at::Tensor& r, const at::Tensor& v, int extra_dims) {
   return at::matmul(m, v.unsqueeze(-1)).squeeze(-1);
 }
 
-// Sum over time from frame 0 (inclusive) along dim -2 of (..., T, k).
-at::Tensor cumsum_time(const at::Tensor& x) { return at::cumsum(x, -2); }
-
 }  // namespace
 
 Encoded encode(const body::TorchBody& body, const WorldMotion& motion,
@@ -49,13 +46,10 @@ Encoded encode(const body::TorchBody& body, const WorldMotion& motion,
           .squeeze(-1);
   const auto root_velocity = at::cat({at::zeros_like(trans_c.narrow(-2, 0, 1)), vel}, -2);
 
-  // Heading per frame, orientation without heading, heading change.
+  // Heading per frame in the canonical frame (0 at frame 0), orientation without heading.
   const auto yaw = heading_angle(root_c);  // (..., T)
   const auto heading = yaw_matrix(yaw);    // (..., T, 3, 3)
   const auto tilt = at::matmul(heading.transpose(-1, -2), root_c);
-  const auto dyaw = at::cat({at::zeros_like(yaw.narrow(-1, 0, 1)),
-                             yaw.narrow(-1, 1, t_len - 1) - yaw.narrow(-1, 0, t_len - 1)},
-                            -1);
 
   // Joint positions from world forward kinematics, relative to the pelvis, heading removed.
   const auto fk = body::forward_kinematics(body, local, trans);
@@ -80,7 +74,7 @@ Encoded encode(const body::TorchBody& body, const WorldMotion& motion,
   const auto local_6d = matrix_to_rotation_6d(local.narrow(-3, 1, kNumJoints - 1)).flatten(-2);
   Encoded out;
   out.features =
-      at::cat({root_velocity, matrix_to_rotation_6d(tilt), matrix_to_rotation_6d(yaw_matrix(dyaw)),
+      at::cat({root_velocity, matrix_to_rotation_6d(tilt), matrix_to_rotation_6d(heading),
                local_6d, joints_local.flatten(-2), at::stack(contacts, -1)},
               -1);
   out.canonicalization = {yaw0, origin};
@@ -89,28 +83,18 @@ Encoded encode(const body::TorchBody& body, const WorldMotion& motion,
 
 Decoded decode(const body::TorchBody& body, const at::Tensor& features,
                const Canonicalization& canonicalization) {
-  const int64_t t_len = features.size(-2);
   const auto j0 = body.rest_offsets()[0].to(features.dtype());
 
-  // Rotations: local joints, tilt, and the heading integrated from its changes.
+  // Rotations: local joints, and the root from its tilt and heading.
   const auto local_rest =
       rotation_6d_to_matrix(features.narrow(-1, kLocalRotations, (kNumJoints - 1) * 6)
                                 .unflatten(-1, {kNumJoints - 1, 6}));
   const auto tilt = rotation_6d_to_matrix(features.narrow(-1, kRootOrientation, 6));
-  auto dyaw = heading_angle(rotation_6d_to_matrix(features.narrow(-1, kHeadingChange, 6)));
-  dyaw = at::cat({at::zeros_like(dyaw.narrow(-1, 0, 1)), dyaw.narrow(-1, 1, t_len - 1)}, -1);
-  const auto yaw = at::cumsum(dyaw, -1);                  // (..., T)
+  const auto yaw = heading_angle(rotation_6d_to_matrix(features.narrow(-1, kHeading, 6)));
   const auto root_c = at::matmul(yaw_matrix(yaw), tilt);  // (..., T, 3, 3)
 
-  // Translation: frame 0 from the pelvis entry's height (the canonical frame puts that frame's
-  // pelvis over the origin, so its x and z are 0 by definition, whatever a prediction says),
-  // then the velocities in the previous root frame.
-  const auto height0 = features.narrow(-1, kJointPositions + 1, 1).select(-2, 0);  // (..., 1)
-  const auto pelvis0 = at::cat({at::zeros_like(height0), height0, at::zeros_like(height0)}, -1);
-  const auto vel = features.narrow(-1, kRootVelocity, 3).narrow(-2, 1, t_len - 1);
-  const auto step = at::matmul(root_c.narrow(-3, 0, t_len - 1), vel.unsqueeze(-1)).squeeze(-1);
-  const auto trans_c = (pelvis0 - j0).unsqueeze(-2) +
-                       cumsum_time(at::cat({at::zeros_like(step.narrow(-2, 0, 1)), step}, -2));
+  // Translation: each frame's pelvis entry, its position in the canonical frame.
+  const auto trans_c = features.narrow(-1, kJointPositions, 3) - j0;  // (..., T, 3)
 
   // Back to the world.
   const auto uncanon = yaw_matrix(canonicalization.yaw);  // (..., 3, 3)

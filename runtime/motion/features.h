@@ -7,12 +7,18 @@
 //   [0:3)     root velocity: previous frame's root rotation, transposed, times the translation
 //             difference (zero at frame 0)
 //   [3:9)     root orientation without heading, 6D
-//   [9:15)    heading change from the previous frame, 6D (identity at frame 0)
+//   [9:15)    heading in the window's canonical frame, 6D (identity at frame 0)
 //   [15:339)  local rotations of joints 1..54, 6D
 //   [339:504) joint positions: joints 1..54 relative to the pelvis in the frame's heading frame;
-//             entry 0 holds the pelvis's own position in the window's canonical frame (the
-//             reference code leaves it zero; here it carries the root height)
+//             entry 0 holds the pelvis's own position in the window's canonical frame
 //   [504:508) contacts of left/right ankle and left/right foot, 0 or 1
+//
+// The paper's layout integrates the root from velocities and heading changes; here the root's
+// heading and position are stated per frame in the window's frame (as DART and CAMDM do), so a
+// denoiser's error on one frame stays on that frame instead of accumulating over the window
+// (at t = 100 the integrated path was 5 of a prediction's 8.4 cm body error). The velocity
+// block is kept as a redundant feature; decode() reads the root from the heading and the pelvis
+// entry.
 // Functions are pure and thread-safe.
 #pragma once
 
@@ -25,7 +31,7 @@ namespace fusion::motion {
 inline constexpr int kFeatureDim = 508;
 inline constexpr int kRootVelocity = 0;
 inline constexpr int kRootOrientation = 3;
-inline constexpr int kHeadingChange = 9;
+inline constexpr int kHeading = 9;
 inline constexpr int kLocalRotations = 15;
 inline constexpr int kJointPositions = 339;
 inline constexpr int kContacts = 504;
@@ -63,10 +69,8 @@ struct Decoded {
   body::FkTensors fk;  // (..., T, 65, ...) world keypoints of the decoded motion
 };
 
-// Features -> world motion: rotations from 6D (Gram-Schmidt), heading integrated from the
-// heading changes, root translation integrated from the velocities starting over the origin at
-// the frame-0 pelvis entry's height (its x and z are 0 by the canonicalisation), then forward
-// kinematics.
+// Features -> world motion: rotations from 6D (Gram-Schmidt), the root's heading and position
+// from each frame's heading and pelvis entry, then forward kinematics.
 Decoded decode(const body::TorchBody& body, const at::Tensor& features,
                const Canonicalization& canonicalization);
 

@@ -60,8 +60,8 @@ Result<Normalizer> Normalizer::load(const std::string& path, int64_t expected_di
 at::Tensor feature_std_floor() {
   at::Tensor floor = at::empty({kFeatureDim}, at::kFloat);
   floor.slice(0, kRootVelocity, kRootOrientation).fill_(0.005);
-  floor.slice(0, kRootOrientation, kHeadingChange).fill_(0.05);
-  floor.slice(0, kHeadingChange, kLocalRotations).fill_(0.01);
+  floor.slice(0, kRootOrientation, kHeading).fill_(0.05);
+  floor.slice(0, kHeading, kLocalRotations).fill_(0.01);
   floor.slice(0, kLocalRotations, kJointPositions).fill_(0.05);
   floor.slice(0, kJointPositions, kContacts).fill_(0.02);
   floor.slice(0, kContacts, kFeatureDim).fill_(0.1);

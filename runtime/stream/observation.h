@@ -89,6 +89,7 @@ class ObservationBuffer {
   // than keep_us before it.
   bool push(const Observation& o);
   bool empty() const { return buffer_.empty(); }
+  void clear() { buffer_.clear(); }
   const Observation& newest() const { return buffer_.back(); }
   const Observation& oldest() const { return buffer_.front(); }
 

@@ -20,6 +20,8 @@ namespace {
 using Eigen::Matrix3f;
 using Eigen::Vector3f;
 
+constexpr double kFastestPerson = 10;  // m/s: a head faster than this was moved by the app
+
 // The tracked points the window is pulled towards, in this order.
 constexpr int kNumTracked = 3 + body::kNumFingertips;
 constexpr int kTracked[kNumTracked] = {
@@ -103,11 +105,34 @@ void held_pose(const body::Pose& pose, int64_t n, at::Tensor* translation, at::T
 
 }  // namespace
 
+void carry_window(const at::Tensor& translation, const at::Tensor& rotations,
+                  std::span<const Observation> newest, const Vector3f& head_over_root,
+                  at::Tensor* carried_translation, at::Tensor* carried_rotations) {
+  torch::NoGradGuard no_grad;
+  const int64_t n = translation.size(0), shift = static_cast<int64_t>(newest.size());
+  FUSION_CHECK(shift >= 1 && shift < n, "carry_window: shift must be in [1, window)");
+  const at::Tensor velocity = translation[n - 1] - translation[n - 2];
+  const at::Tensor steps = at::arange(1, shift + 1, translation.options()).unsqueeze(1);
+  at::Tensor fresh = translation[n - 1] + steps * velocity;  // (shift, 3)
+  auto f = fresh.accessor<float, 2>();
+  for (int64_t i = 0; i < shift; ++i) {
+    const Observation& o = newest[static_cast<size_t>(i)];
+    if (!(o.parts & kPartHead)) continue;
+    f[i][0] = o.head.x() - head_over_root.x();
+    f[i][2] = o.head.z() - head_over_root.z();
+  }
+  *carried_translation = at::cat({translation.narrow(0, shift, n - shift), fresh});
+  *carried_rotations =
+      at::cat({rotations.narrow(0, shift, n - shift),
+               rotations[n - 1].unsqueeze(0).expand({shift, body::kNumJoints, 3, 3})});
+}
+
 // tick() reaches into sessions through this: their state under their locks; the generator, which
 // only tick() uses (one tick at a time, the scheduler's thread), outside them.
 struct TickAccess {
   // What a tick needs of a session, copied under its lock.
   struct Snapshot {
+    int64_t anchor = 0;  // the session's re-anchor count when it was taken
     int64_t shift = 0;   // model frames since the last window ended (>= window: a first window)
     int64_t end_us = 0;  // the new window's last frame, client clock
     std::vector<Observation> observed;           // (window) resampled at the window's frames
@@ -121,6 +146,7 @@ struct TickAccess {
   };
   struct Prepared {
     Session* session;
+    int64_t anchor;
     int64_t end_us;
     at::Tensor x0;             // (window, D) normalised warm start, in its canonical frame
     at::Tensor levels;         // (window,) int64 noise level per frame
@@ -158,6 +184,19 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
   const StreamParams& params = model_.params();
   const Observation observed = to_observation(input, body, scale_);
   std::lock_guard lock(mutex_);
+  if (!buffer_.empty() && (observed.parts & kPartHead) && (buffer_.newest().parts & kPartHead)) {
+    const Observation& last = buffer_.newest();
+    const double jump = (observed.head - last.head).norm();
+    const double dt = static_cast<double>(observed.time_us - last.time_us) * 1e-6;
+    if (jump > params.recentre_m && jump > kFastestPerson * dt) {
+      // Moved by the app, not by walking: start again at the new place.
+      buffer_.clear();
+      solved_ = false;
+      answer_frames_.clear();
+      ++anchor_;
+      ++recentres_;
+    }
+  }
   if (buffer_.push(observed)) ++frames_;
   // During an action the hands are the window's: the correction sees the head only.
   Observation o = observed;
@@ -240,6 +279,11 @@ bool Session::due() const {
   return !solved_ || buffer_.newest().time_us - observed_end_us >= params.hop * kFrameUs;
 }
 
+int64_t Session::recentres() const {
+  std::lock_guard lock(mutex_);
+  return recentres_;
+}
+
 int64_t Session::frames_observed() const {
   std::lock_guard lock(mutex_);
   return frames_;
@@ -298,6 +342,7 @@ bool TickAccess::prepare(const StreamModel& model, Session* s, Prepared* p) {
   // The tensor work runs without the session's lock, so a tracker frame arriving meanwhile is
   // answered without waiting for the tick.
   p->session = s;
+  p->anchor = snap.anchor;
   p->end_us = snap.end_us;
   p->contacts = std::move(snap.contacts);
   warm_start(model, snap, s->generator_, p);
@@ -311,6 +356,7 @@ bool TickAccess::snapshot(const StreamModel& model, Session* s, Snapshot* snap) 
   const auto max_gap = static_cast<int64_t>(params.max_gap_s * 1e6);
   std::lock_guard lock(s->mutex_);
   if (s->buffer_.empty()) return false;
+  snap->anchor = s->anchor_;
   const int64_t newest = s->buffer_.newest().time_us;
   const int64_t ahead_us = params.lookahead_frames * kFrameUs;
   snap->shift = s->solved_ ? (newest - (s->end_us_ - ahead_us)) / kFrameUs : n;
@@ -362,26 +408,12 @@ void TickAccess::warm_start(const StreamModel& model, const Snapshot& snap,
               &translation, &rotations);
     p->z = at::randn({n, d}, generator);
   } else {
-    // The last motion shifted; its new frames hold the last pose, carried under the observed
-    // head where there is one (the trackers say where the body went), else at the last root
-    // velocity.
-    const at::Tensor& tr = snap.translation;
-    const at::Tensor& rot = snap.rotations;
-    const int64_t shift = snap.shift;
-    const at::Tensor velocity = tr[n - 1] - tr[n - 2];
-    const at::Tensor steps = at::arange(1, shift + 1, tr.options()).unsqueeze(1);
-    at::Tensor fresh = tr[n - 1] + steps * velocity;  // (shift, 3)
-    auto f = fresh.accessor<float, 2>();
-    for (int64_t i = 0; i < shift; ++i) {
-      const Observation& o = snap.observed[static_cast<size_t>(n - shift + i)];
-      if (!(o.parts & kPartHead)) continue;
-      f[i][0] = o.head.x() - snap.head_over_root.x();
-      f[i][2] = o.head.z() - snap.head_over_root.z();
-    }
-    translation = at::cat({tr.narrow(0, shift, n - shift), fresh});
-    rotations = at::cat({rot.narrow(0, shift, n - shift),
-                         rot[n - 1].unsqueeze(0).expand({shift, body::kNumJoints, 3, 3})});
-    p->z = at::cat({snap.z.narrow(0, shift, n - shift), at::randn({shift, d}, generator)});
+    const std::span<const Observation> newest(snap.observed.data() + (n - snap.shift),
+                                              static_cast<size_t>(snap.shift));
+    carry_window(snap.translation, snap.rotations, newest, snap.head_over_root, &translation,
+                 &rotations);
+    p->z = at::cat(
+        {snap.z.narrow(0, snap.shift, n - snap.shift), at::randn({snap.shift, d}, generator)});
   }
   p->x0 = encoded_motion(model, translation, rotations, &p->yaw, &p->origin);
   // Noise levels: past_noise_t, rising to noise_t over the newest ramp_frames.
@@ -449,6 +481,7 @@ void TickAccess::finish(Session* s, const Prepared& p, const at::Tensor& z,
     }
   }
   std::lock_guard lock(s->mutex_);
+  if (s->anchor_ != p.anchor) return;  // re-anchored while this tick ran: its window is elsewhere
   s->z_ = z[b].clone();
   s->end_us_ = p.end_us;
   s->answer_frames_ = std::move(frames);

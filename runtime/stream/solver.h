@@ -40,6 +40,16 @@ namespace fusion::stream {
 
 inline constexpr int64_t kFrameUs = 33'333;  // one model frame (30 fps), rounded
 
+// The motion a tick warm-starts from, before it is encoded and noised: the last decoded world
+// window (translation (N, 3), local rotations (N, 55, 3, 3)) shifted by the newest.size()
+// frames that have passed (1 <= shift < N); its new frames hold its last pose, carried under the
+// observed head where `newest` (one observation per new frame, oldest first) has one (the
+// trackers say where the body went), else at the last root velocity. `head_over_root`: the
+// last frame's head minus its translation.
+void carry_window(const at::Tensor& translation, const at::Tensor& rotations,
+                  std::span<const Observation> newest, const Eigen::Vector3f& head_over_root,
+                  at::Tensor* carried_translation, at::Tensor* carried_rotations);
+
 struct StreamParams {
   int window = 120;    // frames in the optimised window
   int hop = 3;         // new frames that make a session due for a tick
@@ -69,6 +79,10 @@ struct StreamParams {
   // 0 (answers between ticks hold the newest solved frame): with today's prior the guessed
   // frames raise the answered stream's skating (README, streaming designs).
   int lookahead_frames = 0;
+  // A head that moves further than this between two frames, and faster than a person can
+  // (10 m/s), was moved by the app (an OpenXR reference-space recentre, a teleport): the
+  // session re-anchors, dropping its window and history, and starts again where the head is.
+  double recentre_m = 1.0;
   CorrectionParams correction;
 };
 
@@ -121,6 +135,8 @@ class Session {
 
   // Whether enough new frames arrived since the last tick (or there is a first window to solve).
   bool due() const;
+  // Times the session re-anchored after the head jumped (StreamParams::recentre_m).
+  int64_t recentres() const;
   int64_t frames_observed() const;
   // The last solved window's world keypoints (window x 65, the user's size; empty before one)
   // and the time of its last frame: what the optimiser currently believes, for inspection.
@@ -147,6 +163,8 @@ class Session {
   int64_t frames_ = 0;
   int64_t last_input_us_ = 0;
   at::Generator generator_;  // tick()'s alone: used outside the lock
+  int64_t anchor_ = 0;       // re-anchors so far: a tick snapshot from before one is dropped
+  int64_t recentres_ = 0;
   // The window: valid once solved.
   bool solved_ = false;
   int64_t end_us_ = 0;  // time of the window's last frame, on the client's clock (lookahead

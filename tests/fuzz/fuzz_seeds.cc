@@ -1,5 +1,5 @@
 // Writes the seed corpus: one encoded message of each type, small BVH files (a two-joint body,
-// an object root) and small .npz files (an AMASS-style sequence, every
+// the CMU-release, MotionBuilder and Z-up layouts, an object root) and small .npz files (an AMASS-style sequence, every
 // dtype the reader takes). Usage: fuzz_seeds CORPUS_DIR
 #include <cstdio>
 #include <filesystem>
@@ -61,6 +61,36 @@ int main(int argc, char** argv) {
   std::ofstream(dir / "bvh" / "two_joints.txt")
       << testing::bvh_text({{"Hips", -1, {0, 0, 0}}, {"Knee", 0, {0, -40, 0}}},
                            {{1, 90, 2, 0, 0, 0, 0, 0, 0}, {1, 90, 2, 90, 0, 0, 0, 90, 0}});
+  // The layouts users bring (tests/runtime/data/retarget_test.cc has them whole): CMU's
+  // release with zero-length bones at 120 Hz, a MotionBuilder take with one row more than
+  // Frames: says, and a Z-up file.
+  auto rows = [](size_t joints, int count) {
+    std::vector<std::vector<double>> r;
+    for (int f = 0; f < count; ++f) {
+      std::vector<double> row(3 + 3 * joints, 0.0);
+      row[1] = 18;
+      row[4] = 5.0 * f;
+      r.push_back(row);
+    }
+    return r;
+  };
+  const std::vector<testing::TestJoint> cmu = {
+      {"Hips", -1, {0, 0, 0}},        {"LHipJoint", 0, {0, 0, 0}}, {"LeftUpLeg", 1, {1.6, -1, 0.8}},
+      {"LeftLeg", 2, {0, -7.5, 0}},   {"LowerBack", 0, {0, 0, 0}}, {"Spine", 4, {0, 2, 0}},
+      {"Neck1", 5, {0, 3, 0}},        {"LThumb", 6, {0, 0, 0}}};
+  std::ofstream(dir / "bvh" / "cmu_release.txt") << testing::bvh_text(cmu, rows(cmu.size(), 3),
+                                                                      1.0 / 120);
+  const std::vector<testing::TestJoint> motionbuilder = {{"Hips", -1, {0, 0, 0}},
+                                                         {"Ab", 0, {0, 10, 0}},
+                                                         {"Chest", 1, {0, 15, 0}},
+                                                         {"LeftCollar", 2, {3, 20, 0}},
+                                                         {"LeftShoulder", 3, {15, 0, 0}}};
+  std::string take = testing::bvh_text(motionbuilder, rows(motionbuilder.size(), 2), 0.01);
+  take += "0 95 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0\n";
+  std::ofstream(dir / "bvh" / "motionbuilder_extra_row.txt") << take;
+  std::ofstream(dir / "bvh" / "z_up.txt") << testing::bvh_text(
+      {{"Hips", -1, {0, 0, 0}}, {"Spine", 0, {0, 0, 20}}, {"Head", 1, {0, 0, 40}}},
+      rows(3, 2));
   std::ofstream(dir / "bvh" / "object.txt") << R"(HIERARCHY
 ROOT cup
 {

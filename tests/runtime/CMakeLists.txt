@@ -7,6 +7,13 @@ target_include_directories(fusion_test_support PUBLIC ${PROJECT_SOURCE_DIR}/test
 target_link_libraries(fusion_test_support PUBLIC fusion::body)
 fusion_warnings(fusion_test_support)
 
+# A tiny prior centred on a standing body, for solver and optimiser tests.
+add_library(fusion_test_prior STATIC ../support/test_prior.cc)
+target_include_directories(fusion_test_prior PUBLIC ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(fusion_test_prior PUBLIC fusion::diffusion fusion::motion)
+fusion_warnings(fusion_test_prior)
+fusion_use_torch_pch(fusion_test_prior)
+
 fusion_test(NAME body_test
   SOURCES body/skeleton_test.cc body/body_model_test.cc body/kinematics_test.cc
           body/smplx_model_test.cc
@@ -28,8 +35,8 @@ fusion_test(NAME diffusion_test
 
 fusion_test(NAME dno_test
   SOURCES dno/dno_test.cc dno/contact_plan_test.cc dno/object_task_test.cc
-  DEPS fusion::dno)
+  DEPS fusion::dno fusion_test_prior)
 
 fusion_test(NAME stream_test
   SOURCES stream/stream_test.cc
-  DEPS fusion::stream)
+  DEPS fusion::stream fusion_test_prior)

@@ -3,8 +3,8 @@
 //   fusion-data prepare --body PATH... --hands PATH... --out DIR [--limit N] [--seed S]
 //                       [--split-all train|val|test] [--window N] [--stride N] [--no-mirror]
 //                       [--joint-map FILE] [--exclude NAME...] [--only NAME...]
-//   fusion-data convert IN --out OUT [--joint-map FILE] [--fps F] [--session ID]
-//   fusion-data fidelity FILE... [--joint-map FILE]
+//   fusion-data convert IN --out OUT [--joint-map FILE] [--fps F] [--session ID] [--up y|z]
+//   fusion-data fidelity FILE... [--joint-map FILE] [--up y|z]
 //   fusion-data render IN --out FILE.svg [--frames A,B,...] [--hands HAND.bvh] [--joint-map FILE]
 //
 // PATH: a folder or a .tar.xz of .bvh (or AMASS-style .npz) files. IN: .bvh, .npz or a recording
@@ -41,8 +41,8 @@ constexpr const char* kUsage =
     "  fusion-data prepare --body PATH... --hands PATH... --out DIR [--limit N] [--seed S]\n"
     "                      [--split-all train|val|test] [--window N] [--stride N] [--no-mirror]\n"
     "                      [--joint-map FILE] [--exclude NAME...] [--only NAME...]\n"
-    "  fusion-data convert IN --out OUT [--joint-map FILE] [--fps F]\n"
-    "  fusion-data fidelity FILE... [--joint-map FILE]\n"
+    "  fusion-data convert IN --out OUT [--joint-map FILE] [--fps F] [--up y|z]\n"
+    "  fusion-data fidelity FILE... [--joint-map FILE] [--up y|z]\n"
     "  fusion-data render IN --out FILE.svg [--frames A,B,...] [--hands HAND.bvh] [--joint-map "
     "FILE]\n"
     "PATH: a folder or .tar.xz of .bvh / AMASS-style .npz files; IN, OUT: .bvh or .npz\n"
@@ -101,7 +101,7 @@ std::string lower_ext(const std::string& path) {
 
 // A body motion file (BVH of any recognised skeleton, or AMASS-style .npz) as a Sequence.
 Result<Sequence> load_motion(const std::string& path, const std::string& joint_map, double fps,
-                             std::shared_ptr<const body::BodyModel> model) {
+                             UpAxis up, std::shared_ptr<const body::BodyModel> model) {
   if (lower_ext(path) == ".npz") {
     AmassOptions options;
     options.fps = fps;
@@ -116,6 +116,7 @@ Result<Sequence> load_motion(const std::string& path, const std::string& joint_m
                                                   : load_joint_map(joint_map, bvh, path));
   RetargetParams params;
   params.fps = fps;
+  params.up = up;
   FUSION_ASSIGN_OR_RETURN(const Retargeter r, Retargeter::body(bvh, map, model, params, path));
   return r.sequence(fs::path(path).stem().string(), path);
 }
@@ -213,11 +214,12 @@ Status run_convert(const Args& a) {
   const std::string in = a.positional[0], out = a.one("--out");
   double fps = 30;
   if (a.has("--fps")) fps = std::atof(a.one("--fps").c_str());
+  FUSION_ASSIGN_OR_RETURN(const UpAxis up, parse_up_axis(a.one("--up", "detect"), "--up"));
   auto model = body::BodyModel::default_body();
   FUSION_ASSIGN_OR_RETURN(const Sequence seq,
                           lower_ext(in) == ".fsnrec"
                               ? sequence_from_recording(in, a.one("--session"), fps)
-                              : load_motion(in, a.one("--joint-map"), fps, model));
+                              : load_motion(in, a.one("--joint-map"), fps, up, model));
   if (lower_ext(out) == ".npz") {
     FUSION_RETURN_IF_ERROR(write_amass(seq, out));
   } else if (lower_ext(out) == ".bvh") {
@@ -239,10 +241,14 @@ Status run_fidelity(const Args& a) {
   std::map<std::string, int> counts;
   RetargetParams params;
   params.fps = 0;
+  FUSION_ASSIGN_OR_RETURN(params.up, parse_up_axis(a.one("--up", "detect"), "--up"));
+  std::printf("  %-28s %-14s %9s %7s %7s %9s\n", "file", "naming", "units (m)", "fps", "frames",
+              "mean (cm)");
   for (const std::string& path : a.positional) {
     FUSION_ASSIGN_OR_RETURN(const BvhMotion bvh, BvhMotion::read(path));
     Result<Retargeter> r = Status::error(ErrorCode::kInternal, "");
     Side side = Side::kRight;
+    std::string naming = "manipnet-hand";
     if (hand_file_side(fs::path(path).filename().string(), &side)) {
       r = Retargeter::hand(bvh, side, model, params, path);
     } else {
@@ -250,10 +256,15 @@ Status run_fidelity(const Args& a) {
                               a.one("--joint-map").empty()
                                   ? guess_joint_map(bvh, path)
                                   : load_joint_map(a.one("--joint-map"), bvh, path));
+      naming = map.naming;
       r = Retargeter::body(bvh, map, model, params, path);
     }
     FUSION_RETURN_IF_ERROR(r.status());
     const RetargetFidelity f = r->fidelity();
+    // One line per file: the layout it was read as and how well the body follows it.
+    std::printf("  %-28s %-14s %9.4f %7.1f %7d %9.3f\n",
+                fs::path(path).filename().string().substr(0, 28).c_str(), naming.c_str(),
+                r->units_m(), 1 / bvh.frame_time_s(), bvh.num_frames(), 100 * f.mean_m);
     for (const auto& g : f.groups) {
       auto& s = sums[g.name];
       s.first += g.mean_m;
@@ -275,7 +286,7 @@ Status run_render(const Args& a) {
     return Status::error(ErrorCode::kInvalidArgument, "render: expected IN --out FILE.svg");
   auto model = body::BodyModel::default_body();
   FUSION_ASSIGN_OR_RETURN(Sequence seq,
-                          load_motion(a.positional[0], a.one("--joint-map"), 30, model));
+                          load_motion(a.positional[0], a.one("--joint-map"), 30, UpAxis::kDetect, model));
   std::string title = a.positional[0];
   if (a.has("--hands")) {
     // Fingers from a hand capture, merged as the curation merges them: the right hand from the
@@ -332,7 +343,8 @@ int main(int argc, char** argv) {
   const std::string command = argv[1];
   const std::vector<std::string> known = {
       "--body", "--hands",  "--out",    "--limit",     "--seed", "--split-all", "--exclude",
-      "--only", "--window", "--stride", "--joint-map", "--fps",  "--frames",    "--session"};
+      "--only", "--window", "--stride", "--joint-map", "--fps",  "--frames",    "--session",
+      "--up"};
   auto args = parse_args(argc, argv, known, {"--no-mirror"});
   if (!args.ok()) {
     std::fprintf(stderr, "fusion-data: %s\n%s", args.status().message().c_str(), kUsage);

@@ -8,6 +8,9 @@
 #   tools/replay/design_report.sh [SECONDS [MODEL [DESIGN.json...]]]   (default 15 s a run)
 #
 # CLIPS="seen walk,unseen turn" runs only the clips named (a quick sweep; never for the tables).
+# SPLIT=val streams the seen categories' validation takes and windows instead, and no held-out
+# clip (those are test data only): the run to choose a design or a setting on; the tables are
+# the test run's.
 # Needs build/datasets/seen and build/datasets/unseen (models/README.md says how they are made).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -22,9 +25,10 @@ mkdir -p "$out"
 take() {  # take PATTERN: the first unpacked Bandai-Namco take whose name matches
   (find build/data/bandai2 -name "$1" || true) | sort | sed -n 1p
 }
-test_take() {  # test_take CONTENT: the first take of that content in the seen test split
+split=${SPLIT:-test}
+test_take() {  # test_take CONTENT: the first take of that content in the seen split
   local name
-  name=$(grep -m1 "_$1_" build/datasets/seen/splits/test.txt)
+  name=$(grep -m1 "_$1_" "build/datasets/seen/splits/$split.txt")
   take "$name.bvh"
 }
 walk=$(test_take walk) run=$(test_take run)
@@ -37,7 +41,8 @@ for d in build/datasets/seen build/datasets/unseen; do
 done
 source tools/replay/serve_lib.sh
 {
-  echo "model: $model; $seconds s a run at 90 Hz, one session, head + wrists + fingertips"
+  echo "model: $model; $seconds s a run at 90 Hz, one session, head + wrists + fingertips;" \
+    "seen clips from the $split split"
   echo
   echo "| design | clip | p99 ms | head+wrists cm | tips cm | MPJPE cm | body cm | lower cm | standing legs cm | lower / standing | skating % (capture) | jitter (capture) | feet in contact cm | window age p99 ms |"
   echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
@@ -45,14 +50,16 @@ source tools/replay/serve_lib.sh
 for design in "${designs[@]}"; do
   name=$(basename "$design" .json)
   start_service "$out/serve-$name.log" --model "$model" --config "$design"
-  for clip in "seen walk:$walk" "seen run:$run" "seen test windows:build/datasets/seen" \
-              "unseen turn:$turn" "unseen wave:$wave" "unseen windows:build/datasets/unseen"; do
+  clips=("seen walk:$walk" "seen run:$run" "seen $split windows:build/datasets/seen")
+  [ "$split" = test ] && clips+=("unseen turn:$turn" "unseen wave:$wave"
+                                 "unseen windows:build/datasets/unseen")
+  for clip in "${clips[@]}"; do
     label=${clip%%:*} source=${clip#*:}
     if [ -n "${CLIPS:-}" ] && [[ ",$CLIPS," != *",$label,"* ]]; then continue; fi
     json="$out/$name-${label// /-}.json"
     echo "+ $name: fusion-replay --source $source --rate 90 --hands tips --seconds $seconds" >&2
     "$bin/fusion-replay" --source "$source" --endpoint "$zin" --rate 90 --sessions 1 \
-      --hands tips --seconds "$seconds" --out "$json" >&2
+      --hands tips --seconds "$seconds" --split "$split" --out "$json" >&2
     python3 - "$json" "$name" "$label" >> "$out/report.md" << 'PY'
 import json, sys
 r = json.load(open(sys.argv[1]))

@@ -2,13 +2,13 @@
 // and measures what comes back.
 //
 //   fusion-replay --source PATH --endpoint URL [--subscribe URL] [--rate HZ] [--seconds S]
-//                 [--sessions N] [--hands tips|joints|none] [--noise-cm X]
+//                 [--sessions N] [--hands tips|joints|none] [--noise-cm X] [--split NAME]
 //                 [--dropout-every S --dropout-seconds S] [--record FILE] [--token T]
 //                 [--action NAME [--action-at S] [--action-send no]] --out report.json
 //   fusion-replay --subscribe URL --record FILE --seconds S        (record a live stream only)
 //
 // PATH: a .bvh (any skeleton the data pipeline maps), an AMASS-style .npz, a prepared dataset
-// folder (its test windows), a folder or .tar.xz of BVH takes (one per session, spread over
+// folder (the windows of its --split, default test; val for choosing a design), a folder or .tar.xz of BVH takes (one per session, spread over
 // them), or a recording (.fsnrec: its tracker frames are sent as recorded; a recording of poses
 // becomes a clip). URL: tcp://... (ZeroMQ ROUTER) or ws://HOST:PORT (WebSocket).
 //
@@ -61,7 +61,7 @@ namespace {
 constexpr const char* kUsage =
     "usage: fusion-replay --source PATH --endpoint URL [--subscribe URL] [--rate HZ]\n"
     "                     [--seconds S] [--sessions N] [--hands tips|joints|none]\n"
-    "                     [--noise-cm X] [--dropout-every S --dropout-seconds S]\n"
+    "                     [--noise-cm X] [--split NAME] [--dropout-every S --dropout-seconds S]\n"
     "                     [--record FILE] [--token T] --out report.json\n"
     "       fusion-replay --subscribe URL --record FILE --seconds S\n";
 
@@ -113,7 +113,7 @@ body::Pose pose_of(const protocol::PoseFrame& p) {
 }
 
 // Clips (or a recording) from --source, `count` of them.
-Status load_source(const std::string& path, int count,
+Status load_source(const std::string& path, const std::string& split_name, int count,
                    const std::shared_ptr<const body::BodyModel>& model, std::vector<Clip>* clips,
                    Recorded* recorded) {
   const std::string ext = fs::path(path).extension().string();
@@ -149,9 +149,10 @@ Status load_source(const std::string& path, int count,
   }
   if (fs::exists(fs::path(path) / "dataset.json")) {
     FUSION_ASSIGN_OR_RETURN(const data::Dataset d, data::Dataset::open(path));
-    FUSION_ASSIGN_OR_RETURN(const data::Dataset::Split* split, d.split("test"));
+    FUSION_ASSIGN_OR_RETURN(const data::Dataset::Split* split, d.split(split_name));
     if (split->windows == 0)
-      return Status::error(ErrorCode::kInvalidArgument, cat("'", path, "': no test windows"));
+      return Status::error(ErrorCode::kInvalidArgument,
+                           cat("'", path, "': no ", split_name, " windows"));
     const body::TorchBody tbody(*model);
     for (int i = 0; i < count; ++i) {
       const int64_t w = split->windows * i / count;
@@ -162,7 +163,7 @@ Status load_source(const std::string& path, int count,
       const at::Tensor rot = dec.motion.local_rotations.contiguous(),
                        tr = dec.motion.translation.contiguous();
       data::Sequence s;
-      s.name = cat("test window ", w);
+      s.name = cat(split_name, " window ", w);
       for (int64_t t = 0; t < rot.size(0); ++t) {
         body::Pose pose;
         for (int j = 0; j < 3; ++j) pose.translation[j] = tr[t][j].item<float>();
@@ -574,7 +575,8 @@ Status run(const tools::Flags& a) {
   const auto model = body::BodyModel::default_body();
   std::vector<Clip> clips;
   Recorded recorded;
-  FUSION_RETURN_IF_ERROR(load_source(a.get("--source"), sessions, model, &clips, &recorded));
+  FUSION_RETURN_IF_ERROR(load_source(a.get("--source"), a.has("--split") ? a.get("--split") : "test",
+                                     sessions, model, &clips, &recorded));
   for (const Clip& c : clips)
     if (c.frames.size() < 2)
       return Status::error(ErrorCode::kInvalidArgument, cat("clip '", c.name, "' is too short"));
@@ -726,6 +728,6 @@ int main(int argc, char** argv) {
       "fusion-replay", kUsage, argc, argv,
       {"--source", "--endpoint", "--subscribe", "--rate", "--seconds", "--sessions", "--hands",
        "--noise-cm", "--dropout-every", "--dropout-seconds", "--record", "--token", "--out",
-       "--action", "--action-at", "--action-send"},
+       "--action", "--action-at", "--action-send", "--split"},
       {}, run);
 }

@@ -73,15 +73,52 @@ Result<nlohmann::json> reconstruction_curve(const diffusion::Prior& prior,
     torch::NoGradGuard no_grad;
     const at::Tensor predicted =
         prior.denoiser->forward(schedule.add_noise(x0, noise, levels), levels);
+    const at::Tensor denormalised = predicted * prior.std + prior.mean;
     const motion::ReconstructionErrors e =
-        motion::reconstruction_errors(body, predicted * prior.std + prior.mean, clean);
+        motion::reconstruction_errors(body, denormalised, clean);
+    // The same with the true root path (velocity, orientation, heading change and height): the
+    // error of the pose alone, without what the integrated root adds.
+    at::Tensor true_root = denormalised.clone();
+    true_root.slice(-1, 0, motion::kLocalRotations)
+        .copy_(clean.slice(-1, 0, motion::kLocalRotations));
+    true_root.slice(-1, motion::kJointPositions, motion::kJointPositions + 3)
+        .copy_(clean.slice(-1, motion::kJointPositions, motion::kJointPositions + 3));
+    const motion::ReconstructionErrors pose = motion::reconstruction_errors(body, true_root, clean);
+    // Mean squared error per feature block, in normalised units (1 = as far off as the data's
+    // own spread).
+    nlohmann::json blocks = nlohmann::json::object();
+    const std::pair<const char*, std::pair<int, int>> kBlocks[] = {
+        {"root_velocity", {motion::kRootVelocity, motion::kRootOrientation}},
+        {"root_orientation", {motion::kRootOrientation, motion::kHeading}},
+        {"heading", {motion::kHeading, motion::kLocalRotations}},
+        {"local_rotations", {motion::kLocalRotations, motion::kJointPositions}},
+        {"joint_positions", {motion::kJointPositions, motion::kContacts}},
+        {"contacts", {motion::kContacts, motion::kFeatureDim}}};
+    std::string block_text;
+    for (const auto& [block, range] : kBlocks) {
+      const double mse = (predicted - x0)
+                             .slice(-1, range.first, range.second)
+                             .pow(2)
+                             .mean()
+                             .item<double>();
+      blocks[block] = mse;
+      char value[32];
+      std::snprintf(value, sizeof value, " %s %.3f", block, mse);
+      block_text += value;
+    }
     rows.push_back({{"t", name},
                     {"mpjpe_cm", e.mpjpe_cm},
                     {"body_mpjpe_cm", e.body_mpjpe_cm},
                     {"root_relative_cm", e.root_relative_cm},
-                    {"last_frame_cm", e.last_frame_cm}});
-    std::printf("  %-10s MPJPE %6.2f cm  body %6.2f  root-relative %6.2f  last frame %6.2f\n",
-                name.c_str(), e.mpjpe_cm, e.body_mpjpe_cm, e.root_relative_cm, e.last_frame_cm);
+                    {"last_frame_cm", e.last_frame_cm},
+                    {"true_root_mpjpe_cm", pose.mpjpe_cm},
+                    {"true_root_body_mpjpe_cm", pose.body_mpjpe_cm},
+                    {"block_mse", blocks}});
+    std::printf(
+        "  %-10s MPJPE %6.2f cm  body %6.2f  root-relative %6.2f  last frame %6.2f  "
+        "true root %6.2f (body %6.2f)\n             normalised MSE:%s\n",
+        name.c_str(), e.mpjpe_cm, e.body_mpjpe_cm, e.root_relative_cm, e.last_frame_cm,
+        pose.mpjpe_cm, pose.body_mpjpe_cm, block_text.c_str());
   };
   std::printf("reconstruction curve, %s (%lld test windows)\n", dir.c_str(),
               static_cast<long long>(n));

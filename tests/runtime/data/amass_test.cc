@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <span>
+
 #include <random>
 
 #include "core/npz.h"
@@ -127,6 +129,17 @@ TEST(AmassTest, BadFilesNameTheField) {
   ASSERT_FALSE(no_poses.ok());
   EXPECT_NE(no_poses.status().message().find("'poses'"), std::string::npos)
       << no_poses.status().message();
+  NpzArchive untranslated;
+  untranslated.set("poses", NpyArray::from_double({2, 165}, std::vector<double>(330, 0.0)));
+  const double rate = 30;
+  untranslated.set("mocap_frame_rate",
+                   NpyArray::from_double({}, std::span<const double>(&rate, 1)));
+  ASSERT_TRUE(untranslated.write(dir.file("notrans.npz")).ok());
+  const auto no_trans = read_amass(dir.file("notrans.npz"));
+  ASSERT_FALSE(no_trans.ok());
+  EXPECT_NE(no_trans.status().message().find("notrans.npz"), std::string::npos);
+  EXPECT_NE(no_trans.status().message().find("'trans'"), std::string::npos)
+      << no_trans.status().message();
   npz.set("poses", NpyArray::from_double({2, 165}, std::vector<double>(330, 0.0)));
   ASSERT_TRUE(npz.write(dir.file("short.npz")).ok());
   const auto short_trans = read_amass(dir.file("short.npz"));

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <sstream>
+
 namespace fusion::data {
 namespace {
 
@@ -59,21 +61,54 @@ TEST(BvhTest, TruncatedFileNamesFrameAndLine) {
   const Status s = parse_error(text);
   EXPECT_EQ(s.code(), ErrorCode::kParseError);
   EXPECT_NE(s.message().find("bad.bvh:"), std::string::npos);
-  EXPECT_NE(s.message().find("file ends in frame 1"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("bad.bvh:20: frame 1 has 6 values, expected 9"), std::string::npos)
+      << s.message();
 }
 
 // Found by tests/fuzz (fuzz_bvh): a frame count the file cannot hold looped (or allocated) first.
-TEST(BvhTest, AFrameCountTheFileCannotHoldIsRefusedAtOnce) {
+// Now the rows are what counts: the claim is read as a warning, nothing is sized by it.
+TEST(BvhTest, AFrameCountTheFileCannotHoldReadsTheRowsWithAWarning) {
   std::string text = kTwoJoints;
   text.replace(text.find("Frames: 2"), 9, "Frames: 366666666666666");
-  Status s = parse_error(text);
-  EXPECT_NE(s.message().find("Frames: 366666666666666 but the rest of the file holds at most 2 "
-                             "frames of 9 values"),
-            std::string::npos)
-      << s.message();
-  s = parse_error("HIERARCHY\nROOT p\n{\n}\nMOTION\nFrames: 3666666\nFrame Time: 1.\n");
+  const auto bvh = BvhMotion::parse(text, "big.bvh");
+  ASSERT_TRUE(bvh.ok()) << bvh.status().to_string();
+  EXPECT_EQ(bvh->num_frames(), 2);
+  ASSERT_EQ(bvh->warnings().size(), 1u);
+  EXPECT_EQ(bvh->warnings()[0],
+            "big.bvh: Frames: says 366666666666666 but the motion section has 2 rows; read 2");
+  const Status s =
+      parse_error("HIERARCHY\nROOT p\n{\n}\nMOTION\nFrames: 3666666\nFrame Time: 1.\n");
   EXPECT_NE(s.message().find("Frames: 3666666 but the hierarchy has no channels"),
             std::string::npos)
+      << s.message();
+}
+
+TEST(BvhTest, RowsThatDisagreeWithFramesAreReadWithAWarning) {
+  // MotionBuilder exports have been seen with one row more than Frames: says; others stop
+  // short. Both are read as they are, with a warning giving both counts.
+  std::ostringstream more;
+  more << kTwoJoints << "1 90 2 0 0 0 0 0 45\n";
+  auto bvh = BvhMotion::parse(more.str(), "more.bvh");
+  ASSERT_TRUE(bvh.ok()) << bvh.status().to_string();
+  EXPECT_EQ(bvh->num_frames(), 3);
+  EXPECT_DOUBLE_EQ(bvh->value(2, 8), 45);
+  ASSERT_EQ(bvh->warnings().size(), 1u);
+  EXPECT_NE(bvh->warnings()[0].find("Frames: says 2 but the motion section has 3 rows"),
+            std::string::npos);
+  std::string fewer = kTwoJoints;
+  fewer[fewer.find("Frames: 2") + 8] = '5';
+  bvh = BvhMotion::parse(fewer, "fewer.bvh");
+  ASSERT_TRUE(bvh.ok()) << bvh.status().to_string();
+  EXPECT_EQ(bvh->num_frames(), 2);
+  ASSERT_EQ(bvh->warnings().size(), 1u);
+  EXPECT_TRUE(BvhMotion::parse(kTwoJoints, "clean.bvh")->warnings().empty());
+}
+
+TEST(BvhTest, ARowWithTooManyValuesIsReportedAtItsLine) {
+  const std::string clean = kTwoJoints;
+  const size_t end = clean.find("1 90 2 0 0 0 0 0 0") + 18;
+  const Status s = parse_error(clean.substr(0, end) + " 7" + clean.substr(end));
+  EXPECT_NE(s.message().find("bad.bvh:19: frame 0 has more than 9 values"), std::string::npos)
       << s.message();
 }
 

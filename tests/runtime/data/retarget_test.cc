@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <sstream>
 
 #include "body/kinematics.h"
 #include "core/rotation.h"
@@ -232,6 +233,216 @@ TEST(RetargetTest, HandSkeletonMissingJointsIsReported) {
   EXPECT_NE(r.status().message().find("h.bvh: not a ManipNet-style hand skeleton"),
             std::string::npos);
   EXPECT_NE(r.status().message().find("THUMB_CMC_AA"), std::string::npos);
+}
+
+// A skeleton placed on the default body's rest joints: (name, parent, where it stands, in metres)
+// scaled to file units (metres per unit `units_m`), optionally Z-up.
+struct Placed {
+  std::string name, parent;
+  Vector3f where;
+};
+std::vector<TestJoint> placed_skeleton(const std::vector<Placed>& list, double units_m,
+                                       bool z_up = false) {
+  std::vector<TestJoint> joints;
+  auto file = [&](const Vector3f& v) {  // body (Y up) -> file axes (Z up: x, -z, y)
+    const Eigen::Vector3d d = v.cast<double>() / units_m;
+    return z_up ? std::array<double, 3>{d.x(), -d.z(), d.y()}
+                : std::array<double, 3>{d.x(), d.y(), d.z()};
+  };
+  for (const Placed& j : list) {
+    int p = -1;
+    Vector3f origin = Vector3f::Zero();
+    for (size_t i = 0; i < list.size() && i < joints.size(); ++i)
+      if (list[i].name == j.parent) p = static_cast<int>(i), origin = list[i].where;
+    joints.push_back({j.name, p, file(j.where - origin)});
+  }
+  return joints;
+}
+
+// The CMU release's layout (subject 01 of the community BVH conversion): Hips carries LHipJoint,
+// RHipJoint and LowerBack at zero offset; LowerBack, Spine, Spine1, Neck, Neck1, Head; arms
+// through LeftShoulder (the collar), LeftArm, LeftForeArm, LeftHand, then LeftFingerBase,
+// LeftHandIndex1 and LThumb.
+std::vector<Placed> cmu_release_layout() {
+  const auto& r = model()->rest_positions();
+  std::vector<Placed> l = {{"Hips", "", r[kPelvis]},
+                           {"LowerBack", "Hips", r[kPelvis]},
+                           {"Spine", "LowerBack", r[kSpine2]},
+                           {"Spine1", "Spine", r[kSpine3]},
+                           {"Neck", "Spine1", r[kNeck]},
+                           {"Neck1", "Neck", 0.5f * (r[kNeck] + r[kHead])},
+                           {"Head", "Neck1", r[kHead]}};
+  for (const bool left : {true, false}) {
+    const std::string s = left ? "Left" : "Right";
+    const int o = left ? 0 : 1;
+    const Vector3f wrist = r[kLeftWrist + o];
+    const int index1 = left ? kLeftIndex1 : kRightIndex1, thumb1 = left ? kLeftThumb1
+                                                                      : kRightThumb1;
+    l.push_back({s + "Shoulder", "Spine1", r[kLeftCollar + o]});
+    l.push_back({s + "Arm", s + "Shoulder", r[kLeftShoulder + o]});
+    l.push_back({s + "ForeArm", s + "Arm", r[kLeftElbow + o]});
+    l.push_back({s + "Hand", s + "ForeArm", wrist});
+    l.push_back({s + "FingerBase", s + "Hand", 0.5f * (wrist + r[index1])});
+    l.push_back({s + "HandIndex1", s + "FingerBase", r[index1]});
+    l.push_back({std::string(left ? "L" : "R") + "Thumb", s + "Hand", r[thumb1]});
+  }
+  for (const bool left : {true, false}) {
+    const std::string s = left ? "Left" : "Right";
+    const int o = left ? 0 : 1;
+    l.push_back({std::string(left ? "L" : "R") + "HipJoint", "Hips", r[kPelvis]});
+    l.push_back({s + "UpLeg", std::string(left ? "L" : "R") + "HipJoint", r[kLeftHip + o]});
+    l.push_back({s + "Leg", s + "UpLeg", r[kLeftKnee + o]});
+    l.push_back({s + "Foot", s + "Leg", r[kLeftAnkle + o]});
+    l.push_back({s + "ToeBase", s + "Foot", r[kLeftFoot + o]});
+  }
+  return l;
+}
+
+// The MotionBuilder / Vicon family: 21 joints, Ab and Chest for the spine, Collar then Shoulder
+// (the upper arm), no fingers.
+std::vector<Placed> motionbuilder_layout() {
+  const auto& r = model()->rest_positions();
+  std::vector<Placed> l = {{"Hips", "", r[kPelvis]},  {"Ab", "Hips", r[kSpine2]},
+                           {"Chest", "Ab", r[kSpine3]}, {"Neck", "Chest", r[kNeck]},
+                           {"Head", "Neck", r[kHead]}};
+  for (const bool left : {true, false}) {
+    const std::string s = left ? "Left" : "Right";
+    const int o = left ? 0 : 1;
+    l.push_back({s + "Collar", "Chest", r[kLeftCollar + o]});
+    l.push_back({s + "Shoulder", s + "Collar", r[kLeftShoulder + o]});
+    l.push_back({s + "Elbow", s + "Shoulder", r[kLeftElbow + o]});
+    l.push_back({s + "Wrist", s + "Elbow", r[kLeftWrist + o]});
+  }
+  for (const bool left : {true, false}) {
+    const std::string s = left ? "Left" : "Right";
+    const int o = left ? 0 : 1;
+    l.push_back({s + "Hip", "Hips", r[kLeftHip + o]});
+    l.push_back({s + "Knee", s + "Hip", r[kLeftKnee + o]});
+    l.push_back({s + "Ankle", s + "Knee", r[kLeftAnkle + o]});
+    l.push_back({s + "Toes", s + "Ankle", r[kLeftFoot + o]});
+  }
+  return l;
+}
+
+// `seconds` of motion at `fps`: the root walking forward (+Z body, file axes), knees and
+// elbows bending (Z X Y channels: X second).
+std::vector<std::vector<double>> walking_rows(const std::vector<TestJoint>& joints, double fps,
+                                              double seconds, double units_m, bool z_up) {
+  std::vector<std::vector<double>> rows;
+  const int n = static_cast<int>(std::lround(fps * seconds));
+  const Vector3f pelvis = model()->rest_positions()[kPelvis];
+  for (int f = 0; f < n; ++f) {
+    const double t = f / fps;
+    std::vector<double> row(3 + 3 * joints.size(), 0.0);
+    const Eigen::Vector3d root(pelvis.x(), pelvis.y(), pelvis.z() + 1.2 * t);
+    const Eigen::Vector3d r = root / units_m;
+    row[0] = r.x(), row[1] = z_up ? -r.z() : r.y(), row[2] = z_up ? r.y() : r.z();
+    for (size_t i = 0; i < joints.size(); ++i) {
+      const std::string& name = joints[i].name;
+      const double bend = 20 + 20 * std::sin(2 * M_PI * t);
+      if (name == "LeftLeg" || name == "LeftKnee") row[3 + 3 * i + 1] = bend;
+      if (name == "RightForeArm" || name == "RightElbow") row[3 + 3 * i + 0] = bend;
+    }
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+TEST(RetargetLayoutTest, CmuReleaseWithZeroLengthBonesAt120Hz) {
+  // Was: "joint 'Hips' has no bone to align" (every child of Hips at zero offset).
+  const double units = 0.0254 / 0.45;
+  const auto joints = placed_skeleton(cmu_release_layout(), units);
+  const auto bvh = BvhMotion::parse(
+      testing::bvh_text(joints, walking_rows(joints, 120, 2, units, false), 1.0 / 120),
+      "01_01.bvh");
+  ASSERT_TRUE(bvh.ok()) << bvh.status().to_string();
+  const auto map = guess_joint_map(*bvh, "01_01.bvh");
+  ASSERT_TRUE(map.ok()) << map.status().to_string();
+  EXPECT_EQ(map->naming, "cmu");
+  EXPECT_EQ(map->spine.size(), 3u);  // LowerBack, Spine, Spine1
+  const auto r = Retargeter::body(*bvh, *map, model(), {}, "01_01.bvh");
+  ASSERT_TRUE(r.ok()) << r.status().to_string();
+  // The unit from the skeleton's height: about 1/0.45 inch, no common unit (within the 2% by
+  // which a two-bone trunk differs from the body's three).
+  EXPECT_NEAR(r->units_m(), units, 0.02 * units);
+  // Legs and arms within a centimetre; the trunk within two (LowerBack stands at the hips,
+  // where SMPL-X's spine1 does not, so the two joints it is compared with are apart at rest).
+  const RetargetFidelity f = r->fidelity();
+  for (const auto& g : f.groups)
+    EXPECT_LT(g.mean_m, g.name == "spine and head" ? 0.02 : 0.01) << g.name;
+  const Sequence s = r->sequence("01_01", "01_01.bvh");
+  EXPECT_DOUBLE_EQ(s.fps, 30);
+  EXPECT_EQ(s.num_frames(), 60);  // 240 rows at 120 Hz
+  // The root walks 1.2 m/s in metres, not in file units.
+  EXPECT_NEAR(s.frames.back().translation.z() - s.frames.front().translation.z(), 1.2 * 59 / 30,
+              0.05);
+}
+
+TEST(RetargetLayoutTest, MotionBuilderTakeWithAnExtraRowAt100Hz) {
+  // Was: "data after the last of 3069 frames". Centimetres, 100 Hz, one row more than Frames:.
+  const auto joints = placed_skeleton(motionbuilder_layout(), 0.01);
+  auto rows = walking_rows(joints, 100, 3, 0.01, false);
+  std::string text = testing::bvh_text(joints, rows, 0.01);
+  std::vector<double> extra = rows.back();
+  std::ostringstream line;
+  for (size_t k = 0; k < extra.size(); ++k) line << (k ? " " : "") << extra[k];
+  text += line.str() + "\n";
+  const auto bvh = BvhMotion::parse(text, "take.bvh");
+  ASSERT_TRUE(bvh.ok()) << bvh.status().to_string();
+  EXPECT_EQ(bvh->num_frames(), 301);
+  ASSERT_EQ(bvh->warnings().size(), 1u);
+  EXPECT_NE(bvh->warnings()[0].find("Frames: says 300 but the motion section has 301 rows"),
+            std::string::npos);
+  const auto map = guess_joint_map(*bvh, "take.bvh");
+  ASSERT_TRUE(map.ok()) << map.status().to_string();
+  EXPECT_EQ(map->naming, "motionbuilder");
+  auto name = [&](int j) { return bvh->joints()[map->source[j]].name; };
+  EXPECT_EQ(name(kLeftCollar), "LeftCollar");
+  EXPECT_EQ(name(kLeftShoulder), "LeftShoulder");
+  EXPECT_EQ(name(kRightElbow), "RightElbow");
+  EXPECT_EQ(name(kLeftHip), "LeftHip");
+  EXPECT_EQ(name(kLeftFoot), "LeftToes");
+  EXPECT_EQ(map->spine.size(), 2u);  // Ab, Chest
+  const auto r = Retargeter::body(*bvh, *map, model(), {}, "take.bvh");
+  ASSERT_TRUE(r.ok()) << r.status().to_string();
+  EXPECT_DOUBLE_EQ(r->units_m(), 0.01);
+  for (const auto& g : r->fidelity().groups) EXPECT_LT(g.mean_m, 0.01) << g.name;
+  const Sequence s = r->sequence("take", "take.bvh");
+  EXPECT_EQ(s.num_frames(), 91);  // 3 s at 30 fps, both ends
+  EXPECT_FALSE(s.has_hands);
+  // No fingers in the file: the body's rest fingers.
+  for (int j = kLeftIndex1; j < kNumJoints; ++j)
+    EXPECT_LT(s.frames[10].axis_angle[j].norm(), 1e-6f) << keypoint_names()[j];
+}
+
+TEST(RetargetLayoutTest, ZUpFilesAreDetectedOrSelected) {
+  const auto joints = placed_skeleton(motionbuilder_layout(), 0.01, /*z_up=*/true);
+  const auto bvh = BvhMotion::parse(
+      testing::bvh_text(joints, walking_rows(joints, 30, 1, 0.01, true)), "zup.bvh");
+  ASSERT_TRUE(bvh.ok()) << bvh.status().to_string();
+  const auto map = guess_joint_map(*bvh, "zup.bvh");
+  ASSERT_TRUE(map.ok()) << map.status().to_string();
+  for (const UpAxis up : {UpAxis::kDetect, UpAxis::kZ}) {
+    RetargetParams params;
+    params.up = up;
+    const auto r = Retargeter::body(*bvh, *map, model(), params, "zup.bvh");
+    ASSERT_TRUE(r.ok()) << r.status().to_string();
+    EXPECT_LT(r->fidelity().mean_m, 0.01);
+    // Standing up in the SMPL-X world: the head above the pelvis.
+    FkFrame fk;
+    forward_kinematics(*model(), r->pose(0), &fk);
+    EXPECT_GT(fk.positions[kHead].y() - fk.positions[kPelvis].y(), 0.4f);
+  }
+  // Told it is Y-up, the body lies on its back: the head is not above the pelvis.
+  RetargetParams y_up;
+  y_up.up = UpAxis::kY;
+  const auto r = Retargeter::body(*bvh, *map, model(), y_up, "zup.bvh");
+  ASSERT_TRUE(r.ok()) << r.status().to_string();
+  FkFrame fk;
+  forward_kinematics(*model(), r->pose(0), &fk);
+  EXPECT_LT(fk.positions[kHead].y() - fk.positions[kPelvis].y(), 0.2f);
+  EXPECT_FALSE(parse_up_axis("x", "--up").ok());
+  EXPECT_EQ(parse_up_axis("x", "--up").status().message(), "--up 'x': expected y, z or detect");
 }
 
 }  // namespace

@@ -47,8 +47,8 @@ TEST(DdimTest, TimestepsAreEvenAndEndAligned) {
   EXPECT_EQ(ddim_timesteps(300, 300).back(), 0);
 }
 
-// A denoiser whose network F is a constant: every weight zero but the output bias. With
-// sigma_data 1 it predicts x0 = sqrt(abar) x_t + sqrt(1 - abar) c.
+// A denoiser whose network is a constant: every weight zero but the output bias, so it
+// predicts x0 = c whatever x_t.
 Denoiser constant_denoiser(const at::Tensor& c) {
   Denoiser d(toy_config());
   std::vector<std::pair<std::string, at::Tensor>> state;
@@ -70,12 +70,12 @@ TEST(DdimTest, FollowsTheClosedFormUpdate) {
   const at::Tensor cd = c.to(torch::kDouble);
   for (int k : {1, 3, 10}) {
     const auto ts = ddim_timesteps(300, k);
-    // By hand: x0 = sqrt(a) x + sqrt(1 - a) c; x <- sqrt(a') x0 + sqrt(1 - a') (x - sqrt(a) x0) /
-    // sqrt(1 - a); the last step returns x0.
+    // By hand: x0 = c; x <- sqrt(a') x0 + sqrt(1 - a') (x - sqrt(a) x0) / sqrt(1 - a); the last
+    // step returns x0.
     at::Tensor x = x_T.to(torch::kDouble), x0;
     for (size_t i = 0; i < ts.size(); ++i) {
       const double a = schedule.alpha_bar(ts[i]);
-      x0 = std::sqrt(a) * x + std::sqrt(1 - a) * cd;
+      x0 = cd.expand_as(x);
       if (i + 1 == ts.size()) break;
       const double ap = schedule.alpha_bar(ts[i + 1]);
       x = std::sqrt(ap) * x0 + std::sqrt(1 - ap) * (x - std::sqrt(a) * x0) / std::sqrt(1 - a);
@@ -85,19 +85,14 @@ TEST(DdimTest, FollowsTheClosedFormUpdate) {
   }
 }
 
-TEST(DenoiserTest, UntrainedModelPredictsThePosteriorMean) {
-  // F starts at zero: x0 = c_skip x_t, the posterior mean of x0 for data of variance sigma^2.
-  DenoiserConfig c = toy_config();
-  c.sigma_data = 0.5;
-  const Denoiser model(c);
-  const NoiseSchedule schedule;
+TEST(DenoiserTest, UntrainedModelPredictsTheDataMean) {
+  // The output layer starts at zero: x0 = 0, the normalised data's mean, at every level.
+  const Denoiser model(toy_config());
   torch::manual_seed(4);
   const at::Tensor x = torch::randn({1, 8, 6});
   for (int t : {0, 100, 299}) {
-    const double a = schedule.alpha_bar(t), s2 = 0.25;
-    const double c_skip = s2 * std::sqrt(a) / (1 - a + a * s2);
     const at::Tensor out = model.forward(x, torch::tensor({t}, torch::kLong));
-    EXPECT_LT((out - c_skip * x).abs().max().item<float>(), 1e-5f) << "t = " << t;
+    EXPECT_LT(out.abs().max().item<float>(), 1e-7f) << "t = " << t;
   }
 }
 

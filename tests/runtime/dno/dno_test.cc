@@ -8,6 +8,7 @@
 #include "dno/optimizer.h"
 #include "dno/tasks.h"
 #include "motion/features.h"
+#include "support/test_prior.h"
 
 namespace fusion::dno {
 namespace {
@@ -104,13 +105,9 @@ TEST(ObjectivesTest, DecorrelationIsLowForWhiteNoiseAndHighForSmoothNoise) {
 }
 
 TEST(OptimizerTest, ReducesTheCloseLossOnATinyModel) {
-  auto config = *diffusion::denoiser_config("tiny");
-  config.dropout = 0;
+  // Random weights: an untrained x0 predictor ignores its input, so nothing would move.
   torch::manual_seed(6);
-  diffusion::Prior prior;
-  prior.denoiser = std::make_unique<diffusion::Denoiser>(config);
-  prior.mean = torch::zeros({motion::kFeatureDim});
-  prior.std = torch::ones({motion::kFeatureDim}) * 0.1;
+  const diffusion::Prior prior = testing::standing_prior(0.1, 0.3);
   const TorchBody tb(model());
   const int frames = 16;
   const at::Tensor z0 = torch::randn({1, frames, motion::kFeatureDim});

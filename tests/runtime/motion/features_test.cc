@@ -43,10 +43,10 @@ TEST_F(FeaturesTest, HasThe508Layout) {
   const auto motion = smooth_motion(20, torch::kFloat32);
   const auto enc = encode(tb, motion);
   EXPECT_EQ(enc.features.sizes(), (std::vector<int64_t>{20, kFeatureDim}));
-  // Frame 0: zero velocity, identity heading change.
+  // Frame 0: zero velocity, identity heading (the canonical frame faces +z).
   EXPECT_LT(enc.features[0].narrow(0, kRootVelocity, 3).abs().max().item<float>(), 1e-7f);
   const auto eye6 = torch::tensor({1.f, 0.f, 0.f, 0.f, 1.f, 0.f});
-  EXPECT_LT((enc.features[0].narrow(0, kHeadingChange, 6) - eye6).abs().max().item<float>(), 1e-6f);
+  EXPECT_LT((enc.features[0].narrow(0, kHeading, 6) - eye6).abs().max().item<float>(), 1e-6f);
   // Canonical frame: the first pelvis sits above the origin.
   const auto pelvis0 = enc.features[0].narrow(0, kJointPositions, 3);
   EXPECT_LT(std::abs(pelvis0[0].item<float>()), 1e-5f);
@@ -67,21 +67,29 @@ TEST_F(FeaturesTest, RoundTripOfLongSmoothMotionIsBelowOneMillimetre) {
   }
 }
 
-TEST_F(FeaturesTest, DecodeStartsOverTheOriginWhateverThePelvisEntrySays) {
-  // The canonical frame puts the first pelvis over the origin: a predicted window whose frame-0
-  // pelvis entry is off in x and z decodes as if it were not.
+TEST_F(FeaturesTest, AnErrorInOneFramesRootStaysOnThatFrame) {
+  // The root is stated per frame, not integrated: moving one frame's pelvis entry or turning its
+  // heading moves that frame's keypoints and no other frame's.
   const body::TorchBody tb(*body_);
   const auto enc = encode(tb, smooth_motion(30, torch::kFloat32));
-  at::Tensor off = enc.features.clone();
-  off[0][kJointPositions] += 0.4;
-  off[0][kJointPositions + 2] -= 0.3;
   const auto a = decode_canonical(tb, enc.features).fk.positions;
+  at::Tensor off = enc.features.clone();
+  off[10][kJointPositions] += 0.4;
+  off[10][kJointPositions + 1] += 0.1;
+  off[12].narrow(0, kHeading, 6)
+      .copy_(matrix_to_rotation_6d(yaw_matrix(torch::tensor(0.5f))));
   const auto b = decode_canonical(tb, off).fk.positions;
-  EXPECT_LT((a - b).abs().max().item<float>(), 1e-6f);
-  // The height still counts.
-  off[0][kJointPositions + 1] += 0.1;
-  const auto c = decode_canonical(tb, off).fk.positions;
-  EXPECT_NEAR((c - a).select(-1, 1).mean().item<float>(), 0.1f, 1e-5f);
+  const at::Tensor moved = (b - a).norm(2, -1).amax(-1);  // (T,) largest keypoint move per frame
+  for (int64_t f = 0; f < 30; ++f) {
+    if (f == 10 || f == 12) {
+      EXPECT_GT(moved[f].item<float>(), 0.09f) << "frame " << f;
+    } else {
+      EXPECT_LT(moved[f].item<float>(), 1e-6f) << "frame " << f;
+    }
+  }
+  // The pelvis moves by exactly the entry's change.
+  EXPECT_NEAR((b - a)[10][0][0].item<float>(), 0.4f, 1e-5f);
+  EXPECT_NEAR((b - a)[10][0][1].item<float>(), 0.1f, 1e-5f);
 }
 
 TEST_F(FeaturesTest, FeaturesIgnoreWhereAndWhichWayTheWindowStarts) {

@@ -3,12 +3,14 @@
 
 #include "body/skeleton.h"
 #include "core/rotation.h"
+#include "core/rotation_torch.h"
 #include "diffusion/config.h"
 #include "motion/features.h"
 #include "stream/correction.h"
 #include "stream/observation.h"
 #include "stream/solver.h"
 #include "stream/xr.h"
+#include "support/test_prior.h"
 
 namespace fusion::stream {
 namespace {
@@ -177,17 +179,12 @@ class SolverTest : public ::testing::Test {
  protected:
   SolverTest() {
     torch::manual_seed(3);
-    diffusion::Prior prior;
-    prior.denoiser = std::make_unique<diffusion::Denoiser>(*diffusion::denoiser_config("tiny"));
-    prior.mean = torch::zeros({motion::kFeatureDim});
-    prior.std = torch::ones({motion::kFeatureDim}) * 0.1;
+    // The untrained prior: every window decodes as a body standing at the window's origin, and
+    // the correction does the tracking.
     StreamParams params;
     params.window = 30;
-    // The untrained prior predicts the posterior mean, c_skip x_t: at a lower top level than
-    // the default the decoded body stays near the warm start, whose shape the claims below need.
-    params.noise_t = 150;
-    model_ =
-        std::make_unique<StreamModel>(std::move(prior), body::BodyModel::default_body(), params);
+    model_ = std::make_unique<StreamModel>(testing::standing_prior(0.1),
+                                           body::BodyModel::default_body(), params);
     body::forward_kinematics(model_->body(), test_pose(), &truth_);
   }
   BodyFrame send(Session& s, int64_t t, uint32_t parts = kVr) {
@@ -271,39 +268,73 @@ TEST_F(SolverTest, AnActionTakesTheHandsForItsSpanAndTicksWithItsContacts) {
   EXPECT_FALSE(s.acting(now + 600'000));
 }
 
-TEST_F(SolverTest, ALowNoisePastKeepsWhatEarlierTicksSolved) {
-  // The rolling window: frames already solved at noise level 0, the newest 4 rising to 200.
-  // The untrained prior predicts the posterior mean, c_skip x_t, which at level 0 is the warm
-  // start itself; so the second window's old frames are the first window's, shifted, while its
-  // new frames come from the extrapolated motion.
-  StreamParams params = model_->params();
-  params.past_noise_t = 0;
-  params.ramp_frames = 4;
-  diffusion::Prior prior;
-  prior.denoiser = std::make_unique<diffusion::Denoiser>(*diffusion::denoiser_config("tiny"));
-  prior.mean = torch::zeros({motion::kFeatureDim});
-  prior.std = torch::ones({motion::kFeatureDim}) * 1e-3;
-  const StreamModel rolling(std::move(prior), body::BodyModel::default_body(), params);
-  Session s(rolling, 0, 1);
-  for (int i = 0; i < 4; ++i)
-    s.observe(tracker_input(rolling.body(), truth_, kVr, i * kFrameUs), 0);
+TEST_F(SolverTest, ARecentredHeadReanchorsTheSessionAtItsNewPlace) {
+  // OpenXR apps move the reference space (a recentre, a teleport): every tracker jumps 5 m in
+  // one frame. The body goes with them at once, is never answered between the two places, and
+  // no tick solved before the jump drags it back.
+  Session s(*model_, 0, 1);
   Session* batch[] = {&s};
-  ASSERT_EQ(tick(rolling, batch, 1, 0).sessions, 1);  // from standing under the head
-  int64_t end = 0;
-  const auto before = s.window_keypoints(&end);
-  for (int i = 4; i < 8; ++i)
-    s.observe(tracker_input(rolling.body(), truth_, kVr, i * kFrameUs), 0);
-  ASSERT_EQ(tick(rolling, batch, 1, 0).sessions, 1);  // from the shifted, extrapolated motion
-  const auto after = s.window_keypoints(&end);
-  ASSERT_EQ(after.size(), 30u);
-  EXPECT_EQ(end, (7 + params.lookahead_frames) * kFrameUs);  // the look-ahead past the newest
-  float kept = 0;
-  for (int i = 0; i + 4 < 30 - 4; ++i)
-    for (int k = 0; k < body::kNumKeypoints; ++k)
-      kept = std::max(kept, (after[i][k] - before[i + 4][k]).norm());
-  EXPECT_LT(kept, 0.01f) << "the solved past moved";
-  for (const auto& frame : after)
-    for (const auto& p : frame) EXPECT_TRUE(p.allFinite());
+  int i = 0;
+  for (; i < 40; ++i) {
+    send(s, i * kFrameUs);
+    if (s.due()) tick(*model_, batch, 2, i * kFrameUs);
+  }
+  EXPECT_EQ(s.recentres(), 0);  // standing and reaching is not a jump
+  body::Pose moved_pose = test_pose();
+  moved_pose.translation += Vector3f(4.0f, 0, -3.0f);
+  body::FkFrame moved;
+  body::forward_kinematics(model_->body(), moved_pose, &moved);
+  int back_after = -1;
+  for (int k = 0; k < 30; ++k, ++i) {
+    const BodyFrame f =
+        s.observe(tracker_input(model_->body(), moved, kVr, i * kFrameUs), i * kFrameUs);
+    float error = 0;
+    for (int j : {body::kHead, body::kLeftWrist, body::kRightWrist})
+      error = std::max(error, (f.keypoints[j] - moved.positions[j]).norm());
+    if (error < 0.02f && back_after < 0) back_after = k;
+    EXPECT_LT((f.keypoints[body::kPelvis] - moved.positions[body::kPelvis]).norm(), 0.5f)
+        << "frame " << k << " after the jump";
+    if (s.due()) tick(*model_, batch, 2, i * kFrameUs);
+  }
+  EXPECT_EQ(s.recentres(), 1);
+  EXPECT_EQ(back_after, 0) << "frames until the body is within 2 cm of the trackers";
+}
+
+TEST(CarryWindow, ShiftsThePastAndCarriesTheLastPoseUnderTheHead) {
+  // The warm start of a tick: the last window's frames move back by the shift, exactly; the
+  // new frames hold its last pose, under the observed head where there is one and at the last
+  // root velocity where not.
+  torch::manual_seed(8);
+  const int64_t n = 10, shift = 3;
+  const at::Tensor translation = torch::randn({n, 3});
+  const at::Tensor rotations =
+      axis_angle_to_matrix(torch::randn({n, body::kNumJoints, 3}) * 0.3);
+  std::vector<Observation> newest(shift);
+  newest[0].parts = kPartHead;
+  newest[0].head = Vector3f(2.0f, 1.7f, -1.0f);
+  newest[2].parts = kPartHead | kPartLeftWrist;
+  newest[2].head = Vector3f(2.5f, 1.6f, -1.2f);
+  const Vector3f head_over_root(0.1f, 0.6f, 0.05f);
+  at::Tensor tr, rot;
+  carry_window(translation, rotations, newest, head_over_root, &tr, &rot);
+  ASSERT_EQ(tr.sizes(), translation.sizes());
+  ASSERT_EQ(rot.sizes(), rotations.sizes());
+  EXPECT_TRUE(torch::equal(tr.narrow(0, 0, n - shift), translation.narrow(0, shift, n - shift)));
+  EXPECT_TRUE(torch::equal(rot.narrow(0, 0, n - shift), rotations.narrow(0, shift, n - shift)));
+  for (int64_t i = n - shift; i < n; ++i) EXPECT_TRUE(torch::equal(rot[i], rotations[n - 1]));
+  const at::Tensor velocity = translation[n - 1] - translation[n - 2];
+  for (int64_t i = 0; i < shift; ++i) {
+    const at::Tensor at_velocity = translation[n - 1] + (i + 1) * velocity;
+    const at::Tensor got = tr[n - shift + i];
+    // The height always follows the velocity; x and z the head when it was seen.
+    EXPECT_NEAR(got[1].item<float>(), at_velocity[1].item<float>(), 1e-5f);
+    if (newest[i].parts & kPartHead) {
+      EXPECT_NEAR(got[0].item<float>(), newest[i].head.x() - head_over_root.x(), 1e-5f);
+      EXPECT_NEAR(got[2].item<float>(), newest[i].head.z() - head_over_root.z(), 1e-5f);
+    } else {
+      EXPECT_TRUE(torch::allclose(got, at_velocity, 1e-5, 1e-5)) << "frame " << i;
+    }
+  }
 }
 
 TEST_F(SolverTest, FramesAreAnsweredFromTheWindowAtTheirOwnTime) {
@@ -312,11 +343,9 @@ TEST_F(SolverTest, FramesAreAnsweredFromTheWindowAtTheirOwnTime) {
   // says (the correction slides the body and bends the arms, and leaves the legs' shape alone).
   StreamParams params = model_->params();
   params.lookahead_frames = 6;
-  diffusion::Prior prior;
-  prior.denoiser = std::make_unique<diffusion::Denoiser>(*diffusion::denoiser_config("tiny"));
-  prior.mean = torch::zeros({motion::kFeatureDim});
-  prior.std = torch::ones({motion::kFeatureDim}) * 0.1;
-  const StreamModel ahead_model(std::move(prior), body::BodyModel::default_body(), params);
+  // Random weights, so the window's legs differ from frame to frame.
+  const StreamModel ahead_model(testing::standing_prior(0.1, 0.3),
+                                body::BodyModel::default_body(), params);
   Session s(ahead_model, 0, 1);
   for (int i = 0; i < 4; ++i) send(s, i * kFrameUs);
   Session* batch[] = {&s};
