@@ -107,6 +107,10 @@ Status apply_config(const std::string& path, ServeParams* p) {
     run(get(js, "bf16", &sp.bf16, &stream_seen));
     run(get(js, "lookahead_frames", &sp.lookahead_frames, &stream_seen));
     run(get(js, "recentre_m", &sp.recentre_m, &stream_seen));
+    run(get(js, "foot_lock", &sp.foot_lock, &stream_seen));
+    run(get(js, "foot_plant_m", &sp.foot_plant_m, &stream_seen));
+    run(get(js, "foot_release_m", &sp.foot_release_m, &stream_seen));
+    run(get(js, "foot_release_s", &sp.foot_release_s, &stream_seen));
     run(get(js, "max_lift_m", &sp.correction.max_lift_m, &stream_seen));
     if (js.is_object())
       for (const auto& [k, v] : js.items())

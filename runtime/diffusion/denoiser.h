@@ -17,8 +17,7 @@
 // The noise level may differ per frame (t of shape (B, N)): a window with a clean past and a
 // noisier future (diffusion forcing) uses the same network as a uniformly noised one.
 //
-// LibTorch stays out of this header (pimpl). A Denoiser is used by one thread at a time; its
-// parameters may be shared read-only by copies made with clone().
+// LibTorch stays out of this header (pimpl). A Denoiser is used by one thread at a time.
 #pragma once
 
 #include <ATen/core/Tensor.h>

@@ -21,13 +21,13 @@ at::Tensor predicted_contact(const Evaluation& e) {
 
 class Likelihood : public Objective {
  public:
-  std::string name() const override { return "likelihood"; }
+  std::string name() const override { return kLikelihood; }
   at::Tensor loss(const Evaluation& e) const override { return e.z.pow(2).mean(); }
 };
 
 class Decorrelation : public Objective {
  public:
-  std::string name() const override { return "decorrelation"; }
+  std::string name() const override { return kDecorrelation; }
   at::Tensor loss(const Evaluation& e) const override {
     at::Tensor z = e.z.transpose(1, 2);  // (B, D, N)
     at::Tensor sum = at::zeros({}, z.options());
@@ -42,7 +42,7 @@ class Decorrelation : public Objective {
 
 class FootSkating : public Objective {
  public:
-  std::string name() const override { return "foot"; }
+  std::string name() const override { return kFoot; }
   at::Tensor loss(const Evaluation& e) const override {
     const at::Tensor p = e.decoded.fk.positions.index_select(-2, contact_joints(e.z));
     const at::Tensor v = p.slice(-3, 1) - p.slice(-3, 0, -1);
@@ -53,7 +53,7 @@ class FootSkating : public Objective {
 class FootHeight : public Objective {
  public:
   explicit FootHeight(double floor) : floor_(floor) {}
-  std::string name() const override { return "foot_height"; }
+  std::string name() const override { return kFootHeight; }
   at::Tensor loss(const Evaluation& e) const override {
     const at::Tensor h =
         e.decoded.fk.positions.index_select(-2, contact_joints(e.z)).select(-1, 1) - floor_;
@@ -70,7 +70,7 @@ class Close : public Objective {
       : points_(std::move(points)), targets_(std::move(targets)), mask_(std::move(mask)) {
     for (const Point& p : points_) sites_ = sites_ || p.kind == Point::kSite;
   }
-  std::string name() const override { return "close"; }
+  std::string name() const override { return kClose; }
   bool needs_sites() const override { return sites_; }
   at::Tensor loss(const Evaluation& e) const override {
     std::vector<at::Tensor> columns;
@@ -96,7 +96,7 @@ class Orientation : public Objective {
       : index_(at::tensor(std::vector<int64_t>(keypoints.begin(), keypoints.end()))),
         targets_(std::move(targets)),
         mask_(std::move(mask)) {}
-  std::string name() const override { return "orientation"; }
+  std::string name() const override { return kOrientation; }
   at::Tensor loss(const Evaluation& e) const override {
     const at::Tensor r = e.decoded.fk.rotations.index_select(-3, index_);  // (B, N, P, 3, 3)
     const at::Tensor mask = mask_.to(r.dtype());
@@ -111,7 +111,7 @@ class Orientation : public Objective {
 class Contact : public Objective {
  public:
   explicit Contact(std::vector<ContactPair> pairs) : pairs_(std::move(pairs)) {}
-  std::string name() const override { return "contact"; }
+  std::string name() const override { return kContact; }
   bool needs_sites() const override { return true; }
   at::Tensor loss(const Evaluation& e) const override {
     at::Tensor sum = at::zeros({}, e.sites.options());
@@ -152,7 +152,7 @@ class Penetration : public Objective {
     b_ = at::tensor(b);
     radius_ = at::tensor(radius);
   }
-  std::string name() const override { return "penetration"; }
+  std::string name() const override { return kPenetration; }
   at::Tensor loss(const Evaluation& e) const override {
     const at::Tensor& p = e.decoded.fk.positions;
     const at::Tensor x = p.index_select(-2, points_), a = p.index_select(-2, a_),

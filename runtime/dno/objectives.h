@@ -25,6 +25,19 @@
 
 namespace fusion::dno {
 
+// The objectives' names, as schedules weight them (spelled here only).
+inline constexpr const char* kLikelihood = "likelihood";
+inline constexpr const char* kDecorrelation = "decorrelation";
+inline constexpr const char* kFoot = "foot";
+inline constexpr const char* kFootHeight = "foot_height";
+inline constexpr const char* kClose = "close";
+inline constexpr const char* kOrientation = "orientation";
+inline constexpr const char* kContact = "contact";
+inline constexpr const char* kPenetration = "penetration";
+inline constexpr const char* kObjectiveNames[] = {kLikelihood, kDecorrelation, kFoot,
+                                                  kFootHeight, kClose,         kOrientation,
+                                                  kContact,    kPenetration};
+
 // One evaluation of the decoded window(s) the objectives score.
 struct Evaluation {
   at::Tensor z;             // (B, N, D) the noise being optimised

@@ -3,6 +3,7 @@
 #include <ATen/autocast_mode.h>
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -32,14 +33,14 @@ Stage stage(int steps, int k, double lr, int warmup, int decay, double prior_wei
   s.learning_rate = lr;
   s.warmup = warmup;
   s.decay = decay;
-  s.weights = {{"likelihood", prior_weight},
-               {"foot", foot_weight >= 0 ? foot_weight : prior_weight},
-               {"foot_height", prior_weight},
-               {"close", 1},
-               {"decorrelation", 1},
-               {"orientation", 1},
-               {"contact", 1},
-               {"penetration", 1}};
+  s.weights = {{kLikelihood, prior_weight},
+               {kFoot, foot_weight >= 0 ? foot_weight : prior_weight},
+               {kFootHeight, prior_weight},
+               {kClose, 1},
+               {kDecorrelation, 1},
+               {kOrientation, 1},
+               {kContact, 1},
+               {kPenetration, 1}};
   return s;
 }
 
@@ -70,13 +71,34 @@ Result<Schedule> schedule(const std::string& name_or_file) {
     return Status::error(
         ErrorCode::kNotFound,
         cat("schedule '", name_or_file, "': not paper, fast, plans, nor a readable file"));
+  // Every key is known and every weight names an objective: a misspelt weight would silently
+  // turn its objective off.
+  auto unknown = [&](const nlohmann::json& object, std::initializer_list<std::string_view> known,
+                     const std::string& where) -> Status {
+    if (!object.is_object())
+      return Status::error(ErrorCode::kParseError, cat(name_or_file, ": ", where, " is not an object"));
+    for (const auto& [key, value] : object.items()) {
+      if (std::find(known.begin(), known.end(), key) != known.end()) continue;
+      std::string list;
+      for (const auto& k : known) list += cat(list.empty() ? "" : ", ", k);
+      return Status::error(ErrorCode::kInvalidArgument,
+                           cat(name_or_file, ": unknown key '", where.empty() ? "" : where + ".",
+                               key, "' (expected ", list, ")"));
+    }
+    return ok_status();
+  };
   try {
     const auto j = nlohmann::json::parse(in);
+    FUSION_RETURN_IF_ERROR(unknown(j, {"name", "tolerance", "bf16", "stages"}, ""));
     Schedule s;
     s.name = j.value("name", name_or_file);
     s.tolerance = j.value("tolerance", 0.0);
     s.bf16 = j.value("bf16", false);
     for (const auto& js : j.at("stages")) {
+      FUSION_RETURN_IF_ERROR(unknown(js,
+                                     {"steps", "ddim_steps", "learning_rate", "warmup", "start_t",
+                                      "decay", "weights"},
+                                     cat("stages[", s.stages.size(), "]")));
       Stage st;
       st.steps = js.at("steps").get<int>();
       st.ddim_steps = js.at("ddim_steps").get<int>();
@@ -85,6 +107,14 @@ Result<Schedule> schedule(const std::string& name_or_file) {
       st.start_t = js.value("start_t", -1);
       st.decay = js.value("decay", 0);
       st.weights = js.at("weights").get<std::map<std::string, double>>();
+      for (const auto& [weight, value] : st.weights) {
+        if (std::find_if(std::begin(kObjectiveNames), std::end(kObjectiveNames),
+                         [&](const char* n) { return weight == n; }) == std::end(kObjectiveNames))
+          return Status::error(ErrorCode::kInvalidArgument,
+                               cat(name_or_file, ": stages[", s.stages.size(), "].weights.",
+                                   weight, ": no objective of that name (",
+                                   closest_names(weight, kObjectiveNames), "?)"));
+      }
       if (st.steps < 1 || st.ddim_steps < 1 || st.ddim_steps > diffusion::kDiffusionSteps)
         return Status::error(ErrorCode::kInvalidArgument,
                              cat(name_or_file, ": a stage needs steps >= 1 and ddim_steps in 1..",

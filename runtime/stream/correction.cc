@@ -35,11 +35,11 @@ Matrix3f rotation_between(const Vector3f& from, const Vector3f& to) {
   return Quaternionf::FromTwoVectors(from, to).toRotationMatrix();
 }
 
-void reach(const BodyModel& body, Pose* pose, FkFrame* fk, int side, const Vector3f& target,
-           const Matrix3f& target_rotation) {
-  const int shoulder = side == 0 ? kLeftShoulder : kRightShoulder;
-  const int elbow = side == 0 ? kLeftElbow : kRightElbow;
-  const int wrist = side == 0 ? kLeftWrist : kRightWrist;
+// Two-bone IK on the chain shoulder-elbow-wrist (or hip-knee-ankle): the end reaches `target`
+// (as near as the chain's length allows), the middle joint keeps its bending plane, and the end
+// takes `target_rotation` in the world.
+void reach_chain(const BodyModel& body, Pose* pose, FkFrame* fk, int shoulder, int elbow,
+                 int wrist, const Vector3f& target, const Matrix3f& target_rotation) {
   const Vector3f s = fk->positions[shoulder], e = fk->positions[elbow], w = fk->positions[wrist];
   const float a = (e - s).norm(), b = (w - e).norm();
   const float d = std::clamp((target - s).norm(), std::abs(a - b) + 1e-4f, a + b - 1e-4f);
@@ -56,6 +56,22 @@ void reach(const BodyModel& body, Pose* pose, FkFrame* fk, int side, const Vecto
   rotate_world(pose, *fk, shoulder, rotation_between(fk->positions[wrist] - s, target - s));
   forward_kinematics(body, *pose, fk);
   set_world_rotation(pose, *fk, wrist, target_rotation);
+}
+
+void reach(const BodyModel& body, Pose* pose, FkFrame* fk, int side, const Vector3f& target,
+           const Matrix3f& target_rotation) {
+  reach_chain(body, pose, fk, side == 0 ? kLeftShoulder : kRightShoulder,
+              side == 0 ? kLeftElbow : kRightElbow, side == 0 ? kLeftWrist : kRightWrist, target,
+              target_rotation);
+}
+
+// Slerps the local rotations of `joints` from `from` to `to` by `weight`, into `to`.
+void blend_joints(const Pose& from, Pose* to, std::span<const int> joints, float weight) {
+  for (int j : joints) {
+    const Quaternionf q0(local_rotation(from, j)), q1(local_rotation(*to, j));
+    to->axis_angle[j] =
+        matrix_to_axis_angle<float>(Matrix3f(q0.slerp(weight, q1).toRotationMatrix()));
+  }
 }
 
 // Cyclic coordinate descent on each finger, distal joint first, towards the measured tips.
@@ -103,11 +119,7 @@ Pose correct(const BodyModel& body, const Pose& base, const Observation& target,
       const int arm[3] = {side == 0 ? kLeftShoulder : kRightShoulder,
                           side == 0 ? kLeftElbow : kRightElbow,
                           side == 0 ? kLeftWrist : kRightWrist};
-      for (int j : arm) {
-        const Quaternionf q0(local_rotation(before, j)), q1(local_rotation(pose, j));
-        pose.axis_angle[j] =
-            matrix_to_axis_angle<float>(Matrix3f(q0.slerp(weight, q1).toRotationMatrix()));
-      }
+      blend_joints(before, &pose, arm, weight);
     }
     if (!(target.parts & hand_joint_part(side))) {
       if (target.parts & fingertip_part(side)) reach_fingertips(body, &pose, &fk, side, target);
@@ -146,6 +158,24 @@ int hand_side(int k) {
 }
 
 }  // namespace
+
+body::Pose plant_feet(const body::BodyModel& body, const body::Pose& pose,
+                      const std::array<FootPlant, 2>& plants) {
+  body::Pose out = pose;
+  body::FkFrame fk;
+  for (int side = 0; side < 2; ++side) {
+    const FootPlant& plant = plants[static_cast<size_t>(side)];
+    const float weight = std::clamp(plant.weight, 0.0f, 1.0f);
+    if (weight <= 0) continue;
+    const int leg[3] = {side == 0 ? kLeftHip : kRightHip, side == 0 ? kLeftKnee : kRightKnee,
+                        side == 0 ? kLeftAnkle : kRightAnkle};
+    const body::Pose before = out;
+    body::forward_kinematics(body, out, &fk);
+    reach_chain(body, &out, &fk, leg[0], leg[1], leg[2], plant.ankle, plant.ankle_rotation);
+    if (weight < 1) blend_joints(before, &out, leg, weight);
+  }
+  return out;
+}
 
 body::Pose reach(const body::BodyModel& body, const body::Pose& pose,
                  std::span<const SiteContact> contacts, const CorrectionParams& params) {

@@ -9,6 +9,7 @@
 //      plane), and the wrist takes the measured orientation; `arm_weight` blends from the window's
 //      arm (0) to the IK arm (1), so regained hands ease in;
 //   4. where full hand joints were sent, the finger joints take the measured rotations.
+// plant_feet() then holds feet that stand on the floor where they stood (Session: foot_lock).
 #pragma once
 
 #include <array>
@@ -26,6 +27,17 @@ struct CorrectionParams {
 
 body::Pose correct(const body::BodyModel& body, const body::Pose& base, const Observation& target,
                    const std::array<float, 2>& arm_weight, const CorrectionParams& params = {});
+
+// A planted foot: the ankle held at a world position and rotation by two-bone IK on the leg
+// (hip, knee, ankle; the knee keeps its bending plane); `weight` blends from the pose's leg (0)
+// to the planted one (1), so a released foot eases back. Session decides when feet plant.
+struct FootPlant {
+  Eigen::Vector3f ankle = Eigen::Vector3f::Zero();
+  Eigen::Matrix3f ankle_rotation = Eigen::Matrix3f::Identity();
+  float weight = 0;
+};
+body::Pose plant_feet(const body::BodyModel& body, const body::Pose& pose,
+                      const std::array<FootPlant, 2>& plants);
 
 // A contact the per-frame path makes: sites a and b meet with `weight` (0..1). A site on a hand
 // (wrist, fingers, fingertips) is brought to the other by moving that hand rigidly with its arm's

@@ -21,6 +21,8 @@ using Eigen::Matrix3f;
 using Eigen::Vector3f;
 
 constexpr double kFastestPerson = 10;  // m/s: a head faster than this was moved by the app
+constexpr float kFootReach = 1.05f;     // a planted foot further than this many leg lengths
+                                        // from its hip is released
 
 // The tracked points the window is pulled towards, in this order.
 constexpr int kNumTracked = 3 + body::kNumFingertips;
@@ -193,6 +195,7 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
       buffer_.clear();
       solved_ = false;
       answer_frames_.clear();
+      feet_ = {};
       ++anchor_;
       ++recentres_;
     }
@@ -241,6 +244,7 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
     });
     out.pose = reach(body, out.pose, now, params.correction);
   }
+  if (params.foot_lock) out.pose = lock_feet_locked(o.time_us, out.pose);
   body::FkFrame fk;
   body::forward_kinematics(body, out.pose, &fk);
   out.timings = solve_;
@@ -251,6 +255,47 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
   for (int i = 0; i < kNumTracked; ++i)
     if (o.parts & tracked_part(i)) out.targets.push_back(tracked_position(o, i) * scale_);
   return out;
+}
+
+body::Pose Session::lock_feet_locked(int64_t time_us, const body::Pose& pose) {
+  const body::BodyModel& body = model_.body();
+  const StreamParams& params = model_.params();
+  body::FkFrame fk;
+  body::forward_kinematics(body, pose, &fk);
+  const auto& rest = body.rest_positions();
+  std::array<FootPlant, 2> plants{};
+  for (int side = 0; side < 2; ++side) {
+    FootState& f = feet_[static_cast<size_t>(side)];
+    const int hip = side == 0 ? body::kLeftHip : body::kRightHip;
+    const int knee = side == 0 ? body::kLeftKnee : body::kRightKnee;
+    const int ankle = side == 0 ? body::kLeftAnkle : body::kRightAnkle;
+    const int toe = side == 0 ? body::kLeftFoot : body::kRightFoot;
+    const float leg = (rest[knee] - rest[hip]).norm() + (rest[ankle] - rest[knee]).norm();
+    const float height = fk.positions[toe].y();
+    if (f.planted) {
+      const bool lifted = height > params.foot_release_m;
+      // Beyond the straight leg by more than 5%: the body has gone on, the foot must step.
+      const bool out_of_reach = (f.ankle - fk.positions[hip]).norm() > kFootReach * leg;
+      if (lifted || out_of_reach) {
+        f.planted = false;
+        f.released_us = time_us;
+      }
+    } else if (height < params.foot_plant_m) {
+      f.planted = true;
+      f.ankle = fk.positions[ankle];
+      f.rotation = fk.rotations[ankle];
+    }
+    FootPlant& plant = plants[static_cast<size_t>(side)];
+    plant.ankle = f.ankle;
+    plant.ankle_rotation = f.rotation;
+    if (f.planted) {
+      plant.weight = 1;
+    } else if (f.released_us >= 0 && params.foot_release_s > 0) {
+      const double since_s = static_cast<double>(time_us - f.released_us) * 1e-6;
+      plant.weight = static_cast<float>(std::max(0.0, 1 - since_s / params.foot_release_s));
+    }
+  }
+  return plant_feet(body, pose, plants);
 }
 
 body::Pose Session::pose_at(int64_t time_us) const {
@@ -540,13 +585,13 @@ TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int
   stage.learning_rate = params.learning_rate;
   stage.warmup = 0;
   stage.decay = 0;
-  stage.weights = {{"likelihood", params.prior_weight},
-                   {"foot", params.prior_weight},
-                   {"foot_height", params.prior_weight},
-                   {"decorrelation", 1.0},
-                   {"close", 1.0},
-                   {"orientation", params.orientation_weight},
-                   {"contact", params.contact_weight}};
+  stage.weights = {{dno::kLikelihood, params.prior_weight},
+                   {dno::kFoot, params.prior_weight},
+                   {dno::kFootHeight, params.prior_weight},
+                   {dno::kDecorrelation, 1.0},
+                   {dno::kClose, 1.0},
+                   {dno::kOrientation, params.orientation_weight},
+                   {dno::kContact, params.contact_weight}};
   const dno::WarmStart warm{at::stack(x0), at::stack(levels)};
   const dno::DnoResult result = dno::optimize(model.prior(), model.torch_body(), task, at::stack(z),
                                               {"stream", {stage}, 0, params.bf16}, &warm);

@@ -83,6 +83,14 @@ struct StreamParams {
   // (10 m/s), was moved by the app (an OpenXR reference-space recentre, a teleport): the
   // session re-anchors, dropping its window and history, and starts again where the head is.
   double recentre_m = 1.0;
+  // Foot locking in the answers: a foot whose toe is below foot_plant_m (the floor is y = 0)
+  // plants and stays where it stood while the body slides under the head between ticks; it is
+  // released when its toe lifts above foot_release_m or the leg cannot reach it, and eases back
+  // to the window's leg over foot_release_s.
+  bool foot_lock = true;
+  double foot_plant_m = 0.04;
+  double foot_release_m = 0.06;
+  double foot_release_s = 0.1;
   CorrectionParams correction;
 };
 
@@ -165,6 +173,14 @@ class Session {
   at::Generator generator_;  // tick()'s alone: used outside the lock
   int64_t anchor_ = 0;       // re-anchors so far: a tick snapshot from before one is dropped
   int64_t recentres_ = 0;
+  struct FootState {
+    bool planted = false;
+    Eigen::Vector3f ankle = Eigen::Vector3f::Zero();  // where it stands (model size, world)
+    Eigen::Matrix3f rotation = Eigen::Matrix3f::Identity();
+    int64_t released_us = -1;  // when it was last released; -1 never
+  };
+  std::array<FootState, 2> feet_;
+  body::Pose lock_feet_locked(int64_t time_us, const body::Pose& pose);
   // The window: valid once solved.
   bool solved_ = false;
   int64_t end_us_ = 0;  // time of the window's last frame, on the client's clock (lookahead

@@ -305,22 +305,22 @@ std::vector<Placed> motionbuilder_layout() {
   std::vector<Placed> l = {{"Hips", "", r[kPelvis]},  {"Ab", "Hips", r[kSpine2]},
                            {"Chest", "Ab", r[kSpine3]}, {"Neck", "Chest", r[kNeck]},
                            {"Head", "Neck", r[kHead]}};
-  for (const bool left : {true, false}) {
-    const std::string s = left ? "Left" : "Right";
-    const int o = left ? 0 : 1;
-    l.push_back({s + "Collar", "Chest", r[kLeftCollar + o]});
-    l.push_back({s + "Shoulder", s + "Collar", r[kLeftShoulder + o]});
-    l.push_back({s + "Elbow", s + "Shoulder", r[kLeftElbow + o]});
-    l.push_back({s + "Wrist", s + "Elbow", r[kLeftWrist + o]});
-  }
-  for (const bool left : {true, false}) {
-    const std::string s = left ? "Left" : "Right";
-    const int o = left ? 0 : 1;
-    l.push_back({s + "Hip", "Hips", r[kLeftHip + o]});
-    l.push_back({s + "Knee", s + "Hip", r[kLeftKnee + o]});
-    l.push_back({s + "Ankle", s + "Knee", r[kLeftAnkle + o]});
-    l.push_back({s + "Toes", s + "Ankle", r[kLeftFoot + o]});
-  }
+  // Each side's chain from `top` down: names after "Left"/"Right", on the left joints (the right
+  // ones follow them in SMPL-X's order).
+  auto limb = [&](const std::string& top, const std::array<const char*, 4>& names,
+                  const std::array<int, 4>& left_joints) {
+    for (const bool left : {true, false}) {
+      const std::string side = left ? "Left" : "Right";
+      std::string parent = top;
+      for (size_t k = 0; k < names.size(); ++k) {
+        l.push_back({side + names[k], parent, r[left_joints[k] + (left ? 0 : 1)]});
+        parent = side + names[k];
+      }
+    }
+  };
+  limb("Chest", {"Collar", "Shoulder", "Elbow", "Wrist"},
+       {kLeftCollar, kLeftShoulder, kLeftElbow, kLeftWrist});
+  limb("Hips", {"Hip", "Knee", "Ankle", "Toes"}, {kLeftHip, kLeftKnee, kLeftAnkle, kLeftFoot});
   return l;
 }
 

@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <fstream>
+
 #include "body/body_model.h"
 #include "core/rotation_torch.h"
 #include "diffusion/config.h"
@@ -8,6 +10,7 @@
 #include "dno/optimizer.h"
 #include "dno/tasks.h"
 #include "motion/features.h"
+#include "support/temp_dir.h"
 #include "support/test_prior.h"
 
 namespace fusion::dno {
@@ -147,6 +150,38 @@ TEST(OptimizerTest, SchedulesAreData) {
   EXPECT_DOUBLE_EQ(plans->stages[1].weights.at("foot"), 5);
   EXPECT_EQ(plans->stages[1].ddim_steps, fast->stages[1].ddim_steps);
   EXPECT_NE(schedule("slow").status().message().find("not paper, fast, plans"), std::string::npos);
+}
+
+TEST(OptimizerTest, ScheduleFilesAreReadStrictly) {
+  // A misspelt weight would turn its objective off without a word: every key and weight name
+  // must be known.
+  testing::ScopedTempDir dir;
+  auto read = [&](const std::string& name, const std::string& text) {
+    const std::string path = dir.file(name);
+    std::ofstream(path) << text;
+    return schedule(path);
+  };
+  const std::string stage =
+      R"("steps": 2, "ddim_steps": 1, "learning_rate": 0.04, "weights": {"close": 1})";
+  ASSERT_TRUE(read("ok.json", "{\"stages\": [{" + stage + "}]}").ok());
+  const auto top = read("top.json", "{\"stage\": [], \"stages\": [{" + stage + "}]}");
+  ASSERT_FALSE(top.ok());
+  EXPECT_NE(top.status().message().find("top.json: unknown key 'stage' (expected name, tolerance, "
+                                        "bf16, stages)"),
+            std::string::npos)
+      << top.status().message();
+  const auto key = read("key.json", "{\"stages\": [{\"lr\": 1, " + stage + "}]}");
+  ASSERT_FALSE(key.ok());
+  EXPECT_NE(key.status().message().find("unknown key 'stages[0].lr'"), std::string::npos)
+      << key.status().message();
+  const auto weight = read(
+      "weight.json",
+      R"({"stages": [{"steps": 2, "ddim_steps": 1, "learning_rate": 0.04, "weights": {"closee": 1}}]})");
+  ASSERT_FALSE(weight.ok());
+  EXPECT_NE(weight.status().message().find("stages[0].weights.closee: no objective of that name "
+                                           "(close"),
+            std::string::npos)
+      << weight.status().message();
 }
 
 }  // namespace

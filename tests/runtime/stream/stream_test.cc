@@ -300,6 +300,43 @@ TEST_F(SolverTest, ARecentredHeadReanchorsTheSessionAtItsNewPlace) {
   EXPECT_EQ(back_after, 0) << "frames until the body is within 2 cm of the trackers";
 }
 
+TEST_F(SolverTest, PlantedFeetStayWhereTheyStoodWhileTheBodySlides) {
+  // Between ticks the correction slides the body under the moving head; feet on the floor stay
+  // where they stood (foot_lock), or slide with it (without).
+  for (const bool lock : {true, false}) {
+    StreamParams params = model_->params();
+    params.foot_lock = lock;
+    const StreamModel standing(testing::standing_prior(0.1), body::BodyModel::default_body(),
+                               params);
+    Session s(standing, 0, 1);
+    Session* batch[] = {&s};
+    int i = 0;
+    for (; i < 6; ++i) {
+      s.observe(tracker_input(standing.body(), truth_, kVr, i * kFrameUs), i * kFrameUs);
+      if (s.due()) tick(standing, batch, 2, i * kFrameUs);
+    }
+    const BodyFrame first =
+        s.observe(tracker_input(standing.body(), truth_, kVr, i * kFrameUs), i * kFrameUs);
+    float drift = 0;
+    for (int k = 1; k <= 8; ++k) {  // the head leans 8 cm forward over 8 frames, no tick
+      body::FkFrame moved = truth_;
+      for (auto& p : moved.positions) p.z() += 0.01f * static_cast<float>(k);
+      const int64_t t = (i + k) * kFrameUs;
+      const BodyFrame f = s.observe(tracker_input(standing.body(), moved, kVr, t), t);
+      EXPECT_LT((f.keypoints[body::kHead] - moved.positions[body::kHead]).norm(), 0.01f);
+      for (int ankle : {body::kLeftAnkle, body::kRightAnkle})
+        drift = std::max(drift, (f.keypoints[ankle] - first.keypoints[ankle]).norm());
+    }
+    if (lock) {
+      // Straight legs cannot quite follow an 8 cm lean: the ankle lifts by the leg's few
+      // millimetres of shortfall, and no more.
+      EXPECT_LT(drift, 0.01f) << "planted ankles moved";
+    } else {
+      EXPECT_GT(drift, 0.07f) << "without the lock the feet go with the body";
+    }
+  }
+}
+
 TEST(CarryWindow, ShiftsThePastAndCarriesTheLastPoseUnderTheHead) {
   // The warm start of a tick: the last window's frames move back by the shift, exactly; the
   // new frames hold its last pose, under the observed head where there is one and at the last
@@ -343,6 +380,7 @@ TEST_F(SolverTest, FramesAreAnsweredFromTheWindowAtTheirOwnTime) {
   // says (the correction slides the body and bends the arms, and leaves the legs' shape alone).
   StreamParams params = model_->params();
   params.lookahead_frames = 6;
+  params.foot_lock = false;  // the legs' shape is the window's here
   // Random weights, so the window's legs differ from frame to frame.
   const StreamModel ahead_model(testing::standing_prior(0.1, 0.3),
                                 body::BodyModel::default_body(), params);
