@@ -133,10 +133,12 @@ Status validate(const ServeParams& p) {
     return bad("stream: ddim_steps and min_steps at least 1, max_steps at least min_steps");
   if (s.noise_t < 1 || s.noise_t >= diffusion::kDiffusionSteps || s.past_noise_t < 0 ||
       s.past_noise_t > s.noise_t || s.ramp_frames < 1 || s.ramp_frames > s.window ||
-      s.lookahead_frames < 0 || s.lookahead_frames > s.window - 2 * s.hop || !(s.recentre_m > 0))
+      s.lookahead_frames < 0 || s.lookahead_frames > s.window - 2 * s.hop || !(s.recentre_m > 0) ||
+      !(s.foot_plant_m < s.foot_release_m) || s.foot_release_s < 0)
     return bad(cat("stream: noise_t must be in [1, ", diffusion::kDiffusionSteps - 1,
                    "], past_noise_t in [0, noise_t], ramp_frames in [1, window] and ",
-                   "lookahead_frames in [0, window - 2 hop], recentre_m positive"));
+                   "lookahead_frames in [0, window - 2 hop], recentre_m positive, foot_plant_m ",
+                   "below foot_release_m and foot_release_s at least 0"));
   for (const std::string& e : {p.zmq_in, p.zmq_out, p.http}) {
     if (!is_loopback(e) && p.token.empty())
       return bad(cat("'", e, "' is reachable from other machines: set a token (--token or ",

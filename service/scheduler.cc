@@ -11,12 +11,6 @@
 
 namespace fusion::service {
 
-int64_t now_us() {
-  return std::chrono::duration_cast<std::chrono::microseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
-
 Scheduler::Scheduler(const stream::StreamModel& model, SessionManager* sessions, Metrics* metrics)
     : model_(model), sessions_(sessions), metrics_(metrics) {}
 
@@ -38,7 +32,7 @@ void Scheduler::run() {
   if (::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), kOptimizerNice) != 0)
     log::warning("scheduler", "cannot lower the optimiser's priority: ", std::strerror(errno));
   stream::StepController steps(model_.params());
-  int64_t last_expiry = now_us();
+  int64_t last_expiry = steady_now_us();
   while (running_) {
     const auto due = sessions_->due();
     if (due.empty()) {
@@ -47,7 +41,7 @@ void Scheduler::run() {
       std::vector<stream::Session*> batch;
       for (const auto& e : due) batch.push_back(e->session.get());
       try {
-        const stream::TickStats s = stream::tick(model_, batch, steps.steps(), now_us());
+        const stream::TickStats s = stream::tick(model_, batch, steps.steps(), steady_now_us());
         steps.record(s.duration_us);
         metrics_->ticks++;
         metrics_->steps_per_tick = s.steps;
@@ -59,7 +53,7 @@ void Scheduler::run() {
         std::this_thread::sleep_for(std::chrono::milliseconds(100));
       }
     }
-    if (const int64_t t = now_us(); t - last_expiry > 1'000'000) {
+    if (const int64_t t = steady_now_us(); t - last_expiry > 1'000'000) {
       sessions_->expire(t);
       last_expiry = t;
     }

@@ -6,6 +6,7 @@
 #include <atomic>
 #include <thread>
 
+#include "core/clock.h"
 #include "service/metrics.h"
 #include "service/params.h"
 #include "service/sessions.h"
@@ -30,6 +31,5 @@ class Scheduler {
   std::thread thread_;
 };
 
-int64_t now_us();  // steady clock, microseconds
 
 }  // namespace fusion::service

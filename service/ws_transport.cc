@@ -6,6 +6,7 @@
 #include <map>
 #include <vector>
 
+#include "core/clock.h"
 #include "core/log.h"
 #include "core/strings.h"
 #include "protocol/codec.h"
@@ -183,7 +184,7 @@ void WsTransport::drain_inbox() {
 }
 
 void WsTransport::send_session_lists() {
-  const int64_t t = now_us();
+  const int64_t t = steady_now_us();
   if (t - last_list_check_us_ < 250'000) return;
   last_list_check_us_ = t;
   const std::vector<uint8_t> list = protocol::encode(sessions_->list());
@@ -214,7 +215,7 @@ bool WsTransport::origin_allowed(lws* wsi) const {
 }
 
 void WsTransport::on_message(Connection* c, const std::vector<uint8_t>& bytes) {
-  const int64_t received = now_us();
+  const int64_t received = steady_now_us();
   const auto reply = [&](std::vector<uint8_t> b) {
     if (c->replies.size() >= kMaxReplies) c->replies.pop_front();
     c->replies.push_back(std::move(b));
@@ -255,7 +256,7 @@ void WsTransport::on_message(Connection* c, const std::vector<uint8_t>& bytes) {
     auto buffer = std::make_shared<const std::vector<uint8_t>>(protocol::encode(pose.value()));
     reply(*buffer);
     metrics_->poses_out++;
-    metrics_->frame_latency.observe_us(now_us() - received);
+    metrics_->frame_latency.observe_us(steady_now_us() - received);
     fanout_->publish(c->session, {pose.value(), std::move(buffer)});
   } else if (auto* sub = std::get_if<protocol::Subscribe>(&m.value())) {
     c->watching = true;

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 
+#include "core/clock.h"
 #include "core/log.h"
 #include "core/strings.h"
 #include "protocol/codec.h"
@@ -107,7 +108,7 @@ void ZmqTransport::reply(const std::string& identity, const std::vector<uint8_t>
 }
 
 void ZmqTransport::handle(const std::string& identity, const zmq::message_t& payload) {
-  const int64_t received = now_us();
+  const int64_t received = steady_now_us();
   const std::string id = session_id(identity);
   const auto error = [&](protocol::WireError code, const std::string& text) {
     reply(identity, protocol::encode(protocol::ErrorMessage{code, text}));
@@ -141,7 +142,7 @@ void ZmqTransport::handle(const std::string& identity, const zmq::message_t& pay
     auto bytes = std::make_shared<const std::vector<uint8_t>>(protocol::encode(pose.value()));
     reply(identity, *bytes);
     metrics_->poses_out++;
-    metrics_->frame_latency.observe_us(now_us() - received);
+    metrics_->frame_latency.observe_us(steady_now_us() - received);
     fanout_->publish(id, {pose.value(), std::move(bytes)});
   } else if (auto* action = std::get_if<protocol::Action>(&m.value())) {
     if (Status st = sessions_->act(id, *action); !st.ok()) error(wire_error(st), st.message());

@@ -207,6 +207,8 @@ Result<BvhMotion> BvhMotion::parse(std::string_view text, std::string_view name)
     if (++rows > std::numeric_limits<int>::max())
       return tokens.error("more frames than this reader can index");
   }
+  if (rows == 0 && frames > 0)
+    return tokens.error(cat("Frames: ", frames, " but the motion section has no rows"));
   if (rows != frames) {
     motion.warnings_.push_back(cat(name, ": Frames: says ", frames, " but the motion section has ",
                                    rows, " rows; read ", rows));

@@ -41,7 +41,8 @@ Result<Dataset> Dataset::open(const std::string& dir) {
         header.at("version").get<int>() != kDatasetFormatVersion) {
       return Status::error(
           ErrorCode::kUnsupported,
-          cat(header_path, ": not a fusion-dataset version ", kDatasetFormatVersion));
+          cat(header_path, ": not a fusion-dataset version ", kDatasetFormatVersion,
+              " (an older layout: prepare it again with this build's fusion-data)"));
     }
     d.frames_ = header.at("window").at("frames").get<int>();
     d.feature_dim_ = header.at("window").at("feature_dim").get<int>();

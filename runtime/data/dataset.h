@@ -26,7 +26,9 @@
 
 namespace fusion::data {
 
-inline constexpr int kDatasetFormatVersion = 1;
+// 2: the heading block states each frame's heading and the normalisation floors changed (issue
+// 17, second stop); version 1 datasets hold heading changes and are refused.
+inline constexpr int kDatasetFormatVersion = 2;
 inline constexpr std::string_view kSplitNames[] = {"train", "val", "test"};
 
 class Dataset {

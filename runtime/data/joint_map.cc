@@ -77,10 +77,12 @@ std::vector<std::string> sided_names(const std::string& stem, bool left) {
   return {s + stem, c + stem, stem + c, stem + s};
 }
 
+// A collar or clavicle joint of its own: then "shoulder" names the upper arm.
 bool has_collar_name(const std::string& normalized) {
-  for (const bool left : {true, false})
-    for (const auto& n : sided_names("collar", left))
-      if (normalized == n) return true;
+  for (const char* stem : {"collar", "clavicle"})
+    for (const bool left : {true, false})
+      for (const auto& n : sided_names(stem, left))
+        if (normalized == n) return true;
   return false;
 }
 

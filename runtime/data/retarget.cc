@@ -87,6 +87,7 @@ constexpr double kUnits[] = {1.0, 0.1, 0.01, 0.001, 0.0254};
 // else the ratio itself (CMU's release is in about 1/0.45 inch, 0.0564 m, between inches and
 // decimetres).
 double guess_units(double source_length, double body_length_m) {
+  if (!(source_length > 0)) return 1;  // a skeleton of no size: leave the file's numbers alone
   const double ratio = body_length_m / source_length;
   double best = ratio, best_error = std::log(1.5);
   for (double u : kUnits) {
@@ -349,12 +350,15 @@ Status Retargeter::align(std::string_view file) {
       const int c = primary_child(j);
       d = Vector3d::UnitY();
       if (c >= 0) d = rest(model, c) - rest(model, j);
-      // The first descendant away from the joint: children at its own place (zero-length
-      // bones, as the hip joints CMU's Hips carries) are looked through.
-      for (size_t k = 0; k < joints.size() && u.norm() == 0; ++k) {
-        if (is_ancestor(*bvh_, s, static_cast<int>(k)) &&
-            local(s, static_cast<int>(k)).norm() > kZeroBone)
-          u = local(s, static_cast<int>(k));
+      // The first child's bone; children at the joint's own place (zero-length bones) are
+      // looked through, down the first child of each.
+      for (int k = s; u.norm() == 0;) {
+        int child = -1;
+        for (size_t i = 0; i < joints.size() && child < 0; ++i)
+          if (joints[i].parent == k) child = static_cast<int>(i);
+        if (child < 0) break;
+        if (local(s, child).norm() > kZeroBone) u = local(s, child);
+        k = child;
       }
       if (u.norm() == 0) u = to_world * joints[s].offset;
       if (u.norm() == 0) {

@@ -1,5 +1,6 @@
 #include "diffusion/denoiser.h"
 
+#include <ATen/autocast_mode.h>
 #include <torch/torch.h>
 
 #include <cmath>
@@ -83,7 +84,13 @@ struct DenoiserNet : torch::nn::Module {
     const auto level = time_table.index_select(0, t.reshape({-1})).view({t.size(0), t.size(1), -1});
     auto h = input(x) + time2(torch::silu(time1(level))) + position_table.slice(0, 0, n);
     for (auto& layer : layers) h = layer->forward(h);
-    return output(final_norm(h));
+    // The output projection in FP32 even under bf16 autocast: x0 comes out of it whole (no skip
+    // path), and bf16's 8 bits would round a walked-off pelvis entry to centimetres.
+    const bool autocast = at::autocast::is_cpu_enabled();
+    at::autocast::set_cpu_enabled(false);
+    torch::Tensor x0 = output(final_norm(h).to(torch::kFloat));
+    at::autocast::set_cpu_enabled(autocast);
+    return x0;
   }
 
   torch::nn::Linear input, time1, time2;

@@ -61,9 +61,14 @@ at::Tensor feature_std_floor() {
   at::Tensor floor = at::empty({kFeatureDim}, at::kFloat);
   floor.slice(0, kRootVelocity, kRootOrientation).fill_(0.005);
   floor.slice(0, kRootOrientation, kHeading).fill_(0.05);
-  floor.slice(0, kHeading, kLocalRotations).fill_(0.01);
+  // The heading is stated per frame (its 6D entries span [-1, 1] over a turn): a window that
+  // turns 90 degrees must encode within a few units, also where training windows barely turn.
+  floor.slice(0, kHeading, kLocalRotations).fill_(0.2);
   floor.slice(0, kLocalRotations, kJointPositions).fill_(0.05);
   floor.slice(0, kJointPositions, kContacts).fill_(0.02);
+  // The pelvis's own entry is its place in the window: a user who crouches or steps moves it
+  // by decimetres.
+  floor.slice(0, kJointPositions, kJointPositions + 3).fill_(0.1);
   floor.slice(0, kContacts, kFeatureDim).fill_(0.1);
   return floor;
 }

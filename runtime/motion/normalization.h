@@ -44,8 +44,9 @@ class Normalizer {
 // physical range rather than the training set's accident (features that hardly vary in the
 // training captures, such as collar and toe rotations, vary a little in other people's, and
 // divided by a 1e-4 spread they reach thousands): root velocity 5 mm a frame, 6D rotation
-// entries and heading changes 0.05 (about 3 degrees) and 0.01, joint positions 2 cm,
-// contacts 0.1. (508,) float32.
+// entries 0.05 (about 3 degrees), the per-frame heading's 6D entries 0.2 (a turn the training
+// windows lack still encodes within a few units), joint positions 2 cm and the pelvis's own
+// place 10 cm, contacts 0.1. (508,) float32.
 at::Tensor feature_std_floor();
 
 // Accumulates mean and standard deviation over batches of (..., D) features, in float64.

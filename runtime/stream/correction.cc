@@ -37,15 +37,17 @@ Matrix3f rotation_between(const Vector3f& from, const Vector3f& to) {
 
 // Two-bone IK on the chain shoulder-elbow-wrist (or hip-knee-ankle): the end reaches `target`
 // (as near as the chain's length allows), the middle joint keeps its bending plane, and the end
-// takes `target_rotation` in the world.
+// takes `target_rotation` in the world. A straight chain bends about `straight_axis` (in the
+// top joint's frame).
 void reach_chain(const BodyModel& body, Pose* pose, FkFrame* fk, int shoulder, int elbow,
-                 int wrist, const Vector3f& target, const Matrix3f& target_rotation) {
+                 int wrist, const Vector3f& target, const Matrix3f& target_rotation,
+                 const Vector3f& straight_axis) {
   const Vector3f s = fk->positions[shoulder], e = fk->positions[elbow], w = fk->positions[wrist];
   const float a = (e - s).norm(), b = (w - e).norm();
   const float d = std::clamp((target - s).norm(), std::abs(a - b) + 1e-4f, a + b - 1e-4f);
   // Elbow: from its current interior angle to the one that spans d, about its bending axis.
   Vector3f axis = (s - e).cross(w - e);
-  if (axis.squaredNorm() < 1e-10f) axis = fk->rotations[shoulder] * Vector3f::UnitY();
+  if (axis.squaredNorm() < 1e-10f) axis = fk->rotations[shoulder] * straight_axis;
   axis.normalize();
   const float current =
       std::acos(std::clamp((s - e).normalized().dot((w - e).normalized()), -1.f, 1.f));
@@ -62,7 +64,7 @@ void reach(const BodyModel& body, Pose* pose, FkFrame* fk, int side, const Vecto
            const Matrix3f& target_rotation) {
   reach_chain(body, pose, fk, side == 0 ? kLeftShoulder : kRightShoulder,
               side == 0 ? kLeftElbow : kRightElbow, side == 0 ? kLeftWrist : kRightWrist, target,
-              target_rotation);
+              target_rotation, Vector3f::UnitY());
 }
 
 // Slerps the local rotations of `joints` from `from` to `to` by `weight`, into `to`.
@@ -171,7 +173,10 @@ body::Pose plant_feet(const body::BodyModel& body, const body::Pose& pose,
                         side == 0 ? kLeftAnkle : kRightAnkle};
     const body::Pose before = out;
     body::forward_kinematics(body, out, &fk);
-    reach_chain(body, &out, &fk, leg[0], leg[1], leg[2], plant.ankle, plant.ankle_rotation);
+    // A straight leg bends its knee forward: about the hip's lateral axis, as a forward-bent
+    // knee's plane gives (-x in SMPL-X's frame, which faces +z with +x to the left).
+    reach_chain(body, &out, &fk, leg[0], leg[1], leg[2], plant.ankle, plant.ankle_rotation,
+                -Vector3f::UnitX());
     if (weight < 1) blend_joints(before, &out, leg, weight);
   }
   return out;

@@ -7,6 +7,7 @@
 #include <chrono>
 
 #include "body/skeleton.h"
+#include "core/clock.h"
 #include "core/rotation.h"
 #include "core/rotation_torch.h"
 #include "diffusion/schedule.h"
@@ -23,6 +24,7 @@ using Eigen::Vector3f;
 constexpr double kFastestPerson = 10;  // m/s: a head faster than this was moved by the app
 constexpr float kFootReach = 1.05f;     // a planted foot further than this many leg lengths
                                         // from its hip is released
+constexpr float kFootTurn = 0.7f;       // or turned this far (radians) from the window's foot
 
 // The tracked points the window is pulled towards, in this order.
 constexpr int kNumTracked = 3 + body::kNumFingertips;
@@ -32,12 +34,6 @@ constexpr int kTracked[kNumTracked] = {
     body::kRightThumbTip, body::kRightIndexTip, body::kRightMiddleTip, body::kRightRingTip,
     body::kRightPinkyTip};
 constexpr int kOriented[3] = {body::kHead, body::kLeftWrist, body::kRightWrist};
-
-int64_t steady_us() {
-  return std::chrono::duration_cast<std::chrono::microseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
 
 // Which parts hold each tracked point and oriented keypoint.
 uint32_t tracked_part(int i) {
@@ -186,10 +182,11 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
   const StreamParams& params = model_.params();
   const Observation observed = to_observation(input, body, scale_);
   std::lock_guard lock(mutex_);
-  if (!buffer_.empty() && (observed.parts & kPartHead) && (buffer_.newest().parts & kPartHead)) {
-    const Observation& last = buffer_.newest();
-    const double jump = (observed.head - last.head).norm();
-    const double dt = static_cast<double>(observed.time_us - last.time_us) * 1e-6;
+  if ((observed.parts & kPartHead) && last_head_us_ >= 0 &&
+      observed.time_us > last_head_us_) {
+    // Against the last frame that had a head: a recentre often comes with lost tracking.
+    const double jump = (observed.head - last_head_).norm();
+    const double dt = static_cast<double>(observed.time_us - last_head_us_) * 1e-6;
     if (jump > params.recentre_m && jump > kFastestPerson * dt) {
       // Moved by the app, not by walking: start again at the new place.
       buffer_.clear();
@@ -200,7 +197,13 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
       ++recentres_;
     }
   }
-  if (buffer_.push(observed)) ++frames_;
+  if (buffer_.push(observed)) {
+    ++frames_;
+    if (observed.parts & kPartHead) {
+      last_head_ = observed.head;
+      last_head_us_ = observed.time_us;
+    }
+  }
   // During an action the hands are the window's: the correction sees the head only.
   Observation o = observed;
   if (acting_locked(o.time_us))
@@ -220,7 +223,7 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
     arm_weight[side] =
         from_start ? 1.0f : static_cast<float>(std::min(1.0, since_s / params.arm_blend_s));
   }
-  const int64_t t0 = steady_us();
+  const int64_t t0 = steady_now_us();
   const body::Pose base = solved_ ? pose_at(o.time_us) : rest_under(body, o);
   BodyFrame out;
   out.time_us = input.time_us;
@@ -248,7 +251,7 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
   body::FkFrame fk;
   body::forward_kinematics(body, out.pose, &fk);
   out.timings = solve_;
-  out.timings.correct_us = steady_us() - t0;
+  out.timings.correct_us = steady_now_us() - t0;
   out.timings.window_age_us = solved_ ? now_us - solved_at_us_ : 0;
   for (int k = 0; k < body::kNumKeypoints; ++k) out.keypoints[k] = fk.positions[k] * scale_;
   out.pose.translation *= scale_;
@@ -272,15 +275,23 @@ body::Pose Session::lock_feet_locked(int64_t time_us, const body::Pose& pose) {
     const int toe = side == 0 ? body::kLeftFoot : body::kRightFoot;
     const float leg = (rest[knee] - rest[hip]).norm() + (rest[ankle] - rest[knee]).norm();
     const float height = fk.positions[toe].y();
+    const double since_release_s =
+        f.released_us < 0 ? 1e9 : std::max<double>(0, time_us - f.released_us) * 1e-6;
     if (f.planted) {
       const bool lifted = height > params.foot_release_m;
       // Beyond the straight leg by more than 5%: the body has gone on, the foot must step.
       const bool out_of_reach = (f.ankle - fk.positions[hip]).norm() > kFootReach * leg;
-      if (lifted || out_of_reach) {
+      // The window's foot has turned away from the planted one (turning on the spot).
+      const Vector3f a = fk.rotations[ankle].col(2), b = f.rotation.col(2);
+      const float yaw_between =
+          std::atan2(a.x() * b.z() - a.z() * b.x(), a.x() * b.x() + a.z() * b.z());
+      const bool turned = std::abs(yaw_between) > kFootTurn;
+      if (lifted || out_of_reach || turned) {
         f.planted = false;
         f.released_us = time_us;
       }
-    } else if (height < params.foot_plant_m) {
+    } else if (height < params.foot_plant_m && since_release_s >= params.foot_release_s) {
+      // Planted where it stands (not while a release is still easing out: the foot would jump).
       f.planted = true;
       f.ankle = fk.positions[ankle];
       f.rotation = fk.rotations[ankle];
@@ -291,7 +302,7 @@ body::Pose Session::lock_feet_locked(int64_t time_us, const body::Pose& pose) {
     if (f.planted) {
       plant.weight = 1;
     } else if (f.released_us >= 0 && params.foot_release_s > 0) {
-      const double since_s = static_cast<double>(time_us - f.released_us) * 1e-6;
+      const double since_s = std::max<double>(0, time_us - f.released_us) * 1e-6;
       plant.weight = static_cast<float>(std::max(0.0, 1 - since_s / params.foot_release_s));
     }
   }
@@ -541,7 +552,7 @@ void TickAccess::finish(Session* s, const Prepared& p, const at::Tensor& z,
 
 TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int steps,
                int64_t now_us) {
-  const int64_t t0 = steady_us();
+  const int64_t t0 = steady_now_us();
   std::vector<TickAccess::Prepared> prepared;
   for (Session* s : sessions) {
     TickAccess::Prepared p;
@@ -600,7 +611,7 @@ TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int
                                                {at::tensor(yaw), at::tensor(origin).view({-1, 3})});
   stats.sessions = static_cast<int>(prepared.size());
   stats.steps = stage.steps;
-  stats.duration_us = steady_us() - t0;
+  stats.duration_us = steady_now_us() - t0;
   const Timings solve{0, 0, stats.duration_us, stats.steps};
   for (size_t b = 0; b < prepared.size(); ++b)
     TickAccess::finish(prepared[b].session, prepared[b], result.z, world, static_cast<int64_t>(b),

@@ -85,8 +85,9 @@ struct StreamParams {
   double recentre_m = 1.0;
   // Foot locking in the answers: a foot whose toe is below foot_plant_m (the floor is y = 0)
   // plants and stays where it stood while the body slides under the head between ticks; it is
-  // released when its toe lifts above foot_release_m or the leg cannot reach it, and eases back
-  // to the window's leg over foot_release_s.
+  // released when its toe lifts above foot_release_m, the leg would have to stretch 5% past
+  // straight, or the window's foot turns 40 degrees away, and eases back to the window's leg
+  // over foot_release_s (no new plant until it has).
   bool foot_lock = true;
   double foot_plant_m = 0.04;
   double foot_release_m = 0.06;
@@ -138,7 +139,8 @@ class Session {
   // body_height_m 0: the default body's height.
   Session(const StreamModel& model, float body_height_m, uint64_t seed);
 
-  // Stores the frame and answers it. A frame older than the newest is answered but not stored.
+  // Stores the frame and answers it. A frame older than the newest is answered but not stored
+  // (the service refuses such frames before they get here: service/sessions.cc).
   BodyFrame observe(const TrackerInput& input, int64_t now_us);
 
   // Whether enough new frames arrived since the last tick (or there is a first window to solve).
@@ -150,9 +152,10 @@ class Session {
   // and the time of its last frame: what the optimiser currently believes, for inspection.
   std::vector<std::array<Eigen::Vector3f, body::kNumKeypoints>> window_keypoints(
       int64_t* end_us) const;
+  // now_us of the newest observe() (the server's clock); 0 before any.
   int64_t last_input_us() const;
   // Client time of the newest stored observation; -1 before any.
-  int64_t newest_time_us() const;  // now_us of the newest observe(); 0 before any
+  int64_t newest_time_us() const;
 
   // A live action (paper, section 4, streamed): the contacts become L_contact on the window
   // frames they cover at each tick, and from action_lead_s before the first to action_tail_s
@@ -173,6 +176,8 @@ class Session {
   at::Generator generator_;  // tick()'s alone: used outside the lock
   int64_t anchor_ = 0;       // re-anchors so far: a tick snapshot from before one is dropped
   int64_t recentres_ = 0;
+  Eigen::Vector3f last_head_ = Eigen::Vector3f::Zero();  // the newest stored head, model size
+  int64_t last_head_us_ = -1;                            // and its time; -1 before one
   struct FootState {
     bool planted = false;
     Eigen::Vector3f ankle = Eigen::Vector3f::Zero();  // where it stands (model size, world)

@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
 # The figures of the prior issue and the streaming issue for one model, in one run, on both
 # splits: the seen categories' test split (build/datasets/seen) and the held-out categories
-# (build/datasets/unseen: every walk-turn-left, walk-turn-right and wave-both-hands take).
+# (build/datasets/unseen: every wave-both-hands and raise-up-both-hands take).
 #
 #   tools/eval/prior_report.sh [MODEL] [OUT_DIR] [STREAM_SECONDS]
 #
+# DESIGNS="a.json b.json" streams only those designs (default: all of tools/replay/designs);
+# BENCH=no leaves the benchmarks out.
 # Defaults: models/fusion-stream.pt, build/prior_report, 15. Writes OUT_DIR/
 #   samples.json    64 samples at K = 10 against real validation motion, and the reconstruction
 #                   curve and noise sensitivity on both test splits (fusion-sample --curve);
@@ -39,8 +41,12 @@ for split in seen unseen; do
   "$bin/fusion-eval" --model "$model" --data "build/datasets/$split" --split test --task vr \
     --method fast --max-windows 1 --batch 1 --out "$out/window0_$split.json"
 done
-bash tools/replay/design_report.sh "$seconds" "$model" > /dev/null
+# shellcheck disable=SC2086
+bash tools/replay/design_report.sh "$seconds" "$model" ${DESIGNS:-} > /dev/null
 cp -r build/design_report "$out/designs"
-"$bin/fusion-bench" --benchmark_filter='TrainStep|StreamTickDesign|DenoiserForward' \
-  --benchmark_repetitions=3 --benchmark_report_aggregates_only=true > "$out/bench.txt"
-cat "$out/vr_seen.md" "$out/vr_unseen.md" "$out/designs/report.md" "$out/bench.txt"
+if [ "${BENCH:-yes}" != no ]; then
+  "$bin/fusion-bench" --benchmark_filter='TrainStep|StreamTickDesign|DenoiserForward' \
+    --benchmark_repetitions=3 --benchmark_report_aggregates_only=true > "$out/bench.txt"
+fi
+cat "$out/vr_seen.md" "$out/vr_unseen.md" "$out/designs/report.md"
+if [ -f "$out/bench.txt" ]; then cat "$out/bench.txt"; fi

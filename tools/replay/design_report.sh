@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # The streaming designs side by side: for each stream configuration in tools/replay/designs
 # (or the ones named), fusion-serve on loopback with MODEL and fusion-replay at 90 Hz with head,
-# wrists and fingertips on the same clips: a walking and a running take of the seen categories'
-# test split, the seen test windows, a turning walk and a two-hand wave of the held-out
-# categories, and their windows. Writes build/design_report/report.md (one JSON per run).
+# wrists and fingertips on the same clips: a walking, a running and a turning take of the seen
+# categories' test split, the seen test windows, a two-hand wave and a two-hand raise of the
+# held-out categories, and their windows. Writes build/design_report/report.md (one JSON per
+# run).
 #
 #   tools/replay/design_report.sh [SECONDS [MODEL [DESIGN.json...]]]   (default 15 s a run)
 #
@@ -31,9 +32,9 @@ test_take() {  # test_take CONTENT: the first take of that content in the seen s
   name=$(grep -m1 "_$1_" "build/datasets/seen/splits/$split.txt")
   take "$name.bvh"
 }
-walk=$(test_take walk) run=$(test_take run)
-turn=$(take '*walk-turn-left_active_001.bvh') wave=$(take '*wave-both-hands_normal_001.bvh')
-for f in "$walk" "$run" "$turn" "$wave"; do
+walk=$(test_take walk) run=$(test_take run) turn=$(test_take walk-turn-left)
+wave=$(take '*wave-both-hands_normal_001.bvh') raise=$(take '*raise-up-both-hands_normal_001.bvh')
+for f in "$walk" "$run" "$turn" "$wave" "$raise"; do
   [ -n "$f" ] || { echo "unpack the captures first (tools/test.sh does)"; exit 1; }
 done
 for d in build/datasets/seen build/datasets/unseen; do
@@ -50,8 +51,9 @@ source tools/replay/serve_lib.sh
 for design in "${designs[@]}"; do
   name=$(basename "$design" .json)
   start_service "$out/serve-$name.log" --model "$model" --config "$design"
-  clips=("seen walk:$walk" "seen run:$run" "seen $split windows:build/datasets/seen")
-  [ "$split" = test ] && clips+=("unseen turn:$turn" "unseen wave:$wave"
+  clips=("seen walk:$walk" "seen run:$run" "seen turn:$turn"
+         "seen $split windows:build/datasets/seen")
+  [ "$split" = test ] && clips+=("unseen wave:$wave" "unseen raise:$raise"
                                  "unseen windows:build/datasets/unseen")
   for clip in "${clips[@]}"; do
     label=${clip%%:*} source=${clip#*:}

@@ -104,6 +104,13 @@ TEST(BvhTest, RowsThatDisagreeWithFramesAreReadWithAWarning) {
   EXPECT_TRUE(BvhMotion::parse(kTwoJoints, "clean.bvh")->warnings().empty());
 }
 
+TEST(BvhTest, AMotionSectionWithNoRowsIsRefused) {
+  const std::string clean = kTwoJoints;
+  const Status s = parse_error(clean.substr(0, clean.find("1 90 2 0 0 0 0 0 0")));
+  EXPECT_NE(s.message().find("Frames: 2 but the motion section has no rows"), std::string::npos)
+      << s.message();
+}
+
 TEST(BvhTest, ARowWithTooManyValuesIsReportedAtItsLine) {
   const std::string clean = kTwoJoints;
   const size_t end = clean.find("1 90 2 0 0 0 0 0 0") + 18;

@@ -92,6 +92,34 @@ TEST(JointMapTest, RecognisesCmuNaming) {
   expect_body_mapped(bvh, *map);
 }
 
+TEST(JointMapTest, AClavicleOfItsOwnMakesTheShoulderTheUpperArm) {
+  // Rigs with a Collar or Clavicle joint (MotionBuilder, Vicon) call the upper arm "Shoulder";
+  // in the CMU and Mixamo namings "Shoulder" is the collar itself.
+  for (const std::string collar : {"Collar", "Clavicle"}) {
+    std::vector<std::pair<std::string, std::string>> names = {
+        {"Hips", ""}, {"Ab", "Hips"}, {"Chest", "Ab"}, {"Neck", "Chest"}, {"Head", "Neck"}};
+    for (const std::string side : {"Left", "Right"}) {
+      names.push_back({side + collar, "Chest"});
+      names.push_back({side + "Shoulder", side + collar});
+      names.push_back({side + "Elbow", side + "Shoulder"});
+      names.push_back({side + "Wrist", side + "Elbow"});
+    }
+    for (const std::string side : {"Left", "Right"}) {
+      names.push_back({side + "Hip", "Hips"});
+      names.push_back({side + "Knee", side + "Hip"});
+      names.push_back({side + "Ankle", side + "Knee"});
+      names.push_back({side + "Toes", side + "Ankle"});
+    }
+    const BvhMotion bvh = parse(skeleton(names));
+    const auto map = guess_joint_map(bvh, "mb.bvh");
+    ASSERT_TRUE(map.ok()) << map.status().to_string();
+    EXPECT_EQ(map->naming, "motionbuilder");
+    EXPECT_EQ(bvh.joints()[map->source[kLeftCollar]].name, "Left" + collar);
+    EXPECT_EQ(bvh.joints()[map->source[kRightShoulder]].name, "RightShoulder");
+    EXPECT_EQ(bvh.joints()[map->source[kLeftElbow]].name, "LeftElbow");
+  }
+}
+
 TEST(JointMapTest, RecognisesMixamoNamingWithFingers) {
   const BvhMotion bvh = parse(skeleton(cmu_names("mixamorig:", true, "ToeBase", true)));
   const auto map = guess_joint_map(bvh, "mixamo.bvh");

@@ -235,7 +235,7 @@ TEST(DatasetTest, OpenErrorsNameTheFile) {
   EXPECT_NE(missing.status().message().find("run fusion-data prepare first"), std::string::npos);
   fs::create_directories(dir.file("ds"));
   std::ofstream(dir.file("ds/dataset.json"))
-      << R"({"format": "fusion-dataset", "version": 1, "window": {"frames": 120, "feature_dim": 508,
+      << R"({"format": "fusion-dataset", "version": 2, "window": {"frames": 120, "feature_dim": 508,
              "fps": 30}, "splits": {"train": {"file": "train.f32", "windows": 2},
              "val": {"file": "val.f32", "windows": 0}, "test": {"file": "test.f32", "windows": 0}}})";
   std::ofstream(dir.file("ds/train.f32")) << "short";
@@ -244,10 +244,16 @@ TEST(DatasetTest, OpenErrorsNameTheFile) {
   EXPECT_NE(truncated.status().message().find("train.f32': 5 bytes, expected 487680"),
             std::string::npos)
       << truncated.status().message();
-  std::ofstream(dir.file("ds/dataset.json")) << R"({"format": "fusion-dataset", "version": 1})";
+  std::ofstream(dir.file("ds/dataset.json")) << R"({"format": "fusion-dataset", "version": 2})";
   const auto incomplete = Dataset::open(dir.file("ds"));
   ASSERT_FALSE(incomplete.ok());
   EXPECT_NE(incomplete.status().message().find("dataset.json"), std::string::npos);
+  // A dataset of the layout before the per-frame heading is refused, not misread.
+  std::ofstream(dir.file("ds/dataset.json")) << R"({"format": "fusion-dataset", "version": 1})";
+  const auto old = Dataset::open(dir.file("ds"));
+  ASSERT_FALSE(old.ok());
+  EXPECT_NE(old.status().message().find("not a fusion-dataset version 2"), std::string::npos)
+      << old.status().message();
 }
 
 }  // namespace

@@ -298,6 +298,16 @@ TEST_F(SolverTest, ARecentredHeadReanchorsTheSessionAtItsNewPlace) {
   }
   EXPECT_EQ(s.recentres(), 1);
   EXPECT_EQ(back_after, 0) << "frames until the body is within 2 cm of the trackers";
+  // Recentres often come with lost tracking: a few frames without the head, then the head
+  // elsewhere, is a jump too.
+  for (int k = 0; k < 3; ++k, ++i)
+    s.observe(tracker_input(model_->body(), moved, kPartLeftWrist, i * kFrameUs), i * kFrameUs);
+  body::Pose back_pose = test_pose();
+  body::FkFrame back;
+  body::forward_kinematics(model_->body(), back_pose, &back);
+  const BodyFrame f = s.observe(tracker_input(model_->body(), back, kVr, i * kFrameUs), i * kFrameUs);
+  EXPECT_EQ(s.recentres(), 2);
+  EXPECT_LT((f.keypoints[body::kHead] - back.positions[body::kHead]).norm(), 0.02f);
 }
 
 TEST_F(SolverTest, PlantedFeetStayWhereTheyStoodWhileTheBodySlides) {
