@@ -31,5 +31,4 @@ class Scheduler {
   std::thread thread_;
 };
 
-
 }  // namespace fusion::service

@@ -184,8 +184,8 @@ Result<BvhMotion> BvhMotion::parse(std::string_view text, std::string_view name)
   // count that disagrees with Frames: is read with a warning (exporters get it wrong by one);
   // a row with too few or too many values is an error at its line.
   const size_t most_values = tokens.remaining() / 2 + 1;  // a value takes two bytes at least
-  motion.values_.reserve(std::min<size_t>(static_cast<size_t>(frames) * motion.num_channels_,
-                                          most_values));
+  motion.values_.reserve(
+      std::min<size_t>(static_cast<size_t>(frames) * motion.num_channels_, most_values));
   long rows = 0;
   while (motion.num_channels_ > 0 && !tokens.done()) {
     const int row_line = tokens.line();

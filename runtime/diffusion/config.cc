@@ -9,14 +9,9 @@
 namespace fusion::diffusion {
 
 std::string DenoiserConfig::to_json() const {
-  const nlohmann::json j = {{"name", name},
-                            {"feature_dim", feature_dim},
-                            {"frames", frames},
-                            {"layers", layers},
-                            {"width", width},
-                            {"feedforward", feedforward},
-                            {"heads", heads},
-                            {"dropout", dropout}};
+  const nlohmann::json j = {
+      {"name", name},   {"feature_dim", feature_dim}, {"frames", frames}, {"layers", layers},
+      {"width", width}, {"feedforward", feedforward}, {"heads", heads},   {"dropout", dropout}};
   return j.dump();
 }
 

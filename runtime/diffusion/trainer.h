@@ -44,7 +44,7 @@ struct TrainOptions {
   int decay_steps = 40000;          // the cosine reaches its floor here
   double final_lr_fraction = 0.05;  // of the peak
   double ema_decay = 0.999;
-  double frame_noise = 0.5;  // share of each batch noised per frame
+  double frame_noise = 0.5;   // share of each batch noised per frame
   double snr_weight_cap = 5;  // reconstruction weight 1 + min(SNR_t, cap)
   bool bf16 = false;
 

@@ -34,9 +34,8 @@ inline constexpr const char* kClose = "close";
 inline constexpr const char* kOrientation = "orientation";
 inline constexpr const char* kContact = "contact";
 inline constexpr const char* kPenetration = "penetration";
-inline constexpr const char* kObjectiveNames[] = {kLikelihood, kDecorrelation, kFoot,
-                                                  kFootHeight, kClose,         kOrientation,
-                                                  kContact,    kPenetration};
+inline constexpr const char* kObjectiveNames[] = {
+    kLikelihood, kDecorrelation, kFoot, kFootHeight, kClose, kOrientation, kContact, kPenetration};
 
 // One evaluation of the decoded window(s) the objectives score.
 struct Evaluation {

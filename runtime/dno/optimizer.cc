@@ -76,7 +76,8 @@ Result<Schedule> schedule(const std::string& name_or_file) {
   auto unknown = [&](const nlohmann::json& object, std::initializer_list<std::string_view> known,
                      const std::string& where) -> Status {
     if (!object.is_object())
-      return Status::error(ErrorCode::kParseError, cat(name_or_file, ": ", where, " is not an object"));
+      return Status::error(ErrorCode::kParseError,
+                           cat(name_or_file, ": ", where, " is not an object"));
     for (const auto& [key, value] : object.items()) {
       if (std::find(known.begin(), known.end(), key) != known.end()) continue;
       std::string list;
@@ -95,10 +96,9 @@ Result<Schedule> schedule(const std::string& name_or_file) {
     s.tolerance = j.value("tolerance", 0.0);
     s.bf16 = j.value("bf16", false);
     for (const auto& js : j.at("stages")) {
-      FUSION_RETURN_IF_ERROR(unknown(js,
-                                     {"steps", "ddim_steps", "learning_rate", "warmup", "start_t",
-                                      "decay", "weights"},
-                                     cat("stages[", s.stages.size(), "]")));
+      FUSION_RETURN_IF_ERROR(unknown(
+          js, {"steps", "ddim_steps", "learning_rate", "warmup", "start_t", "decay", "weights"},
+          cat("stages[", s.stages.size(), "]")));
       Stage st;
       st.steps = js.at("steps").get<int>();
       st.ddim_steps = js.at("ddim_steps").get<int>();
@@ -110,10 +110,10 @@ Result<Schedule> schedule(const std::string& name_or_file) {
       for (const auto& [weight, value] : st.weights) {
         if (std::find_if(std::begin(kObjectiveNames), std::end(kObjectiveNames),
                          [&](const char* n) { return weight == n; }) == std::end(kObjectiveNames))
-          return Status::error(ErrorCode::kInvalidArgument,
-                               cat(name_or_file, ": stages[", s.stages.size(), "].weights.",
-                                   weight, ": no objective of that name (",
-                                   closest_names(weight, kObjectiveNames), "?)"));
+          return Status::error(
+              ErrorCode::kInvalidArgument,
+              cat(name_or_file, ": stages[", s.stages.size(), "].weights.", weight,
+                  ": no objective of that name (", closest_names(weight, kObjectiveNames), "?)"));
       }
       if (st.steps < 1 || st.ddim_steps < 1 || st.ddim_steps > diffusion::kDiffusionSteps)
         return Status::error(ErrorCode::kInvalidArgument,

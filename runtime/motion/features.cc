@@ -74,8 +74,8 @@ Encoded encode(const body::TorchBody& body, const WorldMotion& motion,
   const auto local_6d = matrix_to_rotation_6d(local.narrow(-3, 1, kNumJoints - 1)).flatten(-2);
   Encoded out;
   out.features =
-      at::cat({root_velocity, matrix_to_rotation_6d(tilt), matrix_to_rotation_6d(heading),
-               local_6d, joints_local.flatten(-2), at::stack(contacts, -1)},
+      at::cat({root_velocity, matrix_to_rotation_6d(tilt), matrix_to_rotation_6d(heading), local_6d,
+               joints_local.flatten(-2), at::stack(contacts, -1)},
               -1);
   out.canonicalization = {yaw0, origin};
   return out;

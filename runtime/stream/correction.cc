@@ -39,8 +39,8 @@ Matrix3f rotation_between(const Vector3f& from, const Vector3f& to) {
 // (as near as the chain's length allows), the middle joint keeps its bending plane, and the end
 // takes `target_rotation` in the world. A straight chain bends about `straight_axis` (in the
 // top joint's frame).
-void reach_chain(const BodyModel& body, Pose* pose, FkFrame* fk, int shoulder, int elbow,
-                 int wrist, const Vector3f& target, const Matrix3f& target_rotation,
+void reach_chain(const BodyModel& body, Pose* pose, FkFrame* fk, int shoulder, int elbow, int wrist,
+                 const Vector3f& target, const Matrix3f& target_rotation,
                  const Vector3f& straight_axis) {
   const Vector3f s = fk->positions[shoulder], e = fk->positions[elbow], w = fk->positions[wrist];
   const float a = (e - s).norm(), b = (w - e).norm();

@@ -22,9 +22,9 @@ using Eigen::Matrix3f;
 using Eigen::Vector3f;
 
 constexpr double kFastestPerson = 10;  // m/s: a head faster than this was moved by the app
-constexpr float kFootReach = 1.05f;     // a planted foot further than this many leg lengths
-                                        // from its hip is released
-constexpr float kFootTurn = 0.7f;       // or turned this far (radians) from the window's foot
+constexpr float kFootReach = 1.05f;    // a planted foot further than this many leg lengths
+                                       // from its hip is released
+constexpr float kFootTurn = 0.7f;      // or turned this far (radians) from the window's foot
 
 // The tracked points the window is pulled towards, in this order.
 constexpr int kNumTracked = 3 + body::kNumFingertips;
@@ -182,8 +182,7 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
   const StreamParams& params = model_.params();
   const Observation observed = to_observation(input, body, scale_);
   std::lock_guard lock(mutex_);
-  if ((observed.parts & kPartHead) && last_head_us_ >= 0 &&
-      observed.time_us > last_head_us_) {
+  if ((observed.parts & kPartHead) && last_head_us_ >= 0 && observed.time_us > last_head_us_) {
     // Against the last frame that had a head: a recentre often comes with lost tracking.
     const double jump = (observed.head - last_head_).norm();
     const double dt = static_cast<double>(observed.time_us - last_head_us_) * 1e-6;

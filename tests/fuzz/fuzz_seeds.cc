@@ -1,6 +1,6 @@
 // Writes the seed corpus: one encoded message of each type, small BVH files (a two-joint body,
-// the CMU-release, MotionBuilder and Z-up layouts, an object root) and small .npz files (an AMASS-style sequence, every
-// dtype the reader takes). Usage: fuzz_seeds CORPUS_DIR
+// the CMU-release, MotionBuilder and Z-up layouts, an object root) and small .npz files (an
+// AMASS-style sequence, every dtype the reader takes). Usage: fuzz_seeds CORPUS_DIR
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -75,11 +75,11 @@ int main(int argc, char** argv) {
     return r;
   };
   const std::vector<testing::TestJoint> cmu = {
-      {"Hips", -1, {0, 0, 0}},        {"LHipJoint", 0, {0, 0, 0}}, {"LeftUpLeg", 1, {1.6, -1, 0.8}},
-      {"LeftLeg", 2, {0, -7.5, 0}},   {"LowerBack", 0, {0, 0, 0}}, {"Spine", 4, {0, 2, 0}},
-      {"Neck1", 5, {0, 3, 0}},        {"LThumb", 6, {0, 0, 0}}};
-  std::ofstream(dir / "bvh" / "cmu_release.txt") << testing::bvh_text(cmu, rows(cmu.size(), 3),
-                                                                      1.0 / 120);
+      {"Hips", -1, {0, 0, 0}},      {"LHipJoint", 0, {0, 0, 0}}, {"LeftUpLeg", 1, {1.6, -1, 0.8}},
+      {"LeftLeg", 2, {0, -7.5, 0}}, {"LowerBack", 0, {0, 0, 0}}, {"Spine", 4, {0, 2, 0}},
+      {"Neck1", 5, {0, 3, 0}},      {"LThumb", 6, {0, 0, 0}}};
+  std::ofstream(dir / "bvh" / "cmu_release.txt")
+      << testing::bvh_text(cmu, rows(cmu.size(), 3), 1.0 / 120);
   const std::vector<testing::TestJoint> motionbuilder = {{"Hips", -1, {0, 0, 0}},
                                                          {"Ab", 0, {0, 10, 0}},
                                                          {"Chest", 1, {0, 15, 0}},
@@ -89,8 +89,7 @@ int main(int argc, char** argv) {
   take += "0 95 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0\n";
   std::ofstream(dir / "bvh" / "motionbuilder_extra_row.txt") << take;
   std::ofstream(dir / "bvh" / "z_up.txt") << testing::bvh_text(
-      {{"Hips", -1, {0, 0, 0}}, {"Spine", 0, {0, 0, 20}}, {"Head", 1, {0, 0, 40}}},
-      rows(3, 2));
+      {{"Hips", -1, {0, 0, 0}}, {"Spine", 0, {0, 0, 20}}, {"Head", 1, {0, 0, 40}}}, rows(3, 2));
   std::ofstream(dir / "bvh" / "object.txt") << R"(HIERARCHY
 ROOT cup
 {

@@ -285,8 +285,8 @@ Status run_render(const Args& a) {
   if (a.positional.size() != 1 || a.one("--out").empty())
     return Status::error(ErrorCode::kInvalidArgument, "render: expected IN --out FILE.svg");
   auto model = body::BodyModel::default_body();
-  FUSION_ASSIGN_OR_RETURN(Sequence seq,
-                          load_motion(a.positional[0], a.one("--joint-map"), 30, UpAxis::kDetect, model));
+  FUSION_ASSIGN_OR_RETURN(
+      Sequence seq, load_motion(a.positional[0], a.one("--joint-map"), 30, UpAxis::kDetect, model));
   std::string title = a.positional[0];
   if (a.has("--hands")) {
     // Fingers from a hand capture, merged as the curation merges them: the right hand from the
@@ -341,10 +341,10 @@ int main(int argc, char** argv) {
     return 2;
   }
   const std::string command = argv[1];
-  const std::vector<std::string> known = {
-      "--body", "--hands",  "--out",    "--limit",     "--seed", "--split-all", "--exclude",
-      "--only", "--window", "--stride", "--joint-map", "--fps",  "--frames",    "--session",
-      "--up"};
+  const std::vector<std::string> known = {"--body",   "--hands",     "--out",       "--limit",
+                                          "--seed",   "--split-all", "--exclude",   "--only",
+                                          "--window", "--stride",    "--joint-map", "--fps",
+                                          "--frames", "--session",   "--up"};
   auto args = parse_args(argc, argv, known, {"--no-mirror"});
   if (!args.ok()) {
     std::fprintf(stderr, "fusion-data: %s\n%s", args.status().message().c_str(), kUsage);

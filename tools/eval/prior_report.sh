@@ -13,7 +13,11 @@
 #   vr_seen.json, vr_unseen.json (.md)   the VR task on 8 windows of each split: ik, fast in
 #                   FP32 and in bf16 (fusion-eval);
 #   window0_seen.json, window0_unseen.json   `fast` on the test window the design report streams;
-#   designs/report.md                    the streaming designs (tools/replay/design_report.sh);
+#   val_designs.md  the streaming designs on the validation split (the run a default is chosen
+#                   on: tools/replay/design_report.sh with SPLIT=val);
+#   designs/report.md                    the streaming designs on the test split and the
+#                   held-out categories (the tables);
+#   sessions8.json  8 sessions at 30 Hz on the seen test windows, the default design;
 #   bench.txt       the training step in both precisions and the tick of each design.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -42,11 +46,22 @@ for split in seen unseen; do
     --method fast --max-windows 1 --batch 1 --out "$out/window0_$split.json"
 done
 # shellcheck disable=SC2086
+SPLIT=val bash tools/replay/design_report.sh "$seconds" "$model" ${DESIGNS:-} > /dev/null
+cp build/design_report/report.md "$out/val_designs.md"
+# shellcheck disable=SC2086
 bash tools/replay/design_report.sh "$seconds" "$model" ${DESIGNS:-} > /dev/null
+rm -rf "$out/designs"
 cp -r build/design_report "$out/designs"
+source tools/replay/serve_lib.sh
+start_service "$out/serve8.log" --model "$model"
+"$bin/fusion-replay" --source build/datasets/seen --endpoint "$zin" --rate 30 --sessions 8 \
+  --hands tips --seconds 15 --out "$out/sessions8.json" > "$out/sessions8.txt"
+kill "$pid" 2> /dev/null || true
+wait "$pid" 2> /dev/null || true
 if [ "${BENCH:-yes}" != no ]; then
   "$bin/fusion-bench" --benchmark_filter='TrainStep|StreamTickDesign|DenoiserForward' \
     --benchmark_repetitions=3 --benchmark_report_aggregates_only=true > "$out/bench.txt"
 fi
-cat "$out/vr_seen.md" "$out/vr_unseen.md" "$out/designs/report.md"
+cat "$out/vr_seen.md" "$out/vr_unseen.md" "$out/val_designs.md" "$out/designs/report.md" \
+  "$out/sessions8.txt"
 if [ -f "$out/bench.txt" ]; then cat "$out/bench.txt"; fi

@@ -8,9 +8,10 @@
 //   fusion-replay --subscribe URL --record FILE --seconds S        (record a live stream only)
 //
 // PATH: a .bvh (any skeleton the data pipeline maps), an AMASS-style .npz, a prepared dataset
-// folder (the windows of its --split, default test; val for choosing a design), a folder or .tar.xz of BVH takes (one per session, spread over
-// them), or a recording (.fsnrec: its tracker frames are sent as recorded; a recording of poses
-// becomes a clip). URL: tcp://... (ZeroMQ ROUTER) or ws://HOST:PORT (WebSocket).
+// folder (the windows of its --split, default test; val for choosing a design), a folder or .tar.xz
+// of BVH takes (one per session, spread over them), or a recording (.fsnrec: its tracker frames are
+// sent as recorded; a recording of poses becomes a clip). URL: tcp://... (ZeroMQ ROUTER) or
+// ws://HOST:PORT (WebSocket).
 //
 // Each session runs on its own thread: it sends a frame every 1/rate s (the clip looped when it
 // is shorter than --seconds), receives the answering poses, and compares each with the clip at
@@ -575,8 +576,9 @@ Status run(const tools::Flags& a) {
   const auto model = body::BodyModel::default_body();
   std::vector<Clip> clips;
   Recorded recorded;
-  FUSION_RETURN_IF_ERROR(load_source(a.get("--source"), a.has("--split") ? a.get("--split") : "test",
-                                     sessions, model, &clips, &recorded));
+  FUSION_RETURN_IF_ERROR(load_source(a.get("--source"),
+                                     a.has("--split") ? a.get("--split") : "test", sessions, model,
+                                     &clips, &recorded));
   for (const Clip& c : clips)
     if (c.frames.size() < 2)
       return Status::error(ErrorCode::kInvalidArgument, cat("clip '", c.name, "' is too short"));

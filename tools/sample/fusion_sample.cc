@@ -74,8 +74,7 @@ Result<nlohmann::json> reconstruction_curve(const diffusion::Prior& prior,
     const at::Tensor predicted =
         prior.denoiser->forward(schedule.add_noise(x0, noise, levels), levels);
     const at::Tensor denormalised = predicted * prior.std + prior.mean;
-    const motion::ReconstructionErrors e =
-        motion::reconstruction_errors(body, denormalised, clean);
+    const motion::ReconstructionErrors e = motion::reconstruction_errors(body, denormalised, clean);
     // The same with the true root path (velocity, orientation, heading change and height): the
     // error of the pose alone, without what the integrated root adds.
     at::Tensor true_root = denormalised.clone();
@@ -96,11 +95,8 @@ Result<nlohmann::json> reconstruction_curve(const diffusion::Prior& prior,
         {"contacts", {motion::kContacts, motion::kFeatureDim}}};
     std::string block_text;
     for (const auto& [block, range] : kBlocks) {
-      const double mse = (predicted - x0)
-                             .slice(-1, range.first, range.second)
-                             .pow(2)
-                             .mean()
-                             .item<double>();
+      const double mse =
+          (predicted - x0).slice(-1, range.first, range.second).pow(2).mean().item<double>();
       blocks[block] = mse;
       char value[32];
       std::snprintf(value, sizeof value, " %s %.3f", block, mse);

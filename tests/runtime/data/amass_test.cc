@@ -2,9 +2,8 @@
 
 #include <gtest/gtest.h>
 
-#include <span>
-
 #include <random>
+#include <span>
 
 #include "core/npz.h"
 #include "core/rotation.h"

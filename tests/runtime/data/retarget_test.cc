@@ -265,19 +265,17 @@ std::vector<TestJoint> placed_skeleton(const std::vector<Placed>& list, double u
 // LeftHandIndex1 and LThumb.
 std::vector<Placed> cmu_release_layout() {
   const auto& r = model()->rest_positions();
-  std::vector<Placed> l = {{"Hips", "", r[kPelvis]},
-                           {"LowerBack", "Hips", r[kPelvis]},
-                           {"Spine", "LowerBack", r[kSpine2]},
-                           {"Spine1", "Spine", r[kSpine3]},
-                           {"Neck", "Spine1", r[kNeck]},
-                           {"Neck1", "Neck", 0.5f * (r[kNeck] + r[kHead])},
-                           {"Head", "Neck1", r[kHead]}};
+  std::vector<Placed> l = {
+      {"Hips", "", r[kPelvis]},           {"LowerBack", "Hips", r[kPelvis]},
+      {"Spine", "LowerBack", r[kSpine2]}, {"Spine1", "Spine", r[kSpine3]},
+      {"Neck", "Spine1", r[kNeck]},       {"Neck1", "Neck", 0.5f * (r[kNeck] + r[kHead])},
+      {"Head", "Neck1", r[kHead]}};
   for (const bool left : {true, false}) {
     const std::string s = left ? "Left" : "Right";
     const int o = left ? 0 : 1;
     const Vector3f wrist = r[kLeftWrist + o];
-    const int index1 = left ? kLeftIndex1 : kRightIndex1, thumb1 = left ? kLeftThumb1
-                                                                      : kRightThumb1;
+    const int index1 = left ? kLeftIndex1 : kRightIndex1,
+              thumb1 = left ? kLeftThumb1 : kRightThumb1;
     l.push_back({s + "Shoulder", "Spine1", r[kLeftCollar + o]});
     l.push_back({s + "Arm", s + "Shoulder", r[kLeftShoulder + o]});
     l.push_back({s + "ForeArm", s + "Arm", r[kLeftElbow + o]});
@@ -302,8 +300,10 @@ std::vector<Placed> cmu_release_layout() {
 // (the upper arm), no fingers.
 std::vector<Placed> motionbuilder_layout() {
   const auto& r = model()->rest_positions();
-  std::vector<Placed> l = {{"Hips", "", r[kPelvis]},  {"Ab", "Hips", r[kSpine2]},
-                           {"Chest", "Ab", r[kSpine3]}, {"Neck", "Chest", r[kNeck]},
+  std::vector<Placed> l = {{"Hips", "", r[kPelvis]},
+                           {"Ab", "Hips", r[kSpine2]},
+                           {"Chest", "Ab", r[kSpine3]},
+                           {"Neck", "Chest", r[kNeck]},
                            {"Head", "Neck", r[kHead]}};
   // Each side's chain from `top` down: names after "Left"/"Right", on the left joints (the right
   // ones follow them in SMPL-X's order).

@@ -76,8 +76,7 @@ TEST_F(FeaturesTest, AnErrorInOneFramesRootStaysOnThatFrame) {
   at::Tensor off = enc.features.clone();
   off[10][kJointPositions] += 0.4;
   off[10][kJointPositions + 1] += 0.1;
-  off[12].narrow(0, kHeading, 6)
-      .copy_(matrix_to_rotation_6d(yaw_matrix(torch::tensor(0.5f))));
+  off[12].narrow(0, kHeading, 6).copy_(matrix_to_rotation_6d(yaw_matrix(torch::tensor(0.5f))));
   const auto b = decode_canonical(tb, off).fk.positions;
   const at::Tensor moved = (b - a).norm(2, -1).amax(-1);  // (T,) largest keypoint move per frame
   for (int64_t f = 0; f < 30; ++f) {

@@ -305,7 +305,8 @@ TEST_F(SolverTest, ARecentredHeadReanchorsTheSessionAtItsNewPlace) {
   body::Pose back_pose = test_pose();
   body::FkFrame back;
   body::forward_kinematics(model_->body(), back_pose, &back);
-  const BodyFrame f = s.observe(tracker_input(model_->body(), back, kVr, i * kFrameUs), i * kFrameUs);
+  const BodyFrame f =
+      s.observe(tracker_input(model_->body(), back, kVr, i * kFrameUs), i * kFrameUs);
   EXPECT_EQ(s.recentres(), 2);
   EXPECT_LT((f.keypoints[body::kHead] - back.positions[body::kHead]).norm(), 0.02f);
 }
@@ -354,8 +355,7 @@ TEST(CarryWindow, ShiftsThePastAndCarriesTheLastPoseUnderTheHead) {
   torch::manual_seed(8);
   const int64_t n = 10, shift = 3;
   const at::Tensor translation = torch::randn({n, 3});
-  const at::Tensor rotations =
-      axis_angle_to_matrix(torch::randn({n, body::kNumJoints, 3}) * 0.3);
+  const at::Tensor rotations = axis_angle_to_matrix(torch::randn({n, body::kNumJoints, 3}) * 0.3);
   std::vector<Observation> newest(shift);
   newest[0].parts = kPartHead;
   newest[0].head = Vector3f(2.0f, 1.7f, -1.0f);
@@ -392,8 +392,8 @@ TEST_F(SolverTest, FramesAreAnsweredFromTheWindowAtTheirOwnTime) {
   params.lookahead_frames = 6;
   params.foot_lock = false;  // the legs' shape is the window's here
   // Random weights, so the window's legs differ from frame to frame.
-  const StreamModel ahead_model(testing::standing_prior(0.1, 0.3),
-                                body::BodyModel::default_body(), params);
+  const StreamModel ahead_model(testing::standing_prior(0.1, 0.3), body::BodyModel::default_body(),
+                                params);
   Session s(ahead_model, 0, 1);
   for (int i = 0; i < 4; ++i) send(s, i * kFrameUs);
   Session* batch[] = {&s};
