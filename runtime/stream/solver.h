@@ -69,8 +69,10 @@ struct StreamParams {
   // past_noise_t, rising linearly over the newest ramp_frames. Equal levels noise the whole
   // window alike (SDEdit-style); a lower past keeps what earlier ticks solved (a rolling,
   // diffusion-forcing window). A first window starts from standing under the head, at noise_t.
-  int noise_t = 250;  // design B, measured best (README, streaming designs)
-  int past_noise_t = 50;
+  // Design A, the whole window at 200: chosen on the validation split over B (a past at 50
+  // rising to 250) with this stop's x0 prior (README, streaming designs).
+  int noise_t = 200;
+  int past_noise_t = 200;
   int ramp_frames = 30;
   bool bf16 = false;  // the tick's network passes in bf16 (dno::Schedule::bf16)
   // The window reaches this many frames past the newest observation: the prior's own guess of
