@@ -39,10 +39,11 @@ fusion_warnings(fusion-eval)
 fusion_use_torch_pch(fusion-eval)
 
 add_executable(fusion-replay replay/fusion_replay.cc)
-target_link_libraries(fusion-replay PRIVATE fusion::client fusion::stream fusion::data
+target_link_libraries(fusion-replay PRIVATE fusion::client fusion::service fusion::data
                       fusion_tool_flags)
 target_compile_definitions(fusion-replay PRIVATE
-  FUSION_CONTACT_PLANS="${PROJECT_SOURCE_DIR}/models/contact_plans")
+  FUSION_CONTACT_PLANS="${PROJECT_SOURCE_DIR}/models/contact_plans"
+  FUSION_DEFAULT_MODEL="${PROJECT_SOURCE_DIR}/models/fusion-stream.pt")
 fusion_warnings(fusion-replay)
 fusion_use_torch_pch(fusion-replay)
 

@@ -61,9 +61,13 @@ at::Tensor ddim_sample_levels(const Denoiser& model, const NoiseSchedule& schedu
   const at::Tensor abar = schedule.alpha_bar().to(torch::kFloat);
   auto level_at = [&](int step) { return torch::floor_divide(levels * (k - step), k); };
   at::Tensor x = x_t;
+  // A frame at level 0 is clean context: it is returned as it came, not as the network
+  // re-predicts it (an x0-predictor is not the identity even at t = 0, and a rolling window
+  // that took its past back from the network every tick would drift by that error each tick).
+  const at::Tensor clean = (levels == 0).unsqueeze(-1);
   for (int step = 0;; ++step) {
     const at::Tensor t = level_at(step);
-    const at::Tensor x0 = model.forward(x, t);
+    const at::Tensor x0 = at::where(clean, x_t, model.forward(x, t));
     if (step + 1 == k) return x0;
     const at::Tensor t_prev = level_at(step + 1);
     const at::Tensor a = abar.index_select(0, t.reshape({-1})).view(t.sizes()).unsqueeze(-1);

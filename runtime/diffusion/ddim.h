@@ -37,7 +37,8 @@ at::Tensor ddim_sample(const Denoiser& model, const NoiseSchedule& schedule, con
 
 // A chain whose noise level differs per frame: x_t (B, N, D) at levels (B, N) int64 -> x0
 // (B, N, D) in K steps, frame i going through floor(level_i (K - k) / K) for k = 0..K-1 (a frame
-// whose level stays put keeps its state). K = 1 is one network pass. Differentiable.
+// whose level stays put keeps its state). A frame at level 0 is clean context: it comes back as
+// it went in (the network still sees it). K = 1 is one network pass. Differentiable.
 at::Tensor ddim_sample_levels(const Denoiser& model, const NoiseSchedule& schedule,
                               const at::Tensor& x_t, const at::Tensor& levels, int k);
 

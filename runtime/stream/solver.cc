@@ -65,15 +65,15 @@ bool anchor(const Observation& o, Vector3f* origin, float* yaw) {
   return false;
 }
 
-// Standing at rest under the observation's head, facing its heading.
-body::Pose rest_under(const body::BodyModel& body, const Observation& o) {
-  body::Pose pose = body::Pose::rest();
+// The model's standing pose under the observation's head (or a wrist), facing its heading.
+body::Pose standing_under(const StreamModel& model, const Observation& o) {
+  body::Pose pose = model.standing();
   Vector3f origin(0, 0, 0);
   float yaw = 0;
   anchor(o, &origin, &yaw);
-  pose.axis_angle[0] = matrix_to_axis_angle<float>(yaw_matrix<float>(yaw));
-  pose.translation = Vector3f(origin.x(), body.pelvis_height_m(), origin.z()) -
-                     body.rest_positions()[body::kPelvis];
+  const Matrix3f tilt = axis_angle_to_matrix<float>(pose.axis_angle[0]);
+  pose.axis_angle[0] = matrix_to_axis_angle<float>(Matrix3f(yaw_matrix<float>(yaw) * tilt));
+  pose.translation += Vector3f(origin.x(), 0, origin.z());
   return pose;
 }
 
@@ -88,17 +88,42 @@ at::Tensor encoded_motion(const StreamModel& model, const at::Tensor& translatio
   return (e.features - model.prior().mean) / model.prior().std;
 }
 
-// A pose held over n frames: translation (n, 3), local rotations (n, 55, 3, 3).
-void held_pose(const body::Pose& pose, int64_t n, at::Tensor* translation, at::Tensor* rotations) {
-  *translation = at::tensor({pose.translation.x(), pose.translation.y(), pose.translation.z()})
-                     .expand({n, 3})
-                     .clone();
-  *rotations = at::empty({n, body::kNumJoints, 3, 3});
-  for (int j = 0; j < body::kNumJoints; ++j) {
-    const Matrix3f m = axis_angle_to_matrix<float>(pose.axis_angle[j]);
-    for (int a = 0; a < 3; ++a)
-      for (int b = 0; b < 3; ++b) rotations->select(1, j).select(1, a).select(1, b).fill_(m(a, b));
-  }
+// The prior does not see where on the floor a window stands, nor which way it faces: a window
+// moved along the floor or turned about the vertical is as likely as it was. So the tracked
+// head's miss along those symmetries is taken out in closed form after each tick, an exact
+// minimum of the head's tracking term over them that the tick's few optimiser steps would never
+// reach, and that carrying the window from tick to tick would otherwise integrate (each tick's
+// canonical frame is its first carried frame, where the prior last put it). The window moves by
+// the head's mean miss over the frames it was seen in, and turns by a 2D Procrustes fit about
+// that mean once the head's path spreads far enough for a direction to mean something (RMS
+// about 9 cm). features (B, N, D) canonical; targets (B, N, 13, 3) and mask (B, N, 13) as the
+// tick's; yaws (B,) and origins (B, 3) the canonical frames, updated.
+void align_to_head(const StreamModel& model, const at::Tensor& features, const at::Tensor& targets,
+                   const at::Tensor& mask, at::Tensor* yaws, at::Tensor* origins) {
+  const motion::Decoded canonical = motion::decode_canonical(model.torch_body(), features);
+  const at::Tensor head = canonical.fk.positions.select(2, body::kHead);  // (B, N, 3)
+  const at::Tensor target = targets.select(2, 0);                         // (B, N, 3)
+  const at::Tensor seen = mask.select(2, 0).unsqueeze(-1);                // (B, N, 1)
+  const at::Tensor count = seen.sum(1).clamp_min(1);                      // (B, 1)
+  at::Tensor head_mean = (head * seen).sum(1) / count;                    // (B, 3)
+  at::Tensor target_mean = (target * seen).sum(1) / count;
+  head_mean.select(1, 1).zero_();
+  target_mean.select(1, 1).zero_();
+  const at::Tensor a = (head - head_mean.unsqueeze(1)) * seen;
+  const at::Tensor b = (target - target_mean.unsqueeze(1)) * seen;
+  const at::Tensor ax = a.select(2, 0), az = a.select(2, 2), bx = b.select(2, 0),
+                   bz = b.select(2, 2);
+  const at::Tensor sine = (az * bx - ax * bz).sum(1), cosine = (ax * bx + az * bz).sum(1);
+  const at::Tensor spread =
+      (ax * ax + az * az).sum(1).sqrt() * (bx * bx + bz * bz).sum(1).sqrt();  // m^2
+  const at::Tensor theta = at::where(spread > 1.0, at::atan2(sine, cosine), at::zeros_like(sine));
+  // Canonical x goes to R(yaw) (R(theta) (x - head_mean) + target_mean) + origin.
+  const at::Tensor shift =
+      at::matmul(yaw_matrix(*yaws),
+                 target_mean.unsqueeze(-1) - at::matmul(yaw_matrix(theta), head_mean.unsqueeze(-1)))
+          .squeeze(-1);
+  *origins = *origins + shift;
+  *yaws = *yaws + theta;
 }
 
 }  // namespace
@@ -139,6 +164,7 @@ struct TickAccess {
     at::Tensor translation, rotations;           // the last decoded world motion (window, 3) and
                                                  // (window, 55, 3, 3); undefined before one
     at::Tensor z;                                // (window, D) its noise
+    at::Tensor features;                         // (window, D) its normalised features
     Vector3f head_over_root = Vector3f::Zero();  // its last frame's head minus translation
     std::vector<dno::ContactPair> contacts;      // window -1 until tick() knows its batch index
   };
@@ -162,13 +188,28 @@ struct TickAccess {
                          Prepared* p);
   static void targets(const StreamModel& model, const Snapshot& snap, Prepared* p);
   static void finish(Session* s, const Prepared& p, const at::Tensor& z,
-                     const motion::Decoded& world, int64_t b, const Timings& solve, int64_t now_us);
+                     const at::Tensor& normalized, const motion::Decoded& world, int64_t b,
+                     const Timings& solve, int64_t now_us);
 };
 
 StreamModel::StreamModel(diffusion::Prior prior, std::shared_ptr<const body::BodyModel> body,
                          StreamParams params)
     : prior_(std::move(prior)), body_(std::move(body)), torch_body_(*body_), params_(params) {
   for (auto& p : prior_.denoiser->parameters()) p.requires_grad_(false);
+  torch::NoGradGuard no_grad;
+  const motion::Decoded mean = motion::decode_canonical(
+      torch_body_, prior_.mean.to(at::kFloat).reshape({1, -1}).expand({2, -1}).contiguous());
+  const at::Tensor rotations = mean.motion.local_rotations[0].contiguous();  // (55, 3, 3)
+  const auto r = rotations.accessor<float, 3>();
+  for (int j = 0; j < body::kNumJoints; ++j) {
+    Matrix3f m;
+    for (int a = 0; a < 3; ++a)
+      for (int c = 0; c < 3; ++c) m(a, c) = r[j][a][c];
+    if (j == 0) m = yaw_matrix<float>(-heading_angle<float>(m)) * m;  // its tilt alone
+    standing_.axis_angle[j] = matrix_to_axis_angle<float>(m);
+  }
+  const float pelvis_height = mean.fk.positions[0][0][1].item<float>();
+  standing_.translation = Vector3f(0, pelvis_height, 0) - body_->rest_positions()[body::kPelvis];
 }
 
 Session::Session(const StreamModel& model, float body_height_m, uint64_t seed)
@@ -223,7 +264,7 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
         from_start ? 1.0f : static_cast<float>(std::min(1.0, since_s / params.arm_blend_s));
   }
   const int64_t t0 = steady_now_us();
-  const body::Pose base = solved_ ? pose_at(o.time_us) : rest_under(body, o);
+  const body::Pose base = solved_ ? pose_at(o.time_us) : standing_under(model_, o);
   BodyFrame out;
   out.time_us = input.time_us;
   out.pose = correct(body, base, o, arm_weight, params.correction);
@@ -432,6 +473,7 @@ bool TickAccess::snapshot(const StreamModel& model, Session* s, Snapshot* snap) 
     // Tensors are replaced by finish(), never written, so holding them is safe.
     snap->translation = s->motion_translation_;
     snap->rotations = s->motion_rotations_;
+    snap->features = s->features_;
     snap->z = s->z_;
     const auto k = s->window_keypoints_.accessor<float, 3>();
     const auto tr = s->motion_translation_.accessor<float, 2>();
@@ -458,10 +500,27 @@ void TickAccess::warm_start(const StreamModel& model, const Snapshot& snap,
   const int64_t n = params.window, d = motion::kFeatureDim;
   const bool first_window = snap.shift >= n;
   at::Tensor translation, rotations;
-  if (first_window) {  // standing under the head, facing its heading
-    held_pose(rest_under(model.body(), snap.first.parts ? snap.first : snap.newest), n,
-              &translation, &rotations);
+  if (first_window) {
+    // The data's mean features, standing still (no velocity, the pelvis over the origin at the
+    // mean height, no turn) under the head, facing its heading: every feature within a few of
+    // its standard deviations, where the prior answers it.
+    const Observation& o = snap.first.parts ? snap.first : snap.newest;
+    p->yaw = 0;
+    p->origin = Vector3f::Zero();
+    anchor(o, &p->origin, &p->yaw);
+    const diffusion::Prior& prior = model.prior();
+    at::Tensor standing = prior.mean.to(at::kFloat).reshape({-1}).clone();
+    standing.narrow(0, motion::kRootVelocity, 3).zero_();
+    standing.narrow(0, motion::kHeading, 6).copy_(matrix_to_rotation_6d(at::eye(3)));
+    standing[motion::kJointPositions] = 0;
+    standing[motion::kJointPositions + 2] = 0;
+    p->x0 = ((standing - prior.mean.reshape({-1})) / prior.std.reshape({-1}))
+                .unsqueeze(0)
+                .expand({n, d})
+                .contiguous();
     p->z = at::randn({n, d}, generator);
+    p->levels = at::full({n}, params.noise_t, at::kLong);
+    return;
   } else {
     const std::span<const Observation> newest(snap.observed.data() + (n - snap.shift),
                                               static_cast<size_t>(snap.shift));
@@ -471,6 +530,22 @@ void TickAccess::warm_start(const StreamModel& model, const Snapshot& snap,
         {snap.z.narrow(0, snap.shift, n - snap.shift), at::randn({snap.shift, d}, generator)});
   }
   p->x0 = encoded_motion(model, translation, rotations, &p->yaw, &p->origin);
+  if (!first_window && snap.features.defined()) {
+    // What does not depend on the canonical frame (the root's tilt, the joints' rotations and
+    // positions relative to the pelvis, the contacts) is carried as the prior said it, not as
+    // decoding and encoding it again says: a rotation's 6D is not orthonormal as predicted, and
+    // on the features whose spread in the data is tiny (the collars, the spine) the difference
+    // is ten standard deviations and more, where the prior answers with nonsense.
+    const int64_t shift = snap.shift;
+    const at::Tensor kept = at::cat({snap.features.narrow(0, shift, n - shift),
+                                     snap.features[n - 1].unsqueeze(0).expand({shift, d})});
+    const auto copy = [&](int64_t from, int64_t to) {
+      p->x0.narrow(1, from, to - from).copy_(kept.narrow(1, from, to - from));
+    };
+    copy(motion::kRootOrientation, motion::kHeading);
+    copy(motion::kLocalRotations, motion::kJointPositions);
+    copy(motion::kJointPositions + 3, d);
+  }
   // Noise levels: past_noise_t, rising to noise_t over the newest ramp_frames.
   const int64_t ramp = std::clamp<int64_t>(params.ramp_frames, 1, n);
   const double past = first_window ? params.noise_t : params.past_noise_t;
@@ -514,8 +589,8 @@ void TickAccess::targets(const StreamModel& model, const Snapshot& snap, Prepare
 }
 
 void TickAccess::finish(Session* s, const Prepared& p, const at::Tensor& z,
-                        const motion::Decoded& world, int64_t b, const Timings& solve,
-                        int64_t now_us) {
+                        const at::Tensor& normalized, const motion::Decoded& world, int64_t b,
+                        const Timings& solve, int64_t now_us) {
   const int n = static_cast<int>(z.size(1));
   const at::Tensor rotations = world.motion.local_rotations[b].contiguous();  // (N, 55, 3, 3)
   const at::Tensor translation = world.motion.translation[b].contiguous();    // (N, 3)
@@ -544,6 +619,7 @@ void TickAccess::finish(Session* s, const Prepared& p, const at::Tensor& z,
   s->window_keypoints_ = world.fk.positions[b].detach().contiguous();
   s->motion_translation_ = world.motion.translation[b].detach().contiguous();
   s->motion_rotations_ = world.motion.local_rotations[b].detach().contiguous();
+  s->features_ = normalized[b].detach().contiguous();
   s->solved_ = true;
   s->solved_at_us_ = now_us;
   s->solve_ = solve;
@@ -593,6 +669,7 @@ TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int
   stage.steps = std::max(1, steps);
   stage.ddim_steps = params.ddim_steps;
   stage.learning_rate = params.learning_rate;
+  stage.adam = params.adam;
   stage.warmup = 0;
   stage.decay = 0;
   stage.weights = {{dno::kLikelihood, params.prior_weight},
@@ -606,15 +683,19 @@ TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int
   const dno::DnoResult result = dno::optimize(model.prior(), model.torch_body(), task, at::stack(z),
                                               {"stream", {stage}, 0, params.bf16}, &warm);
   torch::NoGradGuard no_grad;
-  const motion::Decoded world = motion::decode(model.torch_body(), result.features,
-                                               {at::tensor(yaw), at::tensor(origin).view({-1, 3})});
+  at::Tensor origins = at::tensor(origin).view({-1, 3}), yaws = at::tensor(yaw);
+  if (params.align_window)
+    align_to_head(model, result.features, at::stack(targets), at::stack(mask), &yaws, &origins);
+  const motion::Decoded world =
+      motion::decode(model.torch_body(), result.features, {yaws, origins});
+  const at::Tensor normalized = (result.features - model.prior().mean) / model.prior().std;
   stats.sessions = static_cast<int>(prepared.size());
   stats.steps = stage.steps;
   stats.duration_us = steady_now_us() - t0;
   const Timings solve{0, 0, stats.duration_us, stats.steps};
   for (size_t b = 0; b < prepared.size(); ++b)
-    TickAccess::finish(prepared[b].session, prepared[b], result.z, world, static_cast<int64_t>(b),
-                       solve, now_us + stats.duration_us);
+    TickAccess::finish(prepared[b].session, prepared[b], result.z, normalized, world,
+                       static_cast<int64_t>(b), solve, now_us + stats.duration_us);
   return stats;
 }
 

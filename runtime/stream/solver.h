@@ -57,7 +57,11 @@ struct StreamParams {
   int min_steps = 1;   // optimiser steps per tick, adapted between these
   int max_steps = 4;
   double learning_rate = 0.1;  // measured best of 0.03 and 0.1 (README, streaming designs)
-  double prior_weight = 0.1;   // likelihood, foot and foot-height weights
+  bool adam = true;            // the tick's optimiser: Adam, or descent along the unit gradient
+  // Each solved window is moved along the floor so that its head meets the tracked head on
+  // average (the prior does not see where a window stands; see tick()).
+  bool align_window = true;
+  double prior_weight = 0.1;  // likelihood, foot and foot-height weights
   double orientation_weight = 1.0;
   double contact_weight = 1.0;  // L_contact of a live action, against close's 1
   double action_lead_s = 0.4;   // the hands leave their tracked targets this early for an action
@@ -106,11 +110,16 @@ class StreamModel {
   const body::BodyModel& body() const { return *body_; }
   const body::TorchBody& torch_body() const { return torch_body_; }
   const StreamParams& params() const { return params_; }
+  // The prior's mean pose, standing at the origin facing +z: the data's average joint rotations
+  // and pelvis height. A first window holds it under the head (the rest pose's T-pose arms lie
+  // far outside the training data, and the prior answers such a window with a body a metre off).
+  const body::Pose& standing() const { return standing_; }
 
  private:
   diffusion::Prior prior_;
   std::shared_ptr<const body::BodyModel> body_;
   body::TorchBody torch_body_;
+  body::Pose standing_;
   StreamParams params_;
 };
 
@@ -196,6 +205,7 @@ class Session {
   at::Tensor window_keypoints_;    // (window, 65, 3) world, model size
   at::Tensor motion_translation_;  // (window, 3) the decoded world motion
   at::Tensor motion_rotations_;    // (window, 55, 3, 3)
+  at::Tensor features_;            // (window, D) the prior's normalised output for the window
   // The window's newest frames as the per-frame path answers from them (world, model size),
   // the first at answer_from_us_, one model frame apart; observe() interpolates at its time.
   struct AnswerFrame {

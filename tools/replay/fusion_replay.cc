@@ -6,6 +6,7 @@
 //                 [--dropout-every S --dropout-seconds S] [--record FILE] [--token T]
 //                 [--action NAME [--action-at S] [--action-send no]] --out report.json
 //   fusion-replay --subscribe URL --record FILE --seconds S        (record a live stream only)
+//   fusion-replay --source PATH --in-process CONFIG|default [--model FILE] [--steps N] ...
 //
 // PATH: a .bvh (any skeleton the data pipeline maps), an AMASS-style .npz, a prepared dataset
 // folder (the windows of its --split, default test; val for choosing a design), a folder or .tar.xz
@@ -19,6 +20,12 @@
 // service, at --action-at seconds (default 1), to act out that plan of models/contact_plans; the
 // report then gives the distance of its site pairs in the answered poses at the planned times
 // (--action-send no measures the same without asking: the baseline).
+//
+// --in-process runs the sessions through the streaming solver in this process instead, with a
+// fusion-serve config's "stream" settings (a design file; default: the built-in ones), one after
+// another on the clip's clock, a tick of --steps steps (default max_steps) whenever a session is
+// due: deterministic, as fast as the CPU allows, and it also reports each solved window's lower
+// body against the capture by frame age (window_lower_by_age: whether the window converges).
 #include <ATen/ATen.h>
 
 #include <algorithm>
@@ -44,12 +51,14 @@
 #include "data/joint_map.h"
 #include "data/retarget.h"
 #include "data/sources.h"
+#include "diffusion/trainer.h"
 #include "dno/contact_plan.h"
 #include "flags.h"
 #include "motion/features.h"
 #include "motion/metrics.h"
 #include "protocol/record.h"
 #include "service/client/client.h"
+#include "service/params.h"
 #include "stream/observation.h"
 
 namespace fs = std::filesystem;
@@ -64,6 +73,8 @@ constexpr const char* kUsage =
     "                     [--seconds S] [--sessions N] [--hands tips|joints|none]\n"
     "                     [--noise-cm X] [--split NAME] [--dropout-every S --dropout-seconds S]\n"
     "                     [--record FILE] [--token T] --out report.json\n"
+    "       fusion-replay --source PATH --in-process CONFIG|default [--model FILE] [--steps N]\n"
+    "                     [the same clip, rate and tracker flags] --out report.json\n"
     "       fusion-replay --subscribe URL --record FILE --seconds S\n";
 
 // A clip: world keypoints of every frame at 30 fps.
@@ -264,12 +275,74 @@ struct SessionReport {
   std::vector<std::array<Eigen::Vector3f, body::kNumKeypoints>> answered, captured;
   std::vector<double> contact_m;      // per answered pose at a planned contact time
   std::vector<double> window_age_ms;  // how old the window each pose came from was
+  // In process: each solved window's lower body against the capture, by the frame's age in the
+  // window (0 the newest), and the standing legs' at the same frames.
+  std::vector<double> age_lower_sum, age_standing_sum, age_head_sum;
+  std::vector<int64_t> age_n;
   std::string error;
   bool refused = false;     // the service answered the open with a refusal
   bool unanswered = false;  // no session: the service did not answer, or could not be reached
 };
 
 constexpr int kNumBodyJoints = 22;  // SMPL-X joints 0-21: the sparse-VR papers' MPJPE
+
+constexpr int kLower[] = {body::kLeftHip,   body::kRightHip,   body::kLeftKnee, body::kRightKnee,
+                          body::kLeftAnkle, body::kRightAnkle, body::kLeftFoot, body::kRightFoot};
+
+// The baseline: the rest pose standing under the true head, facing its heading.
+body::FkFrame standing_under(const body::BodyModel& model, const body::FkFrame& truth) {
+  body::Pose rest = body::Pose::rest();
+  const float yaw = heading_angle<float>(truth.rotations[body::kHead]);
+  rest.axis_angle[0] = matrix_to_axis_angle<float>(yaw_matrix<float>(yaw));
+  const Eigen::Vector3f& head = truth.positions[body::kHead];
+  rest.translation = Eigen::Vector3f(head.x(), model.pelvis_height_m(), head.z()) -
+                     model.rest_positions()[body::kPelvis];
+  body::FkFrame standing;
+  body::forward_kinematics(model, rest, &standing);
+  const Eigen::Vector3f offset = truth.positions[body::kHead] - standing.positions[body::kHead];
+  for (Eigen::Vector3f& p : standing.positions) p += Eigen::Vector3f(offset.x(), 0, offset.z());
+  return standing;
+}
+
+// Mean distance over the eight lower-body joints, metres.
+double lower_error(const std::array<Eigen::Vector3f, body::kNumKeypoints>& a,
+                   const std::array<Eigen::Vector3f, body::kNumKeypoints>& b) {
+  double sum = 0;
+  for (int k : kLower) sum += static_cast<double>((a[k] - b[k]).norm());
+  return sum / std::size(kLower);
+}
+
+// One answered pose against the capture at its time.
+void score(const body::BodyModel& model, const Options& o,
+           const std::array<Eigen::Vector3f, body::kNumKeypoints>& answer,
+           const body::FkFrame& truth, SessionReport* report) {
+  const auto err = [&](int k) {
+    return static_cast<double>((answer[k] - truth.positions[k]).norm());
+  };
+  for (int k : {body::kHead, body::kLeftWrist, body::kRightWrist}) {
+    report->tracked_sum += err(k);
+    report->head_wrists_sum += err(k) / 3;
+    ++report->tracked_n;
+  }
+  if (o.hand_parts != 0) {
+    for (int k = body::kNumJoints; k < body::kNumKeypoints; ++k) {
+      report->tracked_sum += err(k);
+      report->tips_sum += err(k);
+      ++report->tracked_n;
+      ++report->tips_n;
+    }
+  }
+  double all = 0, body_joints = 0;
+  for (int k = 0; k < body::kNumJoints; ++k) all += err(k);
+  for (int k = 0; k < kNumBodyJoints; ++k) body_joints += err(k);
+  report->answered.push_back(answer);
+  report->captured.push_back(truth.positions);
+  report->rest_lower_sum += lower_error(standing_under(model, truth).positions, truth.positions);
+  report->mpjpe_sum += all / body::kNumJoints;
+  report->body_sum += body_joints / kNumBodyJoints;
+  report->lower_sum += lower_error(answer, truth.positions);
+  ++report->compared;
+}
 
 // The motion as a whole, for the answered stream and for the capture at the same times:
 // skating (DESIGN.md's definition), jitter (mean jerk of the 55 joints, on every answer nearest
@@ -404,54 +477,9 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
               site_distance(model, *pose, model.find_site(pc.a), model.find_site(pc.b)));
     }
     if (clip != nullptr && pose->joints.size() == static_cast<size_t>(body::kNumKeypoints)) {
-      const body::FkFrame truth = at_time(*clip, it->second.clip_time);
-      const auto err = [&](int k) {
-        return static_cast<double>((pose->joints[k] - truth.positions[k]).norm());
-      };
-      for (int k : {body::kHead, body::kLeftWrist, body::kRightWrist}) {
-        report->tracked_sum += err(k);
-        report->head_wrists_sum += err(k) / 3;
-        ++report->tracked_n;
-      }
-      if (o.hand_parts != 0) {
-        for (int k = body::kNumJoints; k < body::kNumKeypoints; ++k) {
-          report->tracked_sum += err(k);
-          report->tips_sum += err(k);
-          ++report->tracked_n;
-          ++report->tips_n;
-        }
-      }
-      double all = 0, lower = 0, body_joints = 0;
-      for (int k = 0; k < body::kNumJoints; ++k) all += err(k);
-      for (int k = 0; k < kNumBodyJoints; ++k) body_joints += err(k);
       std::array<Eigen::Vector3f, body::kNumKeypoints> answer;
       std::copy(pose->joints.begin(), pose->joints.end(), answer.begin());
-      report->answered.push_back(answer);
-      report->captured.push_back(truth.positions);
-      constexpr int kLower[] = {body::kLeftHip,   body::kRightHip,  body::kLeftKnee,
-                                body::kRightKnee, body::kLeftAnkle, body::kRightAnkle,
-                                body::kLeftFoot,  body::kRightFoot};
-      for (int k : kLower) lower += err(k);
-      // Baseline: the rest pose standing under the true head, facing its heading.
-      body::Pose rest = body::Pose::rest();
-      const float yaw = heading_angle<float>(truth.rotations[body::kHead]);
-      rest.axis_angle[0] = matrix_to_axis_angle<float>(yaw_matrix<float>(yaw));
-      const Eigen::Vector3f& head = truth.positions[body::kHead];
-      rest.translation = Eigen::Vector3f(head.x(), model.pelvis_height_m(), head.z()) -
-                         model.rest_positions()[body::kPelvis];
-      body::FkFrame standing;
-      body::forward_kinematics(model, rest, &standing);
-      const Eigen::Vector3f offset = truth.positions[body::kHead] - standing.positions[body::kHead];
-      double rest_lower = 0;
-      for (int k : kLower) {
-        Eigen::Vector3f p = standing.positions[k] + Eigen::Vector3f(offset.x(), 0, offset.z());
-        rest_lower += static_cast<double>((p - truth.positions[k]).norm());
-      }
-      report->rest_lower_sum += rest_lower / 8;
-      report->mpjpe_sum += all / body::kNumJoints;
-      report->body_sum += body_joints / kNumBodyJoints;
-      report->lower_sum += lower / 8;
-      ++report->compared;
+      score(model, o, answer, at_time(*clip, it->second.clip_time), report);
     }
     in_flight.erase(it);
   };
@@ -509,6 +537,70 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
   while (!in_flight.empty() && now_us() < drain_until)
     if (auto m = c.receive(50)) take(*m);
   report->reopened = c.reopened();
+}
+
+// The same stream through a stream::Session in this process, on the clip's clock: a tick runs
+// whenever the session is due, with `steps` optimiser steps, and its window answers from the
+// next frame on (as if a tick took no time; the service's answers wait for the tick). No
+// sockets, no scheduler: the same run gives the same figures, for comparing designs.
+void run_in_process(const Clip& clip, const Options& o, const stream::StreamModel& stream_model,
+                    int steps, SessionReport* report) {
+  const body::BodyModel& model = stream_model.body();
+  stream::Session session(stream_model, 0, 1234);
+  std::mt19937 rng(1234);
+  std::normal_distribution<float> noise(0.0f, static_cast<float>(o.noise_m));
+  const int64_t start_us = 1'000'000;
+  const auto total = static_cast<int64_t>(o.seconds * o.rate);
+  for (int64_t i = 0; i < total; ++i) {
+    const double clip_time = static_cast<double>(i) / o.rate;
+    const int64_t t_us = start_us + static_cast<int64_t>(clip_time * 1e6);
+    body::FkFrame fk = at_time(clip, clip_time);
+    const body::FkFrame truth = fk;
+    uint32_t parts =
+        stream::kPartHead | stream::kPartLeftWrist | stream::kPartRightWrist | o.hand_parts;
+    if (o.dropout_every > 0 &&
+        std::fmod(clip_time, o.dropout_every) > o.dropout_every - o.dropout_seconds)
+      parts = stream::kPartHead;
+    if (o.noise_m > 0)
+      for (int k = 0; k < body::kNumKeypoints; ++k)
+        if (k == body::kHead || k == body::kLeftWrist || k == body::kRightWrist ||
+            k >= body::kNumJoints)
+          fk.positions[k] += Eigen::Vector3f(noise(rng), noise(rng), noise(rng));
+    const stream::BodyFrame answer =
+        session.observe(stream::tracker_input(model, fk, parts, t_us), t_us);
+    ++report->sent;
+    ++report->received;
+    report->window_age_ms.push_back(static_cast<double>(answer.timings.window_age_us) * 1e-3);
+    score(model, o, answer.keypoints, truth, report);
+    if (!session.due()) continue;
+    stream::Session* batch[] = {&session};
+    const stream::TickStats tick = stream::tick(stream_model, batch, steps, t_us);
+    report->latency_ms.push_back(static_cast<double>(tick.duration_us) * 1e-3);
+    int64_t end_us = 0;
+    const auto window = session.window_keypoints(&end_us);
+    const auto n = static_cast<int64_t>(window.size());
+    if (report->age_n.size() < window.size()) {
+      report->age_lower_sum.resize(window.size());
+      report->age_standing_sum.resize(window.size());
+      report->age_head_sum.resize(window.size());
+      report->age_n.resize(window.size());
+    }
+    for (int64_t age = 0; age < n; ++age) {
+      const double at_s =
+          static_cast<double>(end_us - start_us) * 1e-6 - static_cast<double>(age) / 30.0;
+      if (at_s < 0 || at_s > clip_time) continue;
+      const body::FkFrame then = at_time(clip, at_s);
+      const auto a = static_cast<size_t>(age);
+      report->age_lower_sum[a] +=
+          lower_error(window[static_cast<size_t>(n - 1 - age)], then.positions);
+      report->age_standing_sum[a] +=
+          lower_error(standing_under(model, then).positions, then.positions);
+      report->age_head_sum[a] += static_cast<double>(
+          (window[static_cast<size_t>(n - 1 - age)][body::kHead] - then.positions[body::kHead])
+              .norm());
+      ++report->age_n[a];
+    }
+  }
 }
 
 double percentile(std::vector<double> v, double p) {
@@ -573,6 +665,10 @@ Status run(const tools::Flags& a) {
     return ok_status();
   }
   o.endpoint = a.get("--endpoint");
+  const bool in_process = a.has("--in-process");
+  if (in_process == a.has("--endpoint"))
+    return Status::error(ErrorCode::kInvalidArgument,
+                         "give --source with one of --endpoint and --in-process");
   const auto model = body::BodyModel::default_body();
   std::vector<Clip> clips;
   Recorded recorded;
@@ -601,7 +697,26 @@ Status run(const tools::Flags& a) {
   std::vector<SessionReport> reports(static_cast<size_t>(sessions));
   std::vector<std::thread> threads;
   std::mutex record_mutex;
-  for (int i = 0; i < sessions; ++i) {
+  int in_process_steps = 0;
+  if (in_process) {
+    if (clips.empty())
+      return Status::error(ErrorCode::kInvalidArgument,
+                           "--in-process replays clips, not recordings");
+    service::ServeParams serve;
+    serve.model = a.get("--model", FUSION_DEFAULT_MODEL);
+    if (a.get("--in-process") != "default")
+      FUSION_RETURN_IF_ERROR(service::apply_config(a.get("--in-process"), &serve));
+    if (a.has("--model")) serve.model = a.get("--model");
+    FUSION_RETURN_IF_ERROR(service::validate(serve));
+    FUSION_ASSIGN_OR_RETURN(in_process_steps, a.positive("--steps", serve.stream.max_steps));
+    at::set_num_threads(serve.threads);
+    FUSION_ASSIGN_OR_RETURN(diffusion::Prior prior, diffusion::load_prior(serve.model));
+    const stream::StreamModel stream_model(std::move(prior), model, serve.stream);
+    for (int i = 0; i < sessions; ++i)
+      run_in_process(clips[static_cast<size_t>(i) % clips.size()], o, stream_model,
+                     in_process_steps, &reports[static_cast<size_t>(i)]);
+  }
+  for (int i = 0; i < sessions && !in_process; ++i) {
     const Clip* clip = clips.empty() ? nullptr : &clips[static_cast<size_t>(i) % clips.size()];
     threads.emplace_back(run_session, i, clip, &recorded, std::cref(o), std::cref(*model),
                          recorder ? &*recorder : nullptr, &record_mutex, &reports[i]);
@@ -643,6 +758,18 @@ Status run(const tools::Flags& a) {
     all.rest_lower_sum += r.rest_lower_sum;
     all.body_sum += r.body_sum;
     quality.merge(stream_quality(r.answered, r.captured, o.rate));
+    if (all.age_n.size() < r.age_n.size()) {
+      all.age_lower_sum.resize(r.age_n.size());
+      all.age_standing_sum.resize(r.age_n.size());
+      all.age_head_sum.resize(r.age_n.size());
+      all.age_n.resize(r.age_n.size());
+    }
+    for (size_t k = 0; k < r.age_n.size(); ++k) {
+      all.age_lower_sum[k] += r.age_lower_sum[k];
+      all.age_standing_sum[k] += r.age_standing_sum[k];
+      all.age_head_sum[k] += r.age_head_sum[k];
+      all.age_n[k] += r.age_n[k];
+    }
     all.compared += r.compared;
     if (all.error.empty()) all.error = r.error;
   }
@@ -688,6 +815,20 @@ Status run(const tools::Flags& a) {
   report["foot_contact_height_error_cm"] =
       mean_cm(quality.contact_height_sum_m, quality.contact_frames);
   if (subscriber) report["subscriber_poses"] = subscribed.load();
+  if (in_process) {
+    // latency_ms_* are the ticks' durations here: nothing travels.
+    report["in_process_steps"] = in_process_steps;
+    json ages = json::array();
+    for (size_t k = 0; k < all.age_n.size(); ++k) {
+      if (all.age_n[k] == 0) continue;
+      const double n = static_cast<double>(all.age_n[k]);
+      ages.push_back({{"age_frames", k},
+                      {"lower_cm", 100 * all.age_lower_sum[k] / n},
+                      {"standing_cm", 100 * all.age_standing_sum[k] / n},
+                      {"head_cm", 100 * all.age_head_sum[k] / n}});
+    }
+    report["window_lower_by_age"] = ages;
+  }
   if (o.action != nullptr) {
     std::vector<double> contact;
     for (const SessionReport& r : reports)
@@ -720,6 +861,16 @@ Status run(const tools::Flags& a) {
       report["mpjpe_lower_standing_cm"].get<double>(), 100 * quality.skating,
       100 * quality.capture_skating, quality.jitter, quality.capture_jitter,
       report["foot_contact_height_error_cm"].get<double>());
+  if (in_process) {
+    std::printf("window lower body by age (frames from the newest): ");
+    for (const json& age : report["window_lower_by_age"]) {
+      const auto k = age["age_frames"].get<int>();
+      if (k % 15 == 0 || k == 3 || k == 6)
+        std::printf("%d: %.1f/%.1f/%.1f  ", k, age["lower_cm"].get<double>(),
+                    age["standing_cm"].get<double>(), age["head_cm"].get<double>());
+    }
+    std::printf("cm (window/standing/window head)\n");
+  }
   return ok_status();
 }
 
@@ -728,8 +879,9 @@ Status run(const tools::Flags& a) {
 int main(int argc, char** argv) {
   return tools::run_tool(
       "fusion-replay", kUsage, argc, argv,
-      {"--source", "--endpoint", "--subscribe", "--rate", "--seconds", "--sessions", "--hands",
-       "--noise-cm", "--dropout-every", "--dropout-seconds", "--record", "--token", "--out",
-       "--action", "--action-at", "--action-send", "--split"},
+      {"--source",      "--endpoint", "--subscribe",  "--rate",          "--seconds",
+       "--sessions",    "--hands",    "--noise-cm",   "--dropout-every", "--dropout-seconds",
+       "--record",      "--token",    "--out",        "--action",        "--action-at",
+       "--action-send", "--split",    "--in-process", "--model",         "--steps"},
       {}, run);
 }
