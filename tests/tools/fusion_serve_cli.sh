@@ -110,6 +110,29 @@ PY
     echo "a replay into nothing must fail"; exit 1
   fi
   grep -q "every session failed: .*no answer within" "$out/none.txt"
+  # The same take through the solver in this process, twice: the same figures both times, and
+  # the window's error by frame age.
+  for run in 1 2; do
+    "$bin/fusion-replay" --source "$clip" --in-process default --rate 30 --seconds 2 --steps 1 \
+      --out "$out/in-process-$run.json" > /dev/null
+  done
+  python3 - "$out/in-process-1.json" "$out/in-process-2.json" << 'PY'
+import json, sys
+a, b = (json.load(open(f)) for f in sys.argv[1:])
+assert a["frames_sent"] == 60 and a["poses_received"] == 60, a
+assert a["in_process_steps"] == 1, a
+for k in ("mpjpe_cm", "mpjpe_lower_cm", "tracked_error_cm", "skating_ratio"):
+    assert a[k] == b[k], (k, a[k], b[k])
+ages = a["window_lower_by_age"]
+assert ages[0]["age_frames"] == 0 and len(ages) > 30, ages[:3]
+assert all(x["lower_cm"] > 0 and x["standing_cm"] > 0 and x["head_cm"] >= 0 for x in ages), ages
+assert a["head_wrists_error_cm"] < 2.0, a
+PY
+  if "$bin/fusion-replay" --source "$clip" --in-process default --endpoint "$zin" \
+      --out "$out/both.json" > "$out/both.txt" 2>&1; then
+    echo "--in-process with --endpoint must be refused"; exit 1
+  fi
+  grep -q "one of --endpoint and --in-process" "$out/both.txt"
 fi
 
 # Secrets never reach the log, even at debug level: the session token (right and wrong) and the

@@ -116,6 +116,22 @@ TEST(DenoiserTest, PerFrameLevelsAgreeWithOnePerWindow) {
   EXPECT_GT(changed[0][7].max().item<float>(), 1e-3f);
 }
 
+TEST(DdimTest, FramesAtLevelZeroComeBackAsTheyWentIn) {
+  // The constant denoiser predicts c everywhere; a frame at level 0 is clean context and keeps
+  // its own value, through one pass or several.
+  const at::Tensor c = torch::tensor({0.5f, -1.0f, 0.25f, 2.0f, 0.0f, 1.0f});
+  const Denoiser model = constant_denoiser(c);
+  const NoiseSchedule schedule;
+  torch::manual_seed(1);
+  const at::Tensor x_t = torch::randn({1, 8, 6});
+  const at::Tensor levels = torch::tensor({0, 0, 0, 50, 100, 150, 200, 250}).view({1, 8});
+  for (int k : {1, 2}) {
+    const at::Tensor x0 = ddim_sample_levels(model, schedule, x_t, levels, k);
+    EXPECT_TRUE(x0.narrow(1, 0, 3).equal(x_t.narrow(1, 0, 3))) << "K = " << k;
+    EXPECT_TRUE(x0.narrow(1, 3, 5).allclose(c.expand({1, 5, 6}))) << "K = " << k;
+  }
+}
+
 TEST(DdimTest, GradientToTheNoiseMatchesFiniteDifferences) {
   torch::manual_seed(1);
   Denoiser model(toy_config());

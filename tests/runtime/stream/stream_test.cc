@@ -348,6 +348,62 @@ TEST_F(SolverTest, PlantedFeetStayWhereTheyStoodWhileTheBodySlides) {
   }
 }
 
+TEST_F(SolverTest, AWindowIsMovedAlongTheFloorToMeetTheHead) {
+  // The head walks 1 m along +x over the window; the untrained prior answers every window with
+  // a body standing at its canonical origin, where the first frame was. Aligned, the window's
+  // head meets the tracked head on average; not aligned, it stays half a metre behind.
+  StreamParams params = model_->params();
+  for (const bool align : {true, false}) {
+    params.align_window = align;
+    const StreamModel model(testing::standing_prior(0.1), body::BodyModel::default_body(), params);
+    Session s(model, 0, 1);
+    Vector3f mean_head = Vector3f::Zero();
+    const int n = params.window;
+    for (int i = 0; i < n; ++i) {
+      body::FkFrame moved = truth_;
+      for (Vector3f& p : moved.positions) p.x() += static_cast<float>(i) / (n - 1);
+      s.observe(tracker_input(model.body(), moved, kVr, i * kFrameUs), i * kFrameUs);
+      mean_head += moved.positions[body::kHead] / static_cast<float>(n);
+    }
+    Session* batch[] = {&s};
+    ASSERT_EQ(tick(model, batch, 1, 0).sessions, 1);
+    int64_t end = 0;
+    const auto window = s.window_keypoints(&end);
+    ASSERT_EQ(window.size(), static_cast<size_t>(n));
+    Vector3f window_head = Vector3f::Zero();
+    for (const auto& k : window) window_head += k[body::kHead] / static_cast<float>(n);
+    const float miss = Eigen::Vector2f(window_head.x() - mean_head.x(),
+                                       window_head.z() - mean_head.z())
+                           .norm();
+    if (align)
+      EXPECT_LT(miss, 0.01f);
+    else
+      EXPECT_GT(miss, 0.3f);
+  }
+}
+
+TEST(StreamModelTest, StandsInThePriorsMeanPose) {
+  // A prior whose data, on average, bends the left knee: the standing pose bends it alike, and
+  // stands at the mean's pelvis height, facing +z.
+  diffusion::Prior prior = testing::standing_prior(0.1);
+  const Matrix3f knee = axis_angle_to_matrix<float>(Vector3f(0.4f, 0, 0));
+  const int at = motion::kLocalRotations + (body::kLeftKnee - 1) * 6;
+  prior.mean.narrow(0, at, 6).copy_(
+      matrix_to_rotation_6d(torch::from_blob(const_cast<float*>(knee.data()), {3, 3})
+                                .t()
+                                .contiguous()));
+  const float height = prior.mean[motion::kJointPositions + 1].item<float>();
+  const StreamModel model(std::move(prior), body::BodyModel::default_body(), {});
+  const body::Pose& standing = model.standing();
+  EXPECT_LT(rotation_error(axis_angle_to_matrix<float>(standing.axis_angle[body::kLeftKnee]), knee),
+            1e-4f);
+  EXPECT_LT(standing.axis_angle[0].norm(), 1e-4f);
+  body::FkFrame fk;
+  body::forward_kinematics(model.body(), standing, &fk);
+  EXPECT_NEAR(fk.positions[body::kPelvis].y(), height, 1e-4f);
+  EXPECT_NEAR(fk.positions[body::kPelvis].x(), 0, 1e-5f);
+}
+
 TEST(CarryWindow, ShiftsThePastAndCarriesTheLastPoseUnderTheHead) {
   // The warm start of a tick: the last window's frames move back by the shift, exactly; the
   // new frames hold its last pose, under the observed head where there is one and at the last
