@@ -372,9 +372,8 @@ TEST_F(SolverTest, AWindowIsMovedAlongTheFloorToMeetTheHead) {
     ASSERT_EQ(window.size(), static_cast<size_t>(n));
     Vector3f window_head = Vector3f::Zero();
     for (const auto& k : window) window_head += k[body::kHead] / static_cast<float>(n);
-    const float miss = Eigen::Vector2f(window_head.x() - mean_head.x(),
-                                       window_head.z() - mean_head.z())
-                           .norm();
+    const float miss =
+        Eigen::Vector2f(window_head.x() - mean_head.x(), window_head.z() - mean_head.z()).norm();
     if (align)
       EXPECT_LT(miss, 0.01f);
     else
@@ -388,10 +387,8 @@ TEST(StreamModelTest, StandsInThePriorsMeanPose) {
   diffusion::Prior prior = testing::standing_prior(0.1);
   const Matrix3f knee = axis_angle_to_matrix<float>(Vector3f(0.4f, 0, 0));
   const int at = motion::kLocalRotations + (body::kLeftKnee - 1) * 6;
-  prior.mean.narrow(0, at, 6).copy_(
-      matrix_to_rotation_6d(torch::from_blob(const_cast<float*>(knee.data()), {3, 3})
-                                .t()
-                                .contiguous()));
+  prior.mean.narrow(0, at, 6).copy_(matrix_to_rotation_6d(
+      torch::from_blob(const_cast<float*>(knee.data()), {3, 3}).t().contiguous()));
   const float height = prior.mean[motion::kJointPositions + 1].item<float>();
   const StreamModel model(std::move(prior), body::BodyModel::default_body(), {});
   const body::Pose& standing = model.standing();
