@@ -51,12 +51,16 @@ void carry_window(const at::Tensor& translation, const at::Tensor& rotations,
                   at::Tensor* carried_translation, at::Tensor* carried_rotations);
 
 struct StreamParams {
-  int window = 120;    // frames in the optimised window
+  // Frames in the optimised window (1 s). A tick's cost grows with its frames, and a short
+  // window's steps converge where a long one's few never do: at equal tick time, 30 frames and
+  // 8 steps put the legs 27-34% below standing legs on the validation split where 120 frames
+  // and 2 steps were 2-7% below (README, streaming designs).
+  int window = 30;
   int hop = 3;         // new frames that make a session due for a tick
   int ddim_steps = 1;  // K of the chain inside the loop
   int min_steps = 1;   // optimiser steps per tick, adapted between these
-  int max_steps = 4;
-  double learning_rate = 0.1;  // measured best of 0.03 and 0.1 (README, streaming designs)
+  int max_steps = 8;
+  double learning_rate = 0.2;  // measured best of 0.05, 0.1 and 0.2 (README, streaming designs)
   bool adam = true;            // the tick's optimiser: Adam, or descent along the unit gradient
   // Each solved window is moved along the floor so that its head meets the tracked head on
   // average (the prior does not see where a window stands; see tick()).

@@ -124,7 +124,7 @@ assert a["in_process_steps"] == 1, a
 for k in ("mpjpe_cm", "mpjpe_lower_cm", "tracked_error_cm", "skating_ratio"):
     assert a[k] == b[k], (k, a[k], b[k])
 ages = a["window_lower_by_age"]
-assert ages[0]["age_frames"] == 0 and len(ages) > 30, ages[:3]
+assert ages[0]["age_frames"] == 0 and len(ages) >= 20, ages[:3]
 assert all(x["lower_cm"] > 0 and x["standing_cm"] > 0 and x["head_cm"] >= 0 for x in ages), ages
 assert a["head_wrists_error_cm"] < 2.0, a
 PY

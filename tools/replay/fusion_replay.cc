@@ -277,7 +277,8 @@ struct SessionReport {
   std::vector<double> window_age_ms;  // how old the window each pose came from was
   // In process: each solved window's lower body against the capture, by the frame's age in the
   // window (0 the newest), and the standing legs' at the same frames.
-  std::vector<double> age_lower_sum, age_standing_sum, age_head_sum;
+  std::vector<double> age_lower_sum, age_standing_sum, age_head_sum, age_relative_sum,
+      age_standing_relative_sum;
   std::vector<int64_t> age_n;
   std::string error;
   bool refused = false;     // the service answered the open with a refusal
@@ -304,11 +305,15 @@ body::FkFrame standing_under(const body::BodyModel& model, const body::FkFrame& 
   return standing;
 }
 
-// Mean distance over the eight lower-body joints, metres.
+// Mean distance over the eight lower-body joints, metres; relative: each pose's pelvis at the
+// origin (the legs' shape alone).
 double lower_error(const std::array<Eigen::Vector3f, body::kNumKeypoints>& a,
-                   const std::array<Eigen::Vector3f, body::kNumKeypoints>& b) {
+                   const std::array<Eigen::Vector3f, body::kNumKeypoints>& b,
+                   bool relative = false) {
+  const Eigen::Vector3f offset =
+      relative ? Eigen::Vector3f(a[body::kPelvis] - b[body::kPelvis]) : Eigen::Vector3f::Zero();
   double sum = 0;
-  for (int k : kLower) sum += static_cast<double>((a[k] - b[k]).norm());
+  for (int k : kLower) sum += static_cast<double>((a[k] - b[k] - offset).norm());
   return sum / std::size(kLower);
 }
 
@@ -583,6 +588,8 @@ void run_in_process(const Clip& clip, const Options& o, const stream::StreamMode
       report->age_lower_sum.resize(window.size());
       report->age_standing_sum.resize(window.size());
       report->age_head_sum.resize(window.size());
+      report->age_relative_sum.resize(window.size());
+      report->age_standing_relative_sum.resize(window.size());
       report->age_n.resize(window.size());
     }
     for (int64_t age = 0; age < n; ++age) {
@@ -593,8 +600,12 @@ void run_in_process(const Clip& clip, const Options& o, const stream::StreamMode
       const auto a = static_cast<size_t>(age);
       report->age_lower_sum[a] +=
           lower_error(window[static_cast<size_t>(n - 1 - age)], then.positions);
-      report->age_standing_sum[a] +=
-          lower_error(standing_under(model, then).positions, then.positions);
+      const body::FkFrame standing = standing_under(model, then);
+      report->age_standing_sum[a] += lower_error(standing.positions, then.positions);
+      report->age_relative_sum[a] +=
+          lower_error(window[static_cast<size_t>(n - 1 - age)], then.positions, true);
+      report->age_standing_relative_sum[a] +=
+          lower_error(standing.positions, then.positions, true);
       report->age_head_sum[a] += static_cast<double>(
           (window[static_cast<size_t>(n - 1 - age)][body::kHead] - then.positions[body::kHead])
               .norm());
@@ -762,12 +773,16 @@ Status run(const tools::Flags& a) {
       all.age_lower_sum.resize(r.age_n.size());
       all.age_standing_sum.resize(r.age_n.size());
       all.age_head_sum.resize(r.age_n.size());
+      all.age_relative_sum.resize(r.age_n.size());
+      all.age_standing_relative_sum.resize(r.age_n.size());
       all.age_n.resize(r.age_n.size());
     }
     for (size_t k = 0; k < r.age_n.size(); ++k) {
       all.age_lower_sum[k] += r.age_lower_sum[k];
       all.age_standing_sum[k] += r.age_standing_sum[k];
       all.age_head_sum[k] += r.age_head_sum[k];
+      all.age_relative_sum[k] += r.age_relative_sum[k];
+      all.age_standing_relative_sum[k] += r.age_standing_relative_sum[k];
       all.age_n[k] += r.age_n[k];
     }
     all.compared += r.compared;
@@ -825,7 +840,9 @@ Status run(const tools::Flags& a) {
       ages.push_back({{"age_frames", k},
                       {"lower_cm", 100 * all.age_lower_sum[k] / n},
                       {"standing_cm", 100 * all.age_standing_sum[k] / n},
-                      {"head_cm", 100 * all.age_head_sum[k] / n}});
+                      {"head_cm", 100 * all.age_head_sum[k] / n},
+                      {"lower_relative_cm", 100 * all.age_relative_sum[k] / n},
+                      {"standing_relative_cm", 100 * all.age_standing_relative_sum[k] / n}});
     }
     report["window_lower_by_age"] = ages;
   }
