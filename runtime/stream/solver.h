@@ -76,7 +76,8 @@ struct StreamParams {
   // Noise levels of the warm start: the newest frames at noise_t, the frames already solved at
   // past_noise_t, rising linearly over the newest ramp_frames. Equal levels noise the whole
   // window alike (SDEdit-style); a lower past keeps what earlier ticks solved (a rolling,
-  // diffusion-forcing window). A first window starts from standing under the head, at noise_t.
+  // diffusion-forcing window; at 0 it is clean context, kept as solved). A first window starts
+  // from the standing pose under the head, at noise_t.
   // Design A, the whole window at 200: chosen on the validation split over B (a past at 50
   // rising to 250) with this stop's x0 prior (README, streaming designs).
   int noise_t = 200;

@@ -604,8 +604,7 @@ void run_in_process(const Clip& clip, const Options& o, const stream::StreamMode
       report->age_standing_sum[a] += lower_error(standing.positions, then.positions);
       report->age_relative_sum[a] +=
           lower_error(window[static_cast<size_t>(n - 1 - age)], then.positions, true);
-      report->age_standing_relative_sum[a] +=
-          lower_error(standing.positions, then.positions, true);
+      report->age_standing_relative_sum[a] += lower_error(standing.positions, then.positions, true);
       report->age_head_sum[a] += static_cast<double>(
           (window[static_cast<size_t>(n - 1 - age)][body::kHead] - then.positions[body::kHead])
               .norm());
