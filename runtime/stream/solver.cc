@@ -707,7 +707,10 @@ StepController::StepController(const StreamParams& params)
 
 void StepController::record(int64_t tick_us) {
   if (tick_us > budget_us_) {
-    steps_ = std::max(min_, steps_ - 1);
+    // In proportion: a tick of many sessions at many steps can overrun several times over, and
+    // one step less a tick would take as many late ticks to recover (window age).
+    const auto scaled = static_cast<int>(static_cast<int64_t>(steps_) * budget_us_ / tick_us);
+    steps_ = std::max(min_, std::min(steps_ - 1, scaled));
   } else if (2 * tick_us < budget_us_) {
     steps_ = std::min(max_, steps_ + 1);
   }

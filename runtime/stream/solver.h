@@ -51,11 +51,11 @@ void carry_window(const at::Tensor& translation, const at::Tensor& rotations,
                   at::Tensor* carried_translation, at::Tensor* carried_rotations);
 
 struct StreamParams {
-  // Frames in the optimised window (1 s). A tick's cost grows with its frames, and a short
-  // window's steps converge where a long one's few never do: at equal tick time, 30 frames and
-  // 8 steps put the legs 27-34% below standing legs on the validation split where 120 frames
-  // and 2 steps were 2-7% below (README, streaming designs).
-  int window = 30;
+  // Frames in the optimised window (1.3 s). A tick's cost grows with its frames, and a short
+  // window's steps converge where a long one's few never do: at equal tick time (75-80 ms),
+  // 40 frames and 6 steps put the answered legs 0.62-0.79 of standing legs' error on the
+  // validation clips, where 120 frames and 2 steps gave 0.89-1.07 (README, streaming designs).
+  int window = 40;
   int hop = 3;         // new frames that make a session due for a tick
   int ddim_steps = 1;  // K of the chain inside the loop
   int min_steps = 1;   // optimiser steps per tick, adapted between these
@@ -242,7 +242,8 @@ TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int
                int64_t now_us);
 
 // Steps per tick, adapted to the time ticks take: fewer when a tick overruns its budget (the
-// time of hop frames times tick_budget), more when it takes under half of it.
+// time of hop frames times tick_budget), in proportion to the overrun, one more when it takes
+// under half of it.
 class StepController {
  public:
   explicit StepController(const StreamParams& params);

@@ -466,13 +466,17 @@ TEST_F(SolverTest, FramesAreAnsweredFromTheWindowAtTheirOwnTime) {
 TEST(StepController, FewerStepsWhenTicksOverrunMoreWhenFast) {
   StreamParams p;
   p.min_steps = 1;
-  p.max_steps = 3;
-  StepController c(p);
+  p.max_steps = 8;
+  StepController c(p);  // budget: 3 frames x 0.8 = 80 ms
+  EXPECT_EQ(c.steps(), 8);
+  c.record(150'000);  // nearly twice the budget: about half the steps
+  EXPECT_EQ(c.steps(), 4);
+  c.record(85'000);  // just over: one fewer
   EXPECT_EQ(c.steps(), 3);
   c.record(500'000);
-  c.record(500'000);
-  c.record(500'000);
   EXPECT_EQ(c.steps(), 1);
+  c.record(500'000);
+  EXPECT_EQ(c.steps(), 1);  // never below min_steps
   c.record(1'000);
   EXPECT_EQ(c.steps(), 2);
 }
