@@ -96,14 +96,6 @@ Status apply_config(const std::string& path, ServeParams* p) {
     run(get(js, "max_steps", &sp.max_steps, &stream_seen));
     run(get(js, "learning_rate", &sp.learning_rate, &stream_seen));
     run(get(js, "align_window", &sp.align_window, &stream_seen));
-    if (js.contains("optimizer")) {
-      std::string optimizer;
-      run(get(js, "optimizer", &optimizer, &stream_seen));
-      if (optimizer != "adam" && optimizer != "gradient")
-        run(bad("'stream.optimizer' must be \"adam\" or \"gradient\""));
-      sp.adam = optimizer == "adam";
-    }
-    stream_seen.insert("optimizer");
     run(get(js, "prior_weight", &sp.prior_weight, &stream_seen));
     run(get(js, "max_gap_s", &sp.max_gap_s, &stream_seen));
     run(get(js, "arm_blend_s", &sp.arm_blend_s, &stream_seen));

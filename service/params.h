@@ -38,7 +38,7 @@ struct ServeParams {
 Result<ServeParams> parse_serve_args(int argc, char** argv);
 
 // JSON keys as the struct members; "stream": {"window", "hop", "ddim_steps", "min_steps",
-// "max_steps", "learning_rate", "optimizer" ("adam" or "gradient"), "align_window",
+// "max_steps", "learning_rate", "align_window",
 // "prior_weight", "max_gap_s", "arm_blend_s", "contact_weight",
 // "action_lead_s", "action_tail_s", "noise_t", "past_noise_t", "ramp_frames", "bf16",
 // "lookahead_frames", "recentre_m", "foot_lock", "foot_plant_m", "foot_release_m",

@@ -199,12 +199,7 @@ DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, c
       }
       for (auto& group : adam.param_groups())
         static_cast<torch::optim::AdamOptions&>(group.options()).lr(learning_rate(st, step));
-      if (st.adam) {
-        adam.step();
-      } else {
-        torch::NoGradGuard guard;
-        z.sub_(z.grad(), learning_rate(st, step));
-      }
+      adam.step();
     }
     if (schedule.tolerance > 0 && best_loss < schedule.tolerance) break;
   }

@@ -29,10 +29,6 @@ struct Stage {
   int decay = 50;
   std::map<std::string, double> weights;
   int start_t = -1;  // the chain's first noise level; -1: pure noise (T - 1)
-  // false: plain descent, z -= learning_rate * (the unit gradient). Adam's first steps are sign
-  // steps of learning_rate on every coordinate, however small its gradient: right for a long
-  // run, a random kick for a warm start given a few steps (the streaming tick).
-  bool adam = true;
 };
 
 struct Schedule {

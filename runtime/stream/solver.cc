@@ -669,7 +669,6 @@ TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int
   stage.steps = std::max(1, steps);
   stage.ddim_steps = params.ddim_steps;
   stage.learning_rate = params.learning_rate;
-  stage.adam = params.adam;
   stage.warmup = 0;
   stage.decay = 0;
   stage.weights = {{dno::kLikelihood, params.prior_weight},

@@ -61,7 +61,6 @@ struct StreamParams {
   int min_steps = 1;   // optimiser steps per tick, adapted between these
   int max_steps = 8;
   double learning_rate = 0.2;  // measured best of 0.05, 0.1 and 0.2 (README, streaming designs)
-  bool adam = true;            // the tick's optimiser: Adam, or descent along the unit gradient
   // Each solved window is moved along the floor so that its head meets the tracked head on
   // average (the prior does not see where a window stands; see tick()).
   bool align_window = true;
