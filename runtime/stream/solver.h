@@ -98,9 +98,12 @@ struct StreamParams {
   // released when its toe lifts above foot_release_m, the leg would have to stretch 5% past
   // straight, or the window's foot turns 40 degrees away, and eases back to the window's leg
   // over foot_release_s (no new plant until it has).
+  // 5 cm is the skating metric's own height (motion::skating_ratio): at 4 cm feet slid between
+  // the two (validation split, in process: skating 21 -> 14% on the walk, 11 -> 6% on the
+  // windows, the legs' error within 5%).
   bool foot_lock = true;
-  double foot_plant_m = 0.04;
-  double foot_release_m = 0.06;
+  double foot_plant_m = 0.05;
+  double foot_release_m = 0.07;
   double foot_release_s = 0.1;
   CorrectionParams correction;
 };
