@@ -52,9 +52,10 @@ void carry_window(const at::Tensor& translation, const at::Tensor& rotations,
 
 struct StreamParams {
   // Frames in the optimised window (1.3 s). A tick's cost grows with its frames, and a short
-  // window's steps converge where a long one's few never do: at equal tick time (75-80 ms),
-  // 40 frames and 6 steps put the answered legs 0.62-0.79 of standing legs' error on the
-  // validation clips, where 120 frames and 2 steps gave 0.89-1.07 (README, streaming designs).
+  // window's steps converge where a long one's few never do: at about equal tick time,
+  // 40 frames and 6 steps put the answered legs at 0.65-0.81 of standing legs' error on the
+  // validation clips, where 120 frames and 2 steps gave 0.89-1.09 (README, "The window that
+  // converges").
   int window = 40;
   int hop = 3;         // new frames that make a session due for a tick
   int ddim_steps = 1;  // K of the chain inside the loop
