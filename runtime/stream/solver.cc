@@ -210,6 +210,14 @@ StreamModel::StreamModel(diffusion::Prior prior, std::shared_ptr<const body::Bod
   }
   const float pelvis_height = mean.fk.positions[0][0][1].item<float>();
   standing_.translation = Vector3f(0, pelvis_height, 0) - body_->rest_positions()[body::kPelvis];
+  // The same as features: the mean, standing still (no velocity, no turn, the pelvis over the
+  // canonical origin), normalised.
+  at::Tensor standing = prior_.mean.to(at::kFloat).reshape({-1}).clone();
+  standing.narrow(0, motion::kRootVelocity, 3).zero_();
+  standing.narrow(0, motion::kHeading, 6).copy_(matrix_to_rotation_6d(at::eye(3)));
+  standing[motion::kJointPositions] = 0;
+  standing[motion::kJointPositions + 2] = 0;
+  standing_features_ = (standing - prior_.mean.reshape({-1})) / prior_.std.reshape({-1});
 }
 
 Session::Session(const StreamModel& model, float body_height_m, uint64_t seed)
@@ -508,16 +516,7 @@ void TickAccess::warm_start(const StreamModel& model, const Snapshot& snap,
     p->yaw = 0;
     p->origin = Vector3f::Zero();
     anchor(o, &p->origin, &p->yaw);
-    const diffusion::Prior& prior = model.prior();
-    at::Tensor standing = prior.mean.to(at::kFloat).reshape({-1}).clone();
-    standing.narrow(0, motion::kRootVelocity, 3).zero_();
-    standing.narrow(0, motion::kHeading, 6).copy_(matrix_to_rotation_6d(at::eye(3)));
-    standing[motion::kJointPositions] = 0;
-    standing[motion::kJointPositions + 2] = 0;
-    p->x0 = ((standing - prior.mean.reshape({-1})) / prior.std.reshape({-1}))
-                .unsqueeze(0)
-                .expand({n, d})
-                .contiguous();
+    p->x0 = model.standing_features().unsqueeze(0).expand({n, d}).contiguous();
     p->z = at::randn({n, d}, generator);
     p->levels = at::full({n}, params.noise_t, at::kLong);
     return;

@@ -122,12 +122,15 @@ class StreamModel {
   // and pelvis height. A first window holds it under the head (the rest pose's T-pose arms lie
   // far outside the training data, and the prior answers such a window with a body a metre off).
   const body::Pose& standing() const { return standing_; }
+  // The same standing as the prior's normalised features, (D,): a first window's every frame.
+  const at::Tensor& standing_features() const { return standing_features_; }
 
  private:
   diffusion::Prior prior_;
   std::shared_ptr<const body::BodyModel> body_;
   body::TorchBody torch_body_;
   body::Pose standing_;
+  at::Tensor standing_features_;
   StreamParams params_;
 };
 

@@ -248,6 +248,21 @@ struct Options {
   bool send_action = true;  // false: only measure the plan's sites (the baseline)
 };
 
+// The clip at time t as the trackers see it: the keypoints with --noise-cm on the tracked ones,
+// and the parts sent (only the head during a --dropout-every span).
+uint32_t tracked_at(const Clip& clip, double t, const Options& o, std::mt19937& rng,
+                    std::normal_distribution<float>& noise, body::FkFrame* fk) {
+  *fk = at_time(clip, t);
+  if (o.noise_m > 0)
+    for (int k = 0; k < body::kNumKeypoints; ++k)
+      if (k == body::kHead || k == body::kLeftWrist || k == body::kRightWrist ||
+          k >= body::kNumJoints)
+        fk->positions[k] += Eigen::Vector3f(noise(rng), noise(rng), noise(rng));
+  if (o.dropout_every > 0 && std::fmod(t, o.dropout_every) > o.dropout_every - o.dropout_seconds)
+    return protocol::kHead;
+  return protocol::kHead | protocol::kLeftWrist | protocol::kRightWrist | o.hand_parts;
+}
+
 // The distance of two contact sites in a pose, metres.
 double site_distance(const body::BodyModel& model, const protocol::PoseFrame& p, int a, int b) {
   body::Pose pose;
@@ -277,9 +292,15 @@ struct SessionReport {
   std::vector<double> window_age_ms;  // how old the window each pose came from was
   // In process: each solved window's lower body against the capture, by the frame's age in the
   // window (0 the newest), and the standing legs' at the same frames.
-  std::vector<double> age_lower_sum, age_standing_sum, age_head_sum, age_relative_sum,
-      age_standing_relative_sum;
-  std::vector<int64_t> age_n;
+  struct AgeSums {
+    double lower = 0, standing = 0, head = 0, relative = 0, standing_relative = 0;  // metres
+    int64_t n = 0;
+    void add(const AgeSums& a) {
+      lower += a.lower, standing += a.standing, head += a.head, relative += a.relative;
+      standing_relative += a.standing_relative, n += a.n;
+    }
+  };
+  std::vector<AgeSums> ages;
   std::string error;
   bool refused = false;     // the service answered the open with a refusal
   bool unanswered = false;  // no session: the service did not answer, or could not be reached
@@ -507,20 +528,8 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
       if (auto m = c.receive(static_cast<int>(std::max<int64_t>(1, left / 1000)))) take(*m);
     }
     if (recorded == nullptr || recorded->frames.empty()) {
-      body::FkFrame fk = at_time(*clip, clip_time);
-      uint32_t parts =
-          protocol::kHead | protocol::kLeftWrist | protocol::kRightWrist | o.hand_parts;
-      if (o.dropout_every > 0 &&
-          std::fmod(clip_time, o.dropout_every) > o.dropout_every - o.dropout_seconds)
-        parts &= ~(protocol::kLeftWrist | protocol::kRightWrist | protocol::kFingertipParts |
-                   protocol::kHandJointParts);
-      if (o.noise_m > 0) {
-        for (int k : {static_cast<int>(body::kHead), static_cast<int>(body::kLeftWrist),
-                      static_cast<int>(body::kRightWrist)})
-          fk.positions[k] += Eigen::Vector3f(noise(rng), noise(rng), noise(rng));
-        for (int k = body::kNumJoints; k < body::kNumKeypoints; ++k)
-          fk.positions[k] += Eigen::Vector3f(noise(rng), noise(rng), noise(rng));
-      }
+      body::FkFrame fk;
+      const uint32_t parts = tracked_at(*clip, clip_time, o, rng, noise, &fk);
       frame = tracker_frame(stream::tracker_input(model, fk, parts, tracker_now_us()),
                             static_cast<uint32_t>(i));
     } else {
@@ -559,18 +568,9 @@ void run_in_process(const Clip& clip, const Options& o, const stream::StreamMode
   for (int64_t i = 0; i < total; ++i) {
     const double clip_time = static_cast<double>(i) / o.rate;
     const int64_t t_us = start_us + static_cast<int64_t>(clip_time * 1e6);
-    body::FkFrame fk = at_time(clip, clip_time);
-    const body::FkFrame truth = fk;
-    uint32_t parts =
-        stream::kPartHead | stream::kPartLeftWrist | stream::kPartRightWrist | o.hand_parts;
-    if (o.dropout_every > 0 &&
-        std::fmod(clip_time, o.dropout_every) > o.dropout_every - o.dropout_seconds)
-      parts = stream::kPartHead;
-    if (o.noise_m > 0)
-      for (int k = 0; k < body::kNumKeypoints; ++k)
-        if (k == body::kHead || k == body::kLeftWrist || k == body::kRightWrist ||
-            k >= body::kNumJoints)
-          fk.positions[k] += Eigen::Vector3f(noise(rng), noise(rng), noise(rng));
+    body::FkFrame fk;
+    const uint32_t parts = tracked_at(clip, clip_time, o, rng, noise, &fk);
+    const body::FkFrame truth = at_time(clip, clip_time);
     const stream::BodyFrame answer =
         session.observe(stream::tracker_input(model, fk, parts, t_us), t_us);
     ++report->sent;
@@ -584,31 +584,21 @@ void run_in_process(const Clip& clip, const Options& o, const stream::StreamMode
     int64_t end_us = 0;
     const auto window = session.window_keypoints(&end_us);
     const auto n = static_cast<int64_t>(window.size());
-    if (report->age_n.size() < window.size()) {
-      report->age_lower_sum.resize(window.size());
-      report->age_standing_sum.resize(window.size());
-      report->age_head_sum.resize(window.size());
-      report->age_relative_sum.resize(window.size());
-      report->age_standing_relative_sum.resize(window.size());
-      report->age_n.resize(window.size());
-    }
+    if (report->ages.size() < window.size()) report->ages.resize(window.size());
     for (int64_t age = 0; age < n; ++age) {
       const double at_s =
           static_cast<double>(end_us - start_us) * 1e-6 - static_cast<double>(age) / 30.0;
       if (at_s < 0 || at_s > clip_time) continue;
       const body::FkFrame then = at_time(clip, at_s);
-      const auto a = static_cast<size_t>(age);
-      report->age_lower_sum[a] +=
-          lower_error(window[static_cast<size_t>(n - 1 - age)], then.positions);
       const body::FkFrame standing = standing_under(model, then);
-      report->age_standing_sum[a] += lower_error(standing.positions, then.positions);
-      report->age_relative_sum[a] +=
-          lower_error(window[static_cast<size_t>(n - 1 - age)], then.positions, true);
-      report->age_standing_relative_sum[a] += lower_error(standing.positions, then.positions, true);
-      report->age_head_sum[a] += static_cast<double>(
-          (window[static_cast<size_t>(n - 1 - age)][body::kHead] - then.positions[body::kHead])
-              .norm());
-      ++report->age_n[a];
+      const auto& frame = window[static_cast<size_t>(n - 1 - age)];
+      SessionReport::AgeSums& sums = report->ages[static_cast<size_t>(age)];
+      sums.lower += lower_error(frame, then.positions);
+      sums.standing += lower_error(standing.positions, then.positions);
+      sums.relative += lower_error(frame, then.positions, true);
+      sums.standing_relative += lower_error(standing.positions, then.positions, true);
+      sums.head += static_cast<double>((frame[body::kHead] - then.positions[body::kHead]).norm());
+      ++sums.n;
     }
   }
 }
@@ -768,22 +758,8 @@ Status run(const tools::Flags& a) {
     all.rest_lower_sum += r.rest_lower_sum;
     all.body_sum += r.body_sum;
     quality.merge(stream_quality(r.answered, r.captured, o.rate));
-    if (all.age_n.size() < r.age_n.size()) {
-      all.age_lower_sum.resize(r.age_n.size());
-      all.age_standing_sum.resize(r.age_n.size());
-      all.age_head_sum.resize(r.age_n.size());
-      all.age_relative_sum.resize(r.age_n.size());
-      all.age_standing_relative_sum.resize(r.age_n.size());
-      all.age_n.resize(r.age_n.size());
-    }
-    for (size_t k = 0; k < r.age_n.size(); ++k) {
-      all.age_lower_sum[k] += r.age_lower_sum[k];
-      all.age_standing_sum[k] += r.age_standing_sum[k];
-      all.age_head_sum[k] += r.age_head_sum[k];
-      all.age_relative_sum[k] += r.age_relative_sum[k];
-      all.age_standing_relative_sum[k] += r.age_standing_relative_sum[k];
-      all.age_n[k] += r.age_n[k];
-    }
+    if (all.ages.size() < r.ages.size()) all.ages.resize(r.ages.size());
+    for (size_t k = 0; k < r.ages.size(); ++k) all.ages[k].add(r.ages[k]);
     all.compared += r.compared;
     if (all.error.empty()) all.error = r.error;
   }
@@ -833,15 +809,16 @@ Status run(const tools::Flags& a) {
     // latency_ms_* are the ticks' durations here: nothing travels.
     report["in_process_steps"] = in_process_steps;
     json ages = json::array();
-    for (size_t k = 0; k < all.age_n.size(); ++k) {
-      if (all.age_n[k] == 0) continue;
-      const double n = static_cast<double>(all.age_n[k]);
+    for (size_t k = 0; k < all.ages.size(); ++k) {
+      const SessionReport::AgeSums& sums = all.ages[k];
+      if (sums.n == 0) continue;
+      const double cm = 100 / static_cast<double>(sums.n);
       ages.push_back({{"age_frames", k},
-                      {"lower_cm", 100 * all.age_lower_sum[k] / n},
-                      {"standing_cm", 100 * all.age_standing_sum[k] / n},
-                      {"head_cm", 100 * all.age_head_sum[k] / n},
-                      {"lower_relative_cm", 100 * all.age_relative_sum[k] / n},
-                      {"standing_relative_cm", 100 * all.age_standing_relative_sum[k] / n}});
+                      {"lower_cm", cm * sums.lower},
+                      {"standing_cm", cm * sums.standing},
+                      {"head_cm", cm * sums.head},
+                      {"lower_relative_cm", cm * sums.relative},
+                      {"standing_relative_cm", cm * sums.standing_relative}});
     }
     report["window_lower_by_age"] = ages;
   }
