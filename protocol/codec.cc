@@ -225,6 +225,9 @@ Result<Message> read(const w::PoseFrame& m, const Limits& limits) {
     out.timings = {t->received_us(), t->correct_us(), t->window_age_us(), t->solve_us(),
                    t->steps()};
   }
+  out.body_height_m = m.body_height_m();
+  if (!std::isfinite(out.body_height_m) || out.body_height_m < 0 || out.body_height_m > 3)
+    return bad("PoseFrame.body_height_m", cat(out.body_height_m, " is not in [0, 3] m"));
   return Message(std::move(out));
 }
 
@@ -280,6 +283,10 @@ Result<Message> read(const w::Envelope& envelope, const Limits& limits) {
               i.client_name, read_string(info->client_name(), "SessionInfo.client_name", limits));
           i.inputs = static_cast<uint32_t>(info->inputs());
           i.frames = info->frames();
+          i.body_height_m = info->body_height_m();
+          if (!std::isfinite(i.body_height_m) || i.body_height_m < 0 || i.body_height_m > 3)
+            return bad("SessionInfo.body_height_m", cat(i.body_height_m, " is not in [0, 3] m"));
+          i.height_estimated = info->height_estimated();
           out.sessions.push_back(std::move(i));
         }
       }
@@ -359,7 +366,7 @@ struct Writer {
     const w::Vec3 t = to_wire(m.translation), g = to_wire(m.global_orient),
                   jaw = to_wire(m.jaw_pose), le = to_wire(m.leye_pose), re = to_wire(m.reye_pose);
     return w::CreatePoseFrame(b, session, m.timestamp_us, m.sequence, &t, &g, body, &jaw, &le, &re,
-                              lh, rh, joints, timings, targets)
+                              lh, rh, joints, timings, targets, m.body_height_m)
         .Union();
   }
   fb::Offset<void> operator()(const ErrorMessage& m) {
@@ -374,9 +381,9 @@ struct Writer {
   fb::Offset<void> operator()(const SessionList& m) {
     std::vector<fb::Offset<w::SessionInfo>> infos;
     for (const SessionInfo& i : m.sessions) {
-      infos.push_back(w::CreateSessionInfo(b, b.CreateString(i.session),
-                                           b.CreateString(i.client_name),
-                                           static_cast<w::Parts>(i.inputs), i.frames));
+      infos.push_back(w::CreateSessionInfo(
+          b, b.CreateString(i.session), b.CreateString(i.client_name),
+          static_cast<w::Parts>(i.inputs), i.frames, i.body_height_m, i.height_estimated));
     }
     return w::CreateSessionList(b, b.CreateVector(infos)).Union();
   }

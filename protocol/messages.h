@@ -94,6 +94,7 @@ struct PoseFrame {
   std::vector<Eigen::Vector3f> joints;   // kNumKeypoints, or empty
   std::vector<Eigen::Vector3f> targets;  // the tracked points it was given
   Timings timings;
+  float body_height_m = 0;  // the body's height, given at SessionOpen or estimated; 0 unknown
 };
 
 struct ErrorMessage {
@@ -114,6 +115,8 @@ struct SessionInfo {
   std::string client_name;
   uint32_t inputs = 0;
   uint64_t frames = 0;
+  float body_height_m = 0;        // now
+  bool height_estimated = false;  // from the tracking (SessionOpen gave none)
 };
 
 struct SessionList {

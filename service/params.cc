@@ -113,6 +113,9 @@ Status apply_config(const std::string& path, ServeParams* p) {
     run(get(js, "foot_release_m", &sp.foot_release_m, &stream_seen));
     run(get(js, "foot_release_s", &sp.foot_release_s, &stream_seen));
     run(get(js, "max_lift_m", &sp.correction.max_lift_m, &stream_seen));
+    run(get(js, "calibrate_height", &sp.calibration.enabled, &stream_seen));
+    run(get(js, "calibration_settle_s", &sp.calibration.settle_s, &stream_seen));
+    run(get(js, "calibration_tau_s", &sp.calibration.tau_s, &stream_seen));
     if (js.is_object())
       for (const auto& [k, v] : js.items())
         if (!stream_seen.count(k)) run(bad(cat("unknown key 'stream.", k, "'")));
@@ -140,6 +143,8 @@ Status validate(const ServeParams& p) {
                    "], past_noise_t in [0, noise_t], ramp_frames in [1, window] and ",
                    "lookahead_frames in [0, window - 2 hop], recentre_m positive, foot_plant_m ",
                    "below foot_release_m and foot_release_s at least 0"));
+  if (!(s.calibration.settle_s >= 0) || !(s.calibration.tau_s > 0))
+    return bad("stream: calibration_settle_s must be at least 0 and calibration_tau_s positive");
   for (const std::string& e : {p.zmq_in, p.zmq_out, p.http}) {
     if (!is_loopback(e) && p.token.empty())
       return bad(cat("'", e, "' is reachable from other machines: set a token (--token or ",

@@ -84,6 +84,7 @@ protocol::PoseFrame to_pose_frame(const std::string& session, const protocol::Tr
   p.timings.window_age_us = static_cast<uint32_t>(std::max<int64_t>(0, b.timings.window_age_us));
   p.timings.solve_us = static_cast<uint32_t>(b.timings.solve_us);
   p.timings.steps = static_cast<uint32_t>(b.timings.steps);
+  p.body_height_m = b.body_height_m;
   return p;
 }
 
@@ -259,9 +260,23 @@ protocol::SessionList SessionManager::list() const {
   std::lock_guard lock(mutex_);
   protocol::SessionList l;
   for (const auto& [id, e] : sessions_)
-    l.sessions.push_back(
-        {id, e->client_name, e->inputs, static_cast<uint64_t>(e->session->frames_observed())});
+    l.sessions.push_back({id, e->client_name, e->inputs,
+                          static_cast<uint64_t>(e->session->frames_observed()),
+                          e->session->body_height_m(), e->session->height_estimated()});
   return l;
+}
+
+std::string SessionManager::render_metrics() const {
+  std::lock_guard lock(mutex_);
+  std::string out =
+      "# HELP fusion_session_body_height_meters The body height a session answers at, given at "
+      "SessionOpen or estimated from its tracking.\n"
+      "# TYPE fusion_session_body_height_meters gauge\n";
+  for (const auto& [id, e] : sessions_)
+    out += cat("fusion_session_body_height_meters{session=\"", id, "\",estimated=\"",
+               e->session->height_estimated() ? "true" : "false", "\"} ",
+               e->session->body_height_m(), "\n");
+  return out;
 }
 
 size_t SessionManager::size() const {

@@ -63,6 +63,8 @@ class SessionManager {
 
   std::vector<std::shared_ptr<SessionEntry>> due() const;
   protocol::SessionList list() const;
+  // Per-session gauges in the Prometheus text format (each session's body height).
+  std::string render_metrics() const;
   size_t size() const;
 
  private:

@@ -359,7 +359,7 @@ int WsTransport::Callbacks::metrics(lws* wsi, lws_callback_reasons reason, void*
     case LWS_CALLBACK_HTTP: {
       WsTransport* self = transport_of(wsi);
       delete data->body;
-      data->body = new std::string(self->metrics_->render());
+      data->body = new std::string(self->metrics_->render() + self->sessions_->render_metrics());
       uint8_t buf[LWS_PRE + 512];
       uint8_t *start = buf + LWS_PRE, *p = start, *end = buf + sizeof buf - 1;
       if (lws_add_http_common_headers(wsi, HTTP_STATUS_OK, "text/plain; version=0.0.4",

@@ -19,6 +19,16 @@ Matrix3f slerp(const Matrix3f& a, const Matrix3f& b, float t) {
 
 }  // namespace
 
+Observation at_model_size(Observation o, const body::BodyModel& body, float scale) {
+  if (scale == 1.0f) return o;
+  const float inv = 1.0f / scale;
+  const Vector3f eye = o.head_rotation * eye_offset(body);
+  o.head = (o.head + eye) * inv - eye;
+  for (Vector3f& w : o.wrist) w *= inv;
+  for (Vector3f& f : o.fingertips) f *= inv;
+  return o;
+}
+
 Observation to_observation(const TrackerInput& in, const body::BodyModel& body, float scale) {
   Observation o;
   o.time_us = in.time_us;

@@ -73,6 +73,12 @@ struct Observation {
 // scale: the user's height over the default body's (positions are divided by it).
 Observation to_observation(const TrackerInput& input, const body::BodyModel& body, float scale);
 
+// An observation at the user's size (to_observation at scale 1) at the default body's: its
+// positions divided by scale, the head from the view divided by it (the eye offset is the
+// default body's at either size). to_observation(in, body, s) is at_model_size(
+// to_observation(in, body, 1), body, s).
+Observation at_model_size(Observation o, const body::BodyModel& body, float scale);
+
 // What a headset would report of a body at one instant (the inverse of to_observation): the
 // view pose from the head joint, the wrist poses, the fingertips and, when `parts` asks for
 // them, the 26 XR joints of each hand (metacarpals and palm placed between wrist and proximal

@@ -218,23 +218,35 @@ StreamModel::StreamModel(diffusion::Prior prior, std::shared_ptr<const body::Bod
   standing[motion::kJointPositions] = 0;
   standing[motion::kJointPositions + 2] = 0;
   standing_features_ = (standing - prior_.mean.reshape({-1})) / prior_.std.reshape({-1});
+  body::FkFrame fk;
+  body::forward_kinematics(*body_, standing_, &fk);
+  standing_head_m_ = fk.positions[body::kHead].y();
+}
+
+HeightEstimator StreamModel::height_estimator() const {
+  const auto& rest = body_->rest_positions();
+  return HeightEstimator(params_.calibration, standing_head_m_,
+                         (rest[body::kLeftWrist] - rest[body::kRightWrist]).norm(),
+                         eye_offset(*body_), body_->height_m());
 }
 
 Session::Session(const StreamModel& model, float body_height_m, uint64_t seed)
     : model_(model),
+      estimating_(body_height_m <= 0 && model.params().calibration.enabled),
       scale_(body_height_m > 0 ? body_height_m / model.body().height_m() : 1.0f),
+      height_(model.height_estimator()),
       buffer_(static_cast<int64_t>(model.params().window + 30) * kFrameUs),
       generator_(at::make_generator<at::CPUGeneratorImpl>(seed)) {}
 
 BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
   const body::BodyModel& body = model_.body();
   const StreamParams& params = model_.params();
-  const Observation observed = to_observation(input, body, scale_);
+  const Observation user = to_observation(input, body, 1.0f);
   std::lock_guard lock(mutex_);
-  if ((observed.parts & kPartHead) && last_head_us_ >= 0 && observed.time_us > last_head_us_) {
+  if ((user.parts & kPartHead) && last_head_us_ >= 0 && user.time_us > last_head_us_) {
     // Against the last frame that had a head: a recentre often comes with lost tracking.
-    const double jump = (observed.head - last_head_).norm();
-    const double dt = static_cast<double>(observed.time_us - last_head_us_) * 1e-6;
+    const double jump = (user.head - last_head_).norm();
+    const double dt = static_cast<double>(user.time_us - last_head_us_) * 1e-6;
     if (jump > params.recentre_m && jump > kFastestPerson * dt) {
       // Moved by the app, not by walking: start again at the new place.
       buffer_.clear();
@@ -245,15 +257,19 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
       ++recentres_;
     }
   }
-  if (buffer_.push(observed)) {
+  if (buffer_.push(user)) {
     ++frames_;
-    if (observed.parts & kPartHead) {
-      last_head_ = observed.head;
-      last_head_us_ = observed.time_us;
+    if (user.parts & kPartHead) {
+      last_head_ = user.head;
+      last_head_us_ = user.time_us;
+    }
+    if (estimating_) {
+      height_.observe(user);
+      scale_ = height_.scale();
     }
   }
   // During an action the hands are the window's: the correction sees the head only.
-  Observation o = observed;
+  Observation o = at_model_size(user, body, scale_);
   if (acting_locked(o.time_us))
     o.parts &= ~(kPartLeftWrist | kPartRightWrist | kPartLeftFingertips | kPartRightFingertips |
                  kPartLeftHandJoints | kPartRightHandJoints);
@@ -303,6 +319,7 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
   out.timings.window_age_us = solved_ ? now_us - solved_at_us_ : 0;
   for (int k = 0; k < body::kNumKeypoints; ++k) out.keypoints[k] = fk.positions[k] * scale_;
   out.pose.translation *= scale_;
+  out.body_height_m = scale_ * body.height_m();
   for (int i = 0; i < kNumTracked; ++i)
     if (o.parts & tracked_part(i)) out.targets.push_back(tracked_position(o, i) * scale_);
   return out;
@@ -407,6 +424,11 @@ std::vector<std::array<Vector3f, body::kNumKeypoints>> Session::window_keypoints
   return out;
 }
 
+float Session::body_height_m() const {
+  std::lock_guard lock(mutex_);
+  return scale_ * model_.body().height_m();
+}
+
 int64_t Session::newest_time_us() const {
   std::lock_guard lock(mutex_);
   return buffer_.empty() ? -1 : buffer_.newest().time_us;
@@ -467,15 +489,20 @@ bool TickAccess::snapshot(const StreamModel& model, Session* s, Snapshot* snap) 
   if (s->solved_ && snap->shift < params.hop) return false;
   snap->end_us = snap->shift >= n ? newest + ahead_us : s->end_us_ + snap->shift * kFrameUs;
   const int64_t start = snap->end_us - (n - 1) * kFrameUs;
-  snap->newest = s->buffer_.newest();
-  snap->first = s->buffer_.sample(
-      snap->shift >= n ? std::max(start, s->buffer_.oldest().time_us) : start, max_gap);
+  // The buffer holds the user's size; the window is the default body's, at today's estimate.
+  const float scale = s->scale_;
+  snap->newest = at_model_size(s->buffer_.newest(), model.body(), scale);
+  snap->first = at_model_size(
+      s->buffer_.sample(snap->shift >= n ? std::max(start, s->buffer_.oldest().time_us) : start,
+                        max_gap),
+      model.body(), scale);
   snap->observed.resize(static_cast<size_t>(n));
   snap->given_way.assign(static_cast<size_t>(n), 0);
   for (int i = 0; i < n; ++i) {
     const int64_t time = start + i * kFrameUs;
     // Past the newest observation: the look-ahead, nothing to track.
-    if (time <= newest) snap->observed[i] = s->buffer_.sample(time, max_gap);
+    if (time <= newest)
+      snap->observed[i] = at_model_size(s->buffer_.sample(time, max_gap), model.body(), scale);
   }
   if (snap->shift < n) {
     // Tensors are replaced by finish(), never written, so holding them is safe.

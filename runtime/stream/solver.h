@@ -33,6 +33,7 @@
 #include "body/kinematics.h"
 #include "body/kinematics_torch.h"
 #include "diffusion/trainer.h"
+#include "stream/calibration.h"
 #include "stream/correction.h"
 #include "stream/observation.h"
 
@@ -107,6 +108,8 @@ struct StreamParams {
   double foot_release_m = 0.07;
   double foot_release_s = 0.1;
   CorrectionParams correction;
+  // The user's height, estimated from the tracking when SessionOpen gives none.
+  CalibrationParams calibration;
 };
 
 class StreamModel {
@@ -124,6 +127,8 @@ class StreamModel {
   const body::Pose& standing() const { return standing_; }
   // The same standing as the prior's normalised features, (D,): a first window's every frame.
   const at::Tensor& standing_features() const { return standing_features_; }
+  // A HeightEstimator for this body and prior (calibration.h).
+  HeightEstimator height_estimator() const;
 
  private:
   diffusion::Prior prior_;
@@ -131,6 +136,7 @@ class StreamModel {
   body::TorchBody torch_body_;
   body::Pose standing_;
   at::Tensor standing_features_;
+  float standing_head_m_ = 0;  // the head joint's height in standing()
   StreamParams params_;
 };
 
@@ -148,6 +154,7 @@ struct BodyFrame {
   std::array<Eigen::Vector3f, body::kNumKeypoints> keypoints;  // world, metres
   std::vector<Eigen::Vector3f> targets;  // tracked points given: head, wrists, fingertips
   Timings timings;
+  float body_height_m = 0;  // the body's height it is at (Session::body_height_m())
 };
 
 // A self-contact to hold between two contact sites over [start_us, end_us], client clock.
@@ -158,7 +165,8 @@ struct TimedContact {
 
 class Session {
  public:
-  // body_height_m 0: the default body's height.
+  // body_height_m 0: estimated from the tracking (StreamParams::calibration), or the default
+  // body's height when that is off.
   Session(const StreamModel& model, float body_height_m, uint64_t seed);
 
   // Stores the frame and answers it. A frame older than the newest is answered but not stored
@@ -170,6 +178,10 @@ class Session {
   // Times the session re-anchored after the head jumped (StreamParams::recentre_m).
   int64_t recentres() const;
   int64_t frames_observed() const;
+  // The body's height the session answers at, metres: the one it was opened with, or the
+  // estimate so far.
+  float body_height_m() const;
+  bool height_estimated() const { return estimating_; }
   // The last solved window's world keypoints (window x 65, the user's size; empty before one)
   // and the time of its last frame: what the optimiser currently believes, for inspection.
   std::vector<std::array<Eigen::Vector3f, body::kNumKeypoints>> window_keypoints(
@@ -190,15 +202,17 @@ class Session {
  private:
   friend struct TickAccess;
   const StreamModel& model_;
-  const float scale_;
+  const bool estimating_;  // the height is the estimator's, not the app's
   mutable std::mutex mutex_;
-  ObservationBuffer buffer_;
+  float scale_;  // the user's size over the default body's
+  HeightEstimator height_;
+  ObservationBuffer buffer_;  // at the user's size: each tick scales what it takes
   int64_t frames_ = 0;
   int64_t last_input_us_ = 0;
   at::Generator generator_;  // tick()'s alone: used outside the lock
   int64_t anchor_ = 0;       // re-anchors so far: a tick snapshot from before one is dropped
   int64_t recentres_ = 0;
-  Eigen::Vector3f last_head_ = Eigen::Vector3f::Zero();  // the newest stored head, model size
+  Eigen::Vector3f last_head_ = Eigen::Vector3f::Zero();  // the newest stored head, user size
   int64_t last_head_us_ = -1;                            // and its time; -1 before one
   struct FootState {
     bool planted = false;

@@ -69,6 +69,7 @@ TEST(Codec, PoseFrameAndTheOtherMessagesRoundTrip) {
   p.joints.assign(kNumKeypoints, Eigen::Vector3f(0, 1, 0));
   p.timings.solve_us = 35000;
   p.timings.steps = 2;
+  p.body_height_m = 1.72f;
   Result<Message> m = decode(encode(p));
   ASSERT_TRUE(m.ok()) << m.status().message();
   const auto& q = std::get<PoseFrame>(m.value());
@@ -77,6 +78,7 @@ TEST(Codec, PoseFrameAndTheOtherMessagesRoundTrip) {
   EXPECT_TRUE(q.right_hand_pose[14].isApprox(p.right_hand_pose[14]));
   EXPECT_EQ(q.joints.size(), 65u);
   EXPECT_EQ(q.timings.steps, 2u);
+  EXPECT_FLOAT_EQ(q.body_height_m, 1.72f);
 
   SessionOpen open{"quest", "secret", 1.8f, kHead | kLeftWrist, "me"};
   const auto o = std::get<SessionOpen>(decode(encode(open)).value());
@@ -91,8 +93,11 @@ TEST(Codec, PoseFrameAndTheOtherMessagesRoundTrip) {
   const auto s = std::get<Subscribe>(decode(encode(Subscribe{{"a", "b"}})).value());
   EXPECT_EQ(s.sessions, (std::vector<std::string>{"a", "b"}));
   SessionList list;
-  list.sessions.push_back({"a", "n", kHead, 5});
-  EXPECT_EQ(std::get<SessionList>(decode(encode(list)).value()).sessions[0].frames, 5u);
+  list.sessions.push_back({"a", "n", kHead, 5, 1.64f, true});
+  const SessionInfo info = std::get<SessionList>(decode(encode(list)).value()).sessions[0];
+  EXPECT_EQ(info.frames, 5u);
+  EXPECT_FLOAT_EQ(info.body_height_m, 1.64f);
+  EXPECT_TRUE(info.height_estimated);
   EXPECT_EQ(std::get<Close>(decode(encode(Close{"bye"})).value()).reason, "bye");
 }
 

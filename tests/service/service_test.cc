@@ -170,6 +170,12 @@ TEST(Service, ZeroMqClientGetsEveryPoseAndSubscribersSeeThem) {
   EXPECT_GT(server.metrics().ticks.load(), 0u);
   const auto pose = zmq_sub.value()->receive(10);  // drained
   EXPECT_FALSE(pose.has_value());
+  // No height at SessionOpen: the session's is estimated, and /metrics says so.
+  const std::string metrics = http_get(server.http_port(), "/metrics");
+  EXPECT_NE(
+      metrics.find("fusion_session_body_height_meters{session=\"alice\",estimated=\"true\"} 1."),
+      std::string::npos)
+      << metrics;
 }
 
 TEST(Service, WebSocketClientGetsPosesWithTheSMPLXBody) {
@@ -186,6 +192,7 @@ TEST(Service, WebSocketClientGetsPosesWithTheSMPLXBody) {
   EXPECT_EQ(pose.joints.size(), 65u);
   EXPECT_EQ(pose.targets.size(), 13u);
   EXPECT_EQ(pose.session, c.value()->session());
+  EXPECT_GT(pose.body_height_m, 1.0f);  // the body's height, estimated from the head
   // The head joint where the headset put it (within the correction's vertical limit).
   const auto truth = frame_at(0);
   EXPECT_LT((pose.joints[body::kHead] - pose.targets[0]).norm(), 0.01f);

@@ -72,7 +72,8 @@ constexpr const char* kUsage =
     "usage: fusion-replay --source PATH --endpoint URL [--subscribe URL] [--rate HZ]\n"
     "                     [--seconds S] [--sessions N] [--hands tips|joints|none]\n"
     "                     [--noise-cm X] [--split NAME] [--dropout-every S --dropout-seconds S]\n"
-    "                     [--record FILE] [--token T] --out report.json\n"
+    "                     [--record FILE] [--token T] [--scale S | --eye-height M]\n"
+    "                     [--body-height M] --out report.json\n"
     "       fusion-replay --source PATH --in-process CONFIG|default [--model FILE] [--steps N]\n"
     "                     [the same clip, rate and tracker flags] --out report.json\n"
     "       fusion-replay --subscribe URL --record FILE --seconds S\n";
@@ -246,7 +247,23 @@ struct Options {
   const dno::ContactPlan* action = nullptr;  // asked for at action_at_s
   double action_at_s = 1;
   bool send_action = true;  // false: only measure the plan's sites (the baseline)
+  float scale = 1;          // the person is the clip's body this many times over
+  float body_height_m = 0;  // told at SessionOpen; 0: the service estimates it
 };
+
+// The default body's eye height standing at rest (the eyes' midpoint over its lowest point).
+float eye_height_m(const body::BodyModel& model) {
+  const auto& rest = model.rest_positions();
+  const float lowest = rest[body::kPelvis].y() - model.pelvis_height_m();
+  return 0.5f * (rest[body::kLeftEye].y() + rest[body::kRightEye].y()) - lowest;
+}
+
+// The clip's keypoints at time t at the person's size (--scale).
+body::FkFrame truth_at(const Clip& c, double t, const Options& o) {
+  body::FkFrame fk = at_time(c, t);
+  for (Eigen::Vector3f& p : fk.positions) p *= o.scale;
+  return fk;
+}
 
 // The clip at time t as the trackers see it: the keypoints with --noise-cm on the tracked ones,
 // and the parts sent (only the head during a --dropout-every span).
@@ -288,8 +305,9 @@ struct SessionReport {
   // The answered stream and the capture at the same times, in the order answered: for the
   // figures of the motion as a whole (skating, foot contact, jitter).
   std::vector<std::array<Eigen::Vector3f, body::kNumKeypoints>> answered, captured;
-  std::vector<double> contact_m;      // per answered pose at a planned contact time
-  std::vector<double> window_age_ms;  // how old the window each pose came from was
+  std::vector<double> contact_m;                  // per answered pose at a planned contact time
+  std::vector<double> window_age_ms;              // how old the window each pose came from was
+  std::vector<std::pair<double, float>> heights;  // (clip time, the body height it answered at)
   // In process: each solved window's lower body against the capture, by the frame's age in the
   // window (0 the newest), and the standing legs' at the same frames.
   struct AgeSums {
@@ -312,17 +330,20 @@ constexpr int kLower[] = {body::kLeftHip,   body::kRightHip,   body::kLeftKnee, 
                           body::kLeftAnkle, body::kRightAnkle, body::kLeftFoot, body::kRightFoot};
 
 // The baseline: the rest pose standing under the true head, facing its heading.
-body::FkFrame standing_under(const body::BodyModel& model, const body::FkFrame& truth) {
+// scale: the person's size over the body's (truth is at the person's).
+body::FkFrame standing_under(const body::BodyModel& model, const body::FkFrame& truth,
+                             float scale = 1) {
   body::Pose rest = body::Pose::rest();
   const float yaw = heading_angle<float>(truth.rotations[body::kHead]);
   rest.axis_angle[0] = matrix_to_axis_angle<float>(yaw_matrix<float>(yaw));
-  const Eigen::Vector3f& head = truth.positions[body::kHead];
+  const Eigen::Vector3f head = truth.positions[body::kHead] / scale;
   rest.translation = Eigen::Vector3f(head.x(), model.pelvis_height_m(), head.z()) -
                      model.rest_positions()[body::kPelvis];
   body::FkFrame standing;
   body::forward_kinematics(model, rest, &standing);
-  const Eigen::Vector3f offset = truth.positions[body::kHead] - standing.positions[body::kHead];
-  for (Eigen::Vector3f& p : standing.positions) p += Eigen::Vector3f(offset.x(), 0, offset.z());
+  const Eigen::Vector3f offset = head - standing.positions[body::kHead];
+  for (Eigen::Vector3f& p : standing.positions)
+    p = scale * (p + Eigen::Vector3f(offset.x(), 0, offset.z()));
   return standing;
 }
 
@@ -363,7 +384,8 @@ void score(const body::BodyModel& model, const Options& o,
   for (int k = 0; k < kNumBodyJoints; ++k) body_joints += err(k);
   report->answered.push_back(answer);
   report->captured.push_back(truth.positions);
-  report->rest_lower_sum += lower_error(standing_under(model, truth).positions, truth.positions);
+  report->rest_lower_sum +=
+      lower_error(standing_under(model, truth, o.scale).positions, truth.positions);
   report->mpjpe_sum += all / body::kNumJoints;
   report->body_sum += body_joints / kNumBodyJoints;
   report->lower_sum += lower_error(answer, truth.positions);
@@ -449,6 +471,7 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
   co.client_name = cat("fusion-replay ", index);
   co.session = cat("replay-", index, "-", now_us() % 1000000);
   co.inputs = protocol::kHead | protocol::kLeftWrist | protocol::kRightWrist | o.hand_parts;
+  co.body_height_m = o.body_height_m;
   Result<std::unique_ptr<client::Client>> connected = client::Client::connect(co);
   if (!connected.ok()) {
     report->error = connected.status().message();
@@ -505,7 +528,8 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
     if (clip != nullptr && pose->joints.size() == static_cast<size_t>(body::kNumKeypoints)) {
       std::array<Eigen::Vector3f, body::kNumKeypoints> answer;
       std::copy(pose->joints.begin(), pose->joints.end(), answer.begin());
-      score(model, o, answer, at_time(*clip, it->second.clip_time), report);
+      score(model, o, answer, truth_at(*clip, it->second.clip_time, o), report);
+      report->heights.emplace_back(it->second.clip_time, pose->body_height_m);
     }
     in_flight.erase(it);
   };
@@ -530,7 +554,7 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
     if (recorded == nullptr || recorded->frames.empty()) {
       body::FkFrame fk;
       const uint32_t parts = tracked_at(*clip, clip_time, o, rng, noise, &fk);
-      frame = tracker_frame(stream::tracker_input(model, fk, parts, tracker_now_us()),
+      frame = tracker_frame(stream::tracker_input(model, fk, parts, tracker_now_us(), o.scale),
                             static_cast<uint32_t>(i));
     } else {
       frame.sequence = static_cast<uint32_t>(i);
@@ -560,7 +584,7 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
 void run_in_process(const Clip& clip, const Options& o, const stream::StreamModel& stream_model,
                     int steps, SessionReport* report) {
   const body::BodyModel& model = stream_model.body();
-  stream::Session session(stream_model, 0, 1234);
+  stream::Session session(stream_model, o.body_height_m, 1234);
   std::mt19937 rng(1234);
   std::normal_distribution<float> noise(0.0f, static_cast<float>(o.noise_m));
   const int64_t start_us = 1'000'000;
@@ -570,9 +594,10 @@ void run_in_process(const Clip& clip, const Options& o, const stream::StreamMode
     const int64_t t_us = start_us + static_cast<int64_t>(clip_time * 1e6);
     body::FkFrame fk;
     const uint32_t parts = tracked_at(clip, clip_time, o, rng, noise, &fk);
-    const body::FkFrame truth = at_time(clip, clip_time);
+    const body::FkFrame truth = truth_at(clip, clip_time, o);
     const stream::BodyFrame answer =
-        session.observe(stream::tracker_input(model, fk, parts, t_us), t_us);
+        session.observe(stream::tracker_input(model, fk, parts, t_us, o.scale), t_us);
+    report->heights.emplace_back(clip_time, answer.body_height_m);
     ++report->sent;
     ++report->received;
     report->window_age_ms.push_back(static_cast<double>(answer.timings.window_age_us) * 1e-3);
@@ -589,8 +614,8 @@ void run_in_process(const Clip& clip, const Options& o, const stream::StreamMode
       const double at_s =
           static_cast<double>(end_us - start_us) * 1e-6 - static_cast<double>(age) / 30.0;
       if (at_s < 0 || at_s > clip_time) continue;
-      const body::FkFrame then = at_time(clip, at_s);
-      const body::FkFrame standing = standing_under(model, then);
+      const body::FkFrame then = truth_at(clip, at_s, o);
+      const body::FkFrame standing = standing_under(model, then, o.scale);
       const auto& frame = window[static_cast<size_t>(n - 1 - age)];
       SessionReport::AgeSums& sums = report->ages[static_cast<size_t>(age)];
       sums.lower += lower_error(frame, then.positions);
@@ -618,6 +643,19 @@ Status run(const tools::Flags& a) {
   FUSION_ASSIGN_OR_RETURN(o.dropout_every, a.number("--dropout-every", 0.0));
   FUSION_ASSIGN_OR_RETURN(o.dropout_seconds, a.number("--dropout-seconds", 0.0));
   o.noise_m = noise_cm * 0.01;
+  if (a.has("--scale") && a.has("--eye-height"))
+    return Status::error(ErrorCode::kInvalidArgument, "--scale or --eye-height, not both");
+  FUSION_ASSIGN_OR_RETURN(const double scale, a.positive_number("--scale", 1.0));
+  o.scale = static_cast<float>(scale);
+  if (a.has("--eye-height")) {
+    FUSION_ASSIGN_OR_RETURN(const double eye, a.positive_number("--eye-height", 1.6));
+    o.scale = static_cast<float>(eye / eye_height_m(*body::BodyModel::default_body()));
+  }
+  FUSION_ASSIGN_OR_RETURN(const double told, a.number("--body-height", 0.0));
+  o.body_height_m = static_cast<float>(told);
+  if (o.scale < 0.5f || o.scale > 1.5f || told < 0 || told > 3)
+    return Status::error(ErrorCode::kInvalidArgument,
+                         "--scale must be in [0.5, 1.5] and --body-height in [0, 3] m");
   o.token = a.has("--token") ? a.get("--token") : "";
   o.record = a.has("--record") ? a.get("--record") : "";
   dno::ContactPlan action;
@@ -730,6 +768,7 @@ Status run(const tools::Flags& a) {
   // reported, not fatal: the over-the-limit run needs the others' figures and the refusal's text.
   SessionReport all;
   StreamQuality quality;
+  double height_step_m = 0;  // the largest change of the body height from one answer to the next
   int refused = 0, unanswered = 0;
   std::string refusal, no_answer;
   for (const SessionReport& r : reports) {
@@ -748,6 +787,11 @@ Status run(const tools::Flags& a) {
     all.latency_ms.insert(all.latency_ms.end(), r.latency_ms.begin(), r.latency_ms.end());
     all.window_age_ms.insert(all.window_age_ms.end(), r.window_age_ms.begin(),
                              r.window_age_ms.end());
+    all.heights.insert(all.heights.end(), r.heights.begin(), r.heights.end());
+    for (size_t k = 1; k < r.heights.size(); ++k)
+      height_step_m =
+          std::max(height_step_m,
+                   static_cast<double>(std::abs(r.heights[k].second - r.heights[k - 1].second)));
     all.tracked_sum += r.tracked_sum;
     all.tracked_n += r.tracked_n;
     all.mpjpe_sum += r.mpjpe_sum;
@@ -805,6 +849,27 @@ Status run(const tools::Flags& a) {
   report["foot_contact_height_error_cm"] =
       mean_cm(quality.contact_height_sum_m, quality.contact_frames);
   if (subscriber) report["subscriber_poses"] = subscribed.load();
+  // The body height the answers were at: the truth is the clip's body at --scale.
+  const double truth_m = o.scale * model->height_m();
+  report["scale"] = o.scale;
+  report["eye_height_m"] = o.scale * eye_height_m(*model);
+  report["body_height_m_told"] = o.body_height_m;
+  report["body_height_m_true"] = truth_m;
+  std::vector<double> at_5s, last_s, heights_5s;
+  double clip_end = 0;
+  for (const auto& [t, h] : all.heights) clip_end = std::max(clip_end, t);
+  for (const auto& [t, h] : all.heights) {
+    if (h <= 0) continue;
+    if (t >= 5 && t < 5.5) {
+      at_5s.push_back(100 * std::abs(h / truth_m - 1));
+      heights_5s.push_back(h);
+    }
+    if (t >= clip_end - 1) last_s.push_back(100 * std::abs(h / truth_m - 1));
+  }
+  report["body_height_m_at_5s"] = heights_5s.empty() ? 0.0 : percentile(heights_5s, 0.5);
+  report["height_error_pct_at_5s"] = at_5s.empty() ? -1.0 : percentile(at_5s, 1.0);
+  report["height_error_pct_last_s"] = last_s.empty() ? -1.0 : percentile(last_s, 1.0);
+  report["height_step_max_mm"] = 1000 * height_step_m;
   if (in_process) {
     // latency_ms_* are the ticks' durations here: nothing travels.
     report["in_process_steps"] = in_process_steps;
@@ -872,9 +937,10 @@ Status run(const tools::Flags& a) {
 int main(int argc, char** argv) {
   return tools::run_tool(
       "fusion-replay", kUsage, argc, argv,
-      {"--source",      "--endpoint", "--subscribe",  "--rate",          "--seconds",
-       "--sessions",    "--hands",    "--noise-cm",   "--dropout-every", "--dropout-seconds",
-       "--record",      "--token",    "--out",        "--action",        "--action-at",
-       "--action-send", "--split",    "--in-process", "--model",         "--steps"},
+      {"--source",      "--endpoint",   "--subscribe",  "--rate",          "--seconds",
+       "--sessions",    "--hands",      "--noise-cm",   "--dropout-every", "--dropout-seconds",
+       "--record",      "--token",      "--out",        "--action",        "--action-at",
+       "--action-send", "--split",      "--in-process", "--model",         "--steps",
+       "--scale",       "--eye-height", "--body-height"},
       {}, run);
 }

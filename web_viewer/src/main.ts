@@ -171,10 +171,16 @@ $<HTMLInputElement>('recording').addEventListener('change', async (e) => {
 
 function hud(): void {
   const name = lastPose ? lastPose.session : '-';
-  const client = sessions.find((s) => s.session === name)?.clientName ?? '';
+  const info = sessions.find((s) => s.session === name);
+  const client = info?.clientName ?? '';
   statsEl.dataset.poses = String(poses);
+  // The height: the pose's own; whether it was estimated, from the session list.
+  const height = lastPose && lastPose.bodyHeightM > 0
+    ? `, body ${lastPose.bodyHeightM.toFixed(2)} m${info?.heightEstimated ? ' (estimated)' : ''}`
+    : '';
+  if (lastPose) statsEl.dataset.bodyHeight = lastPose.bodyHeightM.toFixed(3);
   statsEl.textContent = lastPose
-    ? `${name}${client ? ` (${client})` : ''}: ${poses} poses, ${arrivals.length} Hz, ` +
+    ? `${name}${client ? ` (${client})` : ''}${height}: ${poses} poses, ${arrivals.length} Hz, ` +
       `correction ${(lastPose.correctUs / 1000).toFixed(2)} ms, window ${(lastPose.windowAgeUs / 1000).toFixed(0)} ms old, ` +
       `${lastPose.steps} steps/tick${bad ? `, ${bad} bad messages` : ''}`
     : `no poses yet${bad ? ` (${bad} bad messages)` : ''}`;

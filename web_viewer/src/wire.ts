@@ -19,9 +19,16 @@ export interface Pose {
   windowAgeUs: number;
   solveUs: number;
   steps: number;
+  bodyHeightM: number;  // the body's height, given at SessionOpen or estimated; 0 unknown
 }
 
-export interface SessionInfo { session: string; clientName: string; frames: number }
+export interface SessionInfo {
+  session: string;
+  clientName: string;
+  frames: number;
+  bodyHeightM: number;
+  heightEstimated: boolean;
+}
 
 export type Incoming =
   | { kind: 'pose'; pose: Pose }
@@ -64,6 +71,7 @@ export function decode(bytes: Uint8Array): Incoming {
             windowAgeUs: t?.windowAgeUs() ?? 0,
             solveUs: t?.solveUs() ?? 0,
             steps: t?.steps() ?? 0,
+            bodyHeightM: p.bodyHeightM(),
           },
         };
       }
@@ -72,7 +80,12 @@ export function decode(bytes: Uint8Array): Incoming {
         const sessions: SessionInfo[] = [];
         for (let i = 0; i < Math.min(l.sessionsLength(), 1024); ++i) {
           const s = l.sessions(i);
-          if (s) sessions.push({ session: s.session() ?? '', clientName: s.clientName() ?? '', frames: Number(s.frames()) });
+          if (s) {
+            sessions.push({
+              session: s.session() ?? '', clientName: s.clientName() ?? '', frames: Number(s.frames()),
+              bodyHeightM: s.bodyHeightM(), heightEstimated: s.heightEstimated(),
+            });
+          }
         }
         return { kind: 'sessions', sessions };
       }

@@ -79,6 +79,11 @@ if (first < 10) await fail(`no poses reached the page (HUD: ${await page.textCon
 await sleep(1000);
 const second = await posesSeen();
 if (second <= first) await fail(`the HUD's pose count did not grow (${first} -> ${second})`);
+// The replay tells no height: the HUD shows the service's estimate.
+const hudText = await page.textContent('#stats');
+const shownHeight = await page.$eval('#stats', (e) => Number(e.dataset.bodyHeight));
+if (!(shownHeight > 1.2 && shownHeight < 2.2) || !/body \d\.\d\d m/.test(hudText))
+  await fail(`the HUD shows no body height (${shownHeight}; HUD: ${hudText})`);
 
 // Body pixels: the first body's colour (#e08a3c) against the scene, on the canvas itself.
 const bodyPixels = await page.evaluate(() => {

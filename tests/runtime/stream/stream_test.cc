@@ -6,6 +6,7 @@
 #include "core/rotation_torch.h"
 #include "diffusion/config.h"
 #include "motion/features.h"
+#include "stream/calibration.h"
 #include "stream/correction.h"
 #include "stream/observation.h"
 #include "stream/solver.h"
@@ -379,6 +380,81 @@ TEST_F(SolverTest, AWindowIsMovedAlongTheFloorToMeetTheHead) {
     else
       EXPECT_GT(miss, 0.3f);
   }
+}
+
+// A head at the given height, upright, and wrists `span` apart, at time t.
+Observation seen_at(int64_t t_us, float head_y, float span = 0.5f) {
+  Observation o;
+  o.time_us = t_us;
+  o.parts = kPartHead | kPartLeftWrist | kPartRightWrist;
+  o.head = Vector3f(0.1f, head_y, 0.2f);
+  o.wrist[0] = Vector3f(0.1f + span / 2, 1.0f, 0.3f);
+  o.wrist[1] = Vector3f(0.1f - span / 2, 1.0f, 0.3f);
+  return o;
+}
+
+TEST(Calibration, TheStandingHeadGivesTheHeightWithinSecondsAndNeverJumps) {
+  const float standing_head = 1.45f, span = 1.4f, height = 1.6f;
+  for (const float scale : {0.9f, 1.0f, 1.15f}) {
+    HeightEstimator e({}, standing_head, span, Vector3f::Zero(), height);
+    EXPECT_FLOAT_EQ(e.scale(), 1.0f);  // nothing seen yet
+    // A walk: the head bobs up to 4 cm under standing height, 90 Hz; a crouch from 2 to 3 s,
+    // a look at the floor from 3 to 3.5 s, and one frame of a lost head 2 m up at 4 s.
+    float last = 0, largest_step = 0;
+    for (int i = 0; i < 90 * 8; ++i) {
+      const double t = i / 90.0;
+      float y = scale * standing_head - 0.04f * static_cast<float>(std::abs(std::sin(6 * t)));
+      if (t >= 2 && t < 3) y -= 0.5f;
+      Observation o = seen_at(static_cast<int64_t>(t * 1e6), y);
+      if (t >= 3 && t < 3.5) o.head_rotation = axis_angle_to_matrix<float>(Vector3f(1.2f, 0, 0));
+      if (i == 360) o.head.y() = 2 + y;
+      e.observe(o);
+      if (i > 0) largest_step = std::max(largest_step, std::abs(e.height_m() - last));
+      last = e.height_m();
+      if (t >= 5) {
+        EXPECT_NEAR(e.height_m() / (scale * height), 1.0f, 0.03f) << scale << " " << t;
+      }
+    }
+    // Under 1.5 cm a frame while settling, nothing like the 2 m glitch or the 50 cm crouch.
+    EXPECT_LT(largest_step, 0.015f) << scale;
+  }
+}
+
+TEST(Calibration, StretchedArmsBoundTheHeightFromBelow) {
+  // A user who starts crouched (the head 40 cm low) with the arms out: the span says how big
+  // the body is.
+  HeightEstimator e({}, 1.45f, 1.4f, Vector3f::Zero(), 1.6f);
+  for (int i = 0; i < 90 * 2; ++i) e.observe(seen_at(i * 11'111, 1.1f * 1.45f - 0.4f, 1.1f * 1.4f));
+  EXPECT_NEAR(e.scale(), 1.1f, 0.01f);
+}
+
+TEST_F(SolverTest, ASessionWithoutAHeightFindsThePersonsSize) {
+  // A person 1.2 times the default body, standing: no height at SessionOpen.
+  Session estimated(*model_, 0, 1), told(*model_, 1.9f, 2);
+  EXPECT_TRUE(estimated.height_estimated());
+  EXPECT_FALSE(told.height_estimated());
+  EXPECT_FLOAT_EQ(told.body_height_m(), 1.9f);
+  const float truth = 1.2f * model_->body().height_m();
+  BodyFrame last;
+  for (int i = 0; i < 30 * 6; ++i) {
+    const int64_t t = i * kFrameUs;
+    last = estimated.observe(tracker_input(model_->body(), truth_, kVr, t, 1.2f), t);
+    told.observe(tracker_input(model_->body(), truth_, kVr, t, 1.2f), t);
+    if (estimated.due()) {
+      Session* batch[] = {&estimated, &told};
+      tick(*model_, batch, 1, t);
+    }
+  }
+  EXPECT_NEAR(estimated.body_height_m() / truth, 1.0f, 0.03f);
+  EXPECT_FLOAT_EQ(last.body_height_m, estimated.body_height_m());
+  EXPECT_FLOAT_EQ(told.body_height_m(), 1.9f);
+  // At its size the body stands on the floor: its lowest point within 2 cm of the truth's.
+  float lowest = 1e9f, truth_lowest = 1e9f;
+  for (int k = 0; k < body::kNumJoints; ++k) {
+    lowest = std::min(lowest, last.keypoints[k].y());
+    truth_lowest = std::min(truth_lowest, 1.2f * truth_.positions[k].y());
+  }
+  EXPECT_NEAR(lowest, truth_lowest, 0.02f);
 }
 
 TEST(StreamModelTest, StandsInThePriorsMeanPose) {
