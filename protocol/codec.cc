@@ -172,6 +172,13 @@ Status check_body(const TrackerFrame& f, const Limits& limits) {
 Result<Message> read(const w::TrackerFrame& m, const Limits& limits) {
   TrackerFrame out;
   out.timestamp_us = m.timestamp_us();
+  out.predicted_display_time_us = m.predicted_display_time_us();
+  if (out.predicted_display_time_us != 0 &&
+      (out.predicted_display_time_us < out.timestamp_us ||
+       out.predicted_display_time_us - out.timestamp_us > kMaxLookAheadUs))
+    return bad("TrackerFrame.predicted_display_time_us",
+               cat(out.predicted_display_time_us, " is not in [timestamp_us, timestamp_us + ",
+                   kMaxLookAheadUs, "] (timestamp_us ", out.timestamp_us, ")"));
   out.sequence = m.sequence();
   out.valid = static_cast<uint32_t>(m.valid());
   FUSION_RETURN_IF_ERROR(check_parts(out.valid, "TrackerFrame.valid"));
@@ -228,6 +235,7 @@ Result<Message> read(const w::PoseFrame& m, const Limits& limits) {
   out.body_height_m = m.body_height_m();
   if (!std::isfinite(out.body_height_m) || out.body_height_m < 0 || out.body_height_m > 3)
     return bad("PoseFrame.body_height_m", cat(out.body_height_m, " is not in [0, 3] m"));
+  out.display_time_us = m.display_time_us();
   return Message(std::move(out));
 }
 
@@ -339,6 +347,8 @@ struct Writer {
     const w::Pose3 head = to_wire(m.head), lw = to_wire(m.left_wrist), rw = to_wire(m.right_wrist);
     w::TrackerFrameBuilder t(b);
     t.add_timestamp_us(m.timestamp_us);
+    if (m.predicted_display_time_us != 0)
+      t.add_predicted_display_time_us(m.predicted_display_time_us);
     t.add_sequence(m.sequence);
     t.add_valid(static_cast<w::Parts>(m.valid));
     if (m.valid & kHead) t.add_head(&head);
@@ -366,7 +376,7 @@ struct Writer {
     const w::Vec3 t = to_wire(m.translation), g = to_wire(m.global_orient),
                   jaw = to_wire(m.jaw_pose), le = to_wire(m.leye_pose), re = to_wire(m.reye_pose);
     return w::CreatePoseFrame(b, session, m.timestamp_us, m.sequence, &t, &g, body, &jaw, &le, &re,
-                              lh, rh, joints, timings, targets, m.body_height_m)
+                              lh, rh, joints, timings, targets, m.body_height_m, m.display_time_us)
         .Union();
   }
   fb::Offset<void> operator()(const ErrorMessage& m) {

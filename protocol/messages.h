@@ -59,8 +59,15 @@ struct SessionOpen {
   std::string session;      // WebSocket: the session to open or resume; empty: server assigns
 };
 
+// The furthest a tracker frame's predicted display time may lie after its timestamp: a
+// headset predicts one to three frames ahead; more is a clock mix-up.
+inline constexpr uint64_t kMaxLookAheadUs = 200'000;
+
 struct TrackerFrame {
   uint64_t timestamp_us = 0;
+  // When the app will show the answer (OpenXR's predictedDisplayTime); 0: at timestamp_us.
+  // At most kMaxLookAheadUs after it.
+  uint64_t predicted_display_time_us = 0;
   uint32_t sequence = 0;
   uint32_t valid = 0;  // Part flags present in this frame
   RigidPose head, left_wrist, right_wrist;
@@ -94,7 +101,8 @@ struct PoseFrame {
   std::vector<Eigen::Vector3f> joints;   // kNumKeypoints, or empty
   std::vector<Eigen::Vector3f> targets;  // the tracked points it was given
   Timings timings;
-  float body_height_m = 0;  // the body's height, given at SessionOpen or estimated; 0 unknown
+  float body_height_m = 0;       // the body's height, given at SessionOpen or estimated; 0 unknown
+  uint64_t display_time_us = 0;  // the time the pose is for (the frame's display time or stamp)
 };
 
 struct ErrorMessage {

@@ -52,6 +52,7 @@ protocol::WireError wire_error(const Status& status) {
 stream::TrackerInput to_input(const protocol::TrackerFrame& f) {
   stream::TrackerInput in;
   in.time_us = static_cast<int64_t>(f.timestamp_us);
+  in.display_time_us = static_cast<int64_t>(f.predicted_display_time_us);
   in.parts = f.valid;
   in.view_position = f.head.position;
   in.view_orientation = f.head.orientation;
@@ -85,6 +86,7 @@ protocol::PoseFrame to_pose_frame(const std::string& session, const protocol::Tr
   p.timings.solve_us = static_cast<uint32_t>(b.timings.solve_us);
   p.timings.steps = static_cast<uint32_t>(b.timings.steps);
   p.body_height_m = b.body_height_m;
+  p.display_time_us = static_cast<uint64_t>(b.display_time_us);
   return p;
 }
 

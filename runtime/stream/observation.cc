@@ -29,6 +29,34 @@ Observation at_model_size(Observation o, const body::BodyModel& body, float scal
   return o;
 }
 
+Observation extrapolated(const Observation& now, const Observation& before, int64_t to_us) {
+  Observation out = now;
+  out.time_us = to_us;
+  if (before.time_us >= now.time_us || to_us <= now.time_us) return out;
+  const float ahead =
+      static_cast<float>(to_us - now.time_us) / static_cast<float>(now.time_us - before.time_us);
+  const auto on = [&](const Vector3f& p, const Vector3f& q) { return p + ahead * (p - q); };
+  const auto turned = [&](const Matrix3f& r, const Matrix3f& q) {
+    const Eigen::AngleAxisf step(r * q.transpose());
+    return Matrix3f(Eigen::AngleAxisf(ahead * step.angle(), step.axis()) * r);
+  };
+  const uint32_t both = now.parts & before.parts;
+  if (both & kPartHead) {
+    out.head = on(now.head, before.head);
+    out.head_rotation = turned(now.head_rotation, before.head_rotation);
+  }
+  for (int side = 0; side < 2; ++side) {
+    if (both & wrist_part(side)) {
+      out.wrist[side] = on(now.wrist[side], before.wrist[side]);
+      out.wrist_rotation[side] = turned(now.wrist_rotation[side], before.wrist_rotation[side]);
+    }
+    if (both & fingertip_part(side))
+      for (int f = 5 * side; f < 5 * side + 5; ++f)
+        out.fingertips[f] = on(now.fingertips[f], before.fingertips[f]);
+  }
+  return out;
+}
+
 Observation to_observation(const TrackerInput& in, const body::BodyModel& body, float scale) {
   Observation o;
   o.time_us = in.time_us;

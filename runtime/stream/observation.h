@@ -40,6 +40,8 @@ inline uint32_t hand_joint_part(int side) {
 
 struct TrackerInput {
   int64_t time_us = 0;
+  // When the app will show the answer (OpenXR's predicted display time); 0: at time_us.
+  int64_t display_time_us = 0;
   uint32_t parts = 0;
   Eigen::Vector3f view_position = Eigen::Vector3f::Zero();
   Eigen::Quaternionf view_orientation = Eigen::Quaternionf::Identity();
@@ -78,6 +80,11 @@ Observation to_observation(const TrackerInput& input, const body::BodyModel& bod
 // default body's at either size). to_observation(in, body, s) is at_model_size(
 // to_observation(in, body, 1), body, s).
 Observation at_model_size(Observation o, const body::BodyModel& body, float scale);
+
+// `now` carried on to `to_us` at the velocity it had since `before` (an earlier observation of
+// the same trackers): positions linearly, the head's and wrists' rotations at their angular
+// velocity. A part `before` lacks is held; the finger joints' rotations are held.
+Observation extrapolated(const Observation& now, const Observation& before, int64_t to_us);
 
 // What a headset would report of a body at one instant (the inverse of to_observation): the
 // view pose from the head joint, the wrist poses, the fingertips and, when `parts` asks for

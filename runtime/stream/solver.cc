@@ -268,8 +268,20 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
       scale_ = height_.scale();
     }
   }
+  // The body at the frame's predicted display time when it gave one: the trackers carried on at
+  // their velocity over the last model frame, the window at that time.
+  const int64_t at_us = input.display_time_us > user.time_us
+                            ? std::min(input.display_time_us, user.time_us + kMaxLookAheadUs)
+                            : user.time_us;
+  Observation o =
+      at_model_size(at_us > user.time_us
+                        ? extrapolated(user,
+                                       buffer_.sample(user.time_us - kFrameUs,
+                                                      static_cast<int64_t>(params.max_gap_s * 1e6)),
+                                       at_us)
+                        : user,
+                    body, scale_);
   // During an action the hands are the window's: the correction sees the head only.
-  Observation o = at_model_size(user, body, scale_);
   if (acting_locked(o.time_us))
     o.parts &= ~(kPartLeftWrist | kPartRightWrist | kPartLeftFingertips | kPartRightFingertips |
                  kPartLeftHandJoints | kPartRightHandJoints);
@@ -291,6 +303,7 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
   const body::Pose base = solved_ ? pose_at(o.time_us) : standing_under(model_, o);
   BodyFrame out;
   out.time_us = input.time_us;
+  out.display_time_us = at_us;
   out.pose = correct(body, base, o, arm_weight, params.correction);
   if (acting_locked(o.time_us)) {
     // Every contact in force now, eased in over action_lead_s and out over action_tail_s, the

@@ -40,6 +40,8 @@
 namespace fusion::stream {
 
 inline constexpr int64_t kFrameUs = 33'333;  // one model frame (30 fps), rounded
+// The furthest ahead of its tracker frame a body is answered (a predicted display time).
+inline constexpr int64_t kMaxLookAheadUs = 200'000;
 
 // The motion a tick warm-starts from, before it is encoded and noised: the last decoded world
 // window (translation (N, 3), local rotations (N, 55, 3, 3)) shifted by the newest.size()
@@ -149,8 +151,9 @@ struct Timings {
 
 // A full body answering one tracker frame, at the user's size.
 struct BodyFrame {
-  int64_t time_us = 0;  // the tracker frame's
-  body::Pose pose;      // SMPL-X parameters, world (translation at the user's size)
+  int64_t time_us = 0;          // the tracker frame's
+  int64_t display_time_us = 0;  // the time the body is for: the frame's display time or time_us
+  body::Pose pose;              // SMPL-X parameters, world (translation at the user's size)
   std::array<Eigen::Vector3f, body::kNumKeypoints> keypoints;  // world, metres
   std::vector<Eigen::Vector3f> targets;  // tracked points given: head, wrists, fingertips
   Timings timings;

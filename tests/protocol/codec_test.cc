@@ -177,6 +177,17 @@ TEST(Codec, RefusesFramesThatAreNotABody) {
   reach.left_wrist.position = reach.head.position + Eigen::Vector3f(2, 0, 0);
   reach.valid = kHead | kLeftWrist;
   expect_error(encode(reach), "TrackerFrame.left_wrist: position");
+  // A display time before the frame, or further ahead than a headset predicts.
+  TrackerFrame early = full_frame();
+  early.timestamp_us = 1'000'000;
+  early.predicted_display_time_us = 999'000;
+  expect_error(encode(early), "TrackerFrame.predicted_display_time_us: 999000 is not in");
+  early.predicted_display_time_us = 1'300'000;
+  expect_error(encode(early), "TrackerFrame.predicted_display_time_us: 1300000 is not in");
+  early.predicted_display_time_us = 1'020'000;
+  const Result<Message> ahead = decode(encode(early));
+  ASSERT_TRUE(ahead.ok()) << ahead.status().message();
+  EXPECT_EQ(std::get<TrackerFrame>(ahead.value()).predicted_display_time_us, 1'020'000u);
   // The limits are the codec's to set.
   Limits room;
   room.room_radius_m = 1;

@@ -73,7 +73,8 @@ constexpr const char* kUsage =
     "                     [--seconds S] [--sessions N] [--hands tips|joints|none]\n"
     "                     [--noise-cm X] [--split NAME] [--dropout-every S --dropout-seconds S]\n"
     "                     [--record FILE] [--token T] [--scale S | --eye-height M]\n"
-    "                     [--body-height M] --out report.json\n"
+    "                     [--body-height M] [--look-ahead-ms X [--predict yes|no]]\n"
+    "                     --out report.json\n"
     "       fusion-replay --source PATH --in-process CONFIG|default [--model FILE] [--steps N]\n"
     "                     [the same clip, rate and tracker flags] --out report.json\n"
     "       fusion-replay --subscribe URL --record FILE --seconds S\n";
@@ -249,6 +250,10 @@ struct Options {
   bool send_action = true;  // false: only measure the plan's sites (the baseline)
   float scale = 1;          // the person is the clip's body this many times over
   float body_height_m = 0;  // told at SessionOpen; 0: the service estimates it
+  // Each answer is scored against the clip this much after its tracker frame (the display
+  // time), and with `predict` the frames say so (predicted_display_time_us).
+  double look_ahead_s = 0;
+  bool predict = true;
 };
 
 // The default body's eye height standing at rest (the eyes' midpoint over its lowest point).
@@ -556,11 +561,14 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
       const uint32_t parts = tracked_at(*clip, clip_time, o, rng, noise, &fk);
       frame = tracker_frame(stream::tracker_input(model, fk, parts, tracker_now_us(), o.scale),
                             static_cast<uint32_t>(i));
+      if (o.predict && o.look_ahead_s > 0)
+        frame.predicted_display_time_us =
+            frame.timestamp_us + static_cast<uint64_t>(std::llround(o.look_ahead_s * 1e6));
     } else {
       frame.sequence = static_cast<uint32_t>(i);
       frame.timestamp_us = static_cast<uint64_t>(tracker_now_us());
     }
-    in_flight[frame.sequence] = {now_us(), clip_time};
+    in_flight[frame.sequence] = {now_us(), clip_time + o.look_ahead_s};
     if (o.action != nullptr && action_us < 0 && clip_time >= o.action_at_s) {
       action_us = static_cast<int64_t>(frame.timestamp_us);
       if (o.send_action && !c.act(o.action->name).ok()) action_us = -1;
@@ -594,9 +602,11 @@ void run_in_process(const Clip& clip, const Options& o, const stream::StreamMode
     const int64_t t_us = start_us + static_cast<int64_t>(clip_time * 1e6);
     body::FkFrame fk;
     const uint32_t parts = tracked_at(clip, clip_time, o, rng, noise, &fk);
-    const body::FkFrame truth = truth_at(clip, clip_time, o);
-    const stream::BodyFrame answer =
-        session.observe(stream::tracker_input(model, fk, parts, t_us, o.scale), t_us);
+    const body::FkFrame truth = truth_at(clip, clip_time + o.look_ahead_s, o);
+    stream::TrackerInput input = stream::tracker_input(model, fk, parts, t_us, o.scale);
+    if (o.predict && o.look_ahead_s > 0)
+      input.display_time_us = t_us + static_cast<int64_t>(std::llround(o.look_ahead_s * 1e6));
+    const stream::BodyFrame answer = session.observe(input, t_us);
     report->heights.emplace_back(clip_time, answer.body_height_m);
     ++report->sent;
     ++report->received;
@@ -651,6 +661,14 @@ Status run(const tools::Flags& a) {
     FUSION_ASSIGN_OR_RETURN(const double eye, a.positive_number("--eye-height", 1.6));
     o.scale = static_cast<float>(eye / eye_height_m(*body::BodyModel::default_body()));
   }
+  FUSION_ASSIGN_OR_RETURN(const double look_ahead_ms, a.number("--look-ahead-ms", 0.0));
+  if (look_ahead_ms > 200)
+    return Status::error(ErrorCode::kInvalidArgument, "--look-ahead-ms: at most 200");
+  o.look_ahead_s = look_ahead_ms * 1e-3;
+  const std::string predict = a.get("--predict", "yes");
+  if (predict != "yes" && predict != "no")
+    return Status::error(ErrorCode::kInvalidArgument, "--predict: yes or no");
+  o.predict = predict == "yes";
   FUSION_ASSIGN_OR_RETURN(const double told, a.number("--body-height", 0.0));
   o.body_height_m = static_cast<float>(told);
   if (o.scale < 0.5f || o.scale > 1.5f || told < 0 || told > 3)
@@ -851,6 +869,8 @@ Status run(const tools::Flags& a) {
   if (subscriber) report["subscriber_poses"] = subscribed.load();
   // The body height the answers were at: the truth is the clip's body at --scale.
   const double truth_m = o.scale * model->height_m();
+  report["look_ahead_ms"] = 1e3 * o.look_ahead_s;
+  report["predicted"] = o.predict && o.look_ahead_s > 0;
   report["scale"] = o.scale;
   report["eye_height_m"] = o.scale * eye_height_m(*model);
   report["body_height_m_told"] = o.body_height_m;
@@ -937,10 +957,10 @@ Status run(const tools::Flags& a) {
 int main(int argc, char** argv) {
   return tools::run_tool(
       "fusion-replay", kUsage, argc, argv,
-      {"--source",      "--endpoint",   "--subscribe",  "--rate",          "--seconds",
-       "--sessions",    "--hands",      "--noise-cm",   "--dropout-every", "--dropout-seconds",
-       "--record",      "--token",      "--out",        "--action",        "--action-at",
-       "--action-send", "--split",      "--in-process", "--model",         "--steps",
-       "--scale",       "--eye-height", "--body-height"},
+      {"--source",      "--endpoint",   "--subscribe",   "--rate",          "--seconds",
+       "--sessions",    "--hands",      "--noise-cm",    "--dropout-every", "--dropout-seconds",
+       "--record",      "--token",      "--out",         "--action",        "--action-at",
+       "--action-send", "--split",      "--in-process",  "--model",         "--steps",
+       "--scale",       "--eye-height", "--body-height", "--look-ahead-ms", "--predict"},
       {}, run);
 }

@@ -72,6 +72,27 @@ TEST(Observation, TrackerInputRecoversTheBody) {
   EXPECT_LT(rotation_error(o.fingers[0][4], fk.rotations[body::kLeftIndex1 + 4]), 1e-4f);
 }
 
+TEST(Observation, ExtrapolatedCarriesPositionsAndTurnsOn) {
+  Observation before, now;
+  before.time_us = 0;
+  now.time_us = 20'000;
+  before.parts = now.parts = kPartHead | kPartLeftWrist;
+  before.head = Vector3f(0, 1.6f, 0);
+  now.head = Vector3f(0.02f, 1.6f, 0);  // 1 m/s along x
+  before.head_rotation = Matrix3f::Identity();
+  now.head_rotation = axis_angle_to_matrix<float>(Vector3f(0, 0.1f, 0));  // 5 rad/s about y
+  now.wrist[0] = Vector3f(0.3f, 1, 0);  // held: no earlier wrist... given, but not moving
+  before.wrist[0] = now.wrist[0];
+  const Observation later = extrapolated(now, before, 60'000);
+  EXPECT_EQ(later.time_us, 60'000);
+  EXPECT_TRUE(later.head.isApprox(Vector3f(0.06f, 1.6f, 0), 1e-5f));
+  EXPECT_LT(rotation_error(later.head_rotation, axis_angle_to_matrix<float>(Vector3f(0, 0.3f, 0))),
+            1e-5f);
+  EXPECT_TRUE(later.wrist[0].isApprox(now.wrist[0]));
+  // Nothing to go on: held.
+  EXPECT_TRUE(extrapolated(now, now, 60'000).head.isApprox(now.head));
+}
+
 TEST(ObservationBuffer, InterpolatesHoldsAndForgets) {
   ObservationBuffer buffer(1'000'000);
   Observation a, b;
@@ -426,6 +447,32 @@ TEST(Calibration, StretchedArmsBoundTheHeightFromBelow) {
   HeightEstimator e({}, 1.45f, 1.4f, Vector3f::Zero(), 1.6f);
   for (int i = 0; i < 90 * 2; ++i) e.observe(seen_at(i * 11'111, 1.1f * 1.45f - 0.4f, 1.1f * 1.4f));
   EXPECT_NEAR(e.scale(), 1.1f, 0.01f);
+}
+
+TEST_F(SolverTest, ABodyForTheDisplayTimeIsWhereTheTrackersWillBe) {
+  // The whole body walking along x at 1 m/s; the app shows each answer 40 ms after its frame.
+  Session now(*model_, 1.0f * model_->body().height_m(), 1),
+      ahead(*model_, 1.0f * model_->body().height_m(), 2);
+  BodyFrame a, b;
+  body::FkFrame moved = truth_;
+  for (int i = 0; i < 90; ++i) {
+    const int64_t t = i * 11'111;
+    for (int k = 0; k < body::kNumKeypoints; ++k)
+      moved.positions[k] = truth_.positions[k] + Vector3f(1e-6f * t, 0, 0);
+    TrackerInput in = tracker_input(model_->body(), moved, kVr, t);
+    a = now.observe(in, t);
+    in.display_time_us = t + 40'000;
+    b = ahead.observe(in, t);
+  }
+  EXPECT_EQ(a.display_time_us, a.time_us);
+  EXPECT_EQ(b.display_time_us, b.time_us + 40'000);
+  // Where the head and wrists will be: 4 cm on for the current answer, within 2 mm for the
+  // predicted one.
+  for (int k : {body::kHead, body::kLeftWrist, body::kRightWrist}) {
+    const Vector3f then = moved.positions[k] + Vector3f(0.04f, 0, 0);
+    EXPECT_NEAR((a.keypoints[k] - then).norm(), 0.04f, 0.005f) << k;
+    EXPECT_LT((b.keypoints[k] - then).norm(), 0.002f) << k;
+  }
 }
 
 TEST_F(SolverTest, ASessionWithoutAHeightFindsThePersonsSize) {

@@ -1,0 +1,65 @@
+#!/usr/bin/env bash
+# Poses for the display time (issue 19): the test split's walking, turning and running takes and
+# a held-out two-hand raise at 90 Hz with head, wrists and fingertips, each answer scored
+# against the capture LOOK ms after its tracker frame (when a headset shows it), with frames
+# that say so (predicted_display_time_us: the service answers for that time) and without (the
+# current pose, the baseline), for look-aheads of 20 and 40 ms. In process (the same figures
+# every run; 4 steps a tick), then once through fusion-serve on loopback for the latency.
+#
+#   tools/replay/predict_report.sh [MODEL [SECONDS]]   (default models/fusion-stream.pt, 8 s)
+#
+# Needs build/datasets/seen and the unpacked captures (models/README.md).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+model=${1:-models/fusion-stream.pt}
+seconds=${2:-8}
+out=build/predict_report
+mkdir -p "$out"
+take() {  # the first unpacked Bandai-Namco take whose name matches
+  (find build/data/bandai2 -name "$1" || true) | sort | sed -n 1p
+}
+test_take() { take "$(grep -m1 "_$1_" build/datasets/seen/splits/test.txt).bvh"; }
+walk=$(test_take walk) turn=$(test_take walk-turn-left) run=$(test_take run)
+raise=$(take '*raise-up-both-hands_normal_001.bvh')
+for f in "$walk" "$turn" "$run" "$raise"; do
+  [ -n "$f" ] || { echo "unpack the captures first (tools/test.sh does)"; exit 1; }
+done
+echo "model: $model; in process, 90 Hz, head + wrists + fingertips; error against the capture at the display time"
+echo
+echo "| look-ahead ms | clip | MPJPE cm: predicted (current) | ratio | head + wrists cm: predicted (current) | ratio | jitter: predicted (current) | ratio |"
+echo "|---|---|---|---|---|---|---|---|"
+for look in 20 40; do
+  for clip in "seen walk:$walk" "seen turn:$turn" "seen run:$run" "unseen raise:$raise"; do
+    label=${clip%%:*} source=${clip#*:}
+    base="$out/${label// /_}-$look"
+    for predict in yes no; do
+      build/bin/fusion-replay --source "$source" --in-process default --model "$model" \
+        --steps 4 --rate 90 --seconds "$seconds" --hands tips --look-ahead-ms "$look" \
+        --predict "$predict" --out "$base-$predict.json" > /dev/null
+    done
+    python3 - "$base" "$look" "$label" << 'PY'
+import json, sys
+p = json.load(open(sys.argv[1] + "-yes.json"))
+c = json.load(open(sys.argv[1] + "-no.json"))
+row = [sys.argv[2], sys.argv[3]]
+for key in ("mpjpe_cm", "head_wrists_error_cm", "jitter"):
+    fmt = "%.0f (%.0f)" if key == "jitter" else "%.2f (%.2f)"
+    row += [fmt % (p[key], c[key]), "%.2f" % (p[key] / c[key])]
+print("| " + " | ".join(row) + " |")
+PY
+  done
+done
+echo
+# The latency through the service, predicting 40 ms ahead.
+source tools/replay/serve_lib.sh
+start_service "$out/serve.log" --model "$model"
+build/bin/fusion-replay --source "$walk" --endpoint "$zin" --rate 90 --seconds "$seconds" \
+  --hands tips --look-ahead-ms 40 --out "$out/service.json" > /dev/null
+python3 - "$out/service.json" << 'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+print("Through fusion-serve (seen walk, 40 ms ahead, 90 Hz): %d of %d answered, latency p50 "
+      "%.2f ms, p99 %.2f ms; MPJPE at the display time %.2f cm" % (
+          r["poses_received"], r["frames_sent"], r["latency_ms_p50"], r["latency_ms_p99"],
+          r["mpjpe_cm"]))
+PY
