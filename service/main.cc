@@ -29,7 +29,7 @@ constexpr const char* kUsage =
     "                    [--bind ADDR] [--token TOKEN] [--config FILE] [--web-root DIR]\n"
     "                    [--max-sessions N] [--idle-timeout S] [--threads N]\n"
     "                    [--vmc HOST:PORT [--vmc-session ID]] [--record-dir DIR]\n"
-    "                    [--curve-key-file FILE] [--plans DIR]\n"
+    "                    [--curve-key-file FILE] [--plans DIR] [--smplx FILE]\n"
     "       fusion-serve --curve-keygen FILE\n";
 
 int serve(int argc, char** argv) {

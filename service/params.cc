@@ -4,6 +4,7 @@
 #include <unistd.h>
 #include <zmq.h>
 
+#include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -84,6 +85,9 @@ Status apply_config(const std::string& path, ServeParams* p) {
   run(get(j, "record_dir", &p->record_dir, &seen));
   run(get(j, "curve_key_file", &p->curve_key_file, &seen));
   run(get(j, "plans_dir", &p->plans_dir, &seen));
+  run(get(j, "smplx", &p->smplx, &seen));
+  run(get(j, "betas", &p->betas, &seen));
+  run(get(j, "fingertip_vertices", &p->fingertip_vertices, &seen));
   seen.insert("stream");
   if (j.contains("stream")) {
     const json& js = j.at("stream");
@@ -143,6 +147,14 @@ Status validate(const ServeParams& p) {
                    "], past_noise_t in [0, noise_t], ramp_frames in [1, window] and ",
                    "lookahead_frames in [0, window - 2 hop], recentre_m positive, foot_plant_m ",
                    "below foot_release_m and foot_release_s at least 0"));
+  for (const float b : p.betas)
+    if (!std::isfinite(b) || std::abs(b) > 10) return bad("betas must be finite, within +-10");
+  if ((!p.betas.empty() || !p.fingertip_vertices.empty()) && p.smplx.empty())
+    return bad("betas and fingertip_vertices need an SMPL-X model (--smplx)");
+  if (!p.fingertip_vertices.empty() &&
+      p.fingertip_vertices.size() != static_cast<size_t>(body::kNumFingertips))
+    return bad(cat("fingertip_vertices: ", p.fingertip_vertices.size(), " given, ",
+                   body::kNumFingertips, " wanted (thumb to pinky, left then right)"));
   if (!(s.calibration.settle_s >= 0) || !(s.calibration.tau_s > 0))
     return bad("stream: calibration_settle_s must be at least 0 and calibration_tau_s positive");
   for (const std::string& e : {p.zmq_in, p.zmq_out, p.http}) {
@@ -231,6 +243,8 @@ Result<ServeParams> parse_serve_args(int argc, char** argv) {
       p.curve_key_file = value;
     else if (name == "--plans")
       p.plans_dir = value;
+    else if (name == "--smplx")
+      p.smplx = value;
     else if (name == "--max-sessions")
       FUSION_RETURN_IF_ERROR(number(&p.max_sessions));
     else if (name == "--idle-timeout")

@@ -28,16 +28,21 @@ struct ServeParams {
   std::string record_dir;          // every session's poses to DIR/<session>.fsnrec; empty: none
   std::string curve_key_file;      // ZeroMQ CURVE: a file holding the service's secret key (Z85)
   std::string plans_dir;           // contact plans live actions name; fusion-serve: the library
+  std::string smplx;               // the user's SMPL-X model (.npz): answers on that body
+  std::vector<float> betas;        // its shape (at most the file's shape dirs); empty: the mean
+  // Its fingertip vertices, thumb to pinky, left then right; empty: SMPL-X's usual ones.
+  std::vector<int> fingertip_vertices;
   stream::StreamParams stream;
 };
 
 // Flags: --model FILE --zmq-in URL --zmq-out URL --http HOST:PORT --bind ADDR --token TOKEN
 // --config FILE --web-root DIR --max-sessions N --idle-timeout S --threads N --vmc HOST:PORT
-// --vmc-session ID --record-dir DIR --curve-key-file FILE --plans DIR. --bind replaces
+// --vmc-session ID --record-dir DIR --curve-key-file FILE --plans DIR --smplx FILE. --bind replaces
 // the host of all three endpoints. A non-loopback endpoint without a token is refused.
 Result<ServeParams> parse_serve_args(int argc, char** argv);
 
-// JSON keys as the struct members; "stream": {"window", "hop", "ddim_steps", "min_steps",
+// JSON keys as the struct members ("betas": [numbers], "fingertip_vertices": [10 ids]);
+// "stream": {"window", "hop", "ddim_steps", "min_steps",
 // "max_steps", "learning_rate", "align_window",
 // "prior_weight", "max_gap_s", "arm_blend_s", "contact_weight",
 // "action_lead_s", "action_tail_s", "noise_t", "past_noise_t", "ramp_frames", "bf16",

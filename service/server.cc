@@ -1,6 +1,10 @@
 #include "service/server.h"
 
+#include <algorithm>
+
+#include "body/smplx_model.h"
 #include "core/log.h"
+#include "core/strings.h"
 #include "diffusion/trainer.h"
 
 namespace fusion::service {
@@ -51,8 +55,23 @@ void Server::stop() {
 
 Result<std::unique_ptr<stream::StreamModel>> load_model(const ServeParams& p) {
   FUSION_ASSIGN_OR_RETURN(diffusion::Prior prior, diffusion::load_prior(p.model));
-  auto model = std::make_unique<stream::StreamModel>(std::move(prior),
-                                                     body::BodyModel::default_body(), p.stream);
+  std::shared_ptr<const body::BodyModel> own;
+  if (!p.smplx.empty()) {
+    FUSION_ASSIGN_OR_RETURN(body::SmplxModel smplx, body::SmplxModel::load(p.smplx));
+    const auto file = std::make_shared<const body::SmplxModel>(std::move(smplx));
+    if (static_cast<int64_t>(p.betas.size()) > file->num_shape_dirs())
+      return Status::error(ErrorCode::kInvalidArgument,
+                           cat("betas: ", p.betas.size(), " given, '", p.smplx, "' has ",
+                               file->num_shape_dirs(), " shape directions"));
+    std::array<int, body::kNumFingertips> tips = body::kSmplxFingertipVertices;
+    if (!p.fingertip_vertices.empty())
+      std::copy(p.fingertip_vertices.begin(), p.fingertip_vertices.end(), tips.begin());
+    FUSION_ASSIGN_OR_RETURN(own, body::BodyModel::from_smplx(file, p.betas, tips));
+    log::info("serve", "answers on the SMPL-X body of '", p.smplx, "' (", p.betas.size(),
+              " betas, ", own->height_m(), " m)");
+  }
+  auto model = std::make_unique<stream::StreamModel>(
+      std::move(prior), body::BodyModel::default_body(), p.stream, std::move(own));
   stream::Session warm(*model, 0, 1);
   body::FkFrame fk;
   body::forward_kinematics(model->body(), body::Pose::rest(), &fk);

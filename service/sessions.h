@@ -63,6 +63,7 @@ class SessionManager {
 
   std::vector<std::shared_ptr<SessionEntry>> due() const;
   protocol::SessionList list() const;
+  const stream::StreamModel& model() const { return model_; }
   // Per-session gauges in the Prometheus text format (each session's body height).
   std::string render_metrics() const;
   size_t size() const;

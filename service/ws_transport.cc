@@ -10,6 +10,7 @@
 #include "core/log.h"
 #include "core/strings.h"
 #include "protocol/codec.h"
+#include "service/body_mesh.h"
 #include "service/scheduler.h"
 
 namespace fusion::service {
@@ -68,7 +69,7 @@ std::string origin_host(const std::string& origin) {
 }  // namespace
 
 struct WsTransport::Mounts {
-  lws_http_mount metrics, files;
+  lws_http_mount metrics, body, files;
 };
 
 struct WsTransport::Callbacks {
@@ -78,7 +79,11 @@ struct WsTransport::Callbacks {
 
 WsTransport::WsTransport(const ServeParams& params, SessionManager* sessions, Metrics* metrics,
                          const Fanout* fanout)
-    : params_(params), sessions_(sessions), metrics_(metrics), fanout_(fanout) {}
+    : params_(params),
+      sessions_(sessions),
+      metrics_(metrics),
+      fanout_(fanout),
+      body_(body_mesh_json(sessions->model().answer_body())) {}
 
 WsTransport::~WsTransport() { stop(); }
 
@@ -103,14 +108,20 @@ Status WsTransport::start() {
       {nullptr, nullptr, ".fsnrec", "application/octet-stream"}};
   mounts_ = std::make_unique<Mounts>();
   lws_http_mount& metrics_mount = mounts_->metrics;
+  lws_http_mount& body_mount = mounts_->body;
   lws_http_mount& files_mount = mounts_->files;
   std::memset(&metrics_mount, 0, sizeof metrics_mount);
   metrics_mount.mountpoint = "/metrics";
   metrics_mount.mountpoint_len = 8;
   metrics_mount.protocol = "fusion-metrics";
   metrics_mount.origin_protocol = LWSMPRO_CALLBACK;
+  // /body: the same callback, which tells the two apart by the path.
+  body_mount = metrics_mount;
+  body_mount.mountpoint = "/body";
+  body_mount.mountpoint_len = 5;
+  body_mount.mount_next = &metrics_mount;
   std::memset(&files_mount, 0, sizeof files_mount);
-  files_mount.mount_next = &metrics_mount;
+  files_mount.mount_next = &body_mount;
   files_mount.mountpoint = "/";
   files_mount.mountpoint_len = 1;
   files_mount.origin = params_.web_root.c_str();
@@ -129,7 +140,7 @@ Status WsTransport::start() {
   info.port = port;
   info.iface = host_ == "0.0.0.0" || host_.empty() ? nullptr : host_.c_str();
   info.protocols = kProtocols;
-  info.mounts = params_.web_root.empty() ? &metrics_mount : &files_mount;
+  info.mounts = params_.web_root.empty() ? &body_mount : &files_mount;
   info.vhost_name = "fusion";
   lws_vhost* vhost = lws_create_vhost(context_, &info);
   if (vhost == nullptr) {
@@ -359,10 +370,21 @@ int WsTransport::Callbacks::metrics(lws* wsi, lws_callback_reasons reason, void*
     case LWS_CALLBACK_HTTP: {
       WsTransport* self = transport_of(wsi);
       delete data->body;
-      data->body = new std::string(self->metrics_->render() + self->sessions_->render_metrics());
+      char uri[64] = {};
+      lws_hdr_copy(wsi, uri, sizeof uri, WSI_TOKEN_GET_URI);
+      const bool body = std::string_view(uri).rfind("/body", 0) == 0;
+      if (body && self->body_.empty()) {
+        if (lws_return_http_status(wsi, HTTP_STATUS_NOT_FOUND,
+                                   "no SMPL-X body (fusion-serve --smplx)"))
+          return -1;
+        return lws_http_transaction_completed(wsi) ? -1 : 0;
+      }
+      data->body = new std::string(
+          body ? self->body_ : self->metrics_->render() + self->sessions_->render_metrics());
       uint8_t buf[LWS_PRE + 512];
       uint8_t *start = buf + LWS_PRE, *p = start, *end = buf + sizeof buf - 1;
-      if (lws_add_http_common_headers(wsi, HTTP_STATUS_OK, "text/plain; version=0.0.4",
+      if (lws_add_http_common_headers(wsi, HTTP_STATUS_OK,
+                                      body ? "application/json" : "text/plain; version=0.0.4",
                                       data->body->size(), &p, end) ||
           lws_finalize_write_http_header(wsi, start, &p, end))
         return 1;

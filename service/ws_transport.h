@@ -57,6 +57,7 @@ class WsTransport : public PoseSink {
   lws_context* context_ = nullptr;
   int port_ = 0;
   std::string host_;
+  std::string body_;  // the answer body's mesh for /body (body_mesh.h); empty: 404
   std::atomic<bool> running_{false};
   std::thread thread_;
   std::mutex mutex_;

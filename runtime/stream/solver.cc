@@ -193,8 +193,12 @@ struct TickAccess {
 };
 
 StreamModel::StreamModel(diffusion::Prior prior, std::shared_ptr<const body::BodyModel> body,
-                         StreamParams params)
-    : prior_(std::move(prior)), body_(std::move(body)), torch_body_(*body_), params_(params) {
+                         StreamParams params, std::shared_ptr<const body::BodyModel> answer_body)
+    : prior_(std::move(prior)),
+      body_(std::move(body)),
+      answer_body_(answer_body ? std::move(answer_body) : body_),
+      torch_body_(*body_),
+      params_(params) {
   for (auto& p : prior_.denoiser->parameters()) p.requires_grad_(false);
   torch::NoGradGuard no_grad;
   const motion::Decoded mean = motion::decode_canonical(
@@ -232,14 +236,16 @@ HeightEstimator StreamModel::height_estimator() const {
 
 Session::Session(const StreamModel& model, float body_height_m, uint64_t seed)
     : model_(model),
-      estimating_(body_height_m <= 0 && model.params().calibration.enabled),
-      scale_(body_height_m > 0 ? body_height_m / model.body().height_m() : 1.0f),
+      estimating_(body_height_m <= 0 && model.params().calibration.enabled && !model.own_body()),
+      scale_((body_height_m > 0 ? body_height_m : model.answer_body().height_m()) /
+             model.body().height_m()),
       height_(model.height_estimator()),
       buffer_(static_cast<int64_t>(model.params().window + 30) * kFrameUs),
       generator_(at::make_generator<at::CPUGeneratorImpl>(seed)) {}
 
 BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
-  const body::BodyModel& body = model_.body();
+  // The answer's body: the prior's, or the user's own (StreamModel::answer_body()).
+  const body::BodyModel& body = model_.answer_body();
   const StreamParams& params = model_.params();
   const Observation user = to_observation(input, body, 1.0f);
   std::lock_guard lock(mutex_);
@@ -280,7 +286,7 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
                                                       static_cast<int64_t>(params.max_gap_s * 1e6)),
                                        at_us)
                         : user,
-                    body, scale_);
+                    body, answer_scale());
   // During an action the hands are the window's: the correction sees the head only.
   if (acting_locked(o.time_us))
     o.parts &= ~(kPartLeftWrist | kPartRightWrist | kPartLeftFingertips | kPartRightFingertips |
@@ -330,16 +336,17 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
   out.timings = solve_;
   out.timings.correct_us = steady_now_us() - t0;
   out.timings.window_age_us = solved_ ? now_us - solved_at_us_ : 0;
-  for (int k = 0; k < body::kNumKeypoints; ++k) out.keypoints[k] = fk.positions[k] * scale_;
-  out.pose.translation *= scale_;
-  out.body_height_m = scale_ * body.height_m();
+  const float scale = answer_scale();
+  for (int k = 0; k < body::kNumKeypoints; ++k) out.keypoints[k] = fk.positions[k] * scale;
+  out.pose.translation *= scale;
+  out.body_height_m = scale * body.height_m();
   for (int i = 0; i < kNumTracked; ++i)
-    if (o.parts & tracked_part(i)) out.targets.push_back(tracked_position(o, i) * scale_);
+    if (o.parts & tracked_part(i)) out.targets.push_back(tracked_position(o, i) * scale);
   return out;
 }
 
 body::Pose Session::lock_feet_locked(int64_t time_us, const body::Pose& pose) {
-  const body::BodyModel& body = model_.body();
+  const body::BodyModel& body = model_.answer_body();
   const StreamParams& params = model_.params();
   body::FkFrame fk;
   body::forward_kinematics(body, pose, &fk);

@@ -116,11 +116,16 @@ struct StreamParams {
 
 class StreamModel {
  public:
+  // answer_body: the body the answers are given on (the user's SMPL-X body, fusion-serve
+  // --smplx); null: `body`, the prior's. The window is always solved on the prior's body.
   StreamModel(diffusion::Prior prior, std::shared_ptr<const body::BodyModel> body,
-              StreamParams params);
+              StreamParams params, std::shared_ptr<const body::BodyModel> answer_body = nullptr);
 
   const diffusion::Prior& prior() const { return prior_; }
   const body::BodyModel& body() const { return *body_; }
+  const body::BodyModel& answer_body() const { return *answer_body_; }
+  // Whether answers are on a body of the user's own (answer_body() is not body()).
+  bool own_body() const { return answer_body_ != body_; }
   const body::TorchBody& torch_body() const { return torch_body_; }
   const StreamParams& params() const { return params_; }
   // The prior's mean pose, standing at the origin facing +z: the data's average joint rotations
@@ -134,7 +139,7 @@ class StreamModel {
 
  private:
   diffusion::Prior prior_;
-  std::shared_ptr<const body::BodyModel> body_;
+  std::shared_ptr<const body::BodyModel> body_, answer_body_;
   body::TorchBody torch_body_;
   body::Pose standing_;
   at::Tensor standing_features_;
@@ -169,7 +174,8 @@ struct TimedContact {
 class Session {
  public:
   // body_height_m 0: estimated from the tracking (StreamParams::calibration), or the default
-  // body's height when that is off.
+  // body's height when that is off; on a body of the user's own (StreamModel::own_body()),
+  // that body's height.
   Session(const StreamModel& model, float body_height_m, uint64_t seed);
 
   // Stores the frame and answers it. A frame older than the newest is answered but not stored
@@ -207,7 +213,11 @@ class Session {
   const StreamModel& model_;
   const bool estimating_;  // the height is the estimator's, not the app's
   mutable std::mutex mutex_;
-  float scale_;  // the user's size over the default body's
+  float scale_;  // the user's size over the prior's body's (the window's)
+  // The same over the answer body's (scale_ itself on the prior's body).
+  float answer_scale() const {
+    return scale_ * model_.body().height_m() / model_.answer_body().height_m();
+  }
   HeightEstimator height_;
   ObservationBuffer buffer_;  // at the user's size: each tick scales what it takes
   int64_t frames_ = 0;

@@ -6,6 +6,9 @@ add_library(fusion_test_support STATIC ../support/test_smplx.cc)
 target_include_directories(fusion_test_support PUBLIC ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(fusion_test_support PUBLIC fusion::body)
 fusion_warnings(fusion_test_support)
+add_executable(fusion-test-smplx ../support/write_test_smplx.cc)
+target_link_libraries(fusion-test-smplx PRIVATE fusion_test_support)
+fusion_warnings(fusion-test-smplx)
 
 # A tiny prior centred on a standing body, for solver and optimiser tests.
 add_library(fusion_test_prior STATIC ../support/test_prior.cc)

@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <thread>
 #include <zmq.hpp>
@@ -25,6 +26,7 @@
 #include "service/server.h"
 #include "stream/observation.h"
 #include "support/temp_dir.h"
+#include "support/test_smplx.h"
 
 namespace fusion::service {
 namespace {
@@ -338,10 +340,52 @@ TEST(Service, ServesMetricsAndViewerFilesButNothingOutsideTheRoot) {
   EXPECT_NE(metrics.find("200 OK"), std::string::npos) << metrics;
   EXPECT_NE(metrics.find("fusion_frame_latency_seconds_bucket"), std::string::npos);
   EXPECT_NE(metrics.find("fusion_sessions 0"), std::string::npos);
+  // No SMPL-X body: no mesh (the viewer draws capsules).
+  EXPECT_NE(http_get(server.http_port(), "/body").find("404"), std::string::npos);
   EXPECT_NE(http_get(server.http_port(), "/").find("viewer"), std::string::npos);
   for (const char* path :
        {"/../secret.txt", "/%2e%2e/secret.txt", "/..%2fsecret.txt", "/www/../../secret.txt"})
     EXPECT_EQ(http_get(server.http_port(), path).find("TOP-SECRET"), std::string::npos) << path;
+}
+
+TEST(Service, AnswersOnTheUsersSmplxBodyAndServesItsMesh) {
+  testing::ScopedTempDir dir;
+  const std::string file = (dir.path() / "smplx.npz").string();
+  ASSERT_TRUE(fusion::testing::make_test_smplx().write(file).ok());
+  ServeParams p = loopback_params();
+  p.model = FUSION_SOURCE_DIR "/models/fusion-stream.pt";
+  p.smplx = file;
+  // The test model's vertex i sits on joint i: its distal finger joints stand for the tips.
+  p.fingertip_vertices = {39, 27, 30, 36, 33, 54, 42, 45, 51, 48};
+  p.betas = {0.5f, -0.3f};
+  auto model = load_model(p);
+  ASSERT_TRUE(model.ok()) << model.status().message();
+  EXPECT_TRUE(model.value()->own_body());
+  Server server(*model.value(), p);
+  ASSERT_TRUE(server.start().ok());
+  const std::string body = http_get(server.http_port(), "/body");
+  ASSERT_NE(body.find("200 OK"), std::string::npos) << body.substr(0, 200);
+  const nlohmann::json mesh = nlohmann::json::parse(body.substr(body.find("\r\n\r\n") + 4));
+  EXPECT_EQ(mesh["vertices"].size(), 3u * (55 + 40));
+  EXPECT_EQ(mesh["skin_index"].size(), 4u * (55 + 40));
+  EXPECT_EQ(mesh["parents"].size(), 55u);
+  EXPECT_EQ(mesh["parents"][0], -1);
+  // Answers are on that body: at its height, told and not estimated, the head on the tracker.
+  auto c = client::Client::connect(options(p, true, ""));
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  ASSERT_TRUE(c.value()->send(frame_at(0)).ok());
+  const std::optional<protocol::Message> m = c.value()->receive(3000);
+  ASSERT_TRUE(m.has_value());
+  const auto& pose = std::get<protocol::PoseFrame>(*m);
+  EXPECT_FLOAT_EQ(pose.body_height_m, model.value()->answer_body().height_m());
+  EXPECT_LT((pose.joints[body::kHead] - pose.targets[0]).norm(), 0.01f);
+  // Betas for a file without them, or a wrong number of fingertips, are refused by name.
+  ServeParams bad = p;
+  bad.betas.assign(30, 0.1f);
+  EXPECT_NE(load_model(bad).status().message().find("betas: 30 given"), std::string::npos);
+  bad = p;
+  bad.fingertip_vertices = {1, 2};
+  EXPECT_NE(validate(bad).message().find("fingertip_vertices: 2 given"), std::string::npos);
 }
 
 // The status line of a raw WebSocket upgrade with the given Origin header.

@@ -15,6 +15,13 @@ if [ ! -x /usr/bin/chromium ]; then
   echo "FAIL: /usr/bin/chromium is missing (tools/setup.sh installs it)"
   exit 1
 fi
+# The tests' small SMPL-X model (3,000 vertices about the default skeleton's joints): the mesh.
+# Its fingertips are the distal finger joints' vertices (vertex i sits on joint i).
+tmp=$(mktemp -d)
+smplx=$tmp/test_smplx.npz
+"$build/bin/fusion-test-smplx" "$smplx" 3000
+echo '{"fingertip_vertices": [39, 27, 30, 36, 33, 54, 42, 45, 51, 48]}' > "$tmp/tips.json"
 cd "$root/web_viewer"
 node test/browser_test.mjs --bin "$build/bin" --web-root "$build/web_viewer/dist" --clip "$clip" \
-  --screenshot "$build/web_viewer/screenshot.png"
+  --screenshot "$build/web_viewer/screenshot.png" --smplx "$smplx" --smplx-config "$tmp/tips.json" \
+  --mesh-screenshot "$build/web_viewer/screenshot_mesh.png"

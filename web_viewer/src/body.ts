@@ -3,6 +3,7 @@
 // drawn lighter to darker.
 import * as THREE from 'three';
 import { NUM_KEYPOINTS, PARENTS, boneRadius } from './skeleton';
+import type { Pose } from './wire';
 
 const UP = new THREE.Vector3(0, 1, 0);
 const TRAIL = 8;               // past frames kept
@@ -40,6 +41,8 @@ export class BodyView {
       this.group.add(m);
     }
   }
+
+  show(pose: Pose, nowMs: number): void { this.update(pose.joints, pose.targets, nowMs); }
 
   update(joints: Float32Array, targets: Float32Array, nowMs: number): void {
     for (const { mesh, child, parent } of this.bones) {

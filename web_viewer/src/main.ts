@@ -4,6 +4,7 @@
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { BodyView } from './body';
+import { fetchMesh, MeshData, MeshView } from './mesh';
 import { HEAD } from './skeleton';
 import { decode, encodeSubscribe, Pose, PROTOCOL, readRecording, SessionInfo } from './wire';
 import { setUpXr } from './xr';
@@ -49,8 +50,20 @@ function resize(): void {
 window.addEventListener('resize', resize);
 resize();
 
+// The user's own body when the service has one (fusion-serve --smplx), else capsules.
+let meshData: MeshData | null = null;
+if (location.protocol !== 'file:') {
+  const base = serviceUrl().replace(/^ws/, 'http').replace(/\/?$/, '/');
+  void fetchMesh(`${base}body`).then((m) => {
+    meshData = m;
+    statsEl.dataset.mesh = m ? String(m.vertices.length / 3) : '0';
+    // Bodies drawn before the mesh came are drawn again with it.
+    if (m) for (const id of [...bodies.keys()]) drop(id);
+  });
+}
+
 // Bodies by session; the newest pose of each waits here for the next frame drawn.
-const bodies = new Map<string, BodyView>();
+const bodies = new Map<string, BodyView | MeshView>();
 const latest = new Map<string, Pose>();
 let paused = false;
 let poses = 0, bad = 0, lastPose: Pose | null = null;
@@ -68,10 +81,11 @@ function take(pose: Pose): void {
   if (!paused && (watched === '' || pose.session === watched)) latest.set(pose.session, pose);
 }
 
-function body(session: string): BodyView {
+function body(session: string): BodyView | MeshView {
   let b = bodies.get(session);
   if (!b) {
-    b = new BodyView(COLORS[bodies.size % COLORS.length]);
+    const color = COLORS[bodies.size % COLORS.length];
+    b = meshData ? new MeshView(meshData, color) : new BodyView(color);
     bodies.set(session, b);
     scene.add(b.group);
   }
@@ -85,14 +99,17 @@ function showSessions(list: SessionInfo[]): void {
   for (const s of list) sessionsEl.add(new Option(`${s.session} (${s.clientName})`, s.session));
   sessionsEl.value = list.some((s) => s.session === keep) ? keep : '';
   // Bodies of sessions that closed go away.
-  for (const [id, b] of bodies) {
-    if (!list.some((s) => s.session === id) && !playing) {
-      scene.remove(b.group);
-      b.dispose();
-      bodies.delete(id);
-      latest.delete(id);
-    }
-  }
+  for (const id of [...bodies.keys()])
+    if (!list.some((s) => s.session === id) && !playing) drop(id);
+}
+
+function drop(id: string): void {
+  const b = bodies.get(id);
+  if (!b) return;
+  scene.remove(b.group);
+  b.dispose();
+  bodies.delete(id);
+  latest.delete(id);
 }
 
 // The watcher connection, reconnecting whenever the service goes away.
@@ -189,7 +206,7 @@ function hud(): void {
 const xr = setUpXr(renderer, $('enter-vr'), $('xr'), serviceUrl, (pose) => take(pose));
 renderer.setAnimationLoop((time, frame) => {
   if (frame) xr.onFrame(frame);
-  for (const [id, pose] of latest) body(id).update(pose.joints, pose.targets, time);
+  for (const [id, pose] of latest) body(id).show(pose, time);
   latest.clear();
   // Follow the watched body's head with the orbit target, gently.
   if (lastPose && !renderer.xr.isPresenting) {

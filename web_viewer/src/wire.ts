@@ -20,6 +20,8 @@ export interface Pose {
   solveUs: number;
   steps: number;
   bodyHeightM: number;  // the body's height, given at SessionOpen or estimated; 0 unknown
+  translation: Float32Array;  // 3: SMPL-X transl
+  rotations: Float32Array;    // 55 x 3: local axis-angles in SMPL-X joint order
 }
 
 export interface SessionInfo {
@@ -48,6 +50,23 @@ function vec3s(n: number, get: (i: number, v: Vec3) => Vec3 | null): Float32Arra
   return out;
 }
 
+// The 55 local rotations of a pose: global_orient, body (21), jaw, eyes, hands (15 + 15).
+function rotations(p: PoseFrame): Float32Array {
+  const out = new Float32Array(55 * 3);
+  const put = (j: number, v: Vec3 | null) => {
+    if (v) { out[3 * j] = v.x(); out[3 * j + 1] = v.y(); out[3 * j + 2] = v.z(); }
+  };
+  const v = new Vec3();
+  put(0, p.globalOrient(v));
+  for (let i = 0; i < Math.min(p.bodyPoseLength(), 21); ++i) put(1 + i, p.bodyPose(i, v));
+  put(22, p.jawPose(v));
+  put(23, p.leyePose(v));
+  put(24, p.reyePose(v));
+  for (let i = 0; i < Math.min(p.leftHandPoseLength(), 15); ++i) put(25 + i, p.leftHandPose(i, v));
+  for (let i = 0; i < Math.min(p.rightHandPoseLength(), 15); ++i) put(40 + i, p.rightHandPose(i, v));
+  return out;
+}
+
 export function decode(bytes: Uint8Array): Incoming {
   try {
     if (bytes.length < 8 || bytes.length > 1 << 20) return { kind: 'bad', reason: 'size' };
@@ -72,6 +91,8 @@ export function decode(bytes: Uint8Array): Incoming {
             solveUs: t?.solveUs() ?? 0,
             steps: t?.steps() ?? 0,
             bodyHeightM: p.bodyHeightM(),
+            translation: vec3s(1, (_, v) => p.translation(v)),
+            rotations: rotations(p),
           },
         };
       }

@@ -3,10 +3,15 @@
 //   1. the page connects, the HUD's pose count grows, the canvas holds body pixels, and two
 //      screenshots a second apart differ;
 //   2. WebXR client mode with an emulated Quest 3 (IWER, hand tracking): the emulated head and
-//      hand joints reach the service as tracker frames and bodies come back.
-// Fails with the browser's console log. Writes the first screenshot to --screenshot.
+//      hand joints reach the service as tracker frames and bodies come back;
+//   3. with --smplx, a second service answering on that SMPL-X body: the page fetches its mesh
+//      once (/body), draws it skinned instead of capsules, and its pixels appear and move.
+// Fails with the browser's console log. Writes the first screenshot to --screenshot and the
+// mesh's to --mesh-screenshot.
 //
 //   node test/browser_test.mjs --bin BUILD/bin --web-root DIR --clip FILE.bvh [--screenshot F]
+//                              [--smplx FILE.npz [--smplx-config CONFIG.json]
+//                               [--mesh-screenshot F]]
 import { chromium } from 'playwright-core';
 import { spawn } from 'node:child_process';
 import { copyFileSync, mkdtempSync, writeFileSync } from 'node:fs';
@@ -23,6 +28,9 @@ const webRoot = arg('--web-root');
 const clip = arg('--clip');
 const screenshotPath = arg('--screenshot');
 const browserPath = arg('--chromium', '/usr/bin/chromium');
+const smplx = arg('--smplx');
+const meshScreenshotPath = arg('--mesh-screenshot');
+const smplxConfig = arg('--smplx-config');
 
 const freePort = () => new Promise((ok) => {
   const s = createServer();
@@ -42,16 +50,38 @@ async function fail(message) {
   process.exit(1);
 }
 
-const [zin, zout, http] = [await freePort(), await freePort(), await freePort()];
-const serveLog = [];
-const serve = spawn(join(bin, 'fusion-serve'), [
-  '--zmq-in', `tcp://127.0.0.1:${zin}`, '--zmq-out', `tcp://127.0.0.1:${zout}`,
-  '--http', `127.0.0.1:${http}`, '--web-root', webRoot,
-]);
-children.push(serve);
-serve.stderr.on('data', (d) => serveLog.push(String(d)));
-for (let i = 0; i < 100 && !serveLog.join('').includes('ready: open'); ++i) await sleep(200);
-if (!serveLog.join('').includes('ready: open')) await fail(`fusion-serve did not start:\n${serveLog.join('')}`);
+// fusion-serve on free loopback ports, ready; returns its ports.
+async function startService(extra = []) {
+  const [zin, zout, http] = [await freePort(), await freePort(), await freePort()];
+  const log = [];
+  const serve = spawn(join(bin, 'fusion-serve'), [
+    '--zmq-in', `tcp://127.0.0.1:${zin}`, '--zmq-out', `tcp://127.0.0.1:${zout}`,
+    '--http', `127.0.0.1:${http}`, '--web-root', webRoot, ...extra,
+  ]);
+  children.push(serve);
+  serve.stderr.on('data', (d) => log.push(String(d)));
+  for (let i = 0; i < 100 && !log.join('').includes('ready: open'); ++i) await sleep(200);
+  if (!log.join('').includes('ready: open')) await fail(`fusion-serve did not start:\n${log.join('')}`);
+  return { zin, zout, http };
+}
+
+// The body's pixels (#e08a3c, the first body's colour) on the page's canvas.
+const countBodyPixels = (page) => page.evaluate(() => {
+  const c = document.getElementById('view');
+  const copy = document.createElement('canvas');
+  copy.width = c.width; copy.height = c.height;
+  const g = copy.getContext('2d');
+  g.drawImage(c, 0, 0);
+  const d = g.getImageData(0, 0, copy.width, copy.height).data;
+  let n = 0;
+  for (let i = 0; i < d.length; i += 4) {
+    const [r, gg, b] = [d[i], d[i + 1], d[i + 2]];
+    if (r > 120 && r > gg + 25 && gg > b + 15) n++;  // orange-ish, lit or shaded
+  }
+  return n;
+});
+
+const { zin, http } = await startService();
 
 const out = mkdtempSync(join(tmpdir(), 'fusion-browser-'));
 const replay = spawn(join(bin, 'fusion-replay'), [
@@ -85,22 +115,11 @@ const shownHeight = await page.$eval('#stats', (e) => Number(e.dataset.bodyHeigh
 if (!(shownHeight > 1.2 && shownHeight < 2.2) || !/body \d\.\d\d m/.test(hudText))
   await fail(`the HUD shows no body height (${shownHeight}; HUD: ${hudText})`);
 
-// Body pixels: the first body's colour (#e08a3c) against the scene, on the canvas itself.
-const bodyPixels = await page.evaluate(() => {
-  const c = document.getElementById('view');
-  const copy = document.createElement('canvas');
-  copy.width = c.width; copy.height = c.height;
-  const g = copy.getContext('2d');
-  g.drawImage(c, 0, 0);
-  const d = g.getImageData(0, 0, copy.width, copy.height).data;
-  let n = 0;
-  for (let i = 0; i < d.length; i += 4) {
-    const [r, gg, b] = [d[i], d[i + 1], d[i + 2]];
-    if (r > 120 && r > gg + 25 && gg > b + 15) n++;  // orange-ish, lit or shaded
-  }
-  return n;
-});
+// Body pixels: the first body's colour against the scene, on the canvas itself.
+const bodyPixels = await countBodyPixels(page);
 if (bodyPixels < 500) await fail(`the canvas holds ${bodyPixels} body pixels (< 500)`);
+if (await page.$eval('#stats', (e) => e.dataset.mesh) !== '0')
+  await fail('a service without --smplx served a mesh: the capsules should be drawn');
 const shotA = await page.screenshot();
 await sleep(1000);
 const shotB = await page.screenshot();
@@ -172,6 +191,37 @@ if (sent < 20 || received < 20)
 const metrics = await (await fetch(`${url}metrics`)).text();
 const framesIn = Number(/^fusion_frames_in_total (\d+)/m.exec(metrics)?.[1] ?? 0);
 console.log(`webxr: ${sent} frames sent, ${received} poses back; the service counted ${framesIn} frames in`);
+
+// 3. The user's own SMPL-X body: a second service answering on it, fed by a second replay.
+if (smplx) {
+  const meshService = await startService(
+    ['--smplx', smplx, ...(smplxConfig ? ['--config', smplxConfig] : [])]);
+  children.push(spawn(join(bin, 'fusion-replay'), [
+    '--source', clip, '--endpoint', `tcp://127.0.0.1:${meshService.zin}`, '--rate', '60',
+    '--seconds', '30', '--out', join(out, 'mesh_replay.json'),
+  ]));
+  const meshPage = await context.newPage();
+  meshPage.on('console', (m) => consoleLog.push(`[mesh ${m.type()}] ${m.text()}`));
+  meshPage.on('pageerror', (e) => consoleLog.push(`[mesh pageerror] ${e.message}`));
+  await meshPage.goto(`http://127.0.0.1:${meshService.http}/`);
+  let vertices = 0, meshPoses = 0;
+  for (let i = 0; i < 100 && (vertices === 0 || meshPoses < 10); ++i) {
+    await sleep(200);
+    [vertices, meshPoses] = await meshPage.$eval('#stats',
+      (e) => [Number(e.dataset.mesh ?? 0), Number(e.dataset.poses ?? 0)]);
+  }
+  if (vertices === 0) await fail('the page did not get the service\'s mesh (/body)');
+  if (meshPoses < 10) await fail(`no poses reached the mesh page (${meshPoses})`);
+  await sleep(500);
+  const meshPixels = await countBodyPixels(meshPage);
+  if (meshPixels < 200) await fail(`the canvas holds ${meshPixels} mesh pixels (< 200)`);
+  const meshA = await meshPage.screenshot();
+  await sleep(1000);
+  const meshB = await meshPage.screenshot();
+  if (meshA.equals(meshB)) await fail('the mesh: two screenshots a second apart are identical');
+  if (meshScreenshotPath) writeFileSync(meshScreenshotPath, meshA);
+  console.log(`mesh: ${vertices} vertices, ${meshPixels} mesh pixels, screenshots differ`);
+}
 
 await browser.close();
 for (const c of children) c.kill('SIGTERM');

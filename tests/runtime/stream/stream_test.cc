@@ -475,6 +475,39 @@ TEST_F(SolverTest, ABodyForTheDisplayTimeIsWhereTheTrackersWillBe) {
   }
 }
 
+TEST_F(SolverTest, AnswersAreOnTheUsersOwnBody) {
+  // A user's body 1.1 times the default one: the window is the prior's body's, the answers the
+  // user's, at its height, with its keypoints.
+  std::array<Vector3f, body::kNumKeypoints> rest = body::default_rest_positions();
+  for (Vector3f& p : rest) p *= 1.1f;
+  const auto own = std::make_shared<const body::BodyModel>(rest);
+  StreamParams params;
+  params.window = 30;
+  const StreamModel model(testing::standing_prior(0.1), body::BodyModel::default_body(), params,
+                          own);
+  ASSERT_TRUE(model.own_body());
+  Session s(model, 0, 1);
+  EXPECT_FALSE(s.height_estimated());
+  EXPECT_FLOAT_EQ(s.body_height_m(), own->height_m());
+  body::FkFrame user;
+  body::forward_kinematics(*own, test_pose(), &user);
+  BodyFrame b;
+  for (int i = 0; i < 12; ++i) {
+    const int64_t t = i * kFrameUs;
+    b = s.observe(tracker_input(*own, user, kVr, t), t);
+    if (s.due()) {
+      Session* batch[] = {&s};
+      tick(model, batch, 1, t);
+    }
+  }
+  body::FkFrame fk;
+  body::forward_kinematics(*own, b.pose, &fk);
+  for (int k = 0; k < body::kNumKeypoints; ++k)
+    EXPECT_LT((fk.positions[k] - b.keypoints[k]).norm(), 1e-4f) << k;
+  for (int k : {body::kHead, body::kLeftWrist, body::kRightWrist})
+    EXPECT_LT((b.keypoints[k] - user.positions[k]).norm(), 0.01f) << k;
+}
+
 TEST_F(SolverTest, ASessionWithoutAHeightFindsThePersonsSize) {
   // A person 1.2 times the default body, standing: no height at SessionOpen.
   Session estimated(*model_, 0, 1), told(*model_, 1.9f, 2);
