@@ -17,9 +17,7 @@ namespace fusion::service {
 
 struct WsTransport::Connection {
   lws* wsi = nullptr;
-  std::string session;  // the session this connection drives, if any
-  bool watching = false;
-  std::set<std::string> watched;             // empty while watching: all sessions
+  Peer peer{Transport::kWebSocket, "", false, false, {}};  // its session, what it watches
   std::vector<uint8_t> rx;                   // a message arriving in fragments
   bool discarding = false;                   // the rest of an oversized message
   std::deque<std::vector<uint8_t>> replies;  // answers to this connection's own messages
@@ -83,6 +81,7 @@ WsTransport::WsTransport(const ServeParams& params, SessionManager* sessions, Me
       sessions_(sessions),
       metrics_(metrics),
       fanout_(fanout),
+      dispatcher_(params, sessions, metrics, fanout),
       body_(body_mesh_json(sessions->model().answer_body())) {}
 
 WsTransport::~WsTransport() { stop(); }
@@ -93,7 +92,10 @@ Status WsTransport::start() {
     return Status::error(ErrorCode::kInvalidArgument,
                          cat("--http '", params_.http, "': expected HOST:PORT"));
   host_ = params_.http.substr(0, colon);
-  const int port = std::atoi(params_.http.c_str() + colon + 1);
+  const int port = parse_port(std::string_view(params_.http).substr(colon + 1));
+  if (port < 0)
+    return Status::error(ErrorCode::kInvalidArgument,
+                         cat("--http '", params_.http, "': the port is not a number in [0, 65535]"));
 
   static const lws_protocols kProtocols[] = {
       {"http", lws_callback_http_dummy, 0, 0, 0, nullptr, 0},
@@ -186,7 +188,8 @@ void WsTransport::drain_inbox() {
   }
   for (auto& [session, pose] : items) {
     for (Connection* c : connections_) {
-      if (!c->watching || (!c->watched.empty() && !c->watched.count(session))) continue;
+      if (!c->peer.watching || (!c->peer.watched.empty() && !c->peer.watched.count(session)))
+        continue;
       c->latest[session] = pose;
       lws_callback_on_writable(c->wsi);
     }
@@ -208,9 +211,7 @@ void WsTransport::send_session_lists() {
   if (id_key == last_list_) return;
   last_list_ = id_key;
   for (Connection* c : connections_) {
-    if (!c->watching) continue;
-    if (c->replies.size() < kMaxReplies) c->replies.push_back(list);
-    lws_callback_on_writable(c->wsi);
+    if (c->peer.watching) enqueue(c, list);
   }
 }
 
@@ -225,64 +226,17 @@ bool WsTransport::origin_allowed(lws* wsi) const {
   return false;
 }
 
+void WsTransport::enqueue(Connection* c, std::vector<uint8_t> bytes) {
+  // One policy for a full queue: the oldest answer goes (a client that reads this slowly wants
+  // the newest).
+  if (c->replies.size() >= kMaxReplies) c->replies.pop_front();
+  c->replies.push_back(std::move(bytes));
+  lws_callback_on_writable(c->wsi);
+}
+
 void WsTransport::on_message(Connection* c, const std::vector<uint8_t>& bytes) {
-  const int64_t received = steady_now_us();
-  const auto reply = [&](std::vector<uint8_t> b) {
-    if (c->replies.size() >= kMaxReplies) c->replies.pop_front();
-    c->replies.push_back(std::move(b));
-    lws_callback_on_writable(c->wsi);
-  };
-  const auto error = [&](protocol::WireError code, const std::string& text) {
-    reply(protocol::encode(protocol::ErrorMessage{code, text}));
-  };
-  protocol::Limits limits;
-  limits.max_bytes = static_cast<size_t>(params_.max_message_bytes);
-  Result<protocol::Message> m = protocol::decode(bytes, limits);
-  if (!m.ok()) {
-    metrics_->bad_messages++;
-    log::warning("ws", "bad message: ", m.status().message());
-    error(protocol::WireError::kBadMessage, m.status().message());
-    return;
-  }
-  if (auto* open = std::get_if<protocol::SessionOpen>(&m.value())) {
-    Result<std::string> id = sessions_->open(open->session, *open, Transport::kWebSocket, received);
-    if (!id.ok()) {
-      error(wire_error(id.status()), id.status().message());
-      return;
-    }
-    c->session = id.value();
-    protocol::SessionList ack;
-    ack.sessions.push_back({c->session, open->client_name, open->inputs, 0});
-    reply(protocol::encode(ack));
-  } else if (auto* frame = std::get_if<protocol::TrackerFrame>(&m.value())) {
-    if (c->session.empty()) {
-      error(protocol::WireError::kNoSession, "send SessionOpen before tracker frames");
-      return;
-    }
-    Result<protocol::PoseFrame> pose = sessions_->frame(c->session, *frame, received);
-    if (!pose.ok()) {
-      error(wire_error(pose.status()), pose.status().message());
-      return;
-    }
-    auto buffer = std::make_shared<const std::vector<uint8_t>>(protocol::encode(pose.value()));
-    reply(*buffer);
-    metrics_->poses_out++;
-    metrics_->frame_latency.observe_us(steady_now_us() - received);
-    fanout_->publish(c->session, {pose.value(), std::move(buffer)});
-  } else if (auto* sub = std::get_if<protocol::Subscribe>(&m.value())) {
-    c->watching = true;
-    c->watched = {sub->sessions.begin(), sub->sessions.end()};
-    reply(protocol::encode(sessions_->list()));
-  } else if (auto* action = std::get_if<protocol::Action>(&m.value())) {
-    if (Status st = sessions_->act(c->session, *action); !st.ok())
-      error(wire_error(st), st.message());
-  } else if (std::holds_alternative<protocol::Close>(m.value())) {
-    if (!c->session.empty()) sessions_->close(c->session);
-    c->session.clear();
-  } else {
-    error(protocol::WireError::kBadMessage,
-          cat(protocol::message_name(m.value()), " is not something a client sends"));
-  }
+  dispatcher_.handle(bytes, steady_now_us(), &c->peer,
+                     [&](std::vector<uint8_t> b) { enqueue(c, std::move(b)); });
 }
 
 int WsTransport::Callbacks::ws(lws* wsi, lws_callback_reasons reason, void* user, void* in,
@@ -323,10 +277,8 @@ int WsTransport::Callbacks::ws(lws* wsi, lws_callback_reasons reason, void* user
         const std::string text =
             cat("message over ", self->params_.max_message_bytes, " bytes: ignored");
         log::warning("ws", text);
-        if (c->replies.size() < kMaxReplies)
-          c->replies.push_back(
-              protocol::encode(protocol::ErrorMessage{protocol::WireError::kBadMessage, text}));
-        lws_callback_on_writable(wsi);
+        self->enqueue(
+            c, protocol::encode(protocol::ErrorMessage{protocol::WireError::kBadMessage, text}));
       }
       if (c->discarding) {
         if (final) c->discarding = false;

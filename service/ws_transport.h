@@ -17,6 +17,7 @@
 #include <thread>
 
 #include "core/status.h"
+#include "service/dispatcher.h"
 #include "service/fanout.h"
 #include "service/metrics.h"
 #include "service/params.h"
@@ -44,6 +45,7 @@ class WsTransport : public PoseSink {
   struct Callbacks;  // the lws callbacks, in the .cc
   friend struct Callbacks;
   void on_message(Connection* c, const std::vector<uint8_t>& bytes);
+  void enqueue(Connection* c, std::vector<uint8_t> bytes);
   void drain_inbox();
   void send_session_lists();
   bool origin_allowed(lws* wsi) const;
@@ -52,6 +54,7 @@ class WsTransport : public PoseSink {
   SessionManager* sessions_;
   Metrics* metrics_;
   const Fanout* fanout_;
+  Dispatcher dispatcher_;
   struct Mounts;  // the lws mount table, which must outlive the context
   std::unique_ptr<Mounts> mounts_;
   lws_context* context_ = nullptr;

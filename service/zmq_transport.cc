@@ -24,6 +24,7 @@ ZmqTransport::ZmqTransport(const ServeParams& params, SessionManager* sessions, 
       sessions_(sessions),
       metrics_(metrics),
       fanout_(fanout),
+      dispatcher_(params, sessions, metrics, fanout),
       context_(1),
       router_(context_, zmq::socket_type::router),
       pub_(context_, zmq::socket_type::pub) {}
@@ -108,52 +109,11 @@ void ZmqTransport::reply(const std::string& identity, const std::vector<uint8_t>
 }
 
 void ZmqTransport::handle(const std::string& identity, const zmq::message_t& payload) {
-  const int64_t received = steady_now_us();
-  const std::string id = session_id(identity);
-  const auto error = [&](protocol::WireError code, const std::string& text) {
-    reply(identity, protocol::encode(protocol::ErrorMessage{code, text}));
-  };
-  protocol::Limits limits;
-  limits.max_bytes = static_cast<size_t>(params_.max_message_bytes);
-  Result<protocol::Message> m =
-      protocol::decode({static_cast<const uint8_t*>(payload.data()), payload.size()}, limits);
-  if (!m.ok()) {
-    metrics_->bad_messages++;
-    log::warning("zmq", "session '", id, "': ", m.status().message());
-    error(protocol::WireError::kBadMessage, m.status().message());
-    return;
-  }
-  if (auto* open = std::get_if<protocol::SessionOpen>(&m.value())) {
-    Result<std::string> opened = sessions_->open(id, *open, Transport::kZmq, received);
-    if (!opened.ok()) {
-      log::warning("zmq", "session '", id, "' refused: ", opened.status().message());
-      error(wire_error(opened.status()), opened.status().message());
-      return;
-    }
-    protocol::SessionList ack;
-    ack.sessions.push_back({opened.value(), open->client_name, open->inputs, 0});
-    reply(identity, protocol::encode(ack));
-  } else if (auto* frame = std::get_if<protocol::TrackerFrame>(&m.value())) {
-    Result<protocol::PoseFrame> pose = sessions_->frame(id, *frame, received);
-    if (!pose.ok()) {
-      error(wire_error(pose.status()), pose.status().message());
-      return;
-    }
-    auto bytes = std::make_shared<const std::vector<uint8_t>>(protocol::encode(pose.value()));
-    reply(identity, *bytes);
-    metrics_->poses_out++;
-    metrics_->frame_latency.observe_us(steady_now_us() - received);
-    fanout_->publish(id, {pose.value(), std::move(bytes)});
-  } else if (auto* action = std::get_if<protocol::Action>(&m.value())) {
-    if (Status st = sessions_->act(id, *action); !st.ok()) error(wire_error(st), st.message());
-  } else if (std::holds_alternative<protocol::Close>(m.value())) {
-    sessions_->close(id);
-  } else if (std::holds_alternative<protocol::Subscribe>(m.value())) {
-    reply(identity, protocol::encode(sessions_->list()));
-  } else {
-    error(protocol::WireError::kBadMessage,
-          cat(protocol::message_name(m.value()), " is not something a client sends"));
-  }
+  // A DEALER's routing id is its session's, whatever its SessionOpen says.
+  Peer peer{Transport::kZmq, session_id(identity), true, false, {}};
+  dispatcher_.handle({static_cast<const uint8_t*>(payload.data()), payload.size()},
+                     steady_now_us(), &peer,
+                     [&](std::vector<uint8_t> bytes) { reply(identity, bytes); });
 }
 
 void ZmqTransport::run() {

@@ -13,6 +13,7 @@
 #include <zmq.hpp>
 
 #include "core/status.h"
+#include "service/dispatcher.h"
 #include "service/fanout.h"
 #include "service/metrics.h"
 #include "service/params.h"
@@ -40,6 +41,7 @@ class ZmqTransport : public PoseSink {
   SessionManager* sessions_;
   Metrics* metrics_;
   const Fanout* fanout_;
+  Dispatcher dispatcher_;
   zmq::context_t context_;
   zmq::socket_t router_, pub_;
   int wake_fd_ = -1;

@@ -18,6 +18,18 @@ std::string cat(const Args&... args) {
   return out.str();
 }
 
+// A TCP port written in full ("8080"): the number, or -1 for anything else ("80x", "", 70000);
+// 0 ("any free port") is a port.
+inline int parse_port(std::string_view text) {
+  if (text.empty() || text.size() > 5) return -1;
+  int port = 0;
+  for (const char c : text) {
+    if (c < '0' || c > '9') return -1;
+    port = 10 * port + (c - '0');
+  }
+  return port <= 65535 ? port : -1;
+}
+
 // Levenshtein distance: insertions, deletions and substitutions.
 inline size_t edit_distance(std::string_view x, std::string_view y) {
   std::vector<size_t> row(y.size() + 1);

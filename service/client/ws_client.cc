@@ -209,7 +209,7 @@ Status parse_url(const std::string& url, std::string* host, int* port, std::stri
   rest = rest.substr(0, slash);
   const auto colon = rest.rfind(':');
   *host = colon == std::string::npos ? rest : rest.substr(0, colon);
-  *port = colon == std::string::npos ? 80 : std::atoi(rest.c_str() + colon + 1);
+  *port = colon == std::string::npos ? 80 : parse_port(std::string_view(rest).substr(colon + 1));
   if (host->empty() || *port <= 0)
     return Status::error(ErrorCode::kInvalidArgument, cat("'", url, "': expected ws://HOST:PORT"));
   return ok_status();

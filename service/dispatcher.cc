@@ -1,0 +1,77 @@
+#include "service/dispatcher.h"
+
+#include "core/clock.h"
+#include "core/log.h"
+#include "core/strings.h"
+#include "protocol/codec.h"
+
+namespace fusion::service {
+namespace {
+
+const char* tag(Transport t) { return t == Transport::kZmq ? "zmq" : "ws"; }
+
+}  // namespace
+
+Dispatcher::Dispatcher(const ServeParams& params, SessionManager* sessions, Metrics* metrics,
+                       const Fanout* fanout)
+    : params_(params), sessions_(sessions), metrics_(metrics), fanout_(fanout) {}
+
+void Dispatcher::handle(std::span<const uint8_t> bytes, int64_t received_us, Peer* peer,
+                        const Reply& reply) const {
+  const auto error = [&](protocol::WireError code, const std::string& text) {
+    reply(protocol::encode(protocol::ErrorMessage{code, text}));
+  };
+  protocol::Limits limits;
+  limits.max_bytes = static_cast<size_t>(params_.max_message_bytes);
+  Result<protocol::Message> m = protocol::decode(bytes, limits);
+  if (!m.ok()) {
+    metrics_->bad_messages++;
+    log::warning(tag(peer->transport), "session '", peer->session, "': ", m.status().message());
+    error(protocol::WireError::kBadMessage, m.status().message());
+    return;
+  }
+  if (auto* open = std::get_if<protocol::SessionOpen>(&m.value())) {
+    const std::string& asked = peer->fixed_session ? peer->session : open->session;
+    Result<std::string> id = sessions_->open(asked, *open, peer->transport, received_us);
+    if (!id.ok()) {
+      log::warning(tag(peer->transport), "session '", asked, "' refused: ", id.status().message());
+      error(wire_error(id.status()), id.status().message());
+      return;
+    }
+    peer->session = id.value();
+    protocol::SessionList ack;
+    for (const protocol::SessionInfo& s : sessions_->list().sessions)
+      if (s.session == peer->session) ack.sessions.push_back(s);
+    reply(protocol::encode(ack));
+  } else if (auto* frame = std::get_if<protocol::TrackerFrame>(&m.value())) {
+    if (peer->session.empty()) {
+      error(protocol::WireError::kNoSession, "send SessionOpen before tracker frames");
+      return;
+    }
+    Result<protocol::PoseFrame> pose = sessions_->frame(peer->session, *frame, received_us);
+    if (!pose.ok()) {
+      error(wire_error(pose.status()), pose.status().message());
+      return;
+    }
+    auto encoded = std::make_shared<const std::vector<uint8_t>>(protocol::encode(pose.value()));
+    reply(*encoded);
+    metrics_->poses_out++;
+    metrics_->frame_latency.observe_us(steady_now_us() - received_us);
+    fanout_->publish(peer->session, {pose.value(), std::move(encoded)});
+  } else if (auto* action = std::get_if<protocol::Action>(&m.value())) {
+    if (Status st = sessions_->act(peer->session, *action); !st.ok())
+      error(wire_error(st), st.message());
+  } else if (std::holds_alternative<protocol::Close>(m.value())) {
+    if (!peer->session.empty()) sessions_->close(peer->session);
+    if (!peer->fixed_session) peer->session.clear();
+  } else if (auto* sub = std::get_if<protocol::Subscribe>(&m.value())) {
+    peer->watching = true;
+    peer->watched = {sub->sessions.begin(), sub->sessions.end()};
+    reply(protocol::encode(sessions_->list()));
+  } else {
+    error(protocol::WireError::kBadMessage,
+          cat(protocol::message_name(m.value()), " is not something a client sends"));
+  }
+}
+
+}  // namespace fusion::service
