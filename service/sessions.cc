@@ -8,7 +8,14 @@
 namespace fusion::service {
 namespace {
 
+// The wire's part flags are the solver's, every one of them (the solver does not see the
+// protocol; this is where the two meet).
 static_assert(static_cast<uint32_t>(protocol::kHead) == stream::kPartHead);
+static_assert(static_cast<uint32_t>(protocol::kLeftWrist) == stream::kPartLeftWrist);
+static_assert(static_cast<uint32_t>(protocol::kRightWrist) == stream::kPartRightWrist);
+static_assert(static_cast<uint32_t>(protocol::kLeftFingertips) == stream::kPartLeftFingertips);
+static_assert(static_cast<uint32_t>(protocol::kRightFingertips) == stream::kPartRightFingertips);
+static_assert(static_cast<uint32_t>(protocol::kLeftHandJoints) == stream::kPartLeftHandJoints);
 static_assert(static_cast<uint32_t>(protocol::kRightHandJoints) == stream::kPartRightHandJoints);
 static_assert(protocol::kNumOpenXrJoints == stream::kNumXrHandJoints);
 
@@ -66,6 +73,23 @@ stream::TrackerInput to_input(const protocol::TrackerFrame& f) {
     in.hand_orientations[1][j] = f.right_hand[j].orientation;
   }
   return in;
+}
+
+protocol::TrackerFrame to_frame(const stream::TrackerInput& in, uint32_t sequence) {
+  protocol::TrackerFrame f;
+  f.timestamp_us = static_cast<uint64_t>(in.time_us);
+  f.predicted_display_time_us = static_cast<uint64_t>(std::max<int64_t>(0, in.display_time_us));
+  f.sequence = sequence;
+  f.valid = in.parts;
+  f.head = {in.view_position, in.view_orientation};
+  f.left_wrist = {in.wrist_position[0], in.wrist_orientation[0]};
+  f.right_wrist = {in.wrist_position[1], in.wrist_orientation[1]};
+  f.fingertips = in.fingertips;
+  for (int j = 0; j < protocol::kNumOpenXrJoints; ++j) {
+    f.left_hand[j] = {in.hand_positions[0][j], in.hand_orientations[0][j]};
+    f.right_hand[j] = {in.hand_positions[1][j], in.hand_orientations[1][j]};
+  }
+  return f;
 }
 
 static_assert(protocol::kNumSmplxJoints == body::kNumJoints);

@@ -88,8 +88,10 @@ std::string session_id(const std::string& raw);
 // The wire error code for a Status from the manager.
 protocol::WireError wire_error(const Status& status);
 
-// Tracker frames in runtime terms, and poses back.
+// Tracker frames in runtime terms and back (the replay tool sends what a headset would), and
+// poses back.
 stream::TrackerInput to_input(const protocol::TrackerFrame& frame);
+protocol::TrackerFrame to_frame(const stream::TrackerInput& input, uint32_t sequence);
 protocol::PoseFrame to_pose_frame(const std::string& session, const protocol::TrackerFrame& frame,
                                   const stream::BodyFrame& body, int64_t received_us);
 

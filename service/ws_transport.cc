@@ -18,8 +18,8 @@ namespace fusion::service {
 struct WsTransport::Connection {
   lws* wsi = nullptr;
   Peer peer{Transport::kWebSocket, "", false, false, {}};  // its session, what it watches
-  std::vector<uint8_t> rx;                   // a message arriving in fragments
-  bool discarding = false;                   // the rest of an oversized message
+  std::vector<uint8_t> rx;                                 // a message arriving in fragments
+  bool discarding = false;                                 // the rest of an oversized message
   std::deque<std::vector<uint8_t>> replies;  // answers to this connection's own messages
   std::map<std::string, Buffer> latest;      // newest watched pose per session
 };
@@ -94,8 +94,9 @@ Status WsTransport::start() {
   host_ = params_.http.substr(0, colon);
   const int port = parse_port(std::string_view(params_.http).substr(colon + 1));
   if (port < 0)
-    return Status::error(ErrorCode::kInvalidArgument,
-                         cat("--http '", params_.http, "': the port is not a number in [0, 65535]"));
+    return Status::error(
+        ErrorCode::kInvalidArgument,
+        cat("--http '", params_.http, "': the port is not a number in [0, 65535]"));
 
   static const lws_protocols kProtocols[] = {
       {"http", lws_callback_http_dummy, 0, 0, 0, nullptr, 0},

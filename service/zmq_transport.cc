@@ -111,9 +111,8 @@ void ZmqTransport::reply(const std::string& identity, const std::vector<uint8_t>
 void ZmqTransport::handle(const std::string& identity, const zmq::message_t& payload) {
   // A DEALER's routing id is its session's, whatever its SessionOpen says.
   Peer peer{Transport::kZmq, session_id(identity), true, false, {}};
-  dispatcher_.handle({static_cast<const uint8_t*>(payload.data()), payload.size()},
-                     steady_now_us(), &peer,
-                     [&](std::vector<uint8_t> bytes) { reply(identity, bytes); });
+  dispatcher_.handle({static_cast<const uint8_t*>(payload.data()), payload.size()}, steady_now_us(),
+                     &peer, [&](std::vector<uint8_t> bytes) { reply(identity, bytes); });
 }
 
 void ZmqTransport::run() {

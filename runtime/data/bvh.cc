@@ -218,6 +218,12 @@ Result<BvhMotion> BvhMotion::parse(std::string_view text, std::string_view name)
   return motion;
 }
 
+bool BvhMotion::is_ancestor(int ancestor, int joint) const {
+  for (int j = joints_[joint].parent; j >= 0; j = joints_[j].parent)
+    if (j == ancestor) return true;
+  return false;
+}
+
 int BvhMotion::find(std::string_view name) const {
   for (size_t i = 0; i < joints_.size(); ++i)
     if (joints_[i].name == name) return static_cast<int>(i);

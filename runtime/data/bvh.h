@@ -41,6 +41,8 @@ class BvhMotion {
   const std::vector<std::string>& warnings() const { return warnings_; }
   // Index of the joint called `name`, or -1.
   int find(std::string_view name) const;
+  // Whether `ancestor` is on the path from `joint` up to its root (a joint is not its own).
+  bool is_ancestor(int ancestor, int joint) const;
 
   // Channel value of `frame`, in file units and degrees.
   double value(int frame, int column) const { return values_[frame * num_channels_ + column]; }

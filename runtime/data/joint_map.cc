@@ -107,17 +107,11 @@ std::vector<int> path_between(const BvhMotion& bvh, int from, int to) {
   return path;
 }
 
-bool is_ancestor(const BvhMotion& bvh, int ancestor, int joint) {
-  for (int j = bvh.joints()[joint].parent; j >= 0; j = bvh.joints()[j].parent)
-    if (j == ancestor) return true;
-  return false;
-}
-
 Status finish(const BvhMotion& bvh, std::string_view file, JointMap* map) {
   map->spine.clear();
   const int pelvis = map->source[kPelvis];
   const int neck = map->source[kNeck];
-  if (pelvis >= 0 && neck >= 0 && is_ancestor(bvh, pelvis, neck))
+  if (pelvis >= 0 && neck >= 0 && bvh.is_ancestor(pelvis, neck))
     map->spine = path_between(bvh, pelvis, neck);
   std::vector<std::string> missing;
   for (int j : required_body_joints())

@@ -103,12 +103,6 @@ constexpr double kZeroBone = 1e-6;
 // Bones within this angle of the body's rest bones count as a T-pose.
 constexpr double kTPoseTolerance = 3 * M_PI / 180;
 
-bool is_ancestor(const BvhMotion& bvh, int ancestor, int joint) {
-  for (int j = bvh.joints()[joint].parent; j >= 0; j = bvh.joints()[j].parent)
-    if (j == ancestor) return true;
-  return false;
-}
-
 }  // namespace
 
 Result<UpAxis> parse_up_axis(std::string_view text, std::string_view flag) {
@@ -334,7 +328,7 @@ Status Retargeter::align(std::string_view file) {
     Vector3d u = Vector3d::Zero(), d = Vector3d::Zero();
     for (int c = primary_child(j); c >= 0; c = c < kNumJoints ? primary_child(c) : -1) {
       const int sc = c < kNumJoints ? drivers_[c].source : -1;
-      const bool below = sc >= 0 && is_ancestor(*bvh_, s, sc);
+      const bool below = sc >= 0 && bvh_->is_ancestor(s, sc);
       if (below && local(s, sc).norm() > kZeroBone) {
         u = local(s, sc);
         d = rest(model, c) - rest(model, j);

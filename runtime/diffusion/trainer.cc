@@ -162,7 +162,12 @@ Result<Prior> load_prior(const std::string& path) {
   prior.std = loaded.std;
   prior.step = loaded.step;
   prior.metadata_json = loaded.metadata_json;
+  prior.freeze();
   return prior;
+}
+
+void Prior::freeze() const {
+  for (auto& p : denoiser->parameters()) p.requires_grad_(false);
 }
 
 struct Trainer::Optimizer {

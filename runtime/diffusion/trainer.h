@@ -66,13 +66,16 @@ struct StepLosses {
 };
 
 // A trained prior as the runtime uses it: the denoiser (evaluation mode) and its statistics.
+// A trained denoiser for inference: its parameters take no gradient (DNO's gradients flow to
+// the noise alone), set once by freeze(); load_prior() freezes what it loads.
 struct Prior {
   std::unique_ptr<Denoiser> denoiser;
   at::Tensor mean, std;  // (D,) float32 normalisation statistics
   int64_t step = 0;
   std::string metadata_json;
+  void freeze() const;
 };
-// Loads the prior from a checkpoint; errors name the file and what is wrong with it.
+// Loads the prior from a checkpoint, frozen; errors name the file and what is wrong with it.
 Result<Prior> load_prior(const std::string& path);
 
 class Trainer {

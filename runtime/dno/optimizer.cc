@@ -156,7 +156,6 @@ Evaluation evaluate(const diffusion::Prior& prior, const body::TorchBody& body, 
 
 DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, const Task& task,
                    const at::Tensor& z0, const Schedule& schedule, const WarmStart* warm) {
-  for (auto& p : prior.denoiser->parameters()) p.requires_grad_(false);
   bool sites = false;
   for (const auto& o : task) sites = sites || o->needs_sites();
   DnoResult result;

@@ -75,6 +75,9 @@ Evaluation evaluate(const diffusion::Prior& prior, const body::TorchBody& body, 
                     int ddim_steps, bool sites, int start_t = -1, const WarmStart* warm = nullptr,
                     bool bf16 = false);
 
+// Adam on the noise z (B, N, D) from z0 through each stage of the schedule, keeping the best
+// evaluation of each stage. The prior is frozen (diffusion::Prior::freeze; load_prior's is):
+// gradients flow to z alone.
 DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, const Task& task,
                    const at::Tensor& z0, const Schedule& schedule, const WarmStart* warm = nullptr);
 

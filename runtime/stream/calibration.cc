@@ -70,7 +70,8 @@ float HeightEstimator::target() const {
   if (n == 0) return -1;
   const auto k = static_cast<ptrdiff_t>(std::lround(params_.quantile * (n - 1)));
   std::nth_element(heads.begin(), heads.begin() + k, heads.begin() + n);
-  const float from_head = heads[static_cast<size_t>(k)] / standing_head_m_;
+  const float from_head = heads[static_cast<size_t>(k)] /
+                          (standing_head_m_ * static_cast<float>(params_.head_over_standing));
   const float from_span = span > 0 ? span / rest_span_m_ : 0;
   return std::max(from_head, from_span);
 }

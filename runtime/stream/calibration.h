@@ -30,6 +30,10 @@ struct CalibrationParams {
   double tau_s = 10;          // then with this one
   double max_rate = 0.005;    // and by at most this fraction of the height a second
   double upright_deg = 30;    // a head tilted further from upright does not count
+  // The quantile over the prior's standing head height, for a body of the default's size: the
+  // median over 10 validation takes of 5 categories (the mean pose stands a little lower than
+  // people do when they walk upright). 1% of height is 1.6 cm at the feet.
+  double head_over_standing = 1.0065;
 };
 
 class HeightEstimator {

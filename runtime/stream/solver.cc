@@ -199,7 +199,7 @@ StreamModel::StreamModel(diffusion::Prior prior, std::shared_ptr<const body::Bod
       answer_body_(answer_body ? std::move(answer_body) : body_),
       torch_body_(*body_),
       params_(params) {
-  for (auto& p : prior_.denoiser->parameters()) p.requires_grad_(false);
+  prior_.freeze();  // a hand-built prior too (load_prior's already is)
   torch::NoGradGuard no_grad;
   const motion::Decoded mean = motion::decode_canonical(
       torch_body_, prior_.mean.to(at::kFloat).reshape({1, -1}).expand({2, -1}).contiguous());
@@ -395,7 +395,9 @@ body::Pose Session::lock_feet_locked(int64_t time_us, const body::Pose& pose) {
 }
 
 body::Pose Session::pose_at(int64_t time_us) const {
-  // Between the two answer frames around time_us (held before the first and after the last).
+  // Between the two answer frames around time_us (held before the first and after the last:
+  // carrying the last two frames' motion on for 100 ms put the answered legs 0-15% further
+  // from the capture on the validation clips, in process).
   const double f = std::clamp(static_cast<double>(time_us - answer_from_us_) / kFrameUs, 0.0,
                               static_cast<double>(answer_frames_.size() - 1));
   const auto i = std::min(static_cast<size_t>(f), answer_frames_.size() - 1);

@@ -29,6 +29,7 @@ diffusion::Prior standing_prior(double feature_std, double weight_scale, uint64_
     for (auto& p : prior.denoiser->parameters())
       p.copy_(torch::randn(p.sizes(), generator, p.options()) * weight_scale);
   }
+  prior.freeze();
   return prior;
 }
 

@@ -211,7 +211,7 @@ void BM_DnoIteration(benchmark::State& state) {
   prior.denoiser = std::make_unique<diffusion::Denoiser>(config);
   prior.mean = torch::zeros({config.feature_dim});
   prior.std = torch::ones({config.feature_dim});
-  for (auto& p : prior.denoiser->parameters()) p.requires_grad_(false);
+  prior.freeze();
   const body::TorchBody tb(*body::BodyModel::default_body());
   std::vector<dno::Point> points = {{dno::Point::kKeypoint, body::kHead},
                                     {dno::Point::kKeypoint, body::kLeftWrist},

@@ -43,6 +43,7 @@
 
 #include "body/kinematics.h"
 #include "body/skeleton.h"
+#include "core/clock.h"
 #include "core/rotation.h"
 #include "core/strings.h"
 #include "data/amass.h"
@@ -59,12 +60,12 @@
 #include "protocol/record.h"
 #include "service/client/client.h"
 #include "service/params.h"
+#include "service/sessions.h"
 #include "stream/observation.h"
 
 namespace fs = std::filesystem;
 using namespace fusion;
 using nlohmann::json;
-using Clock = std::chrono::steady_clock;
 
 namespace {
 
@@ -73,7 +74,8 @@ constexpr const char* kUsage =
     "                     [--seconds S] [--sessions N] [--hands tips|joints|none]\n"
     "                     [--noise-cm X] [--split NAME] [--dropout-every S --dropout-seconds S]\n"
     "                     [--record FILE] [--token T] [--scale S | --eye-height M]\n"
-    "                     [--body-height M] [--look-ahead-ms X [--predict yes|no]]\n"
+    "                     [--body-height M (default: the clip's; 0: estimated)]\n"
+    "                     [--look-ahead-ms X [--predict yes|no]]\n"
     "                     --out report.json\n"
     "       fusion-replay --source PATH --in-process CONFIG|default [--model FILE] [--steps N]\n"
     "                     [the same clip, rate and tracker flags] --out report.json\n"
@@ -225,22 +227,6 @@ body::FkFrame at_time(const Clip& c, double t) {
   return out;
 }
 
-protocol::TrackerFrame tracker_frame(const stream::TrackerInput& in, uint32_t sequence) {
-  protocol::TrackerFrame f;
-  f.timestamp_us = static_cast<uint64_t>(in.time_us);
-  f.sequence = sequence;
-  f.valid = in.parts;
-  f.head = {in.view_position, in.view_orientation};
-  f.left_wrist = {in.wrist_position[0], in.wrist_orientation[0]};
-  f.right_wrist = {in.wrist_position[1], in.wrist_orientation[1]};
-  f.fingertips = in.fingertips;
-  for (int j = 0; j < protocol::kNumOpenXrJoints; ++j) {
-    f.left_hand[j] = {in.hand_positions[0][j], in.hand_orientations[0][j]};
-    f.right_hand[j] = {in.hand_positions[1][j], in.hand_orientations[1][j]};
-  }
-  return f;
-}
-
 struct Options {
   std::string endpoint, token, record;
   double rate = 90, seconds = 10, noise_m = 0, dropout_every = 0, dropout_seconds = 0;
@@ -249,7 +235,9 @@ struct Options {
   double action_at_s = 1;
   bool send_action = true;  // false: only measure the plan's sites (the baseline)
   float scale = 1;          // the person is the clip's body this many times over
-  float body_height_m = 0;  // told at SessionOpen; 0: the service estimates it
+  // Told at SessionOpen: by default the clip's own body's (the scaled default body's), so that
+  // the streaming figures measure the solver; 0: the service estimates it.
+  float body_height_m = 0;
   // Each answer is scored against the clip this much after its tracker frame (the display
   // time), and with `predict` the frames say so (predicted_display_time_us).
   double look_ahead_s = 0;
@@ -325,8 +313,29 @@ struct SessionReport {
   };
   std::vector<AgeSums> ages;
   std::string error;
-  bool refused = false;     // the service answered the open with a refusal
-  bool unanswered = false;  // no session: the service did not answer, or could not be reached
+  bool refused = false;      // the service answered the open with a refusal
+  bool unanswered = false;   // no session: the service did not answer, or could not be reached
+  double height_step_m = 0;  // the largest change of the body height from one answer to the next
+
+  // Adds another session's figures (its answered stream stays its own: stream_quality()).
+  void merge(const SessionReport& r) {
+    sent += r.sent, received += r.received, errors += r.errors, reopened += r.reopened;
+    latency_ms.insert(latency_ms.end(), r.latency_ms.begin(), r.latency_ms.end());
+    window_age_ms.insert(window_age_ms.end(), r.window_age_ms.begin(), r.window_age_ms.end());
+    heights.insert(heights.end(), r.heights.begin(), r.heights.end());
+    height_step_m = std::max(height_step_m, r.height_step_m);
+    for (size_t k = 1; k < r.heights.size(); ++k)
+      height_step_m =
+          std::max(height_step_m,
+                   static_cast<double>(std::abs(r.heights[k].second - r.heights[k - 1].second)));
+    tracked_sum += r.tracked_sum, tracked_n += r.tracked_n, mpjpe_sum += r.mpjpe_sum;
+    head_wrists_sum += r.head_wrists_sum, tips_sum += r.tips_sum, tips_n += r.tips_n;
+    lower_sum += r.lower_sum, rest_lower_sum += r.rest_lower_sum, body_sum += r.body_sum;
+    compared += r.compared;
+    if (ages.size() < r.ages.size()) ages.resize(r.ages.size());
+    for (size_t k = 0; k < r.ages.size(); ++k) ages[k].add(r.ages[k]);
+    if (error.empty()) error = r.error;
+  }
 };
 
 constexpr int kNumBodyJoints = 22;  // SMPL-X joints 0-21: the sparse-VR papers' MPJPE
@@ -462,11 +471,6 @@ StreamQuality stream_quality(
   return q;
 }
 
-int64_t now_us() {
-  return std::chrono::duration_cast<std::chrono::microseconds>(Clock::now().time_since_epoch())
-      .count();
-}
-
 void run_session(int index, const Clip* clip, const Recorded* recorded, const Options& o,
                  const body::BodyModel& model, protocol::RecordWriter* recorder,
                  std::mutex* record_mutex, SessionReport* report) {
@@ -474,7 +478,7 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
   co.endpoint = o.endpoint;
   co.token = o.token;
   co.client_name = cat("fusion-replay ", index);
-  co.session = cat("replay-", index, "-", now_us() % 1000000);
+  co.session = cat("replay-", index, "-", steady_now_us() % 1000000);
   co.inputs = protocol::kHead | protocol::kLeftWrist | protocol::kRightWrist | o.hand_parts;
   co.body_height_m = o.body_height_m;
   Result<std::unique_ptr<client::Client>> connected = client::Client::connect(co);
@@ -499,13 +503,13 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
   // (catching up after a stall) can read the same microsecond: the tracker clock never repeats.
   int64_t last_stamp_us = 0;
   const auto tracker_now_us = [&] {
-    last_stamp_us = std::max(now_us(), last_stamp_us + 1);
+    last_stamp_us = std::max(steady_now_us(), last_stamp_us + 1);
     return last_stamp_us;
   };
   const auto record = [&](const protocol::Message& m) {
     if (recorder == nullptr || index != 0) return;
     std::lock_guard lock(*record_mutex);
-    (void)recorder->write(static_cast<uint64_t>(now_us()), m);
+    (void)recorder->write(static_cast<uint64_t>(steady_now_us()), m);
   };
   const auto take = [&](const protocol::Message& m) {
     if (auto* e = std::get_if<protocol::ErrorMessage>(&m)) {
@@ -515,7 +519,7 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
     }
     const auto* pose = std::get_if<protocol::PoseFrame>(&m);
     if (pose == nullptr) return;
-    const int64_t t = now_us();
+    const int64_t t = steady_now_us();
     record(m);
     const auto it = in_flight.find(pose->sequence);
     if (it == in_flight.end()) return;
@@ -538,7 +542,7 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
     }
     in_flight.erase(it);
   };
-  const int64_t start = now_us();
+  const int64_t start = steady_now_us();
   const int64_t total = recorded != nullptr && !recorded->frames.empty()
                             ? static_cast<int64_t>(recorded->frames.size())
                             : static_cast<int64_t>(o.seconds * o.rate);
@@ -553,14 +557,14 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
       clip_time = static_cast<double>(i) / o.rate;
       due = start + static_cast<int64_t>(clip_time * 1e6);
     }
-    for (int64_t left = due - now_us(); left > 0; left = due - now_us()) {
+    for (int64_t left = due - steady_now_us(); left > 0; left = due - steady_now_us()) {
       if (auto m = c.receive(static_cast<int>(std::max<int64_t>(1, left / 1000)))) take(*m);
     }
     if (recorded == nullptr || recorded->frames.empty()) {
       body::FkFrame fk;
       const uint32_t parts = tracked_at(*clip, clip_time, o, rng, noise, &fk);
-      frame = tracker_frame(stream::tracker_input(model, fk, parts, tracker_now_us(), o.scale),
-                            static_cast<uint32_t>(i));
+      frame = service::to_frame(stream::tracker_input(model, fk, parts, tracker_now_us(), o.scale),
+                                static_cast<uint32_t>(i));
       if (o.predict && o.look_ahead_s > 0)
         frame.predicted_display_time_us =
             frame.timestamp_us + static_cast<uint64_t>(std::llround(o.look_ahead_s * 1e6));
@@ -568,7 +572,7 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
       frame.sequence = static_cast<uint32_t>(i);
       frame.timestamp_us = static_cast<uint64_t>(tracker_now_us());
     }
-    in_flight[frame.sequence] = {now_us(), clip_time + o.look_ahead_s};
+    in_flight[frame.sequence] = {steady_now_us(), clip_time + o.look_ahead_s};
     if (o.action != nullptr && action_us < 0 && clip_time >= o.action_at_s) {
       action_us = static_cast<int64_t>(frame.timestamp_us);
       if (o.send_action && !c.act(o.action->name).ok()) action_us = -1;
@@ -579,8 +583,8 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
     }
   }
   // The last answers.
-  const int64_t drain_until = now_us() + 1'000'000;
-  while (!in_flight.empty() && now_us() < drain_until)
+  const int64_t drain_until = steady_now_us() + 1'000'000;
+  while (!in_flight.empty() && steady_now_us() < drain_until)
     if (auto m = c.receive(50)) take(*m);
   report->reopened = c.reopened();
 }
@@ -669,7 +673,8 @@ Status run(const tools::Flags& a) {
   if (predict != "yes" && predict != "no")
     return Status::error(ErrorCode::kInvalidArgument, "--predict: yes or no");
   o.predict = predict == "yes";
-  FUSION_ASSIGN_OR_RETURN(const double told, a.number("--body-height", 0.0));
+  const double clip_height_m = o.scale * body::BodyModel::default_body()->height_m();
+  FUSION_ASSIGN_OR_RETURN(const double told, a.number("--body-height", clip_height_m));
   o.body_height_m = static_cast<float>(told);
   if (o.scale < 0.5f || o.scale > 1.5f || told < 0 || told > 3)
     return Status::error(ErrorCode::kInvalidArgument,
@@ -710,10 +715,10 @@ Status run(const tools::Flags& a) {
                            "give --source and --endpoint, or --subscribe and --record");
     FUSION_ASSIGN_OR_RETURN(auto sub, client::Subscriber::connect(a.get("--subscribe"), {}));
     int64_t poses = 0;
-    const int64_t end = now_us() + static_cast<int64_t>(o.seconds * 1e6);
-    while (now_us() < end) {
+    const int64_t end = steady_now_us() + static_cast<int64_t>(o.seconds * 1e6);
+    while (steady_now_us() < end) {
       if (auto p = sub->receive(100)) {
-        FUSION_RETURN_IF_ERROR(recorder->write(static_cast<uint64_t>(now_us()), *p));
+        FUSION_RETURN_IF_ERROR(recorder->write(static_cast<uint64_t>(steady_now_us()), *p));
         ++poses;
       }
     }
@@ -786,7 +791,6 @@ Status run(const tools::Flags& a) {
   // reported, not fatal: the over-the-limit run needs the others' figures and the refusal's text.
   SessionReport all;
   StreamQuality quality;
-  double height_step_m = 0;  // the largest change of the body height from one answer to the next
   int refused = 0, unanswered = 0;
   std::string refusal, no_answer;
   for (const SessionReport& r : reports) {
@@ -798,32 +802,8 @@ Status run(const tools::Flags& a) {
       if (unanswered++ == 0) no_answer = r.error;
       continue;
     }
-    all.sent += r.sent;
-    all.received += r.received;
-    all.errors += r.errors;
-    all.reopened += r.reopened;
-    all.latency_ms.insert(all.latency_ms.end(), r.latency_ms.begin(), r.latency_ms.end());
-    all.window_age_ms.insert(all.window_age_ms.end(), r.window_age_ms.begin(),
-                             r.window_age_ms.end());
-    all.heights.insert(all.heights.end(), r.heights.begin(), r.heights.end());
-    for (size_t k = 1; k < r.heights.size(); ++k)
-      height_step_m =
-          std::max(height_step_m,
-                   static_cast<double>(std::abs(r.heights[k].second - r.heights[k - 1].second)));
-    all.tracked_sum += r.tracked_sum;
-    all.tracked_n += r.tracked_n;
-    all.mpjpe_sum += r.mpjpe_sum;
-    all.head_wrists_sum += r.head_wrists_sum;
-    all.tips_sum += r.tips_sum;
-    all.tips_n += r.tips_n;
-    all.lower_sum += r.lower_sum;
-    all.rest_lower_sum += r.rest_lower_sum;
-    all.body_sum += r.body_sum;
+    all.merge(r);
     quality.merge(stream_quality(r.answered, r.captured, o.rate));
-    if (all.ages.size() < r.ages.size()) all.ages.resize(r.ages.size());
-    for (size_t k = 0; k < r.ages.size(); ++k) all.ages[k].add(r.ages[k]);
-    all.compared += r.compared;
-    if (all.error.empty()) all.error = r.error;
   }
   if (refused + unanswered == sessions)
     return Status::error(ErrorCode::kIoError,
@@ -889,7 +869,7 @@ Status run(const tools::Flags& a) {
   report["body_height_m_at_5s"] = heights_5s.empty() ? 0.0 : percentile(heights_5s, 0.5);
   report["height_error_pct_at_5s"] = at_5s.empty() ? -1.0 : percentile(at_5s, 1.0);
   report["height_error_pct_last_s"] = last_s.empty() ? -1.0 : percentile(last_s, 1.0);
-  report["height_step_max_mm"] = 1000 * height_step_m;
+  report["height_step_max_mm"] = 1000 * all.height_step_m;
   if (in_process) {
     // latency_ms_* are the ticks' durations here: nothing travels.
     report["in_process_steps"] = in_process_steps;

@@ -1,10 +1,9 @@
 #!/usr/bin/env bash
 # The body height estimated from the tracking (issue 19): the test split's walking, turning and
 # running takes and a held-out two-hand raise, each streamed at eye heights of 1.45, 1.65 and
-# 1.85 m (EYES="..." for others)
-# (fusion-replay --eye-height: the take scaled about the floor) with no height at SessionOpen,
-# in process at 30 Hz with head, wrists and fingertips (the default design, 4 steps a tick). Prints a
-# markdown table: the estimate 5 s in against the truth, its largest change between two
+# 1.85 m (EYES="..." for others; fusion-replay --eye-height: the take scaled about the floor)
+# with no height at SessionOpen (--body-height 0), in process at 30 Hz with head, wrists and
+# fingertips (the default design, 4 steps a tick). Prints a markdown table: the estimate 5 s in against the truth, its largest change between two
 # answers, and the feet's height error while the capture's foot is in contact, with the
 # estimate and with the estimate off (the default body's height, as before issue 19).
 #
@@ -37,7 +36,7 @@ for eye in ${EYES:-1.45 1.65 1.85}; do
     json="$out/${label// /_}-$eye.json"
     for config in default "$out/fixed.json"; do
       build/bin/fusion-replay --source "$source" --in-process "$config" --model "$model" \
-        --rate 30 --seconds "$seconds" --hands tips --eye-height "$eye" --steps 4 \
+        --rate 30 --seconds "$seconds" --hands tips --eye-height "$eye" --steps 4 --body-height 0 \
         --out "${json%.json}-$(basename "$config" .json).json" > /dev/null
     done
     python3 - "${json%.json}" "$label" << 'PY'
