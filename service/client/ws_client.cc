@@ -15,6 +15,7 @@
 #include "core/strings.h"
 #include "protocol/codec.h"
 #include "service/client/client.h"
+#include "service/client/session_protocol.h"
 #include "service/client/transports.h"
 
 namespace fusion::client {
@@ -232,33 +233,18 @@ class WsClient final : public Client {
     FUSION_RETURN_IF_ERROR(parse_url(options_.endpoint, &host, &port, &path));
     link_ = std::make_unique<WsLink>(host, port, path, options_.reconnect_ms);
     link_->set_hello([this] {
+      // After the first ack: the id the service gave, to resume it.
       std::lock_guard lock(session_mutex_);
-      protocol::SessionOpen open;
-      open.client_name = options_.client_name;
-      open.token = options_.token;
-      open.body_height_m = options_.body_height_m;
-      open.inputs = options_.inputs;
-      open.session = session_;  // after the first ack: the id the service gave, to resume it
-      return protocol::encode(open);
+      return protocol::encode(session_open(options_, session_));
     });
     session_ = options_.session;
     FUSION_RETURN_IF_ERROR(link_->start());
-    const auto deadline =
-        std::chrono::steady_clock::now() + std::chrono::milliseconds(options_.open_timeout_ms);
-    while (std::chrono::steady_clock::now() < deadline) {
-      std::optional<protocol::Message> m = decode(link_->receive(50));
-      if (!m) continue;
-      if (auto* list = std::get_if<protocol::SessionList>(&*m); list && !list->sessions.empty()) {
-        std::lock_guard lock(session_mutex_);
-        session_ = list->sessions.front().session;
-        return ok_status();
-      }
-      if (auto* e = std::get_if<protocol::ErrorMessage>(&*m))
-        return Status::error(ErrorCode::kFailedPrecondition,
-                             cat(options_.endpoint, " refused the session: ", e->text));
-    }
-    return Status::error(ErrorCode::kIoError, cat(options_.endpoint, ": no answer within ",
-                                                  options_.open_timeout_ms, " ms"));
+    FUSION_ASSIGN_OR_RETURN(const std::string given, await_open(options_, [this](int ms) {
+                              return decode(link_->receive(ms));
+                            }));
+    std::lock_guard lock(session_mutex_);
+    if (!given.empty()) session_ = given;
+    return ok_status();
   }
 
   Status send(const protocol::TrackerFrame& frame) override {
@@ -274,24 +260,12 @@ class WsClient final : public Client {
   }
 
   std::optional<protocol::Message> receive(int timeout_ms) override {
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
-    while (std::chrono::steady_clock::now() < deadline) {
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
-          deadline - std::chrono::steady_clock::now());
-      std::optional<protocol::Message> m = decode(link_->receive(static_cast<int>(left.count())));
-      if (!m) return std::nullopt;
-      if (std::holds_alternative<protocol::SessionList>(*m)) continue;  // acks
-      if (auto* e = std::get_if<protocol::ErrorMessage>(&*m);
-          e != nullptr && e->code == protocol::WireError::kNoSession) {
-        ++reopened_;
-        link_->send(protocol::encode(protocol::SessionOpen{options_.client_name, options_.token,
-                                                           options_.body_height_m, options_.inputs,
-                                                           session()}));
-        continue;
-      }
-      return m;
-    }
-    return std::nullopt;
+    return receive_within(
+        timeout_ms, [this](int ms) { return decode(link_->receive(ms)); },
+        [this] {
+          ++reopened_;
+          link_->send(protocol::encode(session_open(options_, session())));
+        });
   }
 
   const std::string& session() const override {

@@ -5,12 +5,11 @@
 #include "core/strings.h"
 #include "protocol/codec.h"
 #include "service/client/client.h"
+#include "service/client/session_protocol.h"
 #include "service/client/transports.h"
 
 namespace fusion::client {
 namespace {
-
-using Clock = std::chrono::steady_clock;
 
 // A CURVE client towards a server whose public key is `server_key` (Z85), with a fresh key pair.
 Status use_curve(zmq::socket_t& socket, const std::string& server_key) {
@@ -50,20 +49,10 @@ class ZmqClient final : public Client {
       return Status::error(ErrorCode::kIoError, cat(options_.endpoint, ": ", e.what()));
     }
     FUSION_RETURN_IF_ERROR(send_open());
-    const auto deadline = Clock::now() + std::chrono::milliseconds(options_.open_timeout_ms);
-    while (Clock::now() < deadline) {
-      std::optional<protocol::Message> m = read(50);
-      if (!m) continue;
-      if (auto* list = std::get_if<protocol::SessionList>(&*m)) {
-        if (!list->sessions.empty()) session_ = list->sessions.front().session;
-        return ok_status();
-      }
-      if (auto* e = std::get_if<protocol::ErrorMessage>(&*m))
-        return Status::error(ErrorCode::kFailedPrecondition,
-                             cat(options_.endpoint, " refused the session: ", e->text));
-    }
-    return Status::error(ErrorCode::kIoError, cat(options_.endpoint, ": no answer within ",
-                                                  options_.open_timeout_ms, " ms"));
+    FUSION_ASSIGN_OR_RETURN(const std::string given,
+                            await_open(options_, [this](int ms) { return read(ms); }));
+    if (!given.empty()) session_ = given;
+    return ok_status();
   }
 
   Status send(const protocol::TrackerFrame& frame) override {
@@ -74,23 +63,12 @@ class ZmqClient final : public Client {
   }
 
   std::optional<protocol::Message> receive(int timeout_ms) override {
-    const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);
-    do {
-      std::optional<protocol::Message> m = read(std::max<int64_t>(
-          0,
-          std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count()));
-      if (!m) return std::nullopt;
-      if (std::holds_alternative<protocol::SessionList>(*m)) continue;  // an ack
-      if (auto* e = std::get_if<protocol::ErrorMessage>(&*m);
-          e != nullptr && e->code == protocol::WireError::kNoSession) {
-        // The service restarted and lost the session: open it again, silently.
-        ++reopened_;
-        (void)send_open();
-        continue;
-      }
-      return m;
-    } while (Clock::now() < deadline);
-    return std::nullopt;
+    return receive_within(
+        timeout_ms, [this](int ms) { return read(ms); },
+        [this] {
+          ++reopened_;
+          (void)send_open();
+        });
   }
 
   const std::string& session() const override { return session_; }
@@ -98,13 +76,7 @@ class ZmqClient final : public Client {
 
  private:
   Status send_open() {
-    protocol::SessionOpen open;
-    open.client_name = options_.client_name;
-    open.token = options_.token;
-    open.body_height_m = options_.body_height_m;
-    open.inputs = options_.inputs;
-    open.session = options_.session;
-    return send_bytes(protocol::encode(open));
+    return send_bytes(protocol::encode(session_open(options_, options_.session)));
   }
 
   Status send_bytes(const std::vector<uint8_t>& bytes) {

@@ -1,0 +1,33 @@
+// The session protocol both client transports speak, written once: the SessionOpen a client
+// sends, the wait for the service's answer to it, and the receive loop that takes acks and
+// re-opens a session a restarted service lost. A transport supplies only `read` (the next
+// decoded message within a time, or none) and how to send.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+
+#include "core/status.h"
+#include "protocol/messages.h"
+#include "service/client/client.h"
+
+namespace fusion::client {
+
+using Read = std::function<std::optional<protocol::Message>(int timeout_ms)>;
+
+// The SessionOpen for `session` (empty: the service assigns one).
+protocol::SessionOpen session_open(const ClientOptions& options, const std::string& session);
+
+// Waits up to options.open_timeout_ms for the answer to a SessionOpen already sent: the session
+// id the service gave (empty: the one asked for); kFailedPrecondition with the service's text when
+// it refused, kIoError when nothing came.
+Result<std::string> await_open(const ClientOptions& options, const Read& read);
+
+// The next message for the app within timeout_ms: acks are taken, and a kNoSession error (the
+// service restarted) calls `reopen` and is not passed on.
+std::optional<protocol::Message> receive_within(int timeout_ms, const Read& read,
+                                                const std::function<void()>& reopen);
+
+}  // namespace fusion::client
