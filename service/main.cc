@@ -24,13 +24,9 @@ namespace {
 
 using namespace fusion;
 
-constexpr const char* kUsage =
-    "usage: fusion-serve [--model FILE] [--zmq-in URL] [--zmq-out URL] [--http HOST:PORT]\n"
-    "                    [--bind ADDR] [--token TOKEN] [--config FILE] [--web-root DIR]\n"
-    "                    [--max-sessions N] [--idle-timeout S] [--threads N]\n"
-    "                    [--vmc HOST:PORT [--vmc-session ID]] [--record-dir DIR]\n"
-    "                    [--curve-key-file FILE] [--plans DIR] [--smplx FILE]\n"
-    "       fusion-serve --curve-keygen FILE\n";
+constexpr const char* kSynopsis[] = {"[flags]", "--curve-keygen FILE"};
+
+std::string usage_text() { return usage("fusion-serve", kSynopsis, service::serve_flags()); }
 
 int serve(int argc, char** argv) {
   if (argc == 3 && std::string_view(argv[1]) == "--curve-keygen") {
@@ -47,7 +43,8 @@ int serve(int argc, char** argv) {
   }
   Result<service::ServeParams> parsed = service::parse_serve_args(argc, argv);
   if (!parsed.ok()) {
-    std::fprintf(stderr, "fusion-serve: %s\n%s", parsed.status().message().c_str(), kUsage);
+    std::fprintf(stderr, "fusion-serve: %s\n%s", parsed.status().message().c_str(),
+                 usage_text().c_str());
     return 2;
   }
   service::ServeParams params = std::move(parsed).value();
@@ -93,7 +90,7 @@ int serve(int argc, char** argv) {
 int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     if (std::string_view(argv[i]) == "--help" || std::string_view(argv[i]) == "-h") {
-      std::fputs(kUsage, stdout);
+      std::fputs(usage_text().c_str(), stdout);
       return 0;
     }
   }

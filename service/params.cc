@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include "core/flags.h"
 #include "core/strings.h"
 #include "diffusion/schedule.h"
 
@@ -194,15 +195,33 @@ Result<std::string> write_curve_key(const std::string& path) {
   return std::string(public_key, 40);
 }
 
+std::span<const Flag> serve_flags() {
+  static constexpr Flag kFlags[] = {
+      {"--model", "FILE", "the prior (default: the shipped one)"},
+      {"--zmq-in", "URL", "the ROUTER tracker frames come in on (default tcp://127.0.0.1:5570)"},
+      {"--zmq-out", "URL", "the PUB poses go out on (default tcp://127.0.0.1:5571)"},
+      {"--http", "HOST:PORT", "WebSocket, the viewer and /metrics (default 127.0.0.1:8080)"},
+      {"--bind", "ADDR", "the host of all three endpoints"},
+      {"--token", "TOKEN", "clients must give it (required beyond loopback)"},
+      {"--config", "FILE", "a JSON config (service/params.h); flags override it"},
+      {"--web-root", "DIR", "the viewer's files (default: the built viewer)"},
+      {"--max-sessions", "N", "sessions at once (default 8)"},
+      {"--idle-timeout", "S", "a session without frames this long closes (default 10)"},
+      {"--threads", "N", "LibTorch threads for the optimiser (default 1)"},
+      {"--vmc", "HOST:PORT", "a VMC receiver (OSC over UDP) to drive"},
+      {"--vmc-session", "ID", "the session that drives it (default: the first)"},
+      {"--record-dir", "DIR", "every session's poses to DIR/<session>.fsnrec"},
+      {"--curve-key-file", "FILE", "ZeroMQ CURVE: the service's secret key"},
+      {"--plans", "DIR", "the contact plans live actions name"},
+      {"--smplx", "FILE", "the user's SMPL-X model (.npz): answers on that body"},
+  };
+  return kFlags;
+}
+
 Result<ServeParams> parse_serve_args(int argc, char** argv) {
   ServeParams p;
-  std::vector<std::pair<std::string, std::string>> flags;
-  for (int i = 1; i < argc; ++i) {
-    const std::string name = argv[i];
-    if (name.rfind("--", 0) != 0) return bad(cat("unexpected argument '", name, "'"));
-    if (i + 1 >= argc) return bad(cat(name, " needs a value"));
-    flags.emplace_back(name, argv[++i]);
-  }
+  FUSION_ASSIGN_OR_RETURN(const Flags parsed, Flags::parse(argc, argv, serve_flags()));
+  const auto& flags = parsed.in_order();
   for (const auto& [name, value] : flags)  // the config first, so flags override it
     if (name == "--config") FUSION_RETURN_IF_ERROR(apply_config(value, &p));
   std::string bind;

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "core/flags.h"
 #include "core/status.h"
 #include "stream/solver.h"
 
@@ -40,6 +41,8 @@ struct ServeParams {
 // --vmc-session ID --record-dir DIR --curve-key-file FILE --plans DIR --smplx FILE. --bind replaces
 // the host of all three endpoints. A non-loopback endpoint without a token is refused.
 Result<ServeParams> parse_serve_args(int argc, char** argv);
+// Those flags, for the usage text.
+std::span<const Flag> serve_flags();
 
 // JSON keys as the struct members ("betas": [numbers], "fingertip_vertices": [10 ids]);
 // "stream": {"window", "hop", "ddim_steps", "min_steps",

@@ -28,7 +28,7 @@ grep -q '"format": "fusion-dataset"' "$out/ds/dataset.json"
 # Bad arguments: exit code 2 and a message; a bad file: exit code 1 naming it.
 set +e
 "$tool" convert "$take" --bogus x 2> "$out/err.txt"
-[ $? -eq 2 ] && grep -q "unknown option '--bogus'" "$out/err.txt" || { cat "$out/err.txt"; exit 1; }
+[ $? -eq 2 ] && grep -q "unknown argument '--bogus'" "$out/err.txt" || { cat "$out/err.txt"; exit 1; }
 printf 'HIERARCHY\nROOT Hips\n{\nOFFSET 0 zero 0\n' > "$out/bad.bvh"
 "$tool" convert "$out/bad.bvh" --out "$out/bad.npz" 2> "$out/err.txt"
 [ $? -eq 1 ] && grep -q "bad.bvh:4: expected a number, found 'zero'" "$out/err.txt" \

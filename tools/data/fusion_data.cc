@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "core/flags.h"
 #include "core/strings.h"
 #include "data/amass.h"
 #include "data/bvh.h"
@@ -36,53 +37,31 @@ using namespace fusion::data;
 
 namespace {
 
-constexpr const char* kUsage =
-    "usage:\n"
-    "  fusion-data prepare --body PATH... --hands PATH... --out DIR [--limit N] [--seed S]\n"
-    "                      [--split-all train|val|test] [--window N] [--stride N] [--no-mirror]\n"
-    "                      [--joint-map FILE] [--exclude NAME...] [--only NAME...]\n"
-    "  fusion-data convert IN --out OUT [--joint-map FILE] [--fps F] [--up y|z]\n"
-    "  fusion-data fidelity FILE... [--joint-map FILE] [--up y|z]\n"
-    "  fusion-data render IN --out FILE.svg [--frames A,B,...] [--hands HAND.bvh] [--joint-map "
-    "FILE]\n"
-    "PATH: a folder or .tar.xz of .bvh / AMASS-style .npz files; IN, OUT: .bvh or .npz\n"
-    "NAME: body files whose name contains it are left out (--exclude) or alone read (--only):\n"
-    "  whole motion categories held out, such as walk-turn-left\n";
-
-// Flags with their values; positional arguments; values of repeated multi-value flags append.
-struct Args {
-  std::vector<std::string> positional;
-  std::map<std::string, std::vector<std::string>> flags;
-
-  bool has(const std::string& f) const { return flags.count(f) > 0; }
-  std::string one(const std::string& f, std::string fallback = "") const {
-    auto it = flags.find(f);
-    return it == flags.end() || it->second.empty() ? fallback : it->second.back();
-  }
+constexpr const char* kSynopsis[] = {
+    "prepare --body PATH... --hands PATH... --out DIR [flags]",
+    "convert IN --out OUT [--joint-map FILE] [--fps F] [--up y|z] [--session ID]",
+    "fidelity FILE... [--joint-map FILE] [--up y|z]",
+    "render IN --out FILE.svg [--frames A,B,...] [--hands HAND.bvh] [--joint-map FILE]",
+    "(PATH: a folder or .tar.xz of .bvh / AMASS-style .npz files; IN, OUT: .bvh, .npz or, to",
+    " convert, a .fsnrec recording)"};
+constexpr Flag kFlags[] = {
+    {"--body", "PATH", "prepare: body captures", false, true},
+    {"--hands", "PATH", "prepare: hand captures; render: a hand BVH to draw", false, true},
+    {"--out", "DIR|FILE", "where the result goes"},
+    {"--limit", "N", "prepare: at most this many body takes"},
+    {"--seed", "S", "prepare: of the split and the hand draws"},
+    {"--split-all", "train|val|test", "prepare: every window to this split"},
+    {"--window", "N", "prepare: frames a window (default 120)"},
+    {"--stride", "N", "prepare: frames between windows"},
+    {"--no-mirror", nullptr, "prepare: no mirrored copies"},
+    {"--joint-map", "FILE", "a JSON joint map for a skeleton not recognised"},
+    {"--exclude", "NAME", "prepare: leave out body files whose name contains one", false, true},
+    {"--only", "NAME", "prepare: read only body files whose name contains one", false, true},
+    {"--fps", "F", "convert: the frame rate written"},
+    {"--up", "y|z", "the files' up axis (default: detected)"},
+    {"--frames", "A,B,...", "render: the frames drawn"},
+    {"--session", "ID", "convert: the session of a recording"},
 };
-
-Result<Args> parse_args(int argc, char** argv, const std::vector<std::string>& known,
-                        const std::vector<std::string>& switches) {
-  Args args;
-  std::string current;
-  for (int i = 2; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a.starts_with("--")) {
-      const bool is_switch = std::find(switches.begin(), switches.end(), a) != switches.end();
-      if (!is_switch && std::find(known.begin(), known.end(), a) == known.end())
-        return Status::error(ErrorCode::kInvalidArgument, cat("unknown option '", a, "'"));
-      args.flags[a];
-      current = is_switch ? "" : a;
-    } else if (!current.empty()) {
-      args.flags[current].push_back(a);
-      static const std::set<std::string> kMultiValue = {"--body", "--hands", "--exclude", "--only"};
-      if (!kMultiValue.count(current)) current.clear();
-    } else {
-      args.positional.push_back(a);
-    }
-  }
-  return args;
-}
 
 Result<long> to_long(const std::string& flag, const std::string& text) {
   char* end = nullptr;
@@ -121,23 +100,23 @@ Result<Sequence> load_motion(const std::string& path, const std::string& joint_m
   return r.sequence(fs::path(path).stem().string(), path);
 }
 
-Status run_prepare(const Args& a) {
-  if (!a.positional.empty())
+Status run_prepare(const Flags& a) {
+  if (!a.positional().empty())
     return Status::error(ErrorCode::kInvalidArgument,
-                         cat("prepare: unexpected argument '", a.positional.front(), "'"));
+                         cat("prepare: unexpected argument '", a.positional().front(), "'"));
   PrepareParams p;
-  if (a.has("--body")) p.body_paths = a.flags.at("--body");
-  if (a.has("--hands")) p.hand_paths = a.flags.at("--hands");
-  if (a.has("--exclude")) p.exclude = a.flags.at("--exclude");
-  if (a.has("--only")) p.only = a.flags.at("--only");
-  p.out_dir = a.one("--out");
+  if (a.has("--body")) p.body_paths = a.all("--body");
+  if (a.has("--hands")) p.hand_paths = a.all("--hands");
+  if (a.has("--exclude")) p.exclude = a.all("--exclude");
+  if (a.has("--only")) p.only = a.all("--only");
+  p.out_dir = a.get("--out");
   if (p.out_dir.empty())
     return Status::error(ErrorCode::kInvalidArgument, "prepare: --out DIR is required");
-  p.joint_map = a.one("--joint-map");
-  p.split_all = a.one("--split-all");
+  p.joint_map = a.get("--joint-map");
+  p.split_all = a.get("--split-all");
   p.mirror = !a.has("--no-mirror");
   auto integer = [&](const char* flag, long fallback) -> Result<long> {
-    return a.has(flag) ? to_long(flag, a.one(flag)) : Result<long>(fallback);
+    return a.has(flag) ? to_long(flag, a.get(flag)) : Result<long>(fallback);
   };
   FUSION_ASSIGN_OR_RETURN(const long limit, integer("--limit", p.limit));
   FUSION_ASSIGN_OR_RETURN(const long seed, integer("--seed", static_cast<long>(p.seed)));
@@ -208,18 +187,18 @@ Result<Sequence> sequence_from_recording(const std::string& path, std::string se
   return seq;
 }
 
-Status run_convert(const Args& a) {
-  if (a.positional.size() != 1 || a.one("--out").empty())
+Status run_convert(const Flags& a) {
+  if (a.positional().size() != 1 || a.get("--out").empty())
     return Status::error(ErrorCode::kInvalidArgument, "convert: expected IN --out OUT");
-  const std::string in = a.positional[0], out = a.one("--out");
+  const std::string in = a.positional()[0], out = a.get("--out");
   double fps = 30;
-  if (a.has("--fps")) fps = std::atof(a.one("--fps").c_str());
-  FUSION_ASSIGN_OR_RETURN(const UpAxis up, parse_up_axis(a.one("--up", "detect"), "--up"));
+  FUSION_ASSIGN_OR_RETURN(fps, a.positive_number("--fps", fps));
+  FUSION_ASSIGN_OR_RETURN(const UpAxis up, parse_up_axis(a.get("--up", "detect"), "--up"));
   auto model = body::BodyModel::default_body();
   FUSION_ASSIGN_OR_RETURN(const Sequence seq,
                           lower_ext(in) == ".fsnrec"
-                              ? sequence_from_recording(in, a.one("--session"), fps)
-                              : load_motion(in, a.one("--joint-map"), fps, up, model));
+                              ? sequence_from_recording(in, a.get("--session"), fps)
+                              : load_motion(in, a.get("--joint-map"), fps, up, model));
   if (lower_ext(out) == ".npz") {
     FUSION_RETURN_IF_ERROR(write_amass(seq, out));
   } else if (lower_ext(out) == ".bvh") {
@@ -233,18 +212,18 @@ Status run_convert(const Args& a) {
   return ok_status();
 }
 
-Status run_fidelity(const Args& a) {
-  if (a.positional.empty())
+Status run_fidelity(const Flags& a) {
+  if (a.positional().empty())
     return Status::error(ErrorCode::kInvalidArgument, "fidelity: expected FILE...");
   auto model = body::BodyModel::default_body();
   std::map<std::string, std::pair<double, double>> sums;  // group -> (sum of means, max)
   std::map<std::string, int> counts;
   RetargetParams params;
   params.fps = 0;
-  FUSION_ASSIGN_OR_RETURN(params.up, parse_up_axis(a.one("--up", "detect"), "--up"));
+  FUSION_ASSIGN_OR_RETURN(params.up, parse_up_axis(a.get("--up", "detect"), "--up"));
   std::printf("  %-28s %-14s %9s %7s %7s %9s\n", "file", "naming", "units (m)", "fps", "frames",
               "mean (cm)");
-  for (const std::string& path : a.positional) {
+  for (const std::string& path : a.positional()) {
     FUSION_ASSIGN_OR_RETURN(const BvhMotion bvh, BvhMotion::read(path));
     Result<Retargeter> r = Status::error(ErrorCode::kInternal, "");
     Side side = Side::kRight;
@@ -253,9 +232,9 @@ Status run_fidelity(const Args& a) {
       r = Retargeter::hand(bvh, side, model, params, path);
     } else {
       FUSION_ASSIGN_OR_RETURN(const JointMap map,
-                              a.one("--joint-map").empty()
+                              a.get("--joint-map").empty()
                                   ? guess_joint_map(bvh, path)
-                                  : load_joint_map(a.one("--joint-map"), bvh, path));
+                                  : load_joint_map(a.get("--joint-map"), bvh, path));
       naming = map.naming;
       r = Retargeter::body(bvh, map, model, params, path);
     }
@@ -273,7 +252,7 @@ Status run_fidelity(const Args& a) {
     }
   }
   std::printf("retargeting fidelity over %zu files (joint position error, cm)\n",
-              a.positional.size());
+              a.positional().size());
   std::printf("  %-16s %10s %10s\n", "group", "mean", "max");
   for (const auto& [name, s] : sums)
     std::printf("  %-16s %10.3f %10.3f\n", name.c_str(), 100 * s.first / counts[name],
@@ -281,17 +260,17 @@ Status run_fidelity(const Args& a) {
   return ok_status();
 }
 
-Status run_render(const Args& a) {
-  if (a.positional.size() != 1 || a.one("--out").empty())
+Status run_render(const Flags& a) {
+  if (a.positional().size() != 1 || a.get("--out").empty())
     return Status::error(ErrorCode::kInvalidArgument, "render: expected IN --out FILE.svg");
   auto model = body::BodyModel::default_body();
-  FUSION_ASSIGN_OR_RETURN(
-      Sequence seq, load_motion(a.positional[0], a.one("--joint-map"), 30, UpAxis::kDetect, model));
-  std::string title = a.positional[0];
+  FUSION_ASSIGN_OR_RETURN(Sequence seq, load_motion(a.positional()[0], a.get("--joint-map"), 30,
+                                                    UpAxis::kDetect, model));
+  std::string title = a.positional()[0];
   if (a.has("--hands")) {
     // Fingers from a hand capture, merged as the curation merges them: the right hand from the
     // clip, the left from its mirror image, half a clip later.
-    const std::string hand_path = a.one("--hands");
+    const std::string hand_path = a.get("--hands");
     Side side = Side::kRight;
     if (!hand_file_side(fs::path(hand_path).filename().string(), &side))
       return Status::error(ErrorCode::kInvalidArgument,
@@ -305,7 +284,7 @@ Status run_render(const Args& a) {
     title += " + fingers from " + hand_path;
   }
   std::vector<int> frames;
-  std::string list = a.one("--frames");
+  std::string list = a.get("--frames");
   if (list.empty()) {
     for (int k = 0; k < 4; ++k) frames.push_back(k * (seq.num_frames() - 1) / 3);
   } else {
@@ -324,30 +303,28 @@ Status run_render(const Args& a) {
     }
   }
   const std::string svg = tools::stick_figure_svg(*model, seq, frames, title);
-  FILE* f = std::fopen(a.one("--out").c_str(), "w");
+  FILE* f = std::fopen(a.get("--out").c_str(), "w");
   if (f == nullptr)
-    return Status::error(ErrorCode::kIoError, cat("'", a.one("--out"), "': cannot write"));
+    return Status::error(ErrorCode::kIoError, cat("'", a.get("--out"), "': cannot write"));
   std::fwrite(svg.data(), 1, svg.size(), f);
   std::fclose(f);
-  std::printf("%s: %zu frames drawn\n", a.one("--out").c_str(), frames.size());
+  std::printf("%s: %zu frames drawn\n", a.get("--out").c_str(), frames.size());
   return ok_status();
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 2) {
-    std::fputs(kUsage, stderr);
-    return 2;
+  const std::string usage_text = usage("fusion-data", kSynopsis, kFlags);
+  if (argc < 2 || std::string_view(argv[1]) == "--help") {
+    std::fputs(usage_text.c_str(), argc < 2 ? stderr : stdout);
+    return argc < 2 ? 2 : 0;
   }
   const std::string command = argv[1];
-  const std::vector<std::string> known = {"--body",   "--hands",     "--out",       "--limit",
-                                          "--seed",   "--split-all", "--exclude",   "--only",
-                                          "--window", "--stride",    "--joint-map", "--fps",
-                                          "--frames", "--session",   "--up"};
-  auto args = parse_args(argc, argv, known, {"--no-mirror"});
+  auto args = Flags::parse(argc, argv, kFlags, 2, true);
   if (!args.ok()) {
-    std::fprintf(stderr, "fusion-data: %s\n%s", args.status().message().c_str(), kUsage);
+    std::fprintf(stderr, "fusion-data: %s\n%s", args.status().message().c_str(),
+                 usage_text.c_str());
     return 2;
   }
   Status status = ok_status();
@@ -360,7 +337,8 @@ int main(int argc, char** argv) {
   } else if (command == "render") {
     status = run_render(*args);
   } else {
-    std::fprintf(stderr, "fusion-data: unknown command '%s'\n%s", command.c_str(), kUsage);
+    std::fprintf(stderr, "fusion-data: unknown command '%s'\n%s", command.c_str(),
+                 usage_text.c_str());
     return 2;
   }
   if (!status.ok()) {

@@ -23,13 +23,13 @@
 
 #include "body/body_model.h"
 #include "body/kinematics_torch.h"
+#include "core/flags.h"
 #include "core/strings.h"
 #include "data/dataset.h"
 #include "diffusion/trainer.h"
 #include "dno/ik.h"
 #include "dno/optimizer.h"
 #include "dno/tasks.h"
-#include "flags.h"
 #include "motion/features.h"
 #include "motion/metrics.h"
 
@@ -39,11 +39,25 @@ using nlohmann::json;
 
 namespace {
 
-constexpr const char* kUsage =
-    "usage: fusion-eval --model FILE --data DIR --split test --task TASK --method "
-    "ik|sequential|paper|fast\n"
-    "                   [--max-windows N] [--batch B] [--seed S] [--schedule FILE]\n"
-    "                   [--precision fp32|bf16] --out report.json\n";
+constexpr const char* kSynopsis[] = {
+    "--model FILE --data DIR --task TASK --method ik|sequential|paper|fast --out report.json "
+    "[flags]"};
+constexpr Flag kFlags[] = {
+    {"--model", "FILE", "the prior (fusion-train --export)", true},
+    {"--data", "DIR", "a prepared dataset (fusion-data prepare)", true},
+    {"--split", "NAME", "its split to evaluate on (default test)"},
+    {"--task", "TASK",
+     "what is tracked: vr, fingertips, all_joints, pelvis, head, left_wrist, right_wrist, "
+     "left_foot or right_foot",
+     true},
+    {"--method", "METHOD", "ik, sequential, paper or fast", true},
+    {"--max-windows", "N", "at most this many windows (default all)"},
+    {"--batch", "B", "windows optimised together"},
+    {"--seed", "S", "of the initial noise"},
+    {"--schedule", "FILE", "a DNO schedule in JSON instead of the method's"},
+    {"--precision", "fp32|bf16", "of the denoiser's passes"},
+    {"--out", "FILE", "the report (JSON)", true},
+};
 
 // The paper's Table 1 shape: one table per task, a row per method.
 std::string markdown(const json& report) {
@@ -157,7 +171,7 @@ at::Tensor sequential_features(const diffusion::Prior& prior, const body::TorchB
   return out;
 }
 
-Status run(const tools::Flags& a) {
+Status run(const Flags& a) {
   FUSION_ASSIGN_OR_RETURN(const dno::TaskSpec spec, dno::task_spec(a.get("--task")));
   const std::string method = a.get("--method");
   if (method != "paper" && method != "fast" && method != "ik" && method != "sequential" &&
@@ -299,8 +313,5 @@ Status run(const tools::Flags& a) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  return tools::run_tool("fusion-eval", kUsage, argc, argv,
-                         {"--model", "--data", "--split", "--task", "--method", "--max-windows",
-                          "--batch", "--seed", "--schedule", "--precision", "--out"},
-                         {"--model", "--data", "--task", "--method", "--out"}, run);
+  return run_tool("fusion-eval", kSynopsis, kFlags, argc, argv, run);
 }

@@ -22,6 +22,7 @@
 #include <nlohmann/json.hpp>
 
 #include "body/body_model.h"
+#include "core/flags.h"
 #include "core/rotation.h"
 #include "core/strings.h"
 #include "data/amass.h"
@@ -29,7 +30,6 @@
 #include "diffusion/trainer.h"
 #include "dno/contact_plan.h"
 #include "dno/optimizer.h"
-#include "flags.h"
 #include "make.h"
 #include "motion/features.h"
 #include "motion/metrics.h"
@@ -42,16 +42,28 @@ using nlohmann::json;
 namespace fusion::tools {
 namespace {
 
-constexpr const char* kUsage =
-    "usage: fusion-make --model FILE --plan FILE.json|DIR [--schedule plans|fast|paper|FILE] "
-    "[--seed S]"
-    " --out DIR\n"
-    "       fusion-make --model FILE --instruction TEXT --out DIR\n"
-    "       fusion-make --model FILE --object SESSION|DIR [--windows N] [--grasp-frame F]"
-    " --out DIR\n"
-    "       fusion-make --model FILE --object FILE.bvh|FILE.json --grasp FILE.json [--units-m U]"
-    " [--start-frame S] --out DIR\n"
-    "       fusion-make --list-sites\n";
+constexpr const char* kSynopsis[] = {
+    "--model FILE --plan FILE.json|DIR [--schedule plans|fast|paper|FILE] [--seed S] --out DIR",
+    "--model FILE --instruction TEXT --out DIR",
+    "--model FILE --object SESSION|DIR [--windows N] [--grasp-frame F] --out DIR",
+    "--model FILE --object FILE.bvh|FILE.json --grasp FILE.json [--units-m U] [--start-frame S] "
+    "--out DIR",
+    "--list-sites"};
+constexpr Flag kFlags[] = {
+    {"--model", "FILE", "the prior (fusion-train --export)"},
+    {"--plan", "FILE.json|DIR", "a self-contact plan, or a folder of them"},
+    {"--instruction", "TEXT", "a plan from a language model (FUSION_PLANNER_URL)"},
+    {"--schedule", "NAME|FILE", "plans, fast, paper or a JSON DNO schedule"},
+    {"--seed", "S", "of the initial noise"},
+    {"--out", "DIR", "where the motion goes (BVH, .npz, a recording)"},
+    {"--list-sites", nullptr, "print the contact sites plans can name"},
+    {"--object", "WHAT", "a ManipNet session or folder, or an object trajectory file"},
+    {"--grasp", "FILE.json", "the grasp for an object trajectory"},
+    {"--windows", "N", "object windows to make"},
+    {"--grasp-frame", "F", "the frame the grasp is taken from"},
+    {"--units-m", "U", "metres per unit of the object file"},
+    {"--start-frame", "S", "the object file's first frame"},
+};
 
 }  // namespace
 
@@ -214,14 +226,6 @@ Status run(const Flags& a) {
 }  // namespace fusion::tools
 
 int main(int argc, char** argv) {
-  // --list-sites takes no value: give it one for the flag parser.
-  std::vector<char*> args(argv, argv + argc);
-  static char yes[] = "1";
-  for (int i = 1; i < argc; ++i)
-    if (std::string_view(argv[i]) == "--list-sites") args.insert(args.begin() + i + 1, yes);
-  return fusion::tools::run_tool(
-      "fusion-make", fusion::tools::kUsage, static_cast<int>(args.size()), args.data(),
-      {"--model", "--plan", "--instruction", "--schedule", "--seed", "--out", "--list-sites",
-       "--object", "--grasp", "--windows", "--grasp-frame", "--units-m", "--start-frame"},
-      {}, fusion::tools::run);
+  using namespace fusion::tools;
+  return fusion::run_tool("fusion-make", kSynopsis, kFlags, argc, argv, run);
 }

@@ -9,9 +9,9 @@
 #include <vector>
 
 #include "body/body_model.h"
+#include "core/flags.h"
 #include "core/status.h"
 #include "data/sequence.h"
-#include "flags.h"
 #include "motion/features.h"
 
 namespace fusion::tools {

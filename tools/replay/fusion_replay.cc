@@ -44,6 +44,7 @@
 #include "body/kinematics.h"
 #include "body/skeleton.h"
 #include "core/clock.h"
+#include "core/flags.h"
 #include "core/rotation.h"
 #include "core/strings.h"
 #include "data/amass.h"
@@ -54,7 +55,6 @@
 #include "data/sources.h"
 #include "diffusion/trainer.h"
 #include "dno/contact_plan.h"
-#include "flags.h"
 #include "motion/features.h"
 #include "motion/metrics.h"
 #include "protocol/record.h"
@@ -69,17 +69,38 @@ using nlohmann::json;
 
 namespace {
 
-constexpr const char* kUsage =
-    "usage: fusion-replay --source PATH --endpoint URL [--subscribe URL] [--rate HZ]\n"
-    "                     [--seconds S] [--sessions N] [--hands tips|joints|none]\n"
-    "                     [--noise-cm X] [--split NAME] [--dropout-every S --dropout-seconds S]\n"
-    "                     [--record FILE] [--token T] [--scale S | --eye-height M]\n"
-    "                     [--body-height M (default: the clip's; 0: estimated)]\n"
-    "                     [--look-ahead-ms X [--predict yes|no]]\n"
-    "                     --out report.json\n"
-    "       fusion-replay --source PATH --in-process CONFIG|default [--model FILE] [--steps N]\n"
-    "                     [the same clip, rate and tracker flags] --out report.json\n"
-    "       fusion-replay --subscribe URL --record FILE --seconds S\n";
+constexpr const char* kSynopsis[] = {
+    "--source PATH --endpoint URL [flags] --out report.json",
+    "--source PATH --in-process CONFIG|default [--model FILE] [--steps N] [flags] --out "
+    "report.json",
+    "--subscribe URL --record FILE --seconds S"};
+constexpr Flag kFlags[] = {
+    {"--source", "PATH", "a BVH take, a folder or archive of them, or a prepared dataset"},
+    {"--endpoint", "URL", "fusion-serve's tcp:// ROUTER or ws:// address"},
+    {"--in-process", "CONFIG|default", "stream through the solver in this process instead"},
+    {"--model", "FILE", "the prior, in process (default: the shipped one)"},
+    {"--steps", "N", "optimiser steps a tick, in process"},
+    {"--subscribe", "URL", "also watch the poses (PUB or ws://)"},
+    {"--rate", "HZ", "tracker frames a second (default 90)"},
+    {"--seconds", "S", "of each session (default 10)"},
+    {"--sessions", "N", "sessions at once"},
+    {"--hands", "tips|joints|none", "what of the hands is tracked"},
+    {"--noise-cm", "X", "tracker noise"},
+    {"--split", "NAME", "of a prepared dataset (default test)"},
+    {"--dropout-every", "S", "lose the hands every S seconds..."},
+    {"--dropout-seconds", "S", "...for this long"},
+    {"--record", "FILE", "the first session's messages to a recording"},
+    {"--token", "T", "the service's token"},
+    {"--action", "NAME", "ask for this contact plan during the run"},
+    {"--action-at", "S", "that many seconds in (default 1)"},
+    {"--action-send", "yes|no", "no: only measure the plan's sites (the baseline)"},
+    {"--scale", "S", "the person is the clip's body this many times over"},
+    {"--eye-height", "M", "the same, as the eye height"},
+    {"--body-height", "M", "told at SessionOpen (default: the clip's; 0: estimated)"},
+    {"--look-ahead-ms", "X", "score against the clip this much after each frame"},
+    {"--predict", "yes|no", "and say so in the frames (predicted_display_time_us)"},
+    {"--out", "FILE", "the report (JSON)"},
+};
 
 // A clip: world keypoints of every frame at 30 fps.
 struct Clip {
@@ -648,7 +669,7 @@ double percentile(std::vector<double> v, double p) {
   return v[static_cast<size_t>(std::min<double>(v.size() - 1, p * (v.size() - 1) + 0.5))];
 }
 
-Status run(const tools::Flags& a) {
+Status run(const Flags& a) {
   Options o;
   FUSION_ASSIGN_OR_RETURN(o.rate, a.positive_number("--rate", 90.0));
   FUSION_ASSIGN_OR_RETURN(o.seconds, a.positive_number("--seconds", 10.0));
@@ -935,12 +956,5 @@ Status run(const tools::Flags& a) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  return tools::run_tool(
-      "fusion-replay", kUsage, argc, argv,
-      {"--source",      "--endpoint",   "--subscribe",   "--rate",          "--seconds",
-       "--sessions",    "--hands",      "--noise-cm",    "--dropout-every", "--dropout-seconds",
-       "--record",      "--token",      "--out",         "--action",        "--action-at",
-       "--action-send", "--split",      "--in-process",  "--model",         "--steps",
-       "--scale",       "--eye-height", "--body-height", "--look-ahead-ms", "--predict"},
-      {}, run);
+  return run_tool("fusion-replay", kSynopsis, kFlags, argc, argv, run);
 }

@@ -27,6 +27,7 @@
 
 #include "body/body_model.h"
 #include "body/kinematics_torch.h"
+#include "core/flags.h"
 #include "core/rotation.h"
 #include "core/strings.h"
 #include "data/amass.h"
@@ -34,7 +35,6 @@
 #include "data/dataset.h"
 #include "diffusion/ddim.h"
 #include "diffusion/trainer.h"
-#include "flags.h"
 #include "motion/features.h"
 #include "motion/metrics.h"
 
@@ -43,9 +43,18 @@ using namespace fusion;
 
 namespace {
 
-constexpr const char* kUsage =
-    "usage: fusion-sample --model FILE --count N --ddim-steps K --out DIR|FILE.bvh [--seed S]\n"
-    "                     [--data DIR] [--report FILE.json] [--curve DATA[,DATA...]]\n";
+constexpr const char* kSynopsis[] = {
+    "--model FILE --count N --ddim-steps K --out DIR|FILE.bvh [flags]"};
+constexpr Flag kFlags[] = {
+    {"--model", "FILE", "the prior (fusion-train --export)", true},
+    {"--count", "N", "samples to draw", true},
+    {"--ddim-steps", "K", "DDIM steps a sample", true},
+    {"--out", "DIR|FILE.bvh", "where the samples go", true},
+    {"--seed", "S", "of the noise"},
+    {"--data", "DIR", "a prepared dataset: nearest training windows for the report"},
+    {"--report", "FILE.json", "the sample report (skating, consistency, copies)"},
+    {"--curve", "DATA[,DATA...]", "the reconstruction curve on these datasets' test windows"},
+};
 
 constexpr int kCurveWindows = 128;
 constexpr int kCurveLevels[] = {0, 50, 100, 150, 200, 250};
@@ -246,7 +255,7 @@ Figures figures(const body::TorchBody& body, const at::Tensor& windows,
   return f;
 }
 
-Status run(const tools::Flags& a) {
+Status run(const Flags& a) {
   FUSION_ASSIGN_OR_RETURN(const diffusion::Prior prior, diffusion::load_prior(a.get("--model")));
   FUSION_ASSIGN_OR_RETURN(const int count, a.positive("--count", 1));
   FUSION_ASSIGN_OR_RETURN(const int k, a.positive("--ddim-steps", 10));
@@ -350,8 +359,5 @@ Status run(const tools::Flags& a) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  return tools::run_tool(
-      "fusion-sample", kUsage, argc, argv,
-      {"--model", "--count", "--ddim-steps", "--out", "--seed", "--data", "--report", "--curve"},
-      {"--model", "--count", "--ddim-steps", "--out"}, run);
+  return run_tool("fusion-sample", kSynopsis, kFlags, argc, argv, run);
 }

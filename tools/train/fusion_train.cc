@@ -30,11 +30,11 @@
 
 #include "body/body_model.h"
 #include "body/kinematics_torch.h"
+#include "core/flags.h"
 #include "core/strings.h"
 #include "data/dataset.h"
 #include "diffusion/config.h"
 #include "diffusion/trainer.h"
-#include "flags.h"
 #include "loss_plot.h"
 #include "motion/losses.h"
 #include "motion/metrics.h"
@@ -45,13 +45,25 @@ using namespace fusion;
 
 namespace {
 
-constexpr const char* kUsage =
-    "usage: fusion-train --data DIR --config NAME|FILE --steps N --out FILE [--resume FILE]\n"
-    "                    [--batch B] [--lr LR] [--seed S] [--val-every N] [--save-every N]\n"
-    "                    [--warmup N] [--decay-steps N] [--frame-noise F] [--precision fp32|bf16]\n"
-    "                    [--export FILE]\n"
-    "  NAME: paper, stream or tiny; FILE: a JSON denoiser config\n"
-    "  --frame-noise: share of each batch noised per frame (0-1); --export: the inference file\n";
+constexpr const char* kSynopsis[] = {"--data DIR --config NAME|FILE --steps N --out FILE [flags]",
+                                     "--data DIR --resume FILE --steps N --out FILE [flags]"};
+constexpr Flag kFlags[] = {
+    {"--data", "DIR", "a prepared dataset (fusion-data prepare)", true},
+    {"--config", "NAME|FILE", "paper, stream, tiny or a JSON denoiser config (unless --resume)"},
+    {"--steps", "N", "train up to this step", true},
+    {"--out", "FILE", "the checkpoint (with FILE.csv, FILE.svg, FILE.recon.csv)", true},
+    {"--resume", "FILE", "go on from this checkpoint, with its options"},
+    {"--batch", "B", "windows a step"},
+    {"--lr", "LR", "peak learning rate"},
+    {"--seed", "S", "of the data order and the noise"},
+    {"--val-every", "N", "steps between validations"},
+    {"--save-every", "N", "steps between checkpoints"},
+    {"--warmup", "N", "learning-rate warm-up steps"},
+    {"--decay-steps", "N", "cosine decay over this many steps"},
+    {"--frame-noise", "F", "share of each batch noised per frame (0-1)"},
+    {"--precision", "fp32|bf16", "of the forward and backward pass"},
+    {"--export", "FILE", "the inference file (averaged weights) at each save"},
+};
 constexpr int kValidationWindows = 128;
 constexpr int kCurveWindows = 32;
 constexpr int64_t kPlateauSteps = 5000;  // of the validation batch, for the reconstruction curve
@@ -112,7 +124,7 @@ void write_plot(const std::string& csv, const std::string& svg, const std::strin
   std::ofstream(svg) << tools::loss_plot_svg({train, val, geometry, foot}, title);
 }
 
-Status run(const tools::Flags& a) {
+Status run(const Flags& a) {
   FUSION_ASSIGN_OR_RETURN(const data::Dataset dataset, data::Dataset::open(a.get("--data")));
   FUSION_ASSIGN_OR_RETURN(const data::Dataset::Split* train_split, dataset.split("train"));
   FUSION_ASSIGN_OR_RETURN(const data::Dataset::Split* val_split, dataset.split("val"));
@@ -350,14 +362,10 @@ Status run(const tools::Flags& a) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  return tools::run_tool("fusion-train", kUsage, argc, argv,
-                         {"--data", "--config", "--steps", "--out", "--resume", "--batch", "--lr",
-                          "--seed", "--val-every", "--save-every", "--warmup", "--decay-steps",
-                          "--frame-noise", "--precision", "--export"},
-                         {"--data", "--steps", "--out"}, [](const tools::Flags& a) -> Status {
-                           if (!a.has("--config") && !a.has("--resume"))
-                             return Status::error(ErrorCode::kInvalidArgument,
-                                                  "--config is required unless --resume is given");
-                           return run(a);
-                         });
+  return run_tool("fusion-train", kSynopsis, kFlags, argc, argv, [](const Flags& a) -> Status {
+    if (!a.has("--config") && !a.has("--resume"))
+      return Status::error(ErrorCode::kInvalidArgument,
+                           "--config is required unless --resume is given");
+    return run(a);
+  });
 }
