@@ -27,6 +27,7 @@
 #include "core/strings.h"
 #include "data/amass.h"
 #include "data/bvh_export.h"
+#include "data/from_motion.h"
 #include "diffusion/trainer.h"
 #include "dno/contact_plan.h"
 #include "dno/optimizer.h"
@@ -68,26 +69,8 @@ constexpr Flag kFlags[] = {
 }  // namespace
 
 data::Sequence sequence_of(const motion::Decoded& d, const std::string& name, double fps) {
-  const at::Tensor rot = d.motion.local_rotations[0].contiguous();
-  const at::Tensor tr = d.motion.translation[0].contiguous();
-  auto r = rot.accessor<float, 4>();
-  auto t = tr.accessor<float, 2>();
-  data::Sequence s;
-  s.name = name;
+  data::Sequence s = data::sequence_of(d.motion, 0, name, fps);
   s.source = "fusion-make";
-  s.fps = fps;
-  s.has_hands = true;
-  for (int64_t f = 0; f < rot.size(0); ++f) {
-    body::Pose p;
-    p.translation = Eigen::Vector3f(t[f][0], t[f][1], t[f][2]);
-    for (int j = 0; j < body::kNumJoints; ++j) {
-      Eigen::Matrix3f m;
-      for (int a = 0; a < 3; ++a)
-        for (int b = 0; b < 3; ++b) m(a, b) = r[f][j][a][b];
-      p.axis_angle[j] = matrix_to_axis_angle<float>(m);
-    }
-    s.frames.push_back(p);
-  }
   return s;
 }
 

@@ -50,6 +50,7 @@
 #include "data/amass.h"
 #include "data/bvh.h"
 #include "data/dataset.h"
+#include "data/from_motion.h"
 #include "data/joint_map.h"
 #include "data/retarget.h"
 #include "data/sources.h"
@@ -197,22 +198,8 @@ Status load_source(const std::string& path, const std::string& split_name, int c
           at::from_blob(const_cast<float*>(d.window(*split, w)), {d.frames(), d.feature_dim()})
               .clone();
       const motion::Decoded dec = motion::decode_canonical(tbody, f);
-      const at::Tensor rot = dec.motion.local_rotations.contiguous(),
-                       tr = dec.motion.translation.contiguous();
-      data::Sequence s;
-      s.name = cat(split_name, " window ", w);
-      for (int64_t t = 0; t < rot.size(0); ++t) {
-        body::Pose pose;
-        for (int j = 0; j < 3; ++j) pose.translation[j] = tr[t][j].item<float>();
-        for (int j = 0; j < body::kNumJoints; ++j) {
-          Eigen::Matrix3f m;
-          for (int a = 0; a < 3; ++a)
-            for (int b = 0; b < 3; ++b) m(a, b) = rot[t][j][a][b].item<float>();
-          pose.axis_angle[j] = matrix_to_axis_angle<float>(m);
-        }
-        s.frames.push_back(pose);
-      }
-      clips->push_back(clip_of(*model, s));
+      clips->push_back(
+          clip_of(*model, data::sequence_of(dec.motion, 0, cat(split_name, " window ", w))));
     }
     return ok_status();
   }

@@ -33,6 +33,7 @@
 #include "data/amass.h"
 #include "data/bvh_export.h"
 #include "data/dataset.h"
+#include "data/from_motion.h"
 #include "diffusion/ddim.h"
 #include "diffusion/trainer.h"
 #include "motion/features.h"
@@ -174,27 +175,7 @@ Result<nlohmann::json> reconstruction_curve(const diffusion::Prior& prior,
 }
 
 data::Sequence to_sequence(const motion::Decoded& d, int64_t b, const std::string& name) {
-  data::Sequence s;
-  s.name = name;
-  s.fps = 30;
-  s.has_hands = true;
-  const at::Tensor trans = d.motion.translation[b].contiguous();
-  const at::Tensor rot = d.motion.local_rotations[b].contiguous();
-  const int64_t frames = trans.size(0);
-  for (int64_t f = 0; f < frames; ++f) {
-    body::Pose p = body::Pose::rest();
-    for (int k = 0; k < 3; ++k) p.translation[k] = trans[f][k].item<float>();
-    const at::Tensor r = rot[f];
-    const float* v = r.data_ptr<float>();
-    for (int j = 0; j < body::kNumJoints; ++j) {
-      Eigen::Matrix3f m;
-      for (int a = 0; a < 3; ++a)
-        for (int c = 0; c < 3; ++c) m(a, c) = v[j * 9 + a * 3 + c];
-      p.axis_angle[j] = matrix_to_axis_angle<float>(m);
-    }
-    s.frames.push_back(p);
-  }
-  return s;
+  return data::sequence_of(d.motion, b, name);
 }
 
 // Per window (B, T, 508 denormalised) figures, averaged.
