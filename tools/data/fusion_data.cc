@@ -26,6 +26,7 @@
 #include "data/bvh_export.h"
 #include "data/curation.h"
 #include "data/joint_map.h"
+#include "data/motion_file.h"
 #include "data/prepare.h"
 #include "data/retarget.h"
 #include "protocol/record.h"
@@ -78,26 +79,13 @@ std::string lower_ext(const std::string& path) {
   return e;
 }
 
-// A body motion file (BVH of any recognised skeleton, or AMASS-style .npz) as a Sequence.
-Result<Sequence> load_motion(const std::string& path, const std::string& joint_map, double fps,
-                             UpAxis up, std::shared_ptr<const body::BodyModel> model) {
-  if (lower_ext(path) == ".npz") {
-    AmassOptions options;
-    options.fps = fps;
-    return read_amass(path, options);
-  }
-  if (lower_ext(path) != ".bvh")
-    return Status::error(ErrorCode::kInvalidArgument,
-                         cat("'", path, "': expected a .bvh or .npz file"));
-  FUSION_ASSIGN_OR_RETURN(const BvhMotion bvh, BvhMotion::read(path));
-  FUSION_ASSIGN_OR_RETURN(const JointMap map, joint_map.empty()
-                                                  ? guess_joint_map(bvh, path)
-                                                  : load_joint_map(joint_map, bvh, path));
-  RetargetParams params;
-  params.fps = fps;
-  params.up = up;
-  FUSION_ASSIGN_OR_RETURN(const Retargeter r, Retargeter::body(bvh, map, model, params, path));
-  return r.sequence(fs::path(path).stem().string(), path);
+// The tool's flags as the motion file's options.
+Result<MotionFileOptions> motion_options(const Flags& a, double fps) {
+  MotionFileOptions o;
+  o.joint_map = a.get("--joint-map");
+  o.fps = fps;
+  FUSION_ASSIGN_OR_RETURN(o.up, parse_up_axis(a.get("--up", "detect"), "--up"));
+  return o;
 }
 
 Status run_prepare(const Flags& a) {
@@ -193,12 +181,12 @@ Status run_convert(const Flags& a) {
   const std::string in = a.positional()[0], out = a.get("--out");
   double fps = 30;
   FUSION_ASSIGN_OR_RETURN(fps, a.positive_number("--fps", fps));
-  FUSION_ASSIGN_OR_RETURN(const UpAxis up, parse_up_axis(a.get("--up", "detect"), "--up"));
+  FUSION_ASSIGN_OR_RETURN(const MotionFileOptions options, motion_options(a, fps));
   auto model = body::BodyModel::default_body();
   FUSION_ASSIGN_OR_RETURN(const Sequence seq,
                           lower_ext(in) == ".fsnrec"
                               ? sequence_from_recording(in, a.get("--session"), fps)
-                              : load_motion(in, a.get("--joint-map"), fps, up, model));
+                              : load_motion(in, model, options));
   if (lower_ext(out) == ".npz") {
     FUSION_RETURN_IF_ERROR(write_amass(seq, out));
   } else if (lower_ext(out) == ".bvh") {
@@ -264,8 +252,9 @@ Status run_render(const Flags& a) {
   if (a.positional().size() != 1 || a.get("--out").empty())
     return Status::error(ErrorCode::kInvalidArgument, "render: expected IN --out FILE.svg");
   auto model = body::BodyModel::default_body();
-  FUSION_ASSIGN_OR_RETURN(Sequence seq, load_motion(a.positional()[0], a.get("--joint-map"), 30,
-                                                    UpAxis::kDetect, model));
+  MotionFileOptions options;
+  options.joint_map = a.get("--joint-map");
+  FUSION_ASSIGN_OR_RETURN(Sequence seq, load_motion(a.positional()[0], model, options));
   std::string title = a.positional()[0];
   if (a.has("--hands")) {
     // Fingers from a hand capture, merged as the curation merges them: the right hand from the

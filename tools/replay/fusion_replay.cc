@@ -52,6 +52,7 @@
 #include "data/dataset.h"
 #include "data/from_motion.h"
 #include "data/joint_map.h"
+#include "data/motion_file.h"
 #include "data/retarget.h"
 #include "data/sources.h"
 #include "diffusion/trainer.h"
@@ -126,27 +127,10 @@ Clip clip_of(const body::BodyModel& model, const data::Sequence& s) {
   return c;
 }
 
-Result<data::Sequence> read_bvh(std::string_view text, const std::string& name,
-                                std::shared_ptr<const body::BodyModel> model) {
-  FUSION_ASSIGN_OR_RETURN(const data::BvhMotion bvh, data::BvhMotion::parse(text, name));
-  FUSION_ASSIGN_OR_RETURN(const data::JointMap map, data::guess_joint_map(bvh, name));
-  FUSION_ASSIGN_OR_RETURN(const data::Retargeter r,
-                          data::Retargeter::body(bvh, map, model, {}, name));
-  return r.sequence(fs::path(name).stem().string(), name);
-}
-
 body::Pose pose_of(const protocol::PoseFrame& p) {
-  body::Pose pose = body::Pose::rest();
+  body::Pose pose;
   pose.translation = p.translation;
-  pose.axis_angle[0] = p.global_orient;
-  for (int j = 0; j < protocol::kNumBodyJoints; ++j) pose.axis_angle[1 + j] = p.body_pose[j];
-  pose.axis_angle[body::kJaw] = p.jaw_pose;
-  pose.axis_angle[body::kLeftEye] = p.leye_pose;
-  pose.axis_angle[body::kRightEye] = p.reye_pose;
-  for (int j = 0; j < protocol::kNumHandJoints; ++j) {
-    pose.axis_angle[body::kLeftIndex1 + j] = p.left_hand_pose[j];
-    pose.axis_angle[body::kRightIndex1 + j] = p.right_hand_pose[j];
-  }
+  pose.axis_angle = protocol::joint_axis_angles(p);
   return pose;
 }
 
@@ -181,7 +165,7 @@ Status load_source(const std::string& path, const std::string& split_name, int c
     std::ifstream in(path, std::ios::binary);
     if (!in) return Status::error(ErrorCode::kNotFound, cat("'", path, "': cannot open"));
     const std::string text((std::istreambuf_iterator<char>(in)), {});
-    FUSION_ASSIGN_OR_RETURN(const data::Sequence s, read_bvh(text, path, model));
+    FUSION_ASSIGN_OR_RETURN(const data::Sequence s, data::parse_bvh_motion(text, path, model));
     clips->push_back(clip_of(*model, s));
     return ok_status();
   }
@@ -210,7 +194,8 @@ Status load_source(const std::string& path, const std::string& split_name, int c
   const std::set<std::string> wanted(chosen.begin(), chosen.end());
   FUSION_RETURN_IF_ERROR(data::for_each_source_file(path, kBvh, [&](data::SourceFile&& f) {
     if (!wanted.count(f.member)) return ok_status();
-    FUSION_ASSIGN_OR_RETURN(const data::Sequence s, read_bvh(f.content, f.display, model));
+    FUSION_ASSIGN_OR_RETURN(const data::Sequence s,
+                            data::parse_bvh_motion(f.content, f.display, model));
     clips->push_back(clip_of(*model, s));
     return ok_status();
   }));
