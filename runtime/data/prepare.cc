@@ -7,6 +7,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <numeric>
 #include <random>
@@ -143,41 +144,21 @@ class SplitWriter {
   int64_t windows_ = 0;
 };
 
-}  // namespace
-
-Result<PrepareReport> prepare_dataset(const PrepareParams& params,
-                                      std::shared_ptr<const body::BodyModel> model) {
-  const auto t0 = std::chrono::steady_clock::now();
-  auto say = [&](const std::string& line) {
-    if (params.progress) params.progress(line);
-  };
-  if (params.body_paths.empty())
-    return Status::error(ErrorCode::kInvalidArgument, "prepare: no --body source given");
-  if (params.hand_paths.empty())
-    return Status::error(ErrorCode::kInvalidArgument, "prepare: no --hands source given");
-  if (params.window < 2 || params.stride < 1)
-    return Status::error(ErrorCode::kInvalidArgument, "prepare: window must be >= 2, stride >= 1");
-  int split_all = -1;
-  if (!params.split_all.empty()) {
-    for (int s = 0; s < 3; ++s)
-      if (params.split_all == kSplitNames[s]) split_all = s;
-    if (split_all < 0)
-      return Status::error(
-          ErrorCode::kInvalidArgument,
-          cat("prepare: --split-all '", params.split_all, "': expected train, val or test"));
-  }
-  std::error_code ec;
-  fs::create_directories(fs::path(params.out_dir) / "splits", ec);
-  if (ec) return Status::error(ErrorCode::kIoError, cat("'", params.out_dir, "': ", ec.message()));
-
-  PrepareReport report;
-  std::vector<Source> sources;
-  // Every file that went into the dataset, hands first.
-  std::ofstream source_files(fs::path(params.out_dir) / "source_files.txt");
+// What the stages of prepare_dataset share.
+struct Preparing {
+  const PrepareParams& params;
+  std::shared_ptr<const body::BodyModel> model;
   RetargetParams retarget;
-  retarget.fps = params.fps;
+  PrepareReport* report;
+  std::vector<Source>* sources;
+  std::ofstream* source_files;  // every file that went into the dataset, hands first
+  std::function<void(const std::string&)> say;
+};
 
-  // 1. Hands, all in right-hand form, forwards and backwards.
+// 1. Hands, all in right-hand form, forwards and backwards.
+Result<std::vector<HandClip>> read_hands(Preparing& c) {
+  const PrepareParams& params = c.params;
+  PrepareReport& report = *c.report;
   std::vector<HandClip> pool;
   for (const std::string& path : params.hand_paths) {
     Source source{path, "hands", {}, 0};
@@ -200,12 +181,12 @@ Result<PrepareReport> prepare_dataset(const PrepareParams& params,
       if (first_member.empty()) first_member = f.member;
       auto bvh = BvhMotion::parse(f.content, f.display);
       if (!bvh.ok()) return note_failure(&report, bvh.status().message()), ok_status();
-      auto r = Retargeter::hand(*bvh, side, model, retarget, f.display);
+      auto r = Retargeter::hand(*bvh, side, c.model, c.retarget, f.display);
       if (!r.ok()) return note_failure(&report, r.status().message()), ok_status();
       HandClip clip =
           r->hand_clip(fs::path(f.member).parent_path().string() + "/" + name, f.display);
       if (clip.side == Side::kLeft) clip = mirrored(clip);
-      source_files << f.display << "\n";
+      *c.source_files << f.display << "\n";
       pool.push_back(time_reversed(clip));
       pool.push_back(std::move(clip));
       ++source.files;
@@ -213,8 +194,8 @@ Result<PrepareReport> prepare_dataset(const PrepareParams& params,
       return ok_status();
     }));
     source.info = identify_source(first_member, licence);
-    sources.push_back(source);
-    say(cat("hands: ", path, ": ", source.files, " files"));
+    c.sources->push_back(source);
+    c.say(cat("hands: ", path, ": ", source.files, " files"));
   }
   report.hand_clips = static_cast<int>(pool.size());
   if (pool.empty()) {
@@ -222,7 +203,15 @@ Result<PrepareReport> prepare_dataset(const PrepareParams& params,
                          "prepare: no hand clips read (expected *Hand*.bvh files in --hands)");
   }
 
-  // 2. Bodies.
+  return pool;
+}
+
+// 2. Bodies.
+Result<std::vector<Sequence>> read_bodies(Preparing& c) {
+  const PrepareParams& params = c.params;
+  PrepareReport& report = *c.report;
+  const std::shared_ptr<const body::BodyModel>& model = c.model;
+  std::error_code ec;
   std::vector<Sequence> bodies;
   for (const std::string& path : params.body_paths) {
     Source source{path, "body", {}, 0};
@@ -269,30 +258,36 @@ Result<PrepareReport> prepare_dataset(const PrepareParams& params,
         auto map = params.joint_map.empty() ? guess_joint_map(*bvh, f.display)
                                             : load_joint_map(params.joint_map, *bvh, f.display);
         if (!map.ok()) return note_failure(&report, map.status().message()), ok_status();
-        auto r = Retargeter::body(*bvh, *map, model, retarget, f.display);
+        auto r = Retargeter::body(*bvh, *map, model, c.retarget, f.display);
         if (!r.ok()) return note_failure(&report, r.status().message()), ok_status();
         seq = r->sequence(fs::path(name).stem().string(), f.display);
       }
       if (!seq.ok()) return note_failure(&report, seq.status().message()), ok_status();
-      source_files << f.display << "\n";
+      *c.source_files << f.display << "\n";
       bodies.push_back(std::move(*seq));
       ++source.files;
       ++report.body_files;
-      if (report.body_files % 250 == 0) say(cat("bodies: ", report.body_files, " read"));
+      if (report.body_files % 250 == 0) c.say(cat("bodies: ", report.body_files, " read"));
       return ok_status();
     }));
     source.info = identify_source(first_member, licence);
-    sources.push_back(source);
-    say(cat("bodies: ", path, ": ", source.files, " files"));
+    c.sources->push_back(source);
+    c.say(cat("bodies: ", path, ": ", source.files, " files"));
   }
   if (bodies.empty()) return Status::error(ErrorCode::kNotFound, "prepare: no body clips read");
 
-  // 3. Split by take.
+  return bodies;
+}
+
+// 3. Split by take: each take's split (0 train, 1 val, 2 test), the lists written.
+std::map<std::string, int> split_takes(Preparing& c, const std::vector<Sequence>& bodies,
+                                       int split_all, std::mt19937_64& rng) {
+  const PrepareParams& params = c.params;
+  PrepareReport& report = *c.report;
   std::vector<std::string> takes;
   for (const auto& b : bodies) takes.push_back(b.name);
   std::sort(takes.begin(), takes.end());
   takes.erase(std::unique(takes.begin(), takes.end()), takes.end());
-  std::mt19937_64 rng(params.seed);
   std::vector<std::string> shuffled = takes;
   std::shuffle(shuffled.begin(), shuffled.end(), rng);
   std::map<std::string, int> split_of;
@@ -316,76 +311,130 @@ Result<PrepareReport> prepare_dataset(const PrepareParams& params,
       }
   }
 
+  return split_of;
+}
+
+// 4-6. One split: mirror, merge hands, cut windows, encode; training windows feed `fit`.
+Status write_split(Preparing& c, int s, const std::vector<Sequence>& bodies,
+                   const std::vector<HandClip>& pool, std::map<std::string, int>& split_of,
+                   const body::TorchBody& torch_body, const PenetrationTest& penetration,
+                   std::mt19937_64& rng, motion::NormalizerFit* fit, json* split_json) {
+  const PrepareParams& params = c.params;
+  PrepareReport& report = *c.report;
+  const std::string name(kSplitNames[s]);
+  SplitWriter writer((fs::path(params.out_dir) / (name + ".f32")).string(), torch_body,
+                     params.window);
+  if (!writer.ok())
+    return Status::error(ErrorCode::kIoError,
+                         cat("'", params.out_dir, "': cannot write ", name, ".f32"));
+  if (s == 0) writer.fit_into(fit);
+  std::ofstream csv(fs::path(params.out_dir) / (name + "_windows.csv"));
+  csv << "window,take,mirrored,start,padded,right_hand,right_start,left_hand,left_start\n";
+  auto& counts = report.splits[s];
+  int64_t window_index = 0;
+  int64_t next_report = 1000;
+  for (const Sequence& body : bodies) {
+    if (split_of[body.name] != s) continue;
+    for (const bool mirror : {false, true}) {
+      if (mirror && !params.mirror) continue;
+      const Sequence clip = mirror ? mirrored(body) : body;
+      const std::vector<Window> windows = cut(clip, 0, params);
+      if (windows.empty()) {
+        ++report.dropped_short;
+        continue;
+      }
+      ++counts.clips;
+      counts.frames += clip.num_frames();
+      // Hands are merged per window, as the reference curation does: each window draws its
+      // own clips, and a rejection costs one window's draw, not a whole take's.
+      for (const Window& w : windows) {
+        Sequence window = window_of(clip, w.start, params.window);
+        MergeOutcome merge;
+        if (!clip.has_hands) {
+          merge = merge_random_hands(window, pool, penetration, params.merge, rng);
+          window = std::move(merge.sequence);
+          report.merges_rejected += merge.rejected;
+          (merge.forced ? report.merges_forced : report.merges_accepted) += 1;
+        }
+        writer.add(window);
+        counts.padded_windows += w.padded > 0 ? 1 : 0;
+        const auto hand = [&](int i) {
+          return i >= 0 ? pool[static_cast<size_t>(i)].name : std::string("captured");
+        };
+        csv << window_index++ << "," << body.name << "," << (mirror ? 1 : 0) << "," << w.start
+            << "," << w.padded << "," << hand(merge.right_clip) << "," << merge.right_start << ","
+            << hand(merge.left_clip) << "," << merge.left_start << "\n";
+      }
+    }
+    if (counts.clips >= next_report) {
+      c.say(cat(name, ": ", counts.clips, " clips"));
+      next_report += 1000;
+    }
+  }
+  FUSION_RETURN_IF_ERROR(writer.finish((fs::path(params.out_dir) / (name + ".f32")).string()));
+  counts.windows = writer.windows();
+  c.say(cat(name, ": ", counts.takes, " takes, ", counts.clips, " clips, ", counts.windows,
+            " windows"));
+  (*split_json)[name] = {{"file", name + ".f32"},
+                         {"windows_csv", name + "_windows.csv"},
+                         {"takes_file", "splits/" + name + ".txt"},
+                         {"takes", counts.takes},
+                         {"clips", counts.clips},
+                         {"windows", counts.windows},
+                         {"clip_frames", counts.frames},
+                         {"window_frames", counts.windows * params.window},
+                         {"padded_windows", counts.padded_windows}};
+  return ok_status();
+}
+
+}  // namespace
+
+Result<PrepareReport> prepare_dataset(const PrepareParams& params,
+                                      std::shared_ptr<const body::BodyModel> model) {
+  const auto t0 = std::chrono::steady_clock::now();
+  auto say = [&](const std::string& line) {
+    if (params.progress) params.progress(line);
+  };
+  if (params.body_paths.empty())
+    return Status::error(ErrorCode::kInvalidArgument, "prepare: no --body source given");
+  if (params.hand_paths.empty())
+    return Status::error(ErrorCode::kInvalidArgument, "prepare: no --hands source given");
+  if (params.window < 2 || params.stride < 1)
+    return Status::error(ErrorCode::kInvalidArgument, "prepare: window must be >= 2, stride >= 1");
+  int split_all = -1;
+  if (!params.split_all.empty()) {
+    for (int s = 0; s < 3; ++s)
+      if (params.split_all == kSplitNames[s]) split_all = s;
+    if (split_all < 0)
+      return Status::error(
+          ErrorCode::kInvalidArgument,
+          cat("prepare: --split-all '", params.split_all, "': expected train, val or test"));
+  }
+  std::error_code ec;
+  fs::create_directories(fs::path(params.out_dir) / "splits", ec);
+  if (ec) return Status::error(ErrorCode::kIoError, cat("'", params.out_dir, "': ", ec.message()));
+
+  PrepareReport report;
+  std::vector<Source> sources;
+  // Every file that went into the dataset, hands first.
+  std::ofstream source_files(fs::path(params.out_dir) / "source_files.txt");
+  RetargetParams retarget;
+  retarget.fps = params.fps;
+
+  Preparing c{params, model, retarget, &report, &sources, &source_files, say};
+  FUSION_ASSIGN_OR_RETURN(const std::vector<HandClip> pool, read_hands(c));
+  FUSION_ASSIGN_OR_RETURN(const std::vector<Sequence> bodies, read_bodies(c));
+  std::mt19937_64 rng(params.seed);
+  std::map<std::string, int> split_of = split_takes(c, bodies, split_all, rng);
+
   // 4-6. Per split: mirror, merge hands, cut windows, encode.
   const body::TorchBody torch_body(*model);
   const PenetrationTest penetration(model);
   motion::NormalizerFit fit(motion::kFeatureDim);
   json split_json = json::object();
-  for (int s = 0; s < 3; ++s) {
-    const std::string name(kSplitNames[s]);
-    SplitWriter writer((fs::path(params.out_dir) / (name + ".f32")).string(), torch_body,
-                       params.window);
-    if (!writer.ok())
-      return Status::error(ErrorCode::kIoError,
-                           cat("'", params.out_dir, "': cannot write ", name, ".f32"));
-    if (s == 0) writer.fit_into(&fit);
-    std::ofstream csv(fs::path(params.out_dir) / (name + "_windows.csv"));
-    csv << "window,take,mirrored,start,padded,right_hand,right_start,left_hand,left_start\n";
-    auto& counts = report.splits[s];
-    int64_t window_index = 0;
-    int64_t next_report = 1000;
-    for (const Sequence& body : bodies) {
-      if (split_of[body.name] != s) continue;
-      for (const bool mirror : {false, true}) {
-        if (mirror && !params.mirror) continue;
-        const Sequence clip = mirror ? mirrored(body) : body;
-        const std::vector<Window> windows = cut(clip, 0, params);
-        if (windows.empty()) {
-          ++report.dropped_short;
-          continue;
-        }
-        ++counts.clips;
-        counts.frames += clip.num_frames();
-        // Hands are merged per window, as the reference curation does: each window draws its
-        // own clips, and a rejection costs one window's draw, not a whole take's.
-        for (const Window& w : windows) {
-          Sequence window = window_of(clip, w.start, params.window);
-          MergeOutcome merge;
-          if (!clip.has_hands) {
-            merge = merge_random_hands(window, pool, penetration, params.merge, rng);
-            window = std::move(merge.sequence);
-            report.merges_rejected += merge.rejected;
-            (merge.forced ? report.merges_forced : report.merges_accepted) += 1;
-          }
-          writer.add(window);
-          counts.padded_windows += w.padded > 0 ? 1 : 0;
-          const auto hand = [&](int i) {
-            return i >= 0 ? pool[static_cast<size_t>(i)].name : std::string("captured");
-          };
-          csv << window_index++ << "," << body.name << "," << (mirror ? 1 : 0) << "," << w.start
-              << "," << w.padded << "," << hand(merge.right_clip) << "," << merge.right_start << ","
-              << hand(merge.left_clip) << "," << merge.left_start << "\n";
-        }
-      }
-      if (counts.clips >= next_report) {
-        say(cat(name, ": ", counts.clips, " clips"));
-        next_report += 1000;
-      }
-    }
-    FUSION_RETURN_IF_ERROR(writer.finish((fs::path(params.out_dir) / (name + ".f32")).string()));
-    counts.windows = writer.windows();
-    say(cat(name, ": ", counts.takes, " takes, ", counts.clips, " clips, ", counts.windows,
-            " windows"));
-    split_json[name] = {{"file", name + ".f32"},
-                        {"windows_csv", name + "_windows.csv"},
-                        {"takes_file", "splits/" + name + ".txt"},
-                        {"takes", counts.takes},
-                        {"clips", counts.clips},
-                        {"windows", counts.windows},
-                        {"clip_frames", counts.frames},
-                        {"window_frames", counts.windows * params.window},
-                        {"padded_windows", counts.padded_windows}};
-  }
+  for (int s = 0; s < 3; ++s)
+    FUSION_RETURN_IF_ERROR(
+        write_split(c, s, bodies, pool, split_of, torch_body, penetration, rng, &fit, &split_json));
   if (fit.count() > 0) {
     FUSION_ASSIGN_OR_RETURN(const motion::Normalizer normalizer, fit.finish());
     FUSION_RETURN_IF_ERROR(

@@ -231,6 +231,9 @@ struct Options {
   // Told at SessionOpen: by default the clip's own body's (the scaled default body's), so that
   // the streaming figures measure the solver; 0: the service estimates it.
   float body_height_m = 0;
+  int sessions = 1;
+  double noise_cm = 0;
+  std::string hands = "tips";
   // Each answer is scored against the clip this much after its tracker frame (the display
   // time), and with `predict` the frames say so (predicted_display_time_us).
   double look_ahead_s = 0;
@@ -641,60 +644,142 @@ double percentile(std::vector<double> v, double p) {
   return v[static_cast<size_t>(std::min<double>(v.size() - 1, p * (v.size() - 1) + 0.5))];
 }
 
-Status run(const Flags& a) {
-  Options o;
-  FUSION_ASSIGN_OR_RETURN(o.rate, a.positive_number("--rate", 90.0));
-  FUSION_ASSIGN_OR_RETURN(o.seconds, a.positive_number("--seconds", 10.0));
-  FUSION_ASSIGN_OR_RETURN(const int sessions, a.positive("--sessions", 1));
-  FUSION_ASSIGN_OR_RETURN(const double noise_cm, a.number("--noise-cm", 0.0));
-  FUSION_ASSIGN_OR_RETURN(o.dropout_every, a.number("--dropout-every", 0.0));
-  FUSION_ASSIGN_OR_RETURN(o.dropout_seconds, a.number("--dropout-seconds", 0.0));
-  o.noise_m = noise_cm * 0.01;
+// The figures of the sessions merged into `all` (and their stream's quality), as the report's
+// JSON fields.
+json figures(const SessionReport& all, const StreamQuality& quality, const Options& o,
+             const body::BodyModel& model) {
+  json report;
+  report["frames_sent"] = all.sent;
+  report["poses_received"] = all.received;
+  report["dropped"] = all.sent - all.received;
+  report["errors"] = all.errors;
+  report["reopened"] = all.reopened;
+  if (!all.error.empty()) report["first_error"] = all.error;
+  report["latency_ms_p50"] = percentile(all.latency_ms, 0.50);
+  report["latency_ms_p95"] = percentile(all.latency_ms, 0.95);
+  report["latency_ms_p99"] = percentile(all.latency_ms, 0.99);
+  report["latency_ms_max"] = percentile(all.latency_ms, 1.0);
+  report["window_age_ms_p50"] = percentile(all.window_age_ms, 0.50);
+  report["window_age_ms_p99"] = percentile(all.window_age_ms, 0.99);
+  const auto mean_cm = [](double sum, int64_t n) { return n > 0 ? 100 * sum / n : 0.0; };
+  report["tracked_error_cm"] = mean_cm(all.tracked_sum, all.tracked_n);
+  report["head_wrists_error_cm"] = mean_cm(all.head_wrists_sum, all.compared);
+  report["fingertip_error_cm"] = mean_cm(all.tips_sum, all.tips_n);
+  report["mpjpe_cm"] = mean_cm(all.mpjpe_sum, all.compared);
+  report["mpjpe_lower_cm"] = mean_cm(all.lower_sum, all.compared);
+  report["mpjpe_lower_standing_cm"] = mean_cm(all.rest_lower_sum, all.compared);
+  report["mpjpe_body_cm"] = mean_cm(all.body_sum, all.compared);
+  report["skating_ratio"] = quality.skating;
+  report["capture_skating_ratio"] = quality.capture_skating;
+  report["jitter"] = quality.jitter;
+  report["capture_jitter"] = quality.capture_jitter;
+  report["foot_contact_height_error_cm"] =
+      mean_cm(quality.contact_height_sum_m, quality.contact_frames);
+  // The body height the answers were at: the truth is the clip's body at --scale.
+  const double truth_m = o.scale * model.height_m();
+  report["look_ahead_ms"] = 1e3 * o.look_ahead_s;
+  report["predicted"] = o.predict && o.look_ahead_s > 0;
+  report["scale"] = o.scale;
+  report["eye_height_m"] = o.scale * eye_height_m(model);
+  report["body_height_m_told"] = o.body_height_m;
+  report["body_height_m_true"] = truth_m;
+  std::vector<double> at_5s, last_s, heights_5s;
+  double clip_end = 0;
+  for (const auto& [t, h] : all.heights) clip_end = std::max(clip_end, t);
+  for (const auto& [t, h] : all.heights) {
+    if (h <= 0) continue;
+    if (t >= 5 && t < 5.5) {
+      at_5s.push_back(100 * std::abs(h / truth_m - 1));
+      heights_5s.push_back(h);
+    }
+    if (t >= clip_end - 1) last_s.push_back(100 * std::abs(h / truth_m - 1));
+  }
+  report["body_height_m_at_5s"] = heights_5s.empty() ? 0.0 : percentile(heights_5s, 0.5);
+  report["height_error_pct_at_5s"] = at_5s.empty() ? -1.0 : percentile(at_5s, 1.0);
+  report["height_error_pct_last_s"] = last_s.empty() ? -1.0 : percentile(last_s, 1.0);
+  report["height_step_max_mm"] = 1000 * all.height_step_m;
+  if (!all.ages.empty()) {
+    json ages = json::array();
+    for (size_t k = 0; k < all.ages.size(); ++k) {
+      const SessionReport::AgeSums& sums = all.ages[k];
+      if (sums.n == 0) continue;
+      const double cm = 100 / static_cast<double>(sums.n);
+      ages.push_back({{"age_frames", k},
+                      {"lower_cm", cm * sums.lower},
+                      {"standing_cm", cm * sums.standing},
+                      {"head_cm", cm * sums.head},
+                      {"lower_relative_cm", cm * sums.relative},
+                      {"standing_relative_cm", cm * sums.standing_relative}});
+    }
+    report["window_lower_by_age"] = ages;
+  }
+  return report;
+}
+
+// The flags as Options; the plan an --action names goes to `action`, which o->action points at.
+Status read_options(const Flags& a, Options* o, dno::ContactPlan* action) {
+  FUSION_ASSIGN_OR_RETURN(o->rate, a.positive_number("--rate", 90.0));
+  FUSION_ASSIGN_OR_RETURN(o->seconds, a.positive_number("--seconds", 10.0));
+  FUSION_ASSIGN_OR_RETURN(o->sessions, a.positive("--sessions", 1));
+  FUSION_ASSIGN_OR_RETURN(o->noise_cm, a.number("--noise-cm", 0.0));
+  FUSION_ASSIGN_OR_RETURN(o->dropout_every, a.number("--dropout-every", 0.0));
+  FUSION_ASSIGN_OR_RETURN(o->dropout_seconds, a.number("--dropout-seconds", 0.0));
+  o->noise_m = o->noise_cm * 0.01;
   if (a.has("--scale") && a.has("--eye-height"))
     return Status::error(ErrorCode::kInvalidArgument, "--scale or --eye-height, not both");
   FUSION_ASSIGN_OR_RETURN(const double scale, a.positive_number("--scale", 1.0));
-  o.scale = static_cast<float>(scale);
+  o->scale = static_cast<float>(scale);
   if (a.has("--eye-height")) {
     FUSION_ASSIGN_OR_RETURN(const double eye, a.positive_number("--eye-height", 1.6));
-    o.scale = static_cast<float>(eye / eye_height_m(*body::BodyModel::default_body()));
+    o->scale = static_cast<float>(eye / eye_height_m(*body::BodyModel::default_body()));
   }
   FUSION_ASSIGN_OR_RETURN(const double look_ahead_ms, a.number("--look-ahead-ms", 0.0));
   if (look_ahead_ms > 200)
     return Status::error(ErrorCode::kInvalidArgument, "--look-ahead-ms: at most 200");
-  o.look_ahead_s = look_ahead_ms * 1e-3;
+  o->look_ahead_s = look_ahead_ms * 1e-3;
   const std::string predict = a.get("--predict", "yes");
   if (predict != "yes" && predict != "no")
     return Status::error(ErrorCode::kInvalidArgument, "--predict: yes or no");
-  o.predict = predict == "yes";
-  const double clip_height_m = o.scale * body::BodyModel::default_body()->height_m();
+  o->predict = predict == "yes";
+  const double clip_height_m = o->scale * body::BodyModel::default_body()->height_m();
   FUSION_ASSIGN_OR_RETURN(const double told, a.number("--body-height", clip_height_m));
-  o.body_height_m = static_cast<float>(told);
-  if (o.scale < 0.5f || o.scale > 1.5f || told < 0 || told > 3)
+  o->body_height_m = static_cast<float>(told);
+  if (o->scale < 0.5f || o->scale > 1.5f || told < 0 || told > 3)
     return Status::error(ErrorCode::kInvalidArgument,
                          "--scale must be in [0.5, 1.5] and --body-height in [0, 3] m");
-  o.token = a.has("--token") ? a.get("--token") : "";
-  o.record = a.has("--record") ? a.get("--record") : "";
-  dno::ContactPlan action;
+  o->token = a.has("--token") ? a.get("--token") : "";
+  o->record = a.has("--record") ? a.get("--record") : "";
   if (a.has("--action")) {
     FUSION_ASSIGN_OR_RETURN(
-        action, dno::load_contact_plan(cat(FUSION_CONTACT_PLANS, "/", a.get("--action"), ".json"),
-                                       *body::BodyModel::default_body()));
-    o.action = &action;
-    FUSION_ASSIGN_OR_RETURN(o.action_at_s, a.number("--action-at", 1.0));
-    o.send_action = a.get("--action-send", "yes") != "no";
+        *action, dno::load_contact_plan(cat(FUSION_CONTACT_PLANS, "/", a.get("--action"), ".json"),
+                                        *body::BodyModel::default_body()));
+    o->action = action;
+    FUSION_ASSIGN_OR_RETURN(o->action_at_s, a.number("--action-at", 1.0));
+    o->send_action = a.get("--action-send", "yes") != "no";
   }
-  if (o.rate <= 0 || o.rate > 1000 || o.seconds <= 0)
+  if (o->rate <= 0 || o->rate > 1000 || o->seconds <= 0)
     return Status::error(ErrorCode::kInvalidArgument,
                          "--rate must be in (0, 1000] and --seconds > 0");
-  const std::string hands = a.has("--hands") ? a.get("--hands") : "tips";
+  o->hands = a.has("--hands") ? a.get("--hands") : "tips";
+  const std::string& hands = o->hands;
   if (hands == "tips")
-    o.hand_parts = protocol::kFingertipParts;
+    o->hand_parts = protocol::kFingertipParts;
   else if (hands == "joints")
-    o.hand_parts = protocol::kHandJointParts;
+    o->hand_parts = protocol::kHandJointParts;
   else if (hands == "none")
-    o.hand_parts = 0;
+    o->hand_parts = 0;
   else
     return Status::error(ErrorCode::kInvalidArgument, "--hands: tips, joints or none");
+  return ok_status();
+}
+
+Status run(const Flags& a) {
+  Options o;
+  dno::ContactPlan action;
+  FUSION_RETURN_IF_ERROR(read_options(a, &o, &action));
+  const int sessions = o.sessions;
+  const double noise_cm = o.noise_cm;
+  const std::string& hands = o.hands;
 
   std::optional<protocol::RecordWriter> recorder;
   if (!o.record.empty()) {
@@ -813,73 +898,10 @@ Status run(const Flags& a) {
   if (unanswered > 0) report["no_answer"] = no_answer;
   report["hands"] = hands;
   report["noise_cm"] = noise_cm;
-  report["frames_sent"] = all.sent;
-  report["poses_received"] = all.received;
-  report["dropped"] = all.sent - all.received;
-  report["errors"] = all.errors;
-  report["reopened"] = all.reopened;
-  if (!all.error.empty()) report["first_error"] = all.error;
-  report["latency_ms_p50"] = percentile(all.latency_ms, 0.50);
-  report["latency_ms_p95"] = percentile(all.latency_ms, 0.95);
-  report["latency_ms_p99"] = percentile(all.latency_ms, 0.99);
-  report["latency_ms_max"] = percentile(all.latency_ms, 1.0);
-  report["window_age_ms_p50"] = percentile(all.window_age_ms, 0.50);
-  report["window_age_ms_p99"] = percentile(all.window_age_ms, 0.99);
-  const auto mean_cm = [](double sum, int64_t n) { return n > 0 ? 100 * sum / n : 0.0; };
-  report["tracked_error_cm"] = mean_cm(all.tracked_sum, all.tracked_n);
-  report["head_wrists_error_cm"] = mean_cm(all.head_wrists_sum, all.compared);
-  report["fingertip_error_cm"] = mean_cm(all.tips_sum, all.tips_n);
-  report["mpjpe_cm"] = mean_cm(all.mpjpe_sum, all.compared);
-  report["mpjpe_lower_cm"] = mean_cm(all.lower_sum, all.compared);
-  report["mpjpe_lower_standing_cm"] = mean_cm(all.rest_lower_sum, all.compared);
-  report["mpjpe_body_cm"] = mean_cm(all.body_sum, all.compared);
-  report["skating_ratio"] = quality.skating;
-  report["capture_skating_ratio"] = quality.capture_skating;
-  report["jitter"] = quality.jitter;
-  report["capture_jitter"] = quality.capture_jitter;
-  report["foot_contact_height_error_cm"] =
-      mean_cm(quality.contact_height_sum_m, quality.contact_frames);
+  report.update(figures(all, quality, o, *model));
   if (subscriber) report["subscriber_poses"] = subscribed.load();
-  // The body height the answers were at: the truth is the clip's body at --scale.
-  const double truth_m = o.scale * model->height_m();
-  report["look_ahead_ms"] = 1e3 * o.look_ahead_s;
-  report["predicted"] = o.predict && o.look_ahead_s > 0;
-  report["scale"] = o.scale;
-  report["eye_height_m"] = o.scale * eye_height_m(*model);
-  report["body_height_m_told"] = o.body_height_m;
-  report["body_height_m_true"] = truth_m;
-  std::vector<double> at_5s, last_s, heights_5s;
-  double clip_end = 0;
-  for (const auto& [t, h] : all.heights) clip_end = std::max(clip_end, t);
-  for (const auto& [t, h] : all.heights) {
-    if (h <= 0) continue;
-    if (t >= 5 && t < 5.5) {
-      at_5s.push_back(100 * std::abs(h / truth_m - 1));
-      heights_5s.push_back(h);
-    }
-    if (t >= clip_end - 1) last_s.push_back(100 * std::abs(h / truth_m - 1));
-  }
-  report["body_height_m_at_5s"] = heights_5s.empty() ? 0.0 : percentile(heights_5s, 0.5);
-  report["height_error_pct_at_5s"] = at_5s.empty() ? -1.0 : percentile(at_5s, 1.0);
-  report["height_error_pct_last_s"] = last_s.empty() ? -1.0 : percentile(last_s, 1.0);
-  report["height_step_max_mm"] = 1000 * all.height_step_m;
-  if (in_process) {
-    // latency_ms_* are the ticks' durations here: nothing travels.
-    report["in_process_steps"] = in_process_steps;
-    json ages = json::array();
-    for (size_t k = 0; k < all.ages.size(); ++k) {
-      const SessionReport::AgeSums& sums = all.ages[k];
-      if (sums.n == 0) continue;
-      const double cm = 100 / static_cast<double>(sums.n);
-      ages.push_back({{"age_frames", k},
-                      {"lower_cm", cm * sums.lower},
-                      {"standing_cm", cm * sums.standing},
-                      {"head_cm", cm * sums.head},
-                      {"lower_relative_cm", cm * sums.relative},
-                      {"standing_relative_cm", cm * sums.standing_relative}});
-    }
-    report["window_lower_by_age"] = ages;
-  }
+  // latency_ms_* are the ticks' durations in process: nothing travels.
+  if (in_process) report["in_process_steps"] = in_process_steps;
   if (o.action != nullptr) {
     std::vector<double> contact;
     for (const SessionReport& r : reports)
