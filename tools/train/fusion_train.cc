@@ -250,6 +250,7 @@ Status run(const Flags& a) {
   std::ofstream curve_log(curve_csv, std::ios::trunc);
   curve_log << "step,t,mpjpe_cm,body_mpjpe_cm,root_relative_cm,last_frame_cm\n";
   for (const auto& row : curve_kept) curve_log << row << "\n";
+  curve_log.flush();  // a run stopped before its first validation keeps the curve it resumed
   auto log_curve = [&](int64_t s) {
     const at::Tensor clean = val_batch.slice(0, 0, kCurveWindows);
     std::string line;
