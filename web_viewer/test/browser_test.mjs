@@ -86,6 +86,7 @@ const { zin, http } = await startService();
 const out = mkdtempSync(join(tmpdir(), 'fusion-browser-'));
 const replay = spawn(join(bin, 'fusion-replay'), [
   '--source', clip, '--endpoint', `tcp://127.0.0.1:${zin}`, '--rate', '60', '--seconds', '40',
+  '--body-height', '0',  // no height at SessionOpen: the service estimates it
   '--record', join(out, 'live.fsnrec'), '--out', join(out, 'replay.json'),
 ]);
 children.push(replay);
@@ -112,7 +113,7 @@ if (second <= first) await fail(`the HUD's pose count did not grow (${first} -> 
 // The replay tells no height: the HUD shows the service's estimate.
 const hudText = await page.textContent('#stats');
 const shownHeight = await page.$eval('#stats', (e) => Number(e.dataset.bodyHeight));
-if (!(shownHeight > 1.2 && shownHeight < 2.2) || !/body \d\.\d\d m/.test(hudText))
+if (!(shownHeight > 1.2 && shownHeight < 2.2) || !/body \d\.\d\d m \(estimated\)/.test(hudText))
   await fail(`the HUD shows no body height (${shownHeight}; HUD: ${hudText})`);
 
 // Body pixels: the first body's colour against the scene, on the canvas itself.
