@@ -17,15 +17,7 @@ seconds=${2:-8}
 out=build/height_report
 mkdir -p "$out"
 echo '{"stream": {"calibrate_height": false}}' > "$out/fixed.json"
-take() {  # the first unpacked Bandai-Namco take whose name matches
-  (find build/data/bandai2 -name "$1" || true) | sort | sed -n 1p
-}
-test_take() { take "$(grep -m1 "_$1_" build/datasets/seen/splits/test.txt).bvh"; }
-walk=$(test_take walk) turn=$(test_take walk-turn-left) run=$(test_take run)
-raise=$(take '*raise-up-both-hands_normal_001.bvh')
-for f in "$walk" "$turn" "$run" "$raise"; do
-  [ -n "$f" ] || { echo "unpack the captures first (tools/test.sh does)"; exit 1; }
-done
+source tools/replay/test_clips.sh
 echo "model: $model; in process, 30 Hz, head + wrists + fingertips, no height at SessionOpen"
 echo
 echo "| eye height m | clip | true height m | estimate at 5 s m | error at 5 s % | error, last second % | largest step mm | feet in contact cm (default body) | lower / standing (default body) |"

@@ -15,15 +15,7 @@ model=${1:-models/fusion-stream.pt}
 seconds=${2:-8}
 out=build/predict_report
 mkdir -p "$out"
-take() {  # the first unpacked Bandai-Namco take whose name matches
-  (find build/data/bandai2 -name "$1" || true) | sort | sed -n 1p
-}
-test_take() { take "$(grep -m1 "_$1_" build/datasets/seen/splits/test.txt).bvh"; }
-walk=$(test_take walk) turn=$(test_take walk-turn-left) run=$(test_take run)
-raise=$(take '*raise-up-both-hands_normal_001.bvh')
-for f in "$walk" "$turn" "$run" "$raise"; do
-  [ -n "$f" ] || { echo "unpack the captures first (tools/test.sh does)"; exit 1; }
-done
+source tools/replay/test_clips.sh
 echo "model: $model; in process, 90 Hz, head + wrists + fingertips; error against the capture at the display time"
 echo
 echo "| look-ahead ms | clip | MPJPE cm: predicted (current) | ratio | head + wrists cm: predicted (current) | ratio | jitter: predicted (current) | ratio |"

@@ -9,10 +9,33 @@ const UP = new THREE.Vector3(0, 1, 0);
 const TRAIL = 8;               // past frames kept
 const TRAIL_EVERY_MS = 250;
 
+// The tracker targets a pose was given (head and wrists, then the fingertips) as markers.
+export class TargetMarkers {
+  private readonly markers: THREE.Mesh[] = [];
+
+  constructor(group: THREE.Group) {
+    const material = new THREE.MeshBasicMaterial({ color: 0xff3355 });
+    for (let i = 0; i < 13; ++i) {
+      const m = new THREE.Mesh(new THREE.SphereGeometry(i < 3 ? 0.025 : 0.008, 10, 8), material);
+      m.visible = false;
+      this.markers.push(m);
+      group.add(m);
+    }
+  }
+
+  update(targets: Float32Array): void {
+    for (let i = 0; i < this.markers.length; ++i) {
+      const visible = 3 * i + 2 < targets.length;
+      this.markers[i].visible = visible;
+      if (visible) this.markers[i].position.fromArray(targets, 3 * i);
+    }
+  }
+}
+
 export class BodyView {
   readonly group = new THREE.Group();
   private bones: { mesh: THREE.Mesh; child: number; parent: number }[] = [];
-  private markers: THREE.Mesh[] = [];
+  private readonly markers: TargetMarkers;
   private trail: THREE.LineSegments[] = [];
   private lastTrailMs = 0;
   private readonly a = new THREE.Vector3();
@@ -33,13 +56,7 @@ export class BodyView {
     head.castShadow = true;
     this.group.add(head);
     this.bones.push({ mesh: head, child: 15, parent: -1 });
-    const markerMaterial = new THREE.MeshBasicMaterial({ color: 0xff3355 });
-    for (let i = 0; i < 13; ++i) {
-      const m = new THREE.Mesh(new THREE.SphereGeometry(i < 3 ? 0.025 : 0.008, 10, 8), markerMaterial);
-      m.visible = false;
-      this.markers.push(m);
-      this.group.add(m);
-    }
+    this.markers = new TargetMarkers(this.group);
   }
 
   show(pose: Pose, nowMs: number): void { this.update(pose.joints, pose.targets, nowMs); }
@@ -59,11 +76,7 @@ export class BodyView {
       mesh.quaternion.setFromUnitVectors(UP, this.a.sub(this.b).normalize());
       mesh.scale.set(1, length, 1);
     }
-    for (let i = 0; i < this.markers.length; ++i) {
-      const visible = 3 * i + 2 < targets.length;
-      this.markers[i].visible = visible;
-      if (visible) this.markers[i].position.fromArray(targets, 3 * i);
-    }
+    this.markers.update(targets);
     if (nowMs - this.lastTrailMs > TRAIL_EVERY_MS) {
       this.lastTrailMs = nowMs;
       this.pushTrail(joints);

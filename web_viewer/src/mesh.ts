@@ -4,6 +4,7 @@
 // with the tracker targets as markers. main.ts falls back to BodyView's capsules when the
 // service has no mesh.
 import * as THREE from 'three';
+import { TargetMarkers } from './body';
 import type { Pose } from './wire';
 
 export interface MeshData {
@@ -36,7 +37,7 @@ export class MeshView {
   readonly group = new THREE.Group();
   private readonly bones: THREE.Bone[] = [];
   private readonly rest: THREE.Vector3;
-  private readonly markers: THREE.Mesh[] = [];
+  private readonly markers: TargetMarkers;
   private readonly axis = new THREE.Vector3();
 
   constructor(private readonly data: MeshData, color: THREE.ColorRepresentation) {
@@ -64,13 +65,7 @@ export class MeshView {
     mesh.add(this.bones[0]);
     mesh.bind(new THREE.Skeleton(this.bones));
     this.group.add(mesh);
-    const markerMaterial = new THREE.MeshBasicMaterial({ color: 0xff3355 });
-    for (let i = 0; i < 13; ++i) {
-      const m = new THREE.Mesh(new THREE.SphereGeometry(i < 3 ? 0.025 : 0.008, 10, 8), markerMaterial);
-      m.visible = false;
-      this.markers.push(m);
-      this.group.add(m);
-    }
+    this.markers = new TargetMarkers(this.group);
   }
 
   show(pose: Pose): void {
@@ -88,11 +83,7 @@ export class MeshView {
     this.bones[0].position.set(this.rest.x + pose.translation[0] / s,
                                this.rest.y + pose.translation[1] / s,
                                this.rest.z + pose.translation[2] / s);
-    for (let i = 0; i < this.markers.length; ++i) {
-      const visible = 3 * i + 2 < pose.targets.length;
-      this.markers[i].visible = visible;
-      if (visible) this.markers[i].position.fromArray(pose.targets, 3 * i);
-    }
+    this.markers.update(pose.targets);
   }
 
   dispose(): void {
