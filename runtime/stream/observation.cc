@@ -62,26 +62,25 @@ Observation to_observation(const TrackerInput& in, const body::BodyModel& body, 
   o.time_us = in.time_us;
   o.parts = in.parts & (kPartHead | kPartLeftWrist | kPartRightWrist | kPartLeftFingertips |
                         kPartRightFingertips | kPartLeftHandJoints | kPartRightHandJoints);
-  const float inv = 1.0f / scale;
   if (o.parts & kPartHead) {
     o.head_rotation = head_from_xr(in.view_orientation);
-    o.head = in.view_position * inv - o.head_rotation * eye_offset(body);
+    o.head = in.view_position - o.head_rotation * eye_offset(body);
   }
   for (int side = 0; side < 2; ++side) {
     const bool left = side == 0;
     if (o.parts & wrist_part(side)) {
-      o.wrist[side] = in.wrist_position[side] * inv;
+      o.wrist[side] = in.wrist_position[side];
       o.wrist_rotation[side] = hand_from_xr(in.wrist_orientation[side], left);
     }
     if (o.parts & fingertip_part(side)) {
-      for (int f = 0; f < 5; ++f) o.fingertips[5 * side + f] = in.fingertips[5 * side + f] * inv;
+      for (int f = 0; f < 5; ++f) o.fingertips[5 * side + f] = in.fingertips[5 * side + f];
     }
     if (!(o.parts & hand_joint_part(side))) continue;
     const auto& keypoints = xr_hand_keypoints(left);
     for (int j = 0; j < kNumXrHandJoints; ++j) {
       const int k = keypoints[j];
       if (k < 0) continue;
-      const Vector3f p = in.hand_positions[side][j] * inv;
+      const Vector3f p = in.hand_positions[side][j];
       const Matrix3f r = hand_from_xr(in.hand_orientations[side][j], left);
       if (k >= body::kNumJoints) {  // a tip: fills the fingertip when none was sent
         if (!(in.parts & fingertip_part(side))) o.fingertips[k - body::kNumJoints] = p;
@@ -96,7 +95,7 @@ Observation to_observation(const TrackerInput& in, const body::BodyModel& body, 
     }
     o.parts |= wrist_part(side) | fingertip_part(side);
   }
-  return o;
+  return at_model_size(o, body, scale);
 }
 
 TrackerInput tracker_input(const body::BodyModel& body, const body::FkFrame& fk, uint32_t parts,
