@@ -262,6 +262,7 @@ Result<Message> read(const w::Envelope& envelope, const Limits& limits) {
       Close out;
       FUSION_ASSIGN_OR_RETURN(
           out.reason, read_string(envelope.message_as_Close()->reason(), "Close.reason", limits));
+      out.reconnect = envelope.message_as_Close()->reconnect();
       return Message(std::move(out));
     }
     case w::Message::Subscribe: {
@@ -383,7 +384,7 @@ struct Writer {
     return w::CreateError(b, static_cast<w::ErrorCode>(m.code), b.CreateString(m.text)).Union();
   }
   fb::Offset<void> operator()(const Close& m) {
-    return w::CreateClose(b, b.CreateString(m.reason)).Union();
+    return w::CreateClose(b, b.CreateString(m.reason), m.reconnect).Union();
   }
   fb::Offset<void> operator()(const Subscribe& m) {
     return w::CreateSubscribe(b, b.CreateVectorOfStrings(m.sessions)).Union();

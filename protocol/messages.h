@@ -112,6 +112,7 @@ struct ErrorMessage {
 
 struct Close {
   std::string reason;
+  bool reconnect = false;  // from the service: connect again (elsewhere) and reopen the session
 };
 
 struct Subscribe {

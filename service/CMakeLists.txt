@@ -1,6 +1,7 @@
 # The service: transports, sessions, scheduler, metrics (fusion_service), and fusion-serve.
 add_library(fusion_service STATIC
   exports.cc metrics.cc params.cc sessions.cc scheduler.cc zmq_transport.cc ws_transport.cc
+  health.cc
   server.cc body_mesh.cc dispatcher.cc)
 add_library(fusion::service ALIAS fusion_service)
 target_include_directories(fusion_service PUBLIC ${PROJECT_SOURCE_DIR})

@@ -12,6 +12,11 @@ const char* tag(Transport t) { return t == Transport::kZmq ? "zmq" : "ws"; }
 
 }  // namespace
 
+protocol::Close reconnect_close() {
+  return {"this instance is draining (a restart or scale-in): reconnect and reopen the session",
+          true};
+}
+
 Dispatcher::Dispatcher(const ServeParams& params, SessionManager* sessions, Metrics* metrics,
                        const Fanout* fanout)
     : params_(params), sessions_(sessions), metrics_(metrics), fanout_(fanout) {}
@@ -28,6 +33,15 @@ void Dispatcher::handle(std::span<const uint8_t> bytes, int64_t received_us, Pee
     metrics_->bad_messages++;
     log::warning(tag(peer->transport), "session '", peer->session, "': ", m.status().message());
     error(protocol::WireError::kBadMessage, m.status().message());
+    return;
+  }
+  if (sessions_->draining() && !std::holds_alternative<protocol::Close>(m.value())) {
+    std::string who = peer->session;
+    if (const auto* open = std::get_if<protocol::SessionOpen>(&m.value()); who.empty() && open)
+      who = open->session;
+    if (who.empty() || sessions_->should_tell(who, received_us))
+      reply(protocol::encode(reconnect_close()));
+    if (!peer->fixed_session) peer->session.clear();
     return;
   }
   if (auto* open = std::get_if<protocol::SessionOpen>(&m.value())) {

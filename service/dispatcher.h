@@ -30,6 +30,10 @@ struct Peer {
   std::set<std::string> watched;  // empty while watching: every session
 };
 
+// What a draining instance tells its clients: connect again (through the balancer, to another
+// instance) and reopen the session there.
+protocol::Close reconnect_close();
+
 class Dispatcher {
  public:
   Dispatcher(const ServeParams& params, SessionManager* sessions, Metrics* metrics,
@@ -38,7 +42,8 @@ class Dispatcher {
   using Reply = std::function<void(std::vector<uint8_t>)>;
   // One message from `peer`, received at received_us (steady clock). Every answer (the pose, a
   // session list, or an error naming what was wrong) goes to `reply`; nothing throws, and a bad
-  // message costs only itself.
+  // message costs only itself. While the sessions drain, every message but a Close is answered
+  // with reconnect_close() instead (at most once a second a session).
   void handle(std::span<const uint8_t> bytes, int64_t received_us, Peer* peer,
               const Reply& reply) const;
 

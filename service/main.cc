@@ -8,7 +8,8 @@
 //                                       public key clients need)
 //
 // Loopback only unless --bind (or an endpoint) says otherwise, and then only with a token.
-// SIGINT or SIGTERM stops it cleanly.
+// SIGTERM drains (the balancer takes the instance out, clients are told to reconnect elsewhere,
+// then it stops: service/server.h); SIGINT, or a second signal during a drain, stops at once.
 #include <ATen/Parallel.h>
 
 #include <csignal>
@@ -78,6 +79,11 @@ int serve(int argc, char** argv) {
 
   int signal = 0;
   sigwait(&signals, &signal);
+  if (signal == SIGTERM) {
+    const timespec now{0, 0};
+    const auto interrupted = [&] { return sigtimedwait(&signals, nullptr, &now) > 0; };
+    server.drain(params.drain_notice_s, params.drain_timeout_s, interrupted);
+  }
   log::info("serve", signal == SIGINT ? "SIGINT" : "SIGTERM", ": stopping");
   server.stop();
   log::info("serve", "stopped after ", server.metrics().frames_in.load(), " frames in, ",

@@ -37,6 +37,7 @@ struct Metrics {
   std::atomic<uint64_t> ticks{0};
   std::atomic<int64_t> steps_per_tick{0};
   std::atomic<int64_t> tick_sessions{0};
+  std::atomic<int64_t> scheduler_beat_us{0};  // steady clock at the optimiser loop's last turn
   Histogram frame_latency;  // tracker frame received -> pose handed to the transport
   Histogram correction;     // the per-frame correction alone
   Histogram tick;           // one batched optimiser tick

@@ -78,6 +78,8 @@ Status apply_config(const std::string& path, ServeParams* p) {
   run(get(j, "origins", &p->origins, &seen));
   run(get(j, "max_sessions", &p->max_sessions, &seen));
   run(get(j, "idle_timeout_s", &p->idle_timeout_s, &seen));
+  run(get(j, "drain_notice_s", &p->drain_notice_s, &seen));
+  run(get(j, "drain_timeout_s", &p->drain_timeout_s, &seen));
   run(get(j, "max_message_bytes", &p->max_message_bytes, &seen));
   run(get(j, "max_frame_rate_hz", &p->max_frame_rate_hz, &seen));
   run(get(j, "threads", &p->threads, &seen));
@@ -133,6 +135,8 @@ Status apply_config(const std::string& path, ServeParams* p) {
 Status validate(const ServeParams& p) {
   if (p.max_sessions < 1) return bad("max_sessions must be at least 1");
   if (p.idle_timeout_s <= 0) return bad("idle_timeout_s must be positive");
+  if (p.drain_notice_s < 0 || p.drain_timeout_s < 0)
+    return bad("drain_notice_s and drain_timeout_s must not be negative");
   if (p.max_message_bytes < 1024) return bad("max_message_bytes must be at least 1024");
   if (p.threads < 1) return bad("threads must be at least 1");
   const stream::StreamParams& s = p.stream;
@@ -207,6 +211,8 @@ std::span<const Flag> serve_flags() {
       {"--web-root", "DIR", "the viewer's files (default: the built viewer)"},
       {"--max-sessions", "N", "sessions at once (default 8)"},
       {"--idle-timeout", "S", "a session without frames this long closes (default 10)"},
+      {"--drain-notice", "S", "SIGTERM: not ready this long before clients move (default 1)"},
+      {"--drain-timeout", "S", "then wait at most this long for them to go (default 10)"},
       {"--threads", "N", "LibTorch threads for the optimiser (default 1)"},
       {"--vmc", "HOST:PORT", "a VMC receiver (OSC over UDP) to drive"},
       {"--vmc-session", "ID", "the session that drives it (default: the first)"},
@@ -270,6 +276,10 @@ Result<ServeParams> parse_serve_args(int argc, char** argv) {
       FUSION_RETURN_IF_ERROR(number(&p.idle_timeout_s));
     else if (name == "--threads")
       FUSION_RETURN_IF_ERROR(number(&p.threads));
+    else if (name == "--drain-notice")
+      FUSION_RETURN_IF_ERROR(number(&p.drain_notice_s));
+    else if (name == "--drain-timeout")
+      FUSION_RETURN_IF_ERROR(number(&p.drain_timeout_s));
     else
       return bad(cat("unknown flag '", name, "'"));
   }

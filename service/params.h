@@ -21,6 +21,10 @@ struct ServeParams {
   std::vector<std::string> origins;              // WebSocket origins allowed besides loopback
   int max_sessions = 8;
   double idle_timeout_s = 10;
+  // SIGTERM drains (Server::drain): not ready for drain_notice_s (the balancer's time to take
+  // the instance out), then clients are told to reconnect and have drain_timeout_s to go.
+  double drain_notice_s = 1;
+  double drain_timeout_s = 10;
   int max_message_bytes = 64 * 1024;
   double max_frame_rate_hz = 240;  // per session; frames beyond it are dropped and counted
   int threads = 1;                 // LibTorch intra-op threads for the optimiser
@@ -37,7 +41,8 @@ struct ServeParams {
 };
 
 // Flags: --model FILE --zmq-in URL --zmq-out URL --http HOST:PORT --bind ADDR --token TOKEN
-// --config FILE --web-root DIR --max-sessions N --idle-timeout S --threads N --vmc HOST:PORT
+// --config FILE --web-root DIR --max-sessions N --idle-timeout S --drain-notice S
+// --drain-timeout S --threads N --vmc HOST:PORT
 // --vmc-session ID --record-dir DIR --curve-key-file FILE --plans DIR --smplx FILE. --bind replaces
 // the host of all three endpoints. A non-loopback endpoint without a token is refused.
 Result<ServeParams> parse_serve_args(int argc, char** argv);

@@ -34,6 +34,7 @@ void Scheduler::run() {
   stream::StepController steps(model_.params());
   int64_t last_expiry = steady_now_us();
   while (running_) {
+    metrics_->scheduler_beat_us = steady_now_us();
     const auto due = sessions_->due();
     if (due.empty()) {
       std::this_thread::sleep_for(std::chrono::milliseconds(2));

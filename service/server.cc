@@ -1,8 +1,11 @@
 #include "service/server.h"
 
 #include <algorithm>
+#include <chrono>
+#include <thread>
 
 #include "body/smplx_model.h"
+#include "core/clock.h"
 #include "core/log.h"
 #include "core/strings.h"
 #include "diffusion/trainer.h"
@@ -13,8 +16,9 @@ Server::Server(const stream::StreamModel& model, ServeParams params)
     : model_(model),
       params_(std::move(params)),
       sessions_(model, params_, &metrics_),
+      health_(params_, &sessions_, &metrics_),
       zmq_(params_, &sessions_, &metrics_, &fanout_),
-      ws_(params_, &sessions_, &metrics_, &fanout_),
+      ws_(params_, &sessions_, &metrics_, &fanout_, &health_),
       scheduler_(model, &sessions_, &metrics_) {
   fanout_.add(&zmq_);
   fanout_.add(&ws_);
@@ -42,7 +46,31 @@ Status Server::start() {
   }
   scheduler_.start();
   started_ = true;
+  health_.set_started();  // the prior was warmed by load_model()
   return ok_status();
+}
+
+int Server::drain(double notice_s, double timeout_s, const std::function<bool()>& interrupted) {
+  const int64_t start = steady_now_us();
+  const auto waited_s = [&] { return static_cast<double>(steady_now_us() - start) * 1e-6; };
+  const auto wait_until = [&](double s, const std::function<bool()>& done) {
+    while (waited_s() < s && !done() && !interrupted())
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  };
+  health_.set_draining();
+  log::info("serve", "draining: not ready; ", sessions_.size(), " sessions, ", connections(),
+            " connections; clients told to reconnect in ", notice_s, " s");
+  wait_until(notice_s, [] { return false; });
+  sessions_.drain();
+  zmq_.tell_reconnect();
+  ws_.tell_reconnect();
+  wait_until(notice_s + timeout_s, [&] { return connections() == 0; });
+  const int left = connections();
+  if (left == 0)
+    log::info("serve", "drained in ", waited_s(), " s: every client has gone");
+  else
+    log::warning("serve", "drain: ", left, " connections still open after ", waited_s(), " s");
+  return left;
 }
 
 void Server::stop() {

@@ -3,11 +3,13 @@
 // in-process on loopback ports.
 #pragma once
 
+#include <functional>
 #include <memory>
 
 #include "core/status.h"
 #include "service/exports.h"
 #include "service/fanout.h"
+#include "service/health.h"
 #include "service/metrics.h"
 #include "service/params.h"
 #include "service/scheduler.h"
@@ -26,9 +28,18 @@ class Server {
   Status start();  // binds everything or fails saying what could not be bound
   void stop();     // idempotent
 
+  // Hands every client on to other instances before a stop (SIGTERM): /ready fails at once, so
+  // the balancer sends no new sessions here; after notice_s (the balancer's time to notice) the
+  // sessions are closed and every client is told Close{reconnect}; then waits until no client
+  // is connected, timeout_s has passed, or `interrupted` says so (a second signal). Returns the
+  // connections still open at the end. stop() follows.
+  int drain(double notice_s, double timeout_s, const std::function<bool()>& interrupted);
+
   int http_port() const { return ws_.port(); }
   const VmcSink* vmc() const { return vmc_.get(); }  // null without params.vmc
   const Metrics& metrics() const { return metrics_; }
+  const Health& health() const { return health_; }
+  int connections() const { return zmq_.connections() + ws_.connections(); }
   SessionManager& sessions() { return sessions_; }
 
  private:
@@ -36,6 +47,7 @@ class Server {
   ServeParams params_;
   Metrics metrics_;
   SessionManager sessions_;
+  Health health_;
   Fanout fanout_;
   ZmqTransport zmq_;
   WsTransport ws_;

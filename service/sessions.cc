@@ -255,6 +255,26 @@ bool SessionManager::close(const std::string& id) {
   return erased;
 }
 
+size_t SessionManager::drain() {
+  std::lock_guard lock(mutex_);
+  draining_ = true;
+  const size_t n = sessions_.size();
+  sessions_.clear();
+  metrics_->sessions = 0;
+  log::info("sessions", "draining: ", n, n == 1 ? " session" : " sessions",
+            " closed, their clients told to reconnect");
+  return n;
+}
+
+bool SessionManager::should_tell(const std::string& id, int64_t now_us) {
+  std::lock_guard lock(mutex_);
+  auto [it, fresh] = told_us_.try_emplace(id, now_us);
+  if (fresh) return true;
+  if (now_us - it->second < 1'000'000) return false;
+  it->second = now_us;
+  return true;
+}
+
 std::vector<std::string> SessionManager::expire(int64_t now_us) {
   std::lock_guard lock(mutex_);
   std::vector<std::string> gone;

@@ -4,6 +4,7 @@
 // until the tick lets go of it.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -58,6 +59,13 @@ class SessionManager {
   void set_plans(std::vector<dno::ContactPlan> plans);
 
   bool close(const std::string& id);
+  // The instance is going away: every session is closed and from now on each client that
+  // speaks is told to reconnect elsewhere (see should_tell). Returns the sessions closed.
+  size_t drain();
+  bool draining() const { return draining_.load(); }
+  // During a drain: whether `id`'s client should be sent Close{reconnect} now (at most once a
+  // second each, so frames already in flight do not bounce it again).
+  bool should_tell(const std::string& id, int64_t now_us);
   // Sessions with no frame for idle_timeout_s are closed; their ids.
   std::vector<std::string> expire(int64_t now_us);
 
@@ -79,6 +87,8 @@ class SessionManager {
   std::map<std::string, std::shared_ptr<SessionEntry>> sessions_;
   std::map<std::string, dno::ContactPlan> plans_;
   uint64_t next_id_ = 1;
+  std::atomic<bool> draining_{false};
+  std::map<std::string, int64_t> told_us_;  // during a drain: when each client was told
 };
 
 // Session ids: 1 to 32 characters of [A-Za-z0-9._-]; anything else (such as ZeroMQ's generated

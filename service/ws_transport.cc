@@ -67,7 +67,7 @@ std::string origin_host(const std::string& origin) {
 }  // namespace
 
 struct WsTransport::Mounts {
-  lws_http_mount metrics, body, files;
+  lws_http_mount metrics, body, ready, live, files;
 };
 
 struct WsTransport::Callbacks {
@@ -76,11 +76,12 @@ struct WsTransport::Callbacks {
 };
 
 WsTransport::WsTransport(const ServeParams& params, SessionManager* sessions, Metrics* metrics,
-                         const Fanout* fanout)
+                         const Fanout* fanout, const Health* health)
     : params_(params),
       sessions_(sessions),
       metrics_(metrics),
       fanout_(fanout),
+      health_(health),
       dispatcher_(params, sessions, metrics, fanout),
       body_(body_mesh_json(sessions->model().answer_body())) {}
 
@@ -123,8 +124,19 @@ Status WsTransport::start() {
   body_mount.mountpoint = "/body";
   body_mount.mountpoint_len = 5;
   body_mount.mount_next = &metrics_mount;
+  // /ready and /live (health.h): the same callback again.
+  lws_http_mount& ready_mount = mounts_->ready;
+  lws_http_mount& live_mount = mounts_->live;
+  ready_mount = metrics_mount;
+  ready_mount.mountpoint = "/ready";
+  ready_mount.mountpoint_len = 6;
+  ready_mount.mount_next = &body_mount;
+  live_mount = metrics_mount;
+  live_mount.mountpoint = "/live";
+  live_mount.mountpoint_len = 5;
+  live_mount.mount_next = &ready_mount;
   std::memset(&files_mount, 0, sizeof files_mount);
-  files_mount.mount_next = &body_mount;
+  files_mount.mount_next = &live_mount;
   files_mount.mountpoint = "/";
   files_mount.mountpoint_len = 1;
   files_mount.origin = params_.web_root.c_str();
@@ -143,7 +155,7 @@ Status WsTransport::start() {
   info.port = port;
   info.iface = host_ == "0.0.0.0" || host_.empty() ? nullptr : host_.c_str();
   info.protocols = kProtocols;
-  info.mounts = params_.web_root.empty() ? &body_mount : &files_mount;
+  info.mounts = params_.web_root.empty() ? &live_mount : &files_mount;
   info.vhost_name = "fusion";
   lws_vhost* vhost = lws_create_vhost(context_, &info);
   if (vhost == nullptr) {
@@ -181,7 +193,21 @@ void WsTransport::publish(const std::string& session, const PublishedPose& pose)
   if (context_ != nullptr) lws_cancel_service(context_);
 }
 
+void WsTransport::tell_reconnect() {
+  tell_reconnect_ = true;
+  if (context_ != nullptr) lws_cancel_service(context_);
+}
+
 void WsTransport::drain_inbox() {
+  if (tell_reconnect_.exchange(false)) {
+    const std::vector<uint8_t> close = protocol::encode(reconnect_close());
+    const int64_t now = steady_now_us();
+    for (Connection* c : connections_) {
+      if (!c->peer.session.empty() && !sessions_->should_tell(c->peer.session, now)) continue;
+      c->peer.session.clear();
+      enqueue(c, close);
+    }
+  }
   std::deque<std::pair<std::string, Buffer>> items;
   {
     std::lock_guard lock(mutex_);
@@ -256,11 +282,13 @@ int WsTransport::Callbacks::ws(lws* wsi, lws_callback_reasons reason, void* user
       data->connection = new Connection;
       data->connection->wsi = wsi;
       self->connections_.insert(data->connection);
+      self->connected_ = static_cast<int>(self->connections_.size());
       return 0;
     case LWS_CALLBACK_CLOSED:
       if (data->connection != nullptr) {
         // The session (if any) stays open until it idles out, so a reconnect resumes it.
         self->connections_.erase(data->connection);
+        self->connected_ = static_cast<int>(self->connections_.size());
         delete data->connection;
         data->connection = nullptr;
       }
@@ -323,22 +351,35 @@ int WsTransport::Callbacks::metrics(lws* wsi, lws_callback_reasons reason, void*
     case LWS_CALLBACK_HTTP: {
       WsTransport* self = transport_of(wsi);
       delete data->body;
+      data->body = nullptr;
       char uri[64] = {};
       lws_hdr_copy(wsi, uri, sizeof uri, WSI_TOKEN_GET_URI);
-      const bool body = std::string_view(uri).rfind("/body", 0) == 0;
-      if (body && self->body_.empty()) {
-        if (lws_return_http_status(wsi, HTTP_STATUS_NOT_FOUND,
-                                   "no SMPL-X body (fusion-serve --smplx)"))
-          return -1;
-        return lws_http_transaction_completed(wsi) ? -1 : 0;
+      const std::string_view path(uri);
+      const auto is = [&](std::string_view mount) { return path.rfind(mount, 0) == 0; };
+      unsigned status = HTTP_STATUS_OK;
+      const char* type = "text/plain; charset=utf-8";
+      if (is("/body")) {
+        if (self->body_.empty()) {
+          if (lws_return_http_status(wsi, HTTP_STATUS_NOT_FOUND,
+                                     "no SMPL-X body (fusion-serve --smplx)"))
+            return -1;
+          return lws_http_transaction_completed(wsi) ? -1 : 0;
+        }
+        type = "application/json";
+        data->body = new std::string(self->body_);
+      } else if (is("/ready") || is("/live")) {
+        const HealthAnswer a = is("/ready") ? self->health_->ready(steady_now_us())
+                                            : self->health_->live(steady_now_us());
+        status = a.ok ? HTTP_STATUS_OK : HTTP_STATUS_SERVICE_UNAVAILABLE;
+        data->body = new std::string(a.text + "\n");
+      } else {
+        type = "text/plain; version=0.0.4";
+        data->body = new std::string(self->metrics_->render() + self->sessions_->render_metrics() +
+                                     self->health_->render_metrics(steady_now_us()));
       }
-      data->body = new std::string(
-          body ? self->body_ : self->metrics_->render() + self->sessions_->render_metrics());
       uint8_t buf[LWS_PRE + 512];
       uint8_t *start = buf + LWS_PRE, *p = start, *end = buf + sizeof buf - 1;
-      if (lws_add_http_common_headers(wsi, HTTP_STATUS_OK,
-                                      body ? "application/json" : "text/plain; version=0.0.4",
-                                      data->body->size(), &p, end) ||
+      if (lws_add_http_common_headers(wsi, status, type, data->body->size(), &p, end) ||
           lws_finalize_write_http_header(wsi, start, &p, end))
         return 1;
       lws_callback_on_writable(wsi);

@@ -1,5 +1,6 @@
 // WebSocket and HTTP on one port (libwebsockets): the same binary messages as ZeroMQ on the
-// subprotocol protocol::kWebSocketProtocol, the viewer's files from web_root, and /metrics.
+// subprotocol protocol::kWebSocketProtocol, the viewer's files from web_root, /metrics, and the
+// balancer's /ready and /live (health.h).
 //
 // A connection either drives a session (SessionOpen, then TrackerFrames, each answered with its
 // PoseFrame) or watches (Subscribe: the poses of some or all sessions, and a SessionList
@@ -19,6 +20,7 @@
 #include "core/status.h"
 #include "service/dispatcher.h"
 #include "service/fanout.h"
+#include "service/health.h"
 #include "service/metrics.h"
 #include "service/params.h"
 #include "service/sessions.h"
@@ -31,13 +33,16 @@ namespace fusion::service {
 class WsTransport : public PoseSink {
  public:
   WsTransport(const ServeParams& params, SessionManager* sessions, Metrics* metrics,
-              const Fanout* fanout);
+              const Fanout* fanout, const Health* health);
   ~WsTransport() override;
 
   Status start();  // binds (a taken port fails here) and starts the service thread
   void stop();
   int port() const { return port_; }
   void publish(const std::string& session, const PublishedPose& pose) override;
+  // Sends every WebSocket connection reconnect_close() (a drain), from the service thread.
+  void tell_reconnect();
+  int connections() const { return connected_.load(); }  // WebSocket connections open now
 
   struct Connection;
 
@@ -54,6 +59,7 @@ class WsTransport : public PoseSink {
   SessionManager* sessions_;
   Metrics* metrics_;
   const Fanout* fanout_;
+  const Health* health_;
   Dispatcher dispatcher_;
   struct Mounts;  // the lws mount table, which must outlive the context
   std::unique_ptr<Mounts> mounts_;
@@ -66,7 +72,9 @@ class WsTransport : public PoseSink {
   std::mutex mutex_;
   std::deque<std::pair<std::string, Buffer>> inbox_;
   std::set<Connection*> connections_;  // service thread only
-  std::string last_list_;              // the SessionList watchers last got, encoded
+  std::atomic<int> connected_{0};      // its size, for other threads
+  std::atomic<bool> tell_reconnect_{false};
+  std::string last_list_;  // the SessionList watchers last got, encoded
   int64_t last_list_check_us_ = 0;
 };
 

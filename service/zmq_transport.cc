@@ -4,6 +4,8 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstring>
+#include <set>
 
 #include "core/clock.h"
 #include "core/log.h"
@@ -27,7 +29,8 @@ ZmqTransport::ZmqTransport(const ServeParams& params, SessionManager* sessions, 
       dispatcher_(params, sessions, metrics, fanout),
       context_(1),
       router_(context_, zmq::socket_type::router),
-      pub_(context_, zmq::socket_type::pub) {}
+      pub_(context_, zmq::socket_type::pub),
+      monitor_(context_, zmq::socket_type::pair) {}
 
 ZmqTransport::~ZmqTransport() {
   stop();
@@ -61,6 +64,12 @@ Status ZmqTransport::start() {
     router_.set(zmq::sockopt::heartbeat_ivl, 2000);
     router_.set(zmq::sockopt::heartbeat_timeout, 6000);
     router_.bind(params_.zmq_in);
+    // Connections counted from the ROUTER's own events (a drain waits for them to go).
+    const std::string monitor = cat("inproc://fusion-router-monitor-", this);
+    if (zmq_socket_monitor(router_.handle(), monitor.c_str(),
+                           ZMQ_EVENT_ACCEPTED | ZMQ_EVENT_DISCONNECTED) != 0)
+      throw zmq::error_t();
+    monitor_.connect(monitor);
     pub_.set(zmq::sockopt::linger, 0);
     pub_.set(zmq::sockopt::sndhwm, 64);  // a slow subscriber loses poses, never slows others
     pub_.bind(params_.zmq_out);
@@ -97,6 +106,25 @@ void ZmqTransport::publish(const std::string& session, const PublishedPose& pose
   [[maybe_unused]] const auto n = ::write(wake_fd_, &one, sizeof one);
 }
 
+void ZmqTransport::tell_reconnect() {
+  tell_reconnect_ = true;
+  const uint64_t one = 1;
+  [[maybe_unused]] const auto n = ::write(wake_fd_, &one, sizeof one);
+}
+
+void ZmqTransport::take_monitor_events() {
+  for (;;) {
+    zmq::message_t event, endpoint;
+    if (!monitor_.recv(event, zmq::recv_flags::dontwait)) return;
+    if (event.more()) (void)monitor_.recv(endpoint);
+    if (event.size() < sizeof(uint16_t)) continue;
+    uint16_t id = 0;
+    std::memcpy(&id, event.data(), sizeof id);
+    if (id == ZMQ_EVENT_ACCEPTED) ++connected_;
+    if (id == ZMQ_EVENT_DISCONNECTED) connected_ = std::max(0, connected_ - 1);
+  }
+}
+
 void ZmqTransport::reply(const std::string& identity, const std::vector<uint8_t>& bytes) {
   try {
     if (!router_.send(zmq::buffer(identity), zmq::send_flags::sndmore | zmq::send_flags::dontwait))
@@ -111,6 +139,13 @@ void ZmqTransport::reply(const std::string& identity, const std::vector<uint8_t>
 void ZmqTransport::handle(const std::string& identity, const zmq::message_t& payload) {
   // A DEALER's routing id is its session's, whatever its SessionOpen says.
   Peer peer{Transport::kZmq, session_id(identity), true, false, {}};
+  identities_[peer.session] = identity;
+  if (identities_.size() > 4 * static_cast<size_t>(params_.max_sessions) + 64) {
+    // Only the open sessions' clients are told at a drain; forget the rest.
+    std::set<std::string> open;
+    for (const protocol::SessionInfo& s : sessions_->list().sessions) open.insert(s.session);
+    std::erase_if(identities_, [&](const auto& e) { return !open.count(e.first); });
+  }
   dispatcher_.handle({static_cast<const uint8_t*>(payload.data()), payload.size()}, steady_now_us(),
                      &peer, [&](std::vector<uint8_t> bytes) { reply(identity, bytes); });
 }
@@ -119,9 +154,10 @@ void ZmqTransport::run() {
   std::deque<std::pair<std::string, Buffer>> outgoing;
   while (running_) {
     zmq::pollitem_t items[] = {{router_.handle(), 0, ZMQ_POLLIN, 0},
-                               {nullptr, wake_fd_, ZMQ_POLLIN, 0}};
+                               {nullptr, wake_fd_, ZMQ_POLLIN, 0},
+                               {monitor_.handle(), 0, ZMQ_POLLIN, 0}};
     try {
-      zmq::poll(items, 2, std::chrono::milliseconds(200));
+      zmq::poll(items, 3, std::chrono::milliseconds(200));
     } catch (const zmq::error_t& e) {
       if (e.num() == EINTR) continue;
       log::error("zmq", "poll failed: ", e.what());
@@ -146,6 +182,13 @@ void ZmqTransport::run() {
     if (items[1].revents & ZMQ_POLLIN) {
       uint64_t count = 0;
       [[maybe_unused]] const auto n = ::read(wake_fd_, &count, sizeof count);
+    }
+    if (items[2].revents & ZMQ_POLLIN) take_monitor_events();
+    if (tell_reconnect_.exchange(false)) {
+      const std::vector<uint8_t> close = protocol::encode(reconnect_close());
+      const int64_t now = steady_now_us();
+      for (const auto& [session, identity] : identities_)
+        if (sessions_->should_tell(session, now)) reply(identity, close);
     }
     {
       std::lock_guard lock(mutex_);

@@ -7,6 +7,7 @@
 
 #include <atomic>
 #include <deque>
+#include <map>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -31,8 +32,13 @@ class ZmqTransport : public PoseSink {
   Status start();
   void stop();
   void publish(const std::string& session, const PublishedPose& pose) override;
+  // Sends every client that has spoken reconnect_close() (a drain), from the socket's thread.
+  void tell_reconnect();
+  // TCP (or IPC) connections to the ROUTER now, from its socket monitor.
+  int connections() const { return connected_.load(); }
 
  private:
+  void take_monitor_events();
   void run();
   void handle(const std::string& identity, const zmq::message_t& payload);
   void reply(const std::string& identity, const std::vector<uint8_t>& bytes);
@@ -44,6 +50,10 @@ class ZmqTransport : public PoseSink {
   Dispatcher dispatcher_;
   zmq::context_t context_;
   zmq::socket_t router_, pub_;
+  zmq::socket_t monitor_;  // PAIR: the ROUTER's accepted and disconnected events
+  std::atomic<int> connected_{0};
+  std::atomic<bool> tell_reconnect_{false};
+  std::map<std::string, std::string> identities_;  // session id -> routing id; thread only
   int wake_fd_ = -1;
   std::atomic<bool> running_{false};
   std::thread thread_;

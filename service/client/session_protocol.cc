@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
+#include <random>
 
 #include "core/strings.h"
 
@@ -43,7 +45,8 @@ Result<std::string> await_open(const ClientOptions& options, const Read& read) {
 }
 
 std::optional<protocol::Message> receive_within(int timeout_ms, const Read& read,
-                                                const std::function<void()>& reopen) {
+                                                const std::function<void()>& reopen,
+                                                const std::function<void()>& move) {
   const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);
   do {
     std::optional<protocol::Message> m = read(ms_until(deadline));
@@ -54,9 +57,22 @@ std::optional<protocol::Message> receive_within(int timeout_ms, const Read& read
       reopen();  // the service restarted and lost the session: open it again, silently
       continue;
     }
+    if (auto* close = std::get_if<protocol::Close>(&*m); close != nullptr && close->reconnect) {
+      move();  // the instance is going away: to another one, silently
+      continue;
+    }
     return m;
   } while (Clock::now() < deadline);
   return std::nullopt;
+}
+
+std::string new_session_id() {
+  std::random_device device;
+  std::mt19937_64 bits((static_cast<uint64_t>(device()) << 32) ^ device() ^
+                       static_cast<uint64_t>(Clock::now().time_since_epoch().count()));
+  char id[19];
+  std::snprintf(id, sizeof id, "c-%016llx", static_cast<unsigned long long>(bits()));
+  return id;
 }
 
 }  // namespace fusion::client

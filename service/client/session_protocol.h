@@ -1,7 +1,7 @@
 // The session protocol both client transports speak, written once: the SessionOpen a client
 // sends, the wait for the service's answer to it, and the receive loop that takes acks and
-// re-opens a session a restarted service lost. A transport supplies only `read` (the next
-// decoded message within a time, or none) and how to send.
+// re-opens a session a restarted service lost or a draining instance handed on. A transport
+// supplies only `read` (the next decoded message within a time, or none) and how to send.
 #pragma once
 
 #include <cstdint>
@@ -25,9 +25,15 @@ protocol::SessionOpen session_open(const ClientOptions& options, const std::stri
 // it refused, kIoError when nothing came.
 Result<std::string> await_open(const ClientOptions& options, const Read& read);
 
-// The next message for the app within timeout_ms: acks are taken, and a kNoSession error (the
-// service restarted) calls `reopen` and is not passed on.
+// The next message for the app within timeout_ms: acks are taken; a kNoSession error (the
+// service restarted) calls `reopen`, and a Close with reconnect (the instance is draining)
+// calls `move` (connect again, through the balancer, and reopen); neither is passed on.
 std::optional<protocol::Message> receive_within(int timeout_ms, const Read& read,
-                                                const std::function<void()>& reopen);
+                                                const std::function<void()>& reopen,
+                                                const std::function<void()>& move);
+
+// A session id of the client's own (over WebSocket it goes in the URL, so a balancer can hash
+// it): "c-" and 16 random hex digits.
+std::string new_session_id();
 
 }  // namespace fusion::client

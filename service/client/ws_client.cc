@@ -4,6 +4,7 @@
 // Subscribe) each time.
 #include <libwebsockets.h>
 
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstring>
@@ -91,6 +92,13 @@ class WsLink {
     return connections_;
   }
 
+  // Drops the connection and connects again at once (the service asked: a drain); the hello
+  // reopens the session wherever the new connection lands.
+  void reconnect_now() {
+    reconnect_now_ = true;
+    lws_cancel_service(context_);
+  }
+
  private:
   struct Retry {
     lws_sorted_usec_list_t sul;  // first: the callback gets a pointer to it
@@ -108,15 +116,15 @@ class WsLink {
     i.origin = host_.c_str();
     i.protocol = protocol::kWebSocketProtocol;
     i.pwsi = &wsi_;
-    if (lws_client_connect_via_info(&i) == nullptr) schedule_retry();
+    if (lws_client_connect_via_info(&i) == nullptr) schedule_retry(reconnect_ms_);
   }
 
-  void schedule_retry() {
+  void schedule_retry(int delay_ms) {
     retry_.link = this;
     lws_sul_schedule(
         context_, 0, &retry_.sul,
         [](lws_sorted_usec_list_t* sul) { reinterpret_cast<Retry*>(sul)->link->connect(); },
-        static_cast<lws_usec_t>(reconnect_ms_) * 1000);
+        static_cast<lws_usec_t>(delay_ms) * 1000);
   }
 
   static int callback(lws* wsi, lws_callback_reasons reason, void*, void* in, size_t len) {
@@ -170,11 +178,23 @@ class WsLink {
           self->wsi_ = nullptr;
           self->rx_.clear();
         }
-        if (self->running_) self->schedule_retry();
+        // Asked to move: at once; dropped: after reconnect_ms.
+        if (self->running_)
+          self->schedule_retry(self->prompt_retry_.exchange(false) ? 0 : self->reconnect_ms_);
         return 0;
       }
       case LWS_CALLBACK_EVENT_WAIT_CANCELLED: {
         std::lock_guard lock(self->mutex_);
+        if (self->reconnect_now_.exchange(false)) {
+          self->connected_ = false;  // frames sent until the new connection are not queued
+          if (self->wsi_ != nullptr) {
+            self->prompt_retry_ = true;
+            lws_set_timeout(self->wsi_, PENDING_TIMEOUT_CLOSE_SEND, LWS_TO_KILL_ASYNC);
+          } else {
+            self->schedule_retry(0);
+          }
+          return 0;
+        }
         if (self->connected_ && self->wsi_ != nullptr && !self->out_.empty())
           lws_callback_on_writable(self->wsi_);
         return 0;
@@ -193,6 +213,7 @@ class WsLink {
   lws* wsi_ = nullptr;
   Retry retry_{};
   std::atomic<bool> running_{false};
+  std::atomic<bool> reconnect_now_{false}, prompt_retry_{false};
   std::thread thread_;
   mutable std::mutex mutex_;
   std::condition_variable cv_;
@@ -231,6 +252,10 @@ class WsClient final : public Client {
     std::string host, path;
     int port = 0;
     FUSION_RETURN_IF_ERROR(parse_url(options_.endpoint, &host, &port, &path));
+    // The session id goes in the URL, so a balancer can send every connection of a session to
+    // the same instance (deploy/haproxy: a consistent hash of it).
+    if (options_.session.empty()) options_.session = new_session_id();
+    path += cat(path.find('?') == std::string::npos ? "?" : "&", "session=", options_.session);
     link_ = std::make_unique<WsLink>(host, port, path, options_.reconnect_ms);
     link_->set_hello([this] {
       // After the first ack: the id the service gave, to resume it.
@@ -265,7 +290,8 @@ class WsClient final : public Client {
         [this] {
           ++reopened_;
           link_->send(protocol::encode(session_open(options_, session())));
-        });
+        },
+        [this] { link_->reconnect_now(); });
   }
 
   const std::string& session() const override {

@@ -33,10 +33,8 @@ class ZmqClient final : public Client {
       : options_(o), context_(1), socket_(context_, zmq::socket_type::dealer) {}
 
   Status start() {
-    if (options_.session.empty()) {  // a routing id of our own, so a reconnect resumes
-      options_.session =
-          cat("c-", std::chrono::steady_clock::now().time_since_epoch().count() % 100000000);
-    }
+    // A routing id of our own, so a reconnect resumes.
+    if (options_.session.empty()) options_.session = new_session_id();
     session_ = options_.session;
     try {
       socket_.set(zmq::sockopt::routing_id, options_.session);
@@ -68,13 +66,27 @@ class ZmqClient final : public Client {
         [this] {
           ++reopened_;
           (void)send_open();
-        });
+        },
+        [this] { move(); });
   }
 
   const std::string& session() const override { return session_; }
   int reopened() const override { return reopened_; }
 
  private:
+  // A new connection to the endpoint (a balancer sends it to an instance that is not
+  // draining), and the session opened again there.
+  void move() {
+    ++reopened_;
+    try {
+      socket_.disconnect(options_.endpoint);
+      socket_.connect(options_.endpoint);
+    } catch (const zmq::error_t&) {
+      return;  // the next frame's answer says what is wrong
+    }
+    (void)send_open();
+  }
+
   Status send_open() {
     return send_bytes(protocol::encode(session_open(options_, options_.session)));
   }

@@ -99,6 +99,8 @@ TEST(Codec, PoseFrameAndTheOtherMessagesRoundTrip) {
   EXPECT_FLOAT_EQ(info.body_height_m, 1.64f);
   EXPECT_TRUE(info.height_estimated);
   EXPECT_EQ(std::get<Close>(decode(encode(Close{"bye"})).value()).reason, "bye");
+  EXPECT_FALSE(std::get<Close>(decode(encode(Close{"bye"})).value()).reconnect);
+  EXPECT_TRUE(std::get<Close>(decode(encode(Close{"draining", true})).value()).reconnect);
 }
 
 void expect_error(const std::vector<uint8_t>& bytes, const std::string& fragment) {

@@ -6,6 +6,7 @@
 #include <unistd.h>
 #include <zmq.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -435,6 +436,84 @@ TEST(Service, ClientsCarryOnWhenTheServiceRestarts) {
     poses += stream_frames(*c.value(), 10 + 10 * round, 10);
   EXPECT_GE(poses, 5);
   EXPECT_GE(c.value()->reopened(), 1);
+}
+
+// The status line and body of an HTTP GET.
+std::pair<int, std::string> http_status(int port, const std::string& path) {
+  const std::string r = http_get(port, path);
+  const auto sp = r.find(' ');
+  const auto body = r.find("\r\n\r\n");
+  if (sp == std::string::npos || body == std::string::npos) return {0, r};
+  return {std::atoi(r.c_str() + sp + 1), r.substr(body + 4)};
+}
+
+TEST(Service, ReadinessSaysWhenTheServiceIsFullAndLivenessAnswers) {
+  ServeParams p = loopback_params();
+  p.max_sessions = 2;
+  Server server(default_model(), p);
+  ASSERT_TRUE(server.start().ok());
+  const int port = server.http_port();
+  EXPECT_EQ(http_status(port, "/ready"),
+            std::make_pair(200, std::string("ready: 0 of 2 sessions\n")));
+  auto a = client::Client::connect(options(p, false, "ann"));
+  auto b = client::Client::connect(options(p, true, "bob"));
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(http_status(port, "/ready"),
+            std::make_pair(503, std::string("full: 2 of 2 sessions\n")));
+  EXPECT_EQ(http_status(port, "/live"), std::make_pair(200, std::string("live\n")));
+  const std::string metrics = http_get(port, "/metrics");
+  EXPECT_NE(metrics.find("\nfusion_ready 0\n"), std::string::npos) << metrics;
+  EXPECT_NE(metrics.find("\nfusion_draining 0\n"), std::string::npos);
+  EXPECT_EQ(server.connections(), 2);  // one ZeroMQ, one WebSocket
+}
+
+TEST(Service, ADrainTurnsReadinessOffThenHandsEveryClientOnAndEndsWhenTheyHaveGone) {
+  ServeParams p = loopback_params();
+  Server server(default_model(), p);
+  ASSERT_TRUE(server.start().ok());
+  const int port = server.http_port();
+  zmq::context_t ctx;
+  zmq::socket_t dealer(ctx, zmq::socket_type::dealer);
+  dealer.set(zmq::sockopt::routing_id, "dora");
+  dealer.set(zmq::sockopt::linger, 0);
+  dealer.set(zmq::sockopt::rcvtimeo, 3000);
+  dealer.connect(p.zmq_in);
+  ASSERT_TRUE(std::holds_alternative<protocol::SessionList>(
+      ask(dealer, protocol::encode(protocol::SessionOpen{"dora", "", 0, 0, ""}))));
+  auto ws = client::Client::connect(options(p, true, "wes"));
+  ASSERT_TRUE(ws.ok());
+  EXPECT_EQ(stream_frames(*ws.value(), 0, 5), 5);
+
+  std::atomic<bool> interrupted{false};
+  int left = -1;
+  const auto start = std::chrono::steady_clock::now();
+  std::thread drainer([&] { left = server.drain(0.5, 20, [&] { return interrupted.load(); }); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(150));
+  // The notice: not ready, so the balancer sends nothing new, but the sessions are still served.
+  EXPECT_EQ(http_status(port, "/ready").first, 503);
+  EXPECT_NE(http_status(port, "/ready").second.find("draining"), std::string::npos);
+  EXPECT_TRUE(
+      std::holds_alternative<protocol::PoseFrame>(ask(dealer, protocol::encode(frame_at(10)))));
+  // Then every client is told to reconnect elsewhere, and its session is closed here.
+  zmq::message_t told;
+  ASSERT_TRUE(dealer.recv(told));
+  auto close = protocol::decode({static_cast<const uint8_t*>(told.data()), told.size()});
+  ASSERT_TRUE(close.ok() && std::holds_alternative<protocol::Close>(close.value()));
+  EXPECT_TRUE(std::get<protocol::Close>(close.value()).reconnect);
+  EXPECT_NE(std::get<protocol::Close>(close.value()).reason.find("reconnect"), std::string::npos);
+  for (int i = 0; i < 40 && ws.value()->reopened() == 0; ++i) (void)ws.value()->receive(50);
+  EXPECT_GE(ws.value()->reopened(), 1);  // the client library moved (here: to the same place)
+  EXPECT_EQ(server.sessions().size(), 0u);
+  // A client that speaks again while draining is told again, not served.
+  dealer.send(zmq::buffer(protocol::encode(protocol::SessionOpen{"dora", "", 0, 0, ""})));
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(server.sessions().size(), 0u);
+  // The drain ends when the clients have gone, long before its timeout.
+  dealer.close();
+  ws.value().reset();
+  drainer.join();
+  EXPECT_EQ(left, 0);
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(10));
 }
 
 // An OSC message's address and first string argument, from a bundle element.
