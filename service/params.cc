@@ -58,6 +58,24 @@ bool is_loopback(const std::string& endpoint) {
   return h == "127.0.0.1" || h == "localhost" || h == "::1" || h.rfind("127.", 0) == 0;
 }
 
+namespace {
+
+// The token in `path`: its first line, without surrounding whitespace. Errors name the file,
+// never its contents.
+Result<std::string> read_token(const std::string& path) {
+  std::ifstream f(path);
+  std::string line;
+  if (!f || !std::getline(f, line))
+    return Status::error(ErrorCode::kIoError, cat("token file '", path, "': cannot read it"));
+  const auto first = line.find_first_not_of(" \t\r");
+  const auto last = line.find_last_not_of(" \t\r");
+  if (first == std::string::npos)
+    return Status::error(ErrorCode::kInvalidArgument, cat("token file '", path, "' is empty"));
+  return line.substr(first, last - first + 1);
+}
+
+}  // namespace
+
 Status apply_config(const std::string& path, ServeParams* p) {
   std::ifstream in(path);
   if (!in) return Status::error(ErrorCode::kNotFound, cat("config '", path, "': cannot open"));
@@ -87,6 +105,7 @@ Status apply_config(const std::string& path, ServeParams* p) {
   run(get(j, "vmc_session", &p->vmc_session, &seen));
   run(get(j, "record_dir", &p->record_dir, &seen));
   run(get(j, "curve_key_file", &p->curve_key_file, &seen));
+  run(get(j, "token_file", &p->token_file, &seen));
   run(get(j, "plans_dir", &p->plans_dir, &seen));
   run(get(j, "smplx", &p->smplx, &seen));
   run(get(j, "betas", &p->betas, &seen));
@@ -207,6 +226,7 @@ std::span<const Flag> serve_flags() {
       {"--http", "HOST:PORT", "WebSocket, the viewer and /metrics (default 127.0.0.1:8080)"},
       {"--bind", "ADDR", "the host of all three endpoints"},
       {"--token", "TOKEN", "clients must give it (required beyond loopback)"},
+      {"--token-file", "FILE", "the token, read from a file (a mounted secret)"},
       {"--config", "FILE", "a JSON config (service/params.h); flags override it"},
       {"--web-root", "DIR", "the viewer's files (default: the built viewer)"},
       {"--max-sessions", "N", "sessions at once (default 8)"},
@@ -256,6 +276,8 @@ Result<ServeParams> parse_serve_args(int argc, char** argv) {
       p.web_root = value;
     else if (name == "--token")
       p.token = value;
+    else if (name == "--token-file")
+      p.token_file = value;
     else if (name == "--bind")
       bind = value;
     else if (name == "--vmc")
@@ -282,6 +304,9 @@ Result<ServeParams> parse_serve_args(int argc, char** argv) {
       FUSION_RETURN_IF_ERROR(number(&p.drain_timeout_s));
     else
       return bad(cat("unknown flag '", name, "'"));
+  }
+  if (!p.token_file.empty()) {
+    FUSION_ASSIGN_OR_RETURN(p.token, read_token(p.token_file));
   }
   if (!bind.empty()) {
     p.zmq_in = with_host(p.zmq_in, bind);

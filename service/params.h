@@ -18,7 +18,8 @@ struct ServeParams {
   std::string http = "127.0.0.1:8080";           // WebSocket, viewer files and /metrics
   std::string web_root;                          // default: the built viewer
   std::string token;                             // required from clients when set
-  std::vector<std::string> origins;              // WebSocket origins allowed besides loopback
+  std::string token_file;            // the token is this file's first line (a mounted secret)
+  std::vector<std::string> origins;  // WebSocket origins allowed besides loopback
   int max_sessions = 8;
   double idle_timeout_s = 10;
   // SIGTERM drains (Server::drain): not ready for drain_notice_s (the balancer's time to take
@@ -42,7 +43,7 @@ struct ServeParams {
 
 // Flags: --model FILE --zmq-in URL --zmq-out URL --http HOST:PORT --bind ADDR --token TOKEN
 // --config FILE --web-root DIR --max-sessions N --idle-timeout S --drain-notice S
-// --drain-timeout S --threads N --vmc HOST:PORT
+// --drain-timeout S --token-file FILE --threads N --vmc HOST:PORT
 // --vmc-session ID --record-dir DIR --curve-key-file FILE --plans DIR --smplx FILE. --bind replaces
 // the host of all three endpoints. A non-loopback endpoint without a token is refused.
 Result<ServeParams> parse_serve_args(int argc, char** argv);

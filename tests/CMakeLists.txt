@@ -22,3 +22,11 @@ add_test(NAME fusion_make_cli
 add_test(NAME web_viewer_browser
   COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/browser_test.sh ${PROJECT_BINARY_DIR}
           ${PROJECT_SOURCE_DIR}/build/data)
+
+# Scaling out (tools/scale): two instances behind the real HAProxy (spread, failover, drain), the
+# real Prometheus reading them back, and the deployment files against what the service serves.
+# Alone on the machine: the failover bounds are times.
+add_test(NAME scale_cluster COMMAND bash ${PROJECT_SOURCE_DIR}/tools/scale/cluster_test.sh 12 12)
+add_test(NAME scale_prometheus COMMAND bash ${PROJECT_SOURCE_DIR}/tools/scale/prometheus_test.sh)
+add_test(NAME scale_deploy_files COMMAND bash ${PROJECT_SOURCE_DIR}/tools/scale/deploy_test.sh)
+set_tests_properties(scale_cluster scale_prometheus PROPERTIES RUN_SERIAL TRUE TIMEOUT 600)

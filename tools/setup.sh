@@ -19,6 +19,7 @@ packages=(
   libcurl4-openssl-dev  # the contact planner's client for OpenAI-compatible chat endpoints
   xz-utils              # unpacking the shared captures
   python3 curl          # the end-to-end test scripts (free ports, JSON checks, /metrics)
+  haproxy prometheus    # the scaling-out tests (tools/scale): a real balancer and scraper
   chromium              # the viewer's browser test (headless, through playwright-core)
   clang libclang-rt-14-dev  # fuzz targets (libFuzzer) and the sanitizer builds (tests/fuzz)
   clang-format          # the formatting check of .ci/run

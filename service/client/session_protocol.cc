@@ -66,6 +66,13 @@ std::optional<protocol::Message> receive_within(int timeout_ms, const Read& read
   return std::nullopt;
 }
 
+bool OnceWithin::operator()() {
+  const auto now = Clock::now();
+  if (last_ != Clock::time_point{} && now - last_ < std::chrono::milliseconds(ms_)) return false;
+  last_ = now;
+  return true;
+}
+
 std::string new_session_id() {
   std::random_device device;
   std::mt19937_64 bits((static_cast<uint64_t>(device()) << 32) ^ device() ^

@@ -4,6 +4,7 @@
 // supplies only `read` (the next decoded message within a time, or none) and how to send.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <optional>
@@ -31,6 +32,18 @@ Result<std::string> await_open(const ClientOptions& options, const Read& read);
 std::optional<protocol::Message> receive_within(int timeout_ms, const Read& read,
                                                 const std::function<void()>& reopen,
                                                 const std::function<void()>& move);
+
+// Every frame in flight when the service lost a session comes back with kNoSession: one reopen
+// answers them all. True at most once within `ms`.
+class OnceWithin {
+ public:
+  explicit OnceWithin(int ms) : ms_(ms) {}
+  bool operator()();
+
+ private:
+  int ms_;
+  std::chrono::steady_clock::time_point last_{};
+};
 
 // A session id of the client's own (over WebSocket it goes in the URL, so a balancer can hash
 // it): "c-" and 16 random hex digits.

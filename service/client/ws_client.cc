@@ -4,6 +4,7 @@
 // Subscribe) each time.
 #include <libwebsockets.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -178,9 +179,14 @@ class WsLink {
           self->wsi_ = nullptr;
           self->rx_.clear();
         }
-        // Asked to move: at once; dropped: after reconnect_ms.
-        if (self->running_)
-          self->schedule_retry(self->prompt_retry_.exchange(false) ? 0 : self->reconnect_ms_);
+        // Asked to move, or the first try after an open connection dropped: at once (a balancer
+        // sends it to a live instance); then after 50 ms, doubling up to reconnect_ms.
+        int delay_ms = 0;
+        if (self->prompt_retry_.exchange(false) || reason == LWS_CALLBACK_CLIENT_CLOSED)
+          self->failures_ = 0;
+        else
+          delay_ms = std::min(self->reconnect_ms_, 50 << std::min(self->failures_++, 10));
+        if (self->running_) self->schedule_retry(delay_ms);
         return 0;
       }
       case LWS_CALLBACK_EVENT_WAIT_CANCELLED: {
@@ -214,6 +220,7 @@ class WsLink {
   Retry retry_{};
   std::atomic<bool> running_{false};
   std::atomic<bool> reconnect_now_{false}, prompt_retry_{false};
+  int failures_ = 0;  // connection attempts failed in a row; I/O thread only
   std::thread thread_;
   mutable std::mutex mutex_;
   std::condition_variable cv_;
@@ -288,6 +295,7 @@ class WsClient final : public Client {
     return receive_within(
         timeout_ms, [this](int ms) { return decode(link_->receive(ms)); },
         [this] {
+          if (!reopen_due_()) return;
           ++reopened_;
           link_->send(protocol::encode(session_open(options_, session())));
         },
@@ -305,6 +313,7 @@ class WsClient final : public Client {
   mutable std::mutex session_mutex_;
   std::string session_;
   int reopened_ = 0;
+  OnceWithin reopen_due_{100};
   std::unique_ptr<WsLink> link_;
 };
 

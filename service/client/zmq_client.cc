@@ -1,4 +1,5 @@
 // ZeroMQ client and subscriber.
+#include <algorithm>
 #include <chrono>
 #include <zmq.hpp>
 
@@ -40,7 +41,10 @@ class ZmqClient final : public Client {
       socket_.set(zmq::sockopt::routing_id, options_.session);
       socket_.set(zmq::sockopt::linger, 0);
       socket_.set(zmq::sockopt::sndhwm, 32);
-      socket_.set(zmq::sockopt::reconnect_ivl, options_.reconnect_ms);
+      // A dropped connection is tried again soon (a balancer sends it to a live instance),
+      // then less and less often, up to every reconnect_ms.
+      socket_.set(zmq::sockopt::reconnect_ivl, std::min(50, options_.reconnect_ms));
+      socket_.set(zmq::sockopt::reconnect_ivl_max, options_.reconnect_ms);
       FUSION_RETURN_IF_ERROR(use_curve(socket_, options_.curve_server_key));
       socket_.connect(options_.endpoint);
     } catch (const zmq::error_t& e) {
@@ -64,6 +68,7 @@ class ZmqClient final : public Client {
     return receive_within(
         timeout_ms, [this](int ms) { return read(ms); },
         [this] {
+          if (!reopen_due_()) return;
           ++reopened_;
           (void)send_open();
         },
@@ -117,6 +122,7 @@ class ZmqClient final : public Client {
   ClientOptions options_;
   std::string session_;
   int reopened_ = 0;
+  OnceWithin reopen_due_{100};
   zmq::context_t context_;
   zmq::socket_t socket_;
 };

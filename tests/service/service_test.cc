@@ -804,6 +804,23 @@ TEST(Params, FlagsConfigAndLoopbackRules) {
   EXPECT_NE(p.status().message().find("set a token"), std::string::npos);
   EXPECT_TRUE(is_loopback("tcp://127.0.0.1:5570"));
   EXPECT_FALSE(is_loopback("tcp://0.0.0.0:5570"));
+
+  // The token from a file (a mounted secret): its first line, trimmed; a missing file is named.
+  const std::string token = (dir.path() / "token").string();
+  std::ofstream(token) << "  s3cret \nignored\n";
+  args = {"fusion-serve", "--bind", "0.0.0.0", "--token-file", token, "--drain-notice", "2"};
+  argv.clear();
+  for (auto& a : args) argv.push_back(a.data());
+  p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
+  ASSERT_TRUE(p.ok()) << p.status().message();
+  EXPECT_EQ(p.value().token, "s3cret");
+  EXPECT_EQ(p.value().drain_notice_s, 2);
+  args = {"fusion-serve", "--token-file", token + ".missing"};
+  argv.clear();
+  for (auto& a : args) argv.push_back(a.data());
+  p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
+  ASSERT_FALSE(p.ok());
+  EXPECT_NE(p.status().message().find("token.missing"), std::string::npos) << p.status().message();
 }
 
 }  // namespace

@@ -86,6 +86,7 @@ constexpr Flag kFlags[] = {
     {"--rate", "HZ", "tracker frames a second (default 90)"},
     {"--seconds", "S", "of each session (default 10)"},
     {"--sessions", "N", "sessions at once"},
+    {"--session-prefix", "P", "session ids P0, P1, ... (default: replay-N- and a random part)"},
     {"--hands", "tips|joints|none", "what of the hands is tracked"},
     {"--noise-cm", "X", "tracker noise"},
     {"--split", "NAME", "of a prepared dataset (default test)"},
@@ -232,6 +233,7 @@ struct Options {
   // the streaming figures measure the solver; 0: the service estimates it.
   float body_height_m = 0;
   int sessions = 1;
+  std::string session_prefix;  // empty: ids of their own each run
   double noise_cm = 0;
   std::string hands = "tips";
   // Each answer is scored against the clip this much after its tracker frame (the display
@@ -285,7 +287,12 @@ double site_distance(const body::BodyModel& model, const protocol::PoseFrame& p,
 
 // What one session measured.
 struct SessionReport {
+  std::string session;
   int64_t sent = 0, received = 0, errors = 0, reopened = 0;
+  int64_t tried = 0;  // frames the app made, sent or not (a send fails while reconnecting)
+  // The longest time between two answers, and the longest from the last answer of a solved
+  // window to the next after the session came back cold (a restart or a move), ms; -1: never.
+  double max_gap_ms = 0, rewarm_ms = -1;
   std::vector<double> latency_ms;
   double tracked_sum = 0, mpjpe_sum = 0, lower_sum = 0, head_wrists_sum = 0, tips_sum = 0;
   double rest_lower_sum = 0;  // the same for legs standing at rest under the head
@@ -316,6 +323,8 @@ struct SessionReport {
   // Adds another session's figures (its answered stream stays its own: stream_quality()).
   void merge(const SessionReport& r) {
     sent += r.sent, received += r.received, errors += r.errors, reopened += r.reopened;
+    tried += r.tried;
+    max_gap_ms = std::max(max_gap_ms, r.max_gap_ms), rewarm_ms = std::max(rewarm_ms, r.rewarm_ms);
     latency_ms.insert(latency_ms.end(), r.latency_ms.begin(), r.latency_ms.end());
     window_age_ms.insert(window_age_ms.end(), r.window_age_ms.begin(), r.window_age_ms.end());
     heights.insert(heights.end(), r.heights.begin(), r.heights.end());
@@ -474,7 +483,8 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
   co.endpoint = o.endpoint;
   co.token = o.token;
   co.client_name = cat("fusion-replay ", index);
-  co.session = cat("replay-", index, "-", steady_now_us() % 1000000);
+  co.session = o.session_prefix.empty() ? cat("replay-", index, "-", steady_now_us() % 1000000)
+                                        : cat(o.session_prefix, index);
   co.inputs = protocol::kHead | protocol::kLeftWrist | protocol::kRightWrist | o.hand_parts;
   co.body_height_m = o.body_height_m;
   Result<std::unique_ptr<client::Client>> connected = client::Client::connect(co);
@@ -507,6 +517,8 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
     std::lock_guard lock(*record_mutex);
     (void)recorder->write(static_cast<uint64_t>(steady_now_us()), m);
   };
+  int64_t last_answer_us = 0, last_warm_us = 0;
+  bool cold_again = false;  // answered from no solved window after answers from one
   const auto take = [&](const protocol::Message& m) {
     if (auto* e = std::get_if<protocol::ErrorMessage>(&m)) {
       ++report->errors;
@@ -517,6 +529,18 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
     if (pose == nullptr) return;
     const int64_t t = steady_now_us();
     record(m);
+    if (last_answer_us > 0)
+      report->max_gap_ms =
+          std::max(report->max_gap_ms, static_cast<double>(t - last_answer_us) * 1e-3);
+    last_answer_us = t;
+    if (pose->timings.steps == 0 && last_warm_us > 0) cold_again = true;
+    if (pose->timings.steps > 0) {
+      if (cold_again)
+        report->rewarm_ms =
+            std::max(report->rewarm_ms, static_cast<double>(t - last_warm_us) * 1e-3);
+      cold_again = false;
+      last_warm_us = t;
+    }
     const auto it = in_flight.find(pose->sequence);
     if (it == in_flight.end()) return;
     ++report->received;
@@ -573,6 +597,7 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
       action_us = static_cast<int64_t>(frame.timestamp_us);
       if (o.send_action && !c.act(o.action->name).ok()) action_us = -1;
     }
+    ++report->tried;
     if (c.send(frame).ok()) {
       ++report->sent;
       record(frame);
@@ -583,6 +608,7 @@ void run_session(int index, const Clip* clip, const Recorded* recorded, const Op
   while (!in_flight.empty() && steady_now_us() < drain_until)
     if (auto m = c.receive(50)) take(*m);
   report->reopened = c.reopened();
+  report->session = c.session();
 }
 
 // The same stream through a stream::Session in this process, on the clip's clock: a tick runs
@@ -608,6 +634,7 @@ void run_in_process(const Clip& clip, const Options& o, const stream::StreamMode
       input.display_time_us = t_us + static_cast<int64_t>(std::llround(o.look_ahead_s * 1e6));
     const stream::BodyFrame answer = session.observe(input, t_us);
     report->heights.emplace_back(clip_time, answer.body_height_m);
+    ++report->tried;
     ++report->sent;
     ++report->received;
     report->window_age_ms.push_back(static_cast<double>(answer.timings.window_age_us) * 1e-3);
@@ -649,6 +676,10 @@ double percentile(std::vector<double> v, double p) {
 json figures(const SessionReport& all, const StreamQuality& quality, const Options& o,
              const body::BodyModel& model) {
   json report;
+  report["frames_tried"] = all.tried;
+  report["unanswered"] = all.tried - all.received;
+  report["max_gap_ms"] = all.max_gap_ms;
+  report["rewarm_ms"] = all.rewarm_ms;
   report["frames_sent"] = all.sent;
   report["poses_received"] = all.received;
   report["dropped"] = all.sent - all.received;
@@ -721,6 +752,7 @@ Status read_options(const Flags& a, Options* o, dno::ContactPlan* action) {
   FUSION_ASSIGN_OR_RETURN(o->rate, a.positive_number("--rate", 90.0));
   FUSION_ASSIGN_OR_RETURN(o->seconds, a.positive_number("--seconds", 10.0));
   FUSION_ASSIGN_OR_RETURN(o->sessions, a.positive("--sessions", 1));
+  o->session_prefix = a.get("--session-prefix", "");
   FUSION_ASSIGN_OR_RETURN(o->noise_cm, a.number("--noise-cm", 0.0));
   FUSION_ASSIGN_OR_RETURN(o->dropout_every, a.number("--dropout-every", 0.0));
   FUSION_ASSIGN_OR_RETURN(o->dropout_seconds, a.number("--dropout-seconds", 0.0));
@@ -899,6 +931,22 @@ Status run(const Flags& a) {
   report["hands"] = hands;
   report["noise_cm"] = noise_cm;
   report.update(figures(all, quality, o, *model));
+  if (!in_process) {
+    json each = json::array();
+    for (const SessionReport& r : reports)
+      each.push_back({{"session", r.session},
+                      {"tried", r.tried},
+                      {"answered", r.received},
+                      {"unanswered", r.tried - r.received},
+                      {"errors", r.errors},
+                      {"reopened", r.reopened},
+                      {"max_gap_ms", r.max_gap_ms},
+                      {"rewarm_ms", r.rewarm_ms},
+                      {"latency_ms_p99", percentile(r.latency_ms, 0.99)},
+                      {"refused", r.refused},
+                      {"first_error", r.error}});
+    report["per_session"] = each;
+  }
   if (subscriber) report["subscriber_poses"] = subscribed.load();
   // latency_ms_* are the ticks' durations in process: nothing travels.
   if (in_process) report["in_process_steps"] = in_process_steps;
