@@ -18,7 +18,7 @@ packages=(
   nlohmann-json3-dev    # JSON: dataset headers, joint-map files
   libcurl4-openssl-dev  # the contact planner's client for OpenAI-compatible chat endpoints
   xz-utils              # unpacking the shared captures
-  python3 curl          # the end-to-end test scripts (free ports, JSON checks, /metrics)
+  python3 curl python3-yaml  # the end-to-end test scripts (free ports, JSON and YAML checks)
   haproxy prometheus    # the scaling-out tests (tools/scale): a real balancer and scraper
   chromium              # the viewer's browser test (headless, through playwright-core)
   clang libclang-rt-14-dev  # fuzz targets (libFuzzer) and the sanitizer builds (tests/fuzz)

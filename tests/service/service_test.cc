@@ -187,7 +187,10 @@ TEST(Service, WebSocketClientGetsPosesWithTheSMPLXBody) {
   ASSERT_TRUE(server.start().ok());
   auto c = client::Client::connect(options(p, true, ""));
   ASSERT_TRUE(c.ok()) << c.status().message();
-  EXPECT_EQ(c.value()->session().rfind("ws-", 0), 0u);
+  // No id given: one of the client's own, which also went in the URL (for a balancer's hash).
+  EXPECT_EQ(c.value()->session().rfind("c-", 0), 0u);
+  EXPECT_EQ(c.value()->session().size(), 18u);
+  EXPECT_EQ(server.sessions().list().sessions.at(0).session, c.value()->session());
   ASSERT_TRUE(c.value()->send(frame_at(0)).ok());
   std::optional<protocol::Message> m = c.value()->receive(2000);
   ASSERT_TRUE(m.has_value());
@@ -445,6 +448,41 @@ std::pair<int, std::string> http_status(int port, const std::string& path) {
   const auto body = r.find("\r\n\r\n");
   if (sp == std::string::npos || body == std::string::npos) return {0, r};
   return {std::atoi(r.c_str() + sp + 1), r.substr(body + 4)};
+}
+
+// The request line a WebSocket client sends to `endpoint_path` (a listener of this test's,
+// which answers nothing).
+std::string upgrade_request_line(const std::string& path, const std::string& session) {
+  const int listener = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ::bind(listener, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  socklen_t len = sizeof a;
+  ::getsockname(listener, reinterpret_cast<sockaddr*>(&a), &len);
+  ::listen(listener, 1);
+  client::ClientOptions o;
+  o.endpoint = cat("ws://127.0.0.1:", ntohs(a.sin_port), path);
+  o.session = session;
+  o.open_timeout_ms = 500;
+  std::thread connecting([&] { (void)client::Client::connect(o); });
+  const int fd = ::accept(listener, nullptr, nullptr);
+  timeval tv{2, 0};
+  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  std::string head;
+  char buf[1024];
+  for (ssize_t n;
+       head.find("\r\n") == std::string::npos && (n = ::recv(fd, buf, sizeof buf, 0)) > 0;)
+    head.append(buf, static_cast<size_t>(n));
+  connecting.join();
+  ::close(fd);
+  ::close(listener);
+  return head.substr(0, head.find("\r\n"));
+}
+
+TEST(Client, TheWebSocketUrlCarriesTheSessionIdForABalancersHash) {
+  EXPECT_EQ(upgrade_request_line("", "zed"), "GET /?session=zed HTTP/1.1");
+  EXPECT_EQ(upgrade_request_line("/fusion?x=1", "zed"), "GET /fusion?x=1&session=zed HTTP/1.1");
 }
 
 TEST(Service, ReadinessSaysWhenTheServiceIsFullAndLivenessAnswers) {

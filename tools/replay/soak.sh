@@ -1,22 +1,26 @@
 #!/usr/bin/env bash
 # Load and soak on loopback (README "Reliability"): fusion-serve with the default model;
-#   1. a ramp: the session counts in RAMP at 30 Hz for RAMP_S each (test windows), served with
+#   1. a ramp: the session counts in RAMP at RATE Hz for RAMP_S each (test windows), served with
 #      --max-sessions at RAMP's last count, then one session more than that to show how the
 #      service refuses it;
-#   2. a soak: SESSIONS sessions at 30 Hz for SOAK_S, the service's resident memory sampled
+#   2. a soak: SESSIONS sessions at RATE Hz for SOAK_S, the service's resident memory sampled
 #      every 10 s.
-# Writes build/soak/{ramp.md,soak.md,rss.csv} and one JSON per replay.
+# Writes build/soak/{ramp.md,soak.md,rss.csv} (at another rate than 30 Hz build/soak-RATEhz/)
+# and one JSON per replay.
 #
-#   tools/replay/soak.sh [SESSIONS] [SOAK_S] [RAMP_S] [RAMP]   (defaults 8, 600, 20, "1 2 4 8 12 16")
+#   tools/replay/soak.sh [SESSIONS] [SOAK_S] [RAMP_S] [RAMP] [RATE]
+#   (defaults 8, 600, 20, "1 2 4 8 12 16", 30)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 sessions=${1:-8}
 soak_s=${2:-600}
 ramp_s=${3:-20}
 ramp=${4:-1 2 4 8 12 16}
+rate=${5:-30}
 limit=${ramp##* }
 bin=build/bin
 out=build/soak
+[ "$rate" = 30 ] || out=build/soak-${rate}hz
 data=build/datasets/seen
 mkdir -p "$out"
 [ -d "$data" ] || { echo "prepare the dataset first (fusion-data prepare ... --out $data)"; exit 1; }
@@ -35,11 +39,11 @@ PY
 }
 
 {
-  echo "| sessions at 30 Hz | p50 ms | p99 ms | max ms | dropped | errors | window age p50 ms | window age p99 ms | steps a tick | tick s (mean) |"
+  echo "| sessions at $rate Hz | p50 ms | p99 ms | max ms | dropped | errors | window age p50 ms | window age p99 ms | steps a tick | tick s (mean) |"
   echo "|---|---|---|---|---|---|---|---|---|---|"
   for n in $ramp; do
     t0=$(metric fusion_tick_seconds_sum); c0=$(metric fusion_tick_seconds_count)
-    "$bin/fusion-replay" --source "$data" --endpoint "$zin" --rate 30 --sessions "$n" \
+    "$bin/fusion-replay" --source "$data" --endpoint "$zin" --rate "$rate" --sessions "$n" \
       --seconds "$ramp_s" --out "$out/ramp-$n.json" >&2
     t1=$(metric fusion_tick_seconds_sum); c1=$(metric fusion_tick_seconds_count)
     tick=$(python3 -c "print('%.3f' % (($t1 - $t0) / max(1, $c1 - $c0)))")
@@ -48,7 +52,7 @@ PY
   done
 } > "$out/ramp.md"
 # One session over the limit at once; the refused client is told.
-"$bin/fusion-replay" --source "$data" --endpoint "$zin" --rate 30 --sessions $((limit + 1)) \
+"$bin/fusion-replay" --source "$data" --endpoint "$zin" --rate "$rate" --sessions $((limit + 1)) \
   --seconds 5 --out "$out/over.json" >&2
 python3 - "$out/over.json" "$limit" >> "$out/ramp.md" << 'PY'
 import json, sys
@@ -63,7 +67,7 @@ PY
 sleep 3
 
 echo "seconds,rss_kib" > "$out/rss.csv"
-"$bin/fusion-replay" --source "$data" --endpoint "$zin" --rate 30 --sessions "$sessions" \
+"$bin/fusion-replay" --source "$data" --endpoint "$zin" --rate "$rate" --sessions "$sessions" \
   --seconds "$soak_s" --out "$out/soak.json" >&2 &
 replay=$!
 start=$(date +%s)
@@ -72,14 +76,14 @@ while kill -0 $replay 2> /dev/null; do
   sleep 10
 done
 wait $replay
-python3 - "$out/soak.json" "$out/rss.csv" "$sessions" > "$out/soak.md" << 'PY'
+python3 - "$out/soak.json" "$out/rss.csv" "$sessions" "$rate" > "$out/soak.md" << 'PY'
 import csv, json, sys
 r = json.load(open(sys.argv[1]))
 rows = [(int(a), int(b)) for a, b in list(csv.reader(open(sys.argv[2])))[1:]]
 after = [kib for s, kib in rows if s >= 60]
 base = after[0] if after else rows[-1][1]
-print("%s sessions at 30 Hz for %.0f s: %d frames sent, %d answered (%d dropped), p50 %.2f ms,"
-      " p99 %.2f ms, max %.2f ms, window age p99 %.0f ms." % (sys.argv[3], r["seconds"],
+print("%s sessions at %s Hz for %.0f s: %d frames sent, %d answered (%d dropped), p50 %.2f ms,"
+      " p99 %.2f ms, max %.2f ms, window age p99 %.0f ms." % (sys.argv[3], sys.argv[4], r["seconds"],
       r["frames_sent"], r["poses_received"], r["dropped"], r["latency_ms_p50"],
       r["latency_ms_p99"], r["latency_ms_max"], r["window_age_ms_p99"]))
 print("Resident memory: %.1f MiB at 60 s (after warm-up), at most %.1f MiB after it, %.1f MiB at"

@@ -25,9 +25,11 @@ def words(name):
 print(f"8 sessions at 30 Hz for {steady_s} s (one walking take each, head, wrists and fingertips):\n")
 print("| path | sessions on instance 1 / 2 | frames | unanswered | errors | p50 ms | p99 ms | max ms |")
 print("|---|---|---|---|---|---|---|---|")
-for name, label, spread in [("direct-1", "direct to instance 1", "4 / -"),
-                            ("direct-2", "direct to instance 2", "- / 4"),
+for name, label, spread in [("direct-ws-1", "WebSocket direct to instance 1", "4 / -"),
+                            ("direct-ws-2", "WebSocket direct to instance 2", "- / 4"),
                             ("balanced-ws", "WebSocket through HAProxy", None),
+                            ("direct-zmq-1", "ZeroMQ direct to instance 1", "4 / -"),
+                            ("direct-zmq-2", "ZeroMQ direct to instance 2", "- / 4"),
                             ("balanced-zmq", "ZeroMQ through HAProxy", None)]:
     r = report(name)
     if spread is None:

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Two fusion-serve instances behind the real HAProxy (deploy/haproxy/haproxy.cfg) on loopback,
 # started here and stopped on exit (README "Scaling out"):
-#   1. direct: 4 sessions on each instance at 30 Hz, no balancer (the latency to compare with);
+#   1. direct: 4 sessions on each instance at 30 Hz, no balancer, over WebSocket and over ZeroMQ
+#      (the latency to compare with);
 #   2. WebSocket through the balancer: 8 sessions at 30 Hz; spread over both instances (each
 #      one's own /metrics), every frame answered;
 #   3. ZeroMQ through the balancer (TCP mode): the same;
@@ -41,14 +42,18 @@ replay() {  # replay NAME ENDPOINT SESSIONS SECONDS [FLAG...]
 field() { python3 -c "import json,sys; print(json.load(open(sys.argv[1]))[sys.argv[2]])" "$out/$1.json" "$2"; }
 sessions_on() { metric "$1" fusion_sessions; }
 
-# 1. Direct, the same load on each instance.
-replay direct-1 "ws://127.0.0.1:${http[1]}" 4 "$steady_s" --session-prefix direct-a- &
-r1=$!
-replay direct-2 "ws://127.0.0.1:${http[2]}" 4 "$steady_s" --session-prefix direct-b- &
-r2=$!
-wait $r1 || fail "direct-1: fusion-replay failed (see $out/direct-1.txt)"
-wait $r2 || fail "direct-2: fusion-replay failed (see $out/direct-2.txt)"
-sleep 3  # idle-timeout 2 s: the direct sessions close
+# 1. Direct, the same load on each instance, over each transport.
+direct() {  # direct NAME URL1 URL2
+  replay "$1-1" "$2" 4 "$steady_s" --session-prefix "$1-a-" &
+  local r1=$!
+  replay "$1-2" "$3" 4 "$steady_s" --session-prefix "$1-b-" &
+  local r2=$!
+  wait $r1 || fail "$1-1: fusion-replay failed (see $out/$1-1.txt)"
+  wait $r2 || fail "$1-2: fusion-replay failed (see $out/$1-2.txt)"
+  sleep 3  # idle-timeout 2 s: the direct sessions close
+}
+direct direct-ws "ws://127.0.0.1:${http[1]}" "ws://127.0.0.1:${http[2]}"
+direct direct-zmq "tcp://127.0.0.1:${zmq[1]}" "tcp://127.0.0.1:${zmq[2]}"
 
 # 2. and 3. Through the balancer; the sessions per instance sampled halfway.
 spread() {  # spread NAME ENDPOINT

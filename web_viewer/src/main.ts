@@ -114,6 +114,7 @@ function drop(id: string): void {
 
 // The watcher connection, reconnecting whenever the service goes away.
 let socket: WebSocket | null = null;
+let moving = false;
 function serviceUrl(): string {
   const scheme = location.protocol === 'https:' ? 'wss' : 'ws';
   return new URLSearchParams(location.search).get('service') ?? `${scheme}://${location.host}/`;
@@ -137,13 +138,16 @@ function connect(): void {
     if (m.kind === 'pose') { if (!playing) take(m.pose); }
     else if (m.kind === 'sessions') showSessions(m.sessions);
     else if (m.kind === 'error') console.warn(`service: ${m.text}`);
+    else if (m.kind === 'close' && m.reconnect) { moving = true; ws.close(); }
     else if (m.kind === 'bad') bad++;
   };
   ws.onclose = () => {
     if (socket === ws) socket = null;
     if (!playing) statusEl.textContent = 'the service is gone: reconnecting';
     statusEl.classList.add('gone');
-    setTimeout(connect, 1000);
+    // A draining instance asked us to move: at once (the balancer sends us to another one).
+    setTimeout(connect, moving ? 0 : 1000);
+    moving = false;
   };
   ws.onerror = () => ws.close();
 }

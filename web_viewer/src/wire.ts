@@ -4,8 +4,8 @@
 // exception into a 'bad' result, so a malformed message is counted, never thrown.
 import * as flatbuffers from 'flatbuffers';
 import {
-  Envelope, Message, Parts, Pose3, PoseFrame, SessionList, SessionOpen, Subscribe, TrackerFrame,
-  Vec3, Error as WireError,
+  Close, Envelope, Message, Parts, Pose3, PoseFrame, SessionList, SessionOpen, Subscribe,
+  TrackerFrame, Vec3, Error as WireError,
 } from 'fusion-wire';
 
 export const PROTOCOL = 'fusion.v1';
@@ -36,6 +36,8 @@ export type Incoming =
   | { kind: 'pose'; pose: Pose }
   | { kind: 'sessions'; sessions: SessionInfo[] }
   | { kind: 'error'; code: number; text: string }
+  // From the service; reconnect: the instance is draining, connect again (through the balancer).
+  | { kind: 'close'; reason: string; reconnect: boolean }
   | { kind: 'other' }
   | { kind: 'bad'; reason: string };
 
@@ -114,6 +116,10 @@ export function decode(bytes: Uint8Array): Incoming {
         const e = env.message(new WireError()) as WireError;
         return { kind: 'error', code: e.code(), text: e.text() ?? '' };
       }
+      case Message.Close: {
+        const c = env.message(new Close()) as Close;
+        return { kind: 'close', reason: c.reason() ?? '', reconnect: c.reconnect() };
+      }
       default:
         return { kind: 'other' };
     }
@@ -133,9 +139,21 @@ export function encodeSubscribe(sessions: string[]): Uint8Array {
   return finish(b, Message.Subscribe, Subscribe.createSubscribe(b, ids));
 }
 
-export function encodeSessionOpen(clientName: string, inputs: number): Uint8Array {
+// A session id of the client's own: it goes in the URL too, so a balancer can send every
+// connection of the session to the instance holding its window.
+export function newSessionId(): string {
+  const bytes = crypto.getRandomValues(new Uint8Array(8));
+  return 'c-' + Array.from(bytes, (x) => x.toString(16).padStart(2, '0')).join('');
+}
+
+export function withSession(url: string, session: string): string {
+  return `${url}${url.includes('?') ? '&' : '?'}session=${encodeURIComponent(session)}`;
+}
+
+export function encodeSessionOpen(clientName: string, inputs: number, sessionId = ''): Uint8Array {
   const b = new flatbuffers.Builder(256);
-  const name = b.createString(clientName), token = b.createString(''), session = b.createString('');
+  const name = b.createString(clientName), token = b.createString('');
+  const session = b.createString(sessionId);
   return finish(b, Message.SessionOpen,
                 SessionOpen.createSessionOpen(b, name, token, 0, inputs as Parts, session));
 }

@@ -3,7 +3,9 @@
 // OpenXR joints the protocol carries) as a tracker frame on a WebSocket of its own, and the
 // body that comes back is drawn around the user.
 import * as THREE from 'three';
-import { decode, encodeSessionOpen, encodeTrackerFrame, PART, Pose, PROTOCOL, Rigid } from './wire';
+import {
+  decode, encodeSessionOpen, encodeTrackerFrame, newSessionId, PART, Pose, PROTOCOL, Rigid, withSession,
+} from './wire';
 
 export interface XrClient { onFrame(frame: XRFrame): void }
 
@@ -28,17 +30,33 @@ export function setUpXr(renderer: THREE.WebGLRenderer, button: HTMLElement, stat
     });
     await renderer.xr.setSession(session);
     space = await session.requestReferenceSpace('local-floor');
-    const ws = new WebSocket(url(), PROTOCOL);
-    ws.binaryType = 'arraybuffer';
-    ws.onopen = () => ws.send(encodeSessionOpen('webxr',
-        PART.Head | PART.LeftWrist | PART.RightWrist | PART.LeftHandJoints | PART.RightHandJoints));
-    ws.onmessage = (e) => {
-      const m = decode(new Uint8Array(e.data as ArrayBuffer));
-      if (m.kind === 'pose') { received++; onPose(m.pose); }
+    // One session id for the whole XR session, in the URL for a balancer; a connection that
+    // drops (or a draining instance's Close{reconnect}) connects again and reopens it.
+    const id = newSessionId();
+    let live = true;
+    const open = () => {
+      const ws = new WebSocket(withSession(url(), id), PROTOCOL);
+      ws.binaryType = 'arraybuffer';
+      let opened = false;
+      ws.onopen = () => {
+        opened = true;
+        ws.send(encodeSessionOpen('webxr',
+            PART.Head | PART.LeftWrist | PART.RightWrist | PART.LeftHandJoints | PART.RightHandJoints,
+            id));
+      };
+      ws.onmessage = (e) => {
+        const m = decode(new Uint8Array(e.data as ArrayBuffer));
+        if (m.kind === 'pose') { received++; onPose(m.pose); }
+        else if (m.kind === 'close' && m.reconnect) ws.close();
+      };
+      ws.onclose = () => {
+        if (socket === ws) socket = null;
+        if (live) setTimeout(open, opened ? 0 : 500);  // at once after a drop, slower when refused
+      };
+      socket = ws;
     };
-    ws.onclose = () => { if (socket === ws) socket = null; };
-    socket = ws;
-    session.addEventListener('end', () => { ws.close(); socket = null; show(); });
+    open();
+    session.addEventListener('end', () => { live = false; socket?.close(); socket = null; show(); });
   });
 
   const rigid = (t: XRRigidTransform): Rigid =>
