@@ -36,12 +36,10 @@ void Dispatcher::handle(std::span<const uint8_t> bytes, int64_t received_us, Pee
     return;
   }
   if (sessions_->draining() && !std::holds_alternative<protocol::Close>(m.value())) {
-    std::string who = peer->session;
-    if (const auto* open = std::get_if<protocol::SessionOpen>(&m.value()); who.empty() && open)
-      who = open->session;
-    if (who.empty() || sessions_->should_tell(who, received_us))
-      reply(protocol::encode(reconnect_close()));
-    if (!peer->fixed_session) peer->session.clear();
+    const bool tell =
+        peer->fixed_session ? sessions_->should_tell(peer->session, received_us) : !peer->told;
+    peer->told = true;
+    if (tell) reply(protocol::encode(reconnect_close()));
     return;
   }
   if (auto* open = std::get_if<protocol::SessionOpen>(&m.value())) {

@@ -28,6 +28,7 @@ struct Peer {
   bool fixed_session = false;
   bool watching = false;          // sent Subscribe (WebSocket watchers get poses pushed)
   std::set<std::string> watched;  // empty while watching: every session
+  bool told = false;              // sent reconnect_close() (a drain); WebSocket peers only
 };
 
 // What a draining instance tells its clients: connect again (through the balancer, to another
@@ -42,8 +43,9 @@ class Dispatcher {
   using Reply = std::function<void(std::vector<uint8_t>)>;
   // One message from `peer`, received at received_us (steady clock). Every answer (the pose, a
   // session list, or an error naming what was wrong) goes to `reply`; nothing throws, and a bad
-  // message costs only itself. While the sessions drain, every message but a Close is answered
-  // with reconnect_close() instead (at most once a second a session).
+  // message costs only itself. While the sessions drain, a message but a Close is answered with
+  // reconnect_close() instead: once a WebSocket connection (which the transport then closes),
+  // at most once a second a ZeroMQ session (frames in flight do not each bounce it).
   void handle(std::span<const uint8_t> bytes, int64_t received_us, Peer* peer,
               const Reply& reply) const;
 

@@ -4,6 +4,7 @@
 #include <unistd.h>
 #include <zmq.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -305,7 +306,10 @@ Result<ServeParams> parse_serve_args(int argc, char** argv) {
     else
       return bad(cat("unknown flag '", name, "'"));
   }
-  if (!p.token_file.empty()) {
+  // The token file (flag or config) unless --token itself was given: flags win.
+  const bool token_flag =
+      std::any_of(flags.begin(), flags.end(), [](const auto& f) { return f.first == "--token"; });
+  if (!p.token_file.empty() && !token_flag) {
     FUSION_ASSIGN_OR_RETURN(p.token, read_token(p.token_file));
   }
   if (!bind.empty()) {

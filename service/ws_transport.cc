@@ -22,6 +22,8 @@ struct WsTransport::Connection {
   bool discarding = false;                                 // the rest of an oversized message
   std::deque<std::vector<uint8_t>> replies;  // answers to this connection's own messages
   std::map<std::string, Buffer> latest;      // newest watched pose per session
+  std::vector<uint8_t> tx;                   // the message being written (reused: no allocation)
+  bool closing = false;                      // a drain: close once the replies are out
 };
 
 namespace {
@@ -39,10 +41,12 @@ WsTransport* transport_of(lws* wsi) {
   return static_cast<WsTransport*>(lws_context_user(lws_get_context(wsi)));
 }
 
-bool write_message(lws* wsi, const uint8_t* data, size_t size) {
-  std::vector<uint8_t> frame(LWS_PRE + size);
-  std::memcpy(frame.data() + LWS_PRE, data, size);
-  return lws_write(wsi, frame.data() + LWS_PRE, size, LWS_WRITE_BINARY) == static_cast<int>(size);
+// One binary message; `scratch` (the connection's, reused) holds it behind lws's LWS_PRE bytes.
+bool write_message(lws* wsi, const uint8_t* data, size_t size, std::vector<uint8_t>* scratch) {
+  scratch->resize(LWS_PRE + size);
+  std::memcpy(scratch->data() + LWS_PRE, data, size);
+  return lws_write(wsi, scratch->data() + LWS_PRE, size, LWS_WRITE_BINARY) ==
+         static_cast<int>(size);
 }
 
 std::string header(lws* wsi, lws_token_indexes token) {
@@ -201,11 +205,11 @@ void WsTransport::tell_reconnect() {
 void WsTransport::drain_inbox() {
   if (tell_reconnect_.exchange(false)) {
     const std::vector<uint8_t> close = protocol::encode(reconnect_close());
-    const int64_t now = steady_now_us();
     for (Connection* c : connections_) {
-      if (!c->peer.session.empty() && !sessions_->should_tell(c->peer.session, now)) continue;
-      c->peer.session.clear();
-      enqueue(c, close);
+      if (!c->peer.told) enqueue(c, close);
+      c->peer.told = true;
+      c->closing = true;  // closed once the Close is out, so the drain need not wait for it
+      lws_callback_on_writable(c->wsi);
     }
   }
   std::deque<std::pair<std::string, Buffer>> items;
@@ -264,6 +268,10 @@ void WsTransport::enqueue(Connection* c, std::vector<uint8_t> bytes) {
 void WsTransport::on_message(Connection* c, const std::vector<uint8_t>& bytes) {
   dispatcher_.handle(bytes, steady_now_us(), &c->peer,
                      [&](std::vector<uint8_t> b) { enqueue(c, std::move(b)); });
+  if (c->peer.told && !c->closing) {  // a drain began: close once its Close is out
+    c->closing = true;
+    lws_callback_on_writable(c->wsi);
+  }
 }
 
 int WsTransport::Callbacks::ws(lws* wsi, lws_callback_reasons reason, void* user, void* in,
@@ -277,6 +285,8 @@ int WsTransport::Callbacks::ws(lws* wsi, lws_callback_reasons reason, void* user
                      "' refused (allow it with \"origins\" in the config)");
         return 1;
       }
+      // Draining: no new connections (a client told to move that comes back here backs off).
+      if (self->sessions_->draining()) return 1;
       return 0;
     case LWS_CALLBACK_ESTABLISHED:
       data->connection = new Connection;
@@ -326,14 +336,17 @@ int WsTransport::Callbacks::ws(lws* wsi, lws_callback_reasons reason, void* user
       if (!c->replies.empty()) {
         const std::vector<uint8_t> b = std::move(c->replies.front());
         c->replies.pop_front();
-        if (!write_message(wsi, b.data(), b.size())) return -1;
+        if (!write_message(wsi, b.data(), b.size(), &c->tx)) return -1;
+      } else if (c->closing) {
+        lws_close_reason(wsi, LWS_CLOSE_STATUS_GOINGAWAY, nullptr, 0);
+        return -1;  // told to reconnect elsewhere: this connection is done
       } else if (!c->latest.empty()) {
         const auto it = c->latest.begin();
         const Buffer b = it->second;
         c->latest.erase(it);
-        if (!write_message(wsi, b->data(), b->size())) return -1;
+        if (!write_message(wsi, b->data(), b->size(), &c->tx)) return -1;
       }
-      if (!c->replies.empty() || !c->latest.empty()) lws_callback_on_writable(wsi);
+      if (!c->replies.empty() || !c->latest.empty() || c->closing) lws_callback_on_writable(wsi);
       return 0;
     }
     case LWS_CALLBACK_EVENT_WAIT_CANCELLED:

@@ -63,13 +63,14 @@ Status ZmqTransport::start() {
     router_.set(zmq::sockopt::sndtimeo, 0);
     router_.set(zmq::sockopt::heartbeat_ivl, 2000);
     router_.set(zmq::sockopt::heartbeat_timeout, 6000);
-    router_.bind(params_.zmq_in);
-    // Connections counted from the ROUTER's own events (a drain waits for them to go).
+    // Connections counted from the ROUTER's own events (a drain waits for them to go), watched
+    // from before the bind so that no connection's ACCEPTED is missed.
     const std::string monitor = cat("inproc://fusion-router-monitor-", this);
     if (zmq_socket_monitor(router_.handle(), monitor.c_str(),
                            ZMQ_EVENT_ACCEPTED | ZMQ_EVENT_DISCONNECTED) != 0)
       throw zmq::error_t();
     monitor_.connect(monitor);
+    router_.bind(params_.zmq_in);
     pub_.set(zmq::sockopt::linger, 0);
     pub_.set(zmq::sockopt::sndhwm, 64);  // a slow subscriber loses poses, never slows others
     pub_.bind(params_.zmq_out);

@@ -1,7 +1,7 @@
 # Identical fusion-serve instances, 2 cores each (one instance serves 8 sessions at 30 Hz on 2
 # cores: README "Scaling out"). Ready only when warm and not full (/ready), restarted when its
 # optimiser thread is stuck (/live). A rolling update drains: SIGTERM turns /ready off, the pod
-# leaves the Service's endpoints within drain_notice_s (3 s: readiness every second), then every
+# leaves the Service's endpoints within drain_notice_s (3 s: two failed probes a second apart), then every
 # client is told to reconnect and reaches another pod; terminationGracePeriodSeconds covers the
 # notice and the drain's timeout (3 + 20 s).
 apiVersion: apps/v1
@@ -37,10 +37,11 @@ spec:
             httpGet: {path: /live, port: http}
             periodSeconds: 1
             failureThreshold: 60
-          readinessProbe:
+          readinessProbe:   # 503 when full or draining: no new sessions sent here
             httpGet: {path: /ready, port: http}
             periodSeconds: 1
-            failureThreshold: 1
+            timeoutSeconds: 1
+            failureThreshold: 2
             successThreshold: 2
           livenessProbe:
             httpGet: {path: /live, port: http}

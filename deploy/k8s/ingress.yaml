@@ -1,6 +1,8 @@
 # WebSocket sessions from outside, through ingress-nginx: every connection of a session to one
 # pod by a consistent hash of the `session` URL parameter the client library puts in its URL (as
 # deploy/haproxy does), long-lived upgraded connections, and a refused pod retried on another.
+# Requests without the parameter (the viewer's page and files) all hash alike and go to one pod:
+# small static files; Prometheus scrapes the pods directly (fusion-pods), not through here.
 apiVersion: networking.k8s.io/v1
 kind: Ingress
 metadata:

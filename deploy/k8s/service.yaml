@@ -1,7 +1,10 @@
 # fusion: WebSocket, the viewer and /metrics behind the ingress (ingress.yaml).
 # fusion-zmq: ZeroMQ DEALERs from outside the cluster, TCP, each client's connections to one pod
-#   (ClientIP affinity: the session id is inside ZMTP, out of a TCP balancer's sight).
-# fusion-pods: headless, every pod ready or not, for Prometheus (prometheus-k8s.yml).
+#   (ClientIP affinity: the session id is inside ZMTP, out of a TCP balancer's sight; the
+#   client's own address kept, externalTrafficPolicy Local, so the affinity holds across nodes).
+# fusion-pods: headless, every pod ready or not: Prometheus (prometheus-k8s.yml) and the ZeroMQ
+#   PUB of each pod (poses are published per instance: a subscriber to a whole fleet subscribes
+#   to every pod's address, or watches over WebSocket).
 apiVersion: v1
 kind: Service
 metadata:
@@ -19,6 +22,7 @@ metadata:
   namespace: fusion
 spec:
   type: LoadBalancer
+  externalTrafficPolicy: Local
   selector: {app: fusion}
   sessionAffinity: ClientIP
   ports:
@@ -35,3 +39,4 @@ spec:
   selector: {app: fusion}
   ports:
     - {name: http, port: 8080, targetPort: http}
+    - {name: pub, port: 5571, targetPort: pub}

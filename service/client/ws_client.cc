@@ -13,6 +13,7 @@
 #include <functional>
 #include <mutex>
 #include <thread>
+#include <utility>
 
 #include "core/strings.h"
 #include "protocol/codec.h"
@@ -78,7 +79,8 @@ class WsLink {
     std::unique_lock lock(mutex_);
     if (!cv_.wait_for(lock, std::chrono::milliseconds(timeout_ms), [&] { return !in_.empty(); }))
       return std::nullopt;
-    Bytes b = std::move(in_.front());
+    Bytes b = std::move(in_.front().second);
+    read_from_ = in_.front().first;
     in_.pop_front();
     return b;
   }
@@ -93,10 +95,15 @@ class WsLink {
     return connections_;
   }
 
-  // Drops the connection and connects again at once (the service asked: a drain); the hello
-  // reopens the session wherever the new connection lands.
+  // Drops the connection the last message received came on and connects again at once (the
+  // service asked: a drain); the hello reopens the session wherever the new connection lands.
+  // Nothing happens when that connection is gone already (the service closed it, and a new one
+  // may be up): a Close is about the connection it came on only.
   void reconnect_now() {
-    reconnect_now_ = true;
+    {
+      std::lock_guard lock(mutex_);
+      reconnect_of_ = read_from_;
+    }
     lws_cancel_service(context_);
   }
 
@@ -136,6 +143,7 @@ class WsLink {
         std::lock_guard lock(self->mutex_);
         self->connected_ = true;
         ++self->connections_;
+        self->established_ = std::chrono::steady_clock::now();
         self->out_.clear();
         if (self->hello_) self->out_.push_back(self->hello_());
         self->cv_.notify_all();
@@ -148,7 +156,7 @@ class WsLink {
         if (!lws_is_final_fragment(wsi) || lws_remaining_packet_payload(wsi) > 0) return 0;
         std::lock_guard lock(self->mutex_);
         if (self->in_.size() >= 256) self->in_.pop_front();  // a reader that fell behind
-        self->in_.push_back(std::move(self->rx_));
+        self->in_.emplace_back(self->connections_, std::move(self->rx_));
         self->rx_.clear();
         self->cv_.notify_all();
         return 0;
@@ -163,7 +171,8 @@ class WsLink {
           self->out_.pop_front();
           more = !self->out_.empty();
         }
-        std::vector<uint8_t> frame(LWS_PRE + b.size());
+        Bytes& frame = self->tx_;  // reused: no allocation a message
+        frame.resize(LWS_PRE + b.size());
         std::memcpy(frame.data() + LWS_PRE, b.data(), b.size());
         if (lws_write(wsi, frame.data() + LWS_PRE, b.size(), LWS_WRITE_BINARY) <
             static_cast<int>(b.size()))
@@ -179,26 +188,29 @@ class WsLink {
           self->wsi_ = nullptr;
           self->rx_.clear();
         }
-        // Asked to move, or the first try after an open connection dropped: at once (a balancer
-        // sends it to a live instance); then after 50 ms, doubling up to reconnect_ms.
-        int delay_ms = 0;
-        if (self->prompt_retry_.exchange(false) || reason == LWS_CALLBACK_CLIENT_CLOSED)
-          self->failures_ = 0;
-        else
-          delay_ms = std::min(self->reconnect_ms_, 50 << std::min(self->failures_++, 10));
+        // A connection that lasted (a second or more) and dropped, or that the service asked
+        // to move, is tried again at once (a balancer sends it to a live instance); after that,
+        // and after a connection that failed or did not last, 50 ms doubling to reconnect_ms.
+        const bool lasted =
+            reason == LWS_CALLBACK_CLIENT_CLOSED &&
+            std::chrono::steady_clock::now() - self->established_ >= std::chrono::seconds(1);
+        if (lasted) self->failures_ = 0;
+        const bool prompt = self->prompt_retry_.exchange(false) || lasted;
+        const int delay_ms =
+            prompt && self->failures_ == 0
+                ? 0
+                : std::min(self->reconnect_ms_, 50 << std::min(self->failures_, 10));
+        ++self->failures_;
         if (self->running_) self->schedule_retry(delay_ms);
         return 0;
       }
       case LWS_CALLBACK_EVENT_WAIT_CANCELLED: {
         std::lock_guard lock(self->mutex_);
-        if (self->reconnect_now_.exchange(false)) {
+        const int drop = std::exchange(self->reconnect_of_, 0);
+        if (drop != 0 && drop == self->connections_ && self->connected_ && self->wsi_ != nullptr) {
           self->connected_ = false;  // frames sent until the new connection are not queued
-          if (self->wsi_ != nullptr) {
-            self->prompt_retry_ = true;
-            lws_set_timeout(self->wsi_, PENDING_TIMEOUT_CLOSE_SEND, LWS_TO_KILL_ASYNC);
-          } else {
-            self->schedule_retry(0);
-          }
+          self->prompt_retry_ = true;
+          lws_set_timeout(self->wsi_, PENDING_TIMEOUT_CLOSE_SEND, LWS_TO_KILL_ASYNC);
           return 0;
         }
         if (self->connected_ && self->wsi_ != nullptr && !self->out_.empty())
@@ -219,15 +231,19 @@ class WsLink {
   lws* wsi_ = nullptr;
   Retry retry_{};
   std::atomic<bool> running_{false};
-  std::atomic<bool> reconnect_now_{false}, prompt_retry_{false};
-  int failures_ = 0;  // connection attempts failed in a row; I/O thread only
+  std::atomic<bool> prompt_retry_{false};
+  int failures_ = 0;  // tries since a connection last lasted; I/O thread only
+  std::chrono::steady_clock::time_point established_{};
   std::thread thread_;
   mutable std::mutex mutex_;
   std::condition_variable cv_;
   bool connected_ = false;
-  int connections_ = 0;
-  std::deque<Bytes> out_, in_;
-  Bytes rx_;  // I/O thread only
+  int connections_ = 0;  // connections made; a message is tagged with its connection's number
+  std::deque<Bytes> out_;
+  std::deque<std::pair<int, Bytes>> in_;
+  int read_from_ = 0;     // the connection of the message receive() returned last
+  int reconnect_of_ = 0;  // reconnect_now() asked to drop this connection; 0: none
+  Bytes rx_, tx_;         // I/O thread only
 };
 
 // "ws://host:port/path" -> parts.

@@ -539,8 +539,11 @@ TEST(Service, ADrainTurnsReadinessOffThenHandsEveryClientOnAndEndsWhenTheyHaveGo
   ASSERT_TRUE(close.ok() && std::holds_alternative<protocol::Close>(close.value()));
   EXPECT_TRUE(std::get<protocol::Close>(close.value()).reconnect);
   EXPECT_NE(std::get<protocol::Close>(close.value()).reason.find("reconnect"), std::string::npos);
-  for (int i = 0; i < 40 && ws.value()->reopened() == 0; ++i) (void)ws.value()->receive(50);
-  EXPECT_GE(ws.value()->reopened(), 1);  // the client library moved (here: to the same place)
+  // The WebSocket client was told too, and the service closed its connection; with nowhere else
+  // to go (no balancer here) its retries are refused while the drain lasts.
+  for (int i = 0; i < 40 && server.connections() > 1; ++i) (void)ws.value()->receive(50);
+  EXPECT_EQ(server.connections(), 1);  // the DEALER's
+  EXPECT_FALSE(ws.value()->send(frame_at(20)).ok());
   EXPECT_EQ(server.sessions().size(), 0u);
   // A client that speaks again while draining is told again, not served.
   dealer.send(zmq::buffer(protocol::encode(protocol::SessionOpen{"dora", "", 0, 0, ""})));
@@ -853,6 +856,12 @@ TEST(Params, FlagsConfigAndLoopbackRules) {
   ASSERT_TRUE(p.ok()) << p.status().message();
   EXPECT_EQ(p.value().token, "s3cret");
   EXPECT_EQ(p.value().drain_notice_s, 2);
+  args = {"fusion-serve", "--token-file", token, "--token", "flag-wins"};
+  argv.clear();
+  for (auto& a : args) argv.push_back(a.data());
+  p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
+  ASSERT_TRUE(p.ok()) << p.status().message();
+  EXPECT_EQ(p.value().token, "flag-wins");
   args = {"fusion-serve", "--token-file", token + ".missing"};
   argv.clear();
   for (auto& a : args) argv.push_back(a.data());

@@ -52,7 +52,9 @@ wait_up() {
 
 metric() { (curl -sf "http://127.0.0.1:${http[$1]}/metrics" | awk -v m="$2" '$1 == m {print $2}') || echo 0; }
 
-stop_all() {
-  for p in "${pid[@]}" $balancer; do kill "$p" 2> /dev/null || true; done
+stop_all() {  # every background job of this shell: instances, the balancer, replays still going
+  local jobs
+  jobs=$(jobs -p)
+  [ -z "$jobs" ] || kill $jobs 2> /dev/null || true
   wait 2> /dev/null || true
 }

@@ -41,6 +41,8 @@ prom=127.0.0.1:$(port)
 prometheus --config.file="$work/prometheus.yml" --storage.tsdb.path="$work/data" \
   --web.listen-address="$prom" > "$out/prometheus.log" 2>&1 &
 prom_pid=$!
+for _ in $(seq 100); do curl -sf "http://$prom/-/ready" > /dev/null && break; sleep 0.2; done
+curl -sf "http://$prom/-/ready" > /dev/null || { echo "prometheus did not start (see $out/prometheus.log)"; exit 1; }
 
 for n in 1 2; do
   "$bin/fusion-replay" --source "$data" --endpoint "ws://127.0.0.1:${http[$n]}" --rate 30 \
