@@ -543,7 +543,13 @@ TEST(Service, ADrainTurnsReadinessOffThenHandsEveryClientOnAndEndsWhenTheyHaveGo
   // to go (no balancer here) its retries are refused while the drain lasts.
   for (int i = 0; i < 40 && server.connections() > 1; ++i) (void)ws.value()->receive(50);
   EXPECT_EQ(server.connections(), 1);  // the DEALER's
-  EXPECT_FALSE(ws.value()->send(frame_at(20)).ok());
+  bool refused = false;                // once the client has seen its connection go
+  for (int i = 0; i < 40 && !refused; ++i) {
+    refused = !ws.value()->send(frame_at(20 + i)).ok();
+    if (!refused) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_TRUE(refused);
+  EXPECT_EQ(server.connections(), 1);
   EXPECT_EQ(server.sessions().size(), 0u);
   // A client that speaks again while draining is told again, not served.
   dealer.send(zmq::buffer(protocol::encode(protocol::SessionOpen{"dora", "", 0, 0, ""})));
