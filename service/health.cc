@@ -14,7 +14,7 @@ HealthAnswer Health::live(int64_t now_us) const {
 
 HealthAnswer Health::ready(int64_t now_us) const {
   if (!started_) return {false, "starting"};
-  if (draining_ || sessions_->draining()) return {false, "draining: not taking sessions"};
+  if (draining_) return {false, "draining: not taking sessions"};
   if (const HealthAnswer l = live(now_us); !l.ok) return l;
   const size_t open = sessions_->size();
   const std::string count = cat(open, " of ", params_.max_sessions, " sessions");

@@ -2,6 +2,7 @@
 
 #include <libwebsockets.h>
 
+#include <array>
 #include <cstring>
 #include <map>
 #include <vector>
@@ -70,8 +71,11 @@ std::string origin_host(const std::string& origin) {
 
 }  // namespace
 
+constexpr const char* kCallbackPaths[] = {"/metrics", "/body", "/ready", "/live"};
+
 struct WsTransport::Mounts {
-  lws_http_mount metrics, body, ready, live, files;
+  std::array<lws_http_mount, std::size(kCallbackPaths)> callbacks;
+  lws_http_mount files;
 };
 
 struct WsTransport::Callbacks {
@@ -114,33 +118,23 @@ Status WsTransport::start() {
       {&kMime[2], nullptr, ".wasm", "application/wasm"},
       {&kMime[3], nullptr, ".glb", "model/gltf-binary"},
       {nullptr, nullptr, ".fsnrec", "application/octet-stream"}};
+  // /metrics, /body, /ready and /live: one callback, which tells them apart by the path; a
+  // chain of mounts, the viewer's files last (the mount for "/").
   mounts_ = std::make_unique<Mounts>();
-  lws_http_mount& metrics_mount = mounts_->metrics;
-  lws_http_mount& body_mount = mounts_->body;
+  const lws_http_mount* next = nullptr;
+  for (size_t i = 0; i < std::size(kCallbackPaths); ++i) {
+    lws_http_mount& m = mounts_->callbacks[i];
+    std::memset(&m, 0, sizeof m);
+    m.mountpoint = kCallbackPaths[i];
+    m.mountpoint_len = static_cast<unsigned char>(std::strlen(kCallbackPaths[i]));
+    m.protocol = "fusion-metrics";
+    m.origin_protocol = LWSMPRO_CALLBACK;
+    m.mount_next = next;
+    next = &m;
+  }
   lws_http_mount& files_mount = mounts_->files;
-  std::memset(&metrics_mount, 0, sizeof metrics_mount);
-  metrics_mount.mountpoint = "/metrics";
-  metrics_mount.mountpoint_len = 8;
-  metrics_mount.protocol = "fusion-metrics";
-  metrics_mount.origin_protocol = LWSMPRO_CALLBACK;
-  // /body: the same callback, which tells the two apart by the path.
-  body_mount = metrics_mount;
-  body_mount.mountpoint = "/body";
-  body_mount.mountpoint_len = 5;
-  body_mount.mount_next = &metrics_mount;
-  // /ready and /live (health.h): the same callback again.
-  lws_http_mount& ready_mount = mounts_->ready;
-  lws_http_mount& live_mount = mounts_->live;
-  ready_mount = metrics_mount;
-  ready_mount.mountpoint = "/ready";
-  ready_mount.mountpoint_len = 6;
-  ready_mount.mount_next = &body_mount;
-  live_mount = metrics_mount;
-  live_mount.mountpoint = "/live";
-  live_mount.mountpoint_len = 5;
-  live_mount.mount_next = &ready_mount;
   std::memset(&files_mount, 0, sizeof files_mount);
-  files_mount.mount_next = &live_mount;
+  files_mount.mount_next = next;
   files_mount.mountpoint = "/";
   files_mount.mountpoint_len = 1;
   files_mount.origin = params_.web_root.c_str();
@@ -159,7 +153,7 @@ Status WsTransport::start() {
   info.port = port;
   info.iface = host_ == "0.0.0.0" || host_.empty() ? nullptr : host_.c_str();
   info.protocols = kProtocols;
-  info.mounts = params_.web_root.empty() ? &live_mount : &files_mount;
+  info.mounts = params_.web_root.empty() ? next : &files_mount;
   info.vhost_name = "fusion";
   lws_vhost* vhost = lws_create_vhost(context_, &info);
   if (vhost == nullptr) {

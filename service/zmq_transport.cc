@@ -140,7 +140,7 @@ void ZmqTransport::reply(const std::string& identity, const std::vector<uint8_t>
 void ZmqTransport::handle(const std::string& identity, const zmq::message_t& payload) {
   // A DEALER's routing id is its session's, whatever its SessionOpen says.
   Peer peer{Transport::kZmq, session_id(identity), true, false, {}};
-  identities_[peer.session] = identity;
+  identities_.try_emplace(peer.session, identity);  // copied once a session, not a frame
   if (identities_.size() > 4 * static_cast<size_t>(params_.max_sessions) + 64) {
     // Only the open sessions' clients are told at a drain; forget the rest.
     std::set<std::string> open;

@@ -195,7 +195,7 @@ class WsLink {
             reason == LWS_CALLBACK_CLIENT_CLOSED &&
             std::chrono::steady_clock::now() - self->established_ >= std::chrono::seconds(1);
         if (lasted) self->failures_ = 0;
-        const bool prompt = self->prompt_retry_.exchange(false) || lasted;
+        const bool prompt = std::exchange(self->prompt_retry_, false) || lasted;
         const int delay_ms =
             prompt && self->failures_ == 0
                 ? 0
@@ -231,8 +231,8 @@ class WsLink {
   lws* wsi_ = nullptr;
   Retry retry_{};
   std::atomic<bool> running_{false};
-  std::atomic<bool> prompt_retry_{false};
-  int failures_ = 0;  // tries since a connection last lasted; I/O thread only
+  bool prompt_retry_ = false;  // asked to move: retry at once; I/O thread only
+  int failures_ = 0;           // tries since a connection last lasted; I/O thread only
   std::chrono::steady_clock::time_point established_{};
   std::thread thread_;
   mutable std::mutex mutex_;

@@ -275,6 +275,20 @@ protocol::Message ask(zmq::socket_t& s, const std::vector<uint8_t>& bytes) {
   return m.ok() ? std::move(m).value() : protocol::Message(protocol::Close{});
 }
 
+// A raw DEALER with routing id `id` on `endpoint`, its session opened (asserted by the caller
+// through `opened`).
+zmq::socket_t open_dealer(zmq::context_t& ctx, const std::string& endpoint, const std::string& id,
+                          bool* opened) {
+  zmq::socket_t s(ctx, zmq::socket_type::dealer);
+  s.set(zmq::sockopt::routing_id, id);
+  s.set(zmq::sockopt::linger, 0);
+  s.set(zmq::sockopt::rcvtimeo, 3000);
+  s.connect(endpoint);
+  *opened = std::holds_alternative<protocol::SessionList>(
+      ask(s, protocol::encode(protocol::SessionOpen{id, "", 0, 0, ""})));
+  return s;
+}
+
 std::string error_text(const protocol::Message& m) {
   const auto* e = std::get_if<protocol::ErrorMessage>(&m);
   return e == nullptr ? "(not an error)" : e->text;
@@ -288,13 +302,9 @@ TEST(Service, EveryBadInputGetsAnErrorOnTheSameConnectionAndServingGoesOn) {
   auto bystander = client::Client::connect(options(p, false, "bystander"));
   ASSERT_TRUE(bystander.ok());
   zmq::context_t ctx;
-  zmq::socket_t s(ctx, zmq::socket_type::dealer);
-  s.set(zmq::sockopt::routing_id, "dave");
-  s.set(zmq::sockopt::linger, 0);
-  s.set(zmq::sockopt::rcvtimeo, 3000);
-  s.connect(p.zmq_in);
-  ASSERT_TRUE(std::holds_alternative<protocol::SessionList>(
-      ask(s, protocol::encode(protocol::SessionOpen{"dave", "", 0, 0, ""}))));
+  bool opened = false;
+  zmq::socket_t s = open_dealer(ctx, p.zmq_in, "dave", &opened);
+  ASSERT_TRUE(opened);
   // Random bytes; a wrong identifier; a truncated buffer; an oversized message.
   std::vector<uint8_t> random(200);
   for (size_t i = 0; i < random.size(); ++i) random[i] = static_cast<uint8_t>(i * 7919 + 13);
@@ -511,13 +521,9 @@ TEST(Service, ADrainTurnsReadinessOffThenHandsEveryClientOnAndEndsWhenTheyHaveGo
   ASSERT_TRUE(server.start().ok());
   const int port = server.http_port();
   zmq::context_t ctx;
-  zmq::socket_t dealer(ctx, zmq::socket_type::dealer);
-  dealer.set(zmq::sockopt::routing_id, "dora");
-  dealer.set(zmq::sockopt::linger, 0);
-  dealer.set(zmq::sockopt::rcvtimeo, 3000);
-  dealer.connect(p.zmq_in);
-  ASSERT_TRUE(std::holds_alternative<protocol::SessionList>(
-      ask(dealer, protocol::encode(protocol::SessionOpen{"dora", "", 0, 0, ""}))));
+  bool opened = false;
+  zmq::socket_t dealer = open_dealer(ctx, p.zmq_in, "dora", &opened);
+  ASSERT_TRUE(opened);
   auto ws = client::Client::connect(options(p, true, "wes"));
   ASSERT_TRUE(ws.ok());
   EXPECT_EQ(stream_frames(*ws.value(), 0, 5), 5);

@@ -63,8 +63,7 @@ ingress = kinds["Ingress"][0]
 backend = ingress["spec"]["rules"][0]["http"]["paths"][0]["backend"]["service"]
 need(backend["name"] in [s["metadata"]["name"] for s in kinds["Service"]],
      f"the ingress names no Service '{backend['name']}'")
-param = re.search(r'"session="', open("service/client/ws_client.cc").read())
-need(param is not None, "the client library no longer puts session= in its URL")
+# The client library's URL carries ?session=ID: Client.TheWebSocketUrlCarriesTheSessionId...
 need(ingress["metadata"]["annotations"]["nginx.ingress.kubernetes.io/upstream-hash-by"] ==
      "$arg_session", "the ingress does not hash on the session URL parameter")
 
