@@ -55,11 +55,12 @@ Status read_vec3s(const fb::Vector<const w::Vec3*>* v, std::string_view field,
   return ok_status();
 }
 
-Status read_vec3s(const fb::Vector<const w::Vec3*>* v, std::string_view field, size_t max,
-                  std::vector<Eigen::Vector3f>* out) {
+template <size_t N>
+Status read_vec3s(const fb::Vector<const w::Vec3*>* v, std::string_view field,
+                  FixedVector<Eigen::Vector3f, N>* out) {
   out->clear();
   if (v == nullptr) return ok_status();
-  if (v->size() > max) return bad(field, cat(v->size(), " entries, at most ", max));
+  if (v->size() > N) return bad(field, cat(v->size(), " entries, at most ", N));
   for (fb::uoffset_t i = 0; i < v->size(); ++i) {
     out->push_back(from_wire(*v->Get(i)));
     if (!finite(out->back())) return bad(field, cat("entry ", i, " is not a finite number"));
@@ -226,8 +227,8 @@ Result<Message> read(const w::PoseFrame& m, const Limits& limits) {
       read_vec3s(m.left_hand_pose(), "PoseFrame.left_hand_pose", &out.left_hand_pose));
   FUSION_RETURN_IF_ERROR(
       read_vec3s(m.right_hand_pose(), "PoseFrame.right_hand_pose", &out.right_hand_pose));
-  FUSION_RETURN_IF_ERROR(read_vec3s(m.joints(), "PoseFrame.joints", kNumKeypoints, &out.joints));
-  FUSION_RETURN_IF_ERROR(read_vec3s(m.targets(), "PoseFrame.targets", kNumKeypoints, &out.targets));
+  FUSION_RETURN_IF_ERROR(read_vec3s(m.joints(), "PoseFrame.joints", &out.joints));
+  FUSION_RETURN_IF_ERROR(read_vec3s(m.targets(), "PoseFrame.targets", &out.targets));
   if (const w::Timings* t = m.timings()) {
     out.timings = {t->received_us(), t->correct_us(), t->window_age_us(), t->solve_us(),
                    t->steps()};
@@ -360,12 +361,14 @@ struct Writer {
     if (!right.IsNull()) t.add_right_hand(right);
     return t.Finish().Union();
   }
+  // Written in place in the builder's buffer, no temporary vector. (Not through
+  // CreateUninitializedVectorOfStructs, which aligns to the struct's size, 12, not its
+  // alignment: 13 targets made a buffer the verifier refused.)
   template <typename Range>
   fb::Offset<fb::Vector<const w::Vec3*>> vec3s(const Range& r) {
-    std::vector<w::Vec3> v;
-    v.reserve(r.size());
-    for (const auto& x : r) v.push_back(to_wire(x));
-    return b.CreateVectorOfStructs(v);
+    return b.CreateVectorOfStructs<w::Vec3>(
+        r.size(), [](size_t i, w::Vec3* out, const Range* range) { *out = to_wire((*range)[i]); },
+        &r);
   }
   fb::Offset<void> operator()(const PoseFrame& m) {
     const auto session = b.CreateString(m.session);
@@ -447,7 +450,9 @@ Result<Message> decode(std::span<const uint8_t> bytes, const Limits& limits) {
 }
 
 std::vector<uint8_t> encode(const Message& message) {
-  fb::FlatBufferBuilder b(512);
+  // One builder a thread, cleared and reused: its buffer grows to the largest message once.
+  thread_local fb::FlatBufferBuilder b(1024);
+  b.Clear();
   const fb::Offset<void> body = std::visit(Writer{b}, message);
   w::FinishEnvelopeBuffer(b, w::CreateEnvelope(b, type_of(message), body));
   return {b.GetBufferPointer(), b.GetBufferPointer() + b.GetSize()};

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "core/eigen_arrays.h"
+#include "core/fixed_vector.h"
 
 namespace fusion::protocol {
 
@@ -98,8 +99,9 @@ struct PoseFrame {
       zeros<Eigen::Vector3f, kNumHandJoints>();
   std::array<Eigen::Vector3f, kNumHandJoints> right_hand_pose =
       zeros<Eigen::Vector3f, kNumHandJoints>();
-  std::vector<Eigen::Vector3f> joints;   // kNumKeypoints, or empty
-  std::vector<Eigen::Vector3f> targets;  // the tracked points it was given
+  // Inline, so that building an answer allocates nothing.
+  FixedVector<Eigen::Vector3f, kNumKeypoints> joints;   // kNumKeypoints, or empty
+  FixedVector<Eigen::Vector3f, kNumKeypoints> targets;  // the tracked points it was given
   Timings timings;
   float body_height_m = 0;       // the body's height, given at SessionOpen or estimated; 0 unknown
   uint64_t display_time_us = 0;  // the time the pose is for (the frame's display time or stamp)

@@ -12,7 +12,7 @@ namespace fusion::service {
 std::string body_mesh_json(const body::BodyModel& body) {
   const body::SmplxModel* smplx = body.smplx();
   if (smplx == nullptr) return "";
-  torch::NoGradGuard no_grad;
+  torch::InferenceMode inference;
   const at::Tensor vertices = body.shaped_vertices().to(at::kFloat).contiguous();
   const at::Tensor faces = smplx->faces.to(at::kLong).contiguous();
   const auto [weight, index] = smplx->weights.to(at::kFloat).topk(4, 1);

@@ -10,6 +10,8 @@ namespace {
 
 const char* tag(Transport t) { return t == Transport::kZmq ? "zmq" : "ws"; }
 
+Buffer encoded(const protocol::Message& m) { return shared(protocol::encode(m)); }
+
 }  // namespace
 
 protocol::Close reconnect_close() {
@@ -24,7 +26,7 @@ Dispatcher::Dispatcher(const ServeParams& params, SessionManager* sessions, Metr
 void Dispatcher::handle(std::span<const uint8_t> bytes, int64_t received_us, Peer* peer,
                         const Reply& reply) const {
   const auto error = [&](protocol::WireError code, const std::string& text) {
-    reply(protocol::encode(protocol::ErrorMessage{code, text}));
+    reply(encoded(protocol::ErrorMessage{code, text}));
   };
   protocol::Limits limits;
   limits.max_bytes = static_cast<size_t>(params_.max_message_bytes);
@@ -39,7 +41,7 @@ void Dispatcher::handle(std::span<const uint8_t> bytes, int64_t received_us, Pee
     const bool tell =
         peer->fixed_session ? sessions_->should_tell(peer->session, received_us) : !peer->told;
     peer->told = true;
-    if (tell) reply(protocol::encode(reconnect_close()));
+    if (tell) reply(encoded(reconnect_close()));
     return;
   }
   if (auto* open = std::get_if<protocol::SessionOpen>(&m.value())) {
@@ -54,7 +56,7 @@ void Dispatcher::handle(std::span<const uint8_t> bytes, int64_t received_us, Pee
     protocol::SessionList ack;
     for (const protocol::SessionInfo& s : sessions_->list().sessions)
       if (s.session == peer->session) ack.sessions.push_back(s);
-    reply(protocol::encode(ack));
+    reply(encoded(ack));
   } else if (auto* frame = std::get_if<protocol::TrackerFrame>(&m.value())) {
     if (peer->session.empty()) {
       error(protocol::WireError::kNoSession, "send SessionOpen before tracker frames");
@@ -65,11 +67,11 @@ void Dispatcher::handle(std::span<const uint8_t> bytes, int64_t received_us, Pee
       error(wire_error(pose.status()), pose.status().message());
       return;
     }
-    auto encoded = std::make_shared<const std::vector<uint8_t>>(protocol::encode(pose.value()));
-    reply(*encoded);
+    Buffer answer = encoded(pose.value());
+    reply(answer);
     metrics_->poses_out++;
     metrics_->frame_latency.observe_us(steady_now_us() - received_us);
-    fanout_->publish(peer->session, {pose.value(), std::move(encoded)});
+    fanout_->publish(peer->session, {pose.value(), std::move(answer)});
   } else if (auto* action = std::get_if<protocol::Action>(&m.value())) {
     if (Status st = sessions_->act(peer->session, *action); !st.ok())
       error(wire_error(st), st.message());
@@ -79,7 +81,7 @@ void Dispatcher::handle(std::span<const uint8_t> bytes, int64_t received_us, Pee
   } else if (auto* sub = std::get_if<protocol::Subscribe>(&m.value())) {
     peer->watching = true;
     peer->watched = {sub->sessions.begin(), sub->sessions.end()};
-    reply(protocol::encode(sessions_->list()));
+    reply(encoded(sessions_->list()));
   } else {
     error(protocol::WireError::kBadMessage,
           cat(protocol::message_name(m.value()), " is not something a client sends"));

@@ -40,7 +40,9 @@ class Dispatcher {
   Dispatcher(const ServeParams& params, SessionManager* sessions, Metrics* metrics,
              const Fanout* fanout);
 
-  using Reply = std::function<void(std::vector<uint8_t>)>;
+  // An encoded answer, shared: the pose's bytes go to the asking client and to every watcher
+  // without a copy.
+  using Reply = std::function<void(const Buffer&)>;
   // One message from `peer`, received at received_us (steady clock). Every answer (the pose, a
   // session list, or an error naming what was wrong) goes to `reply`; nothing throws, and a bad
   // message costs only itself. While the sessions drain, a message but a Close is answered with

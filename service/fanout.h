@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "protocol/messages.h"
@@ -12,6 +13,9 @@
 namespace fusion::service {
 
 using Buffer = std::shared_ptr<const std::vector<uint8_t>>;
+inline Buffer shared(std::vector<uint8_t> bytes) {
+  return std::make_shared<const std::vector<uint8_t>>(std::move(bytes));
+}
 
 // A pose as the answering thread made it: the frame itself (valid during publish() only) and its
 // encoded bytes (shared: a sink that sends later keeps the buffer, never re-encodes or decodes).

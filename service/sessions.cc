@@ -103,7 +103,7 @@ protocol::PoseFrame to_pose_frame(const std::string& session, const protocol::Tr
   p.translation = b.pose.translation;
   protocol::set_joint_axis_angles(b.pose.axis_angle, &p);
   p.joints.assign(b.keypoints.begin(), b.keypoints.end());
-  p.targets = b.targets;
+  p.targets.assign(b.targets.begin(), b.targets.end());
   p.timings.received_us = static_cast<uint64_t>(received_us);
   p.timings.correct_us = static_cast<uint32_t>(b.timings.correct_us);
   p.timings.window_age_us = static_cast<uint32_t>(std::max<int64_t>(0, b.timings.window_age_us));

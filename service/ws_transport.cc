@@ -21,10 +21,10 @@ struct WsTransport::Connection {
   Peer peer{Transport::kWebSocket, "", false, false, {}};  // its session, what it watches
   std::vector<uint8_t> rx;                                 // a message arriving in fragments
   bool discarding = false;                                 // the rest of an oversized message
-  std::deque<std::vector<uint8_t>> replies;  // answers to this connection's own messages
-  std::map<std::string, Buffer> latest;      // newest watched pose per session
-  std::vector<uint8_t> tx;                   // the message being written (reused: no allocation)
-  bool closing = false;                      // a drain: close once the replies are out
+  std::deque<Buffer> replies;            // answers to this connection's own messages
+  std::map<std::string, Buffer> latest;  // newest watched pose per session
+  std::vector<uint8_t> tx;               // the message being written (reused: no allocation)
+  bool closing = false;                  // a drain: close once the replies are out
 };
 
 namespace {
@@ -198,7 +198,7 @@ void WsTransport::tell_reconnect() {
 
 void WsTransport::drain_inbox() {
   if (tell_reconnect_.exchange(false)) {
-    const std::vector<uint8_t> close = protocol::encode(reconnect_close());
+    const Buffer close = shared(protocol::encode(reconnect_close()));
     for (Connection* c : connections_) {
       if (!c->peer.told) enqueue(c, close);
       c->peer.told = true;
@@ -226,8 +226,7 @@ void WsTransport::send_session_lists() {
   const int64_t t = steady_now_us();
   if (t - last_list_check_us_ < 250'000) return;
   last_list_check_us_ = t;
-  const std::vector<uint8_t> list = protocol::encode(sessions_->list());
-  const std::string key(list.begin(), list.end());
+  const Buffer list = shared(protocol::encode(sessions_->list()));
   // Frame counts change every frame; compare the ids only, through a list without counts.
   protocol::SessionList ids = sessions_->list();
   for (auto& s : ids.sessions) s.frames = 0;
@@ -251,7 +250,7 @@ bool WsTransport::origin_allowed(lws* wsi) const {
   return false;
 }
 
-void WsTransport::enqueue(Connection* c, std::vector<uint8_t> bytes) {
+void WsTransport::enqueue(Connection* c, Buffer bytes) {
   // One policy for a full queue: the oldest answer goes (a client that reads this slowly wants
   // the newest).
   if (c->replies.size() >= kMaxReplies) c->replies.pop_front();
@@ -260,8 +259,7 @@ void WsTransport::enqueue(Connection* c, std::vector<uint8_t> bytes) {
 }
 
 void WsTransport::on_message(Connection* c, const std::vector<uint8_t>& bytes) {
-  dispatcher_.handle(bytes, steady_now_us(), &c->peer,
-                     [&](std::vector<uint8_t> b) { enqueue(c, std::move(b)); });
+  dispatcher_.handle(bytes, steady_now_us(), &c->peer, [&](const Buffer& b) { enqueue(c, b); });
   if (c->peer.told && !c->closing) {  // a drain began: close once its Close is out
     c->closing = true;
     lws_callback_on_writable(c->wsi);
@@ -310,8 +308,8 @@ int WsTransport::Callbacks::ws(lws* wsi, lws_callback_reasons reason, void* user
         const std::string text =
             cat("message over ", self->params_.max_message_bytes, " bytes: ignored");
         log::warning("ws", text);
-        self->enqueue(
-            c, protocol::encode(protocol::ErrorMessage{protocol::WireError::kBadMessage, text}));
+        self->enqueue(c, shared(protocol::encode(
+                             protocol::ErrorMessage{protocol::WireError::kBadMessage, text})));
       }
       if (c->discarding) {
         if (final) c->discarding = false;
@@ -328,9 +326,9 @@ int WsTransport::Callbacks::ws(lws* wsi, lws_callback_reasons reason, void* user
       Connection* c = data->connection;
       if (c == nullptr) return 0;
       if (!c->replies.empty()) {
-        const std::vector<uint8_t> b = std::move(c->replies.front());
+        const Buffer b = std::move(c->replies.front());
         c->replies.pop_front();
-        if (!write_message(wsi, b.data(), b.size(), &c->tx)) return -1;
+        if (!write_message(wsi, b->data(), b->size(), &c->tx)) return -1;
       } else if (c->closing) {
         lws_close_reason(wsi, LWS_CLOSE_STATUS_GOINGAWAY, nullptr, 0);
         return -1;  // told to reconnect elsewhere: this connection is done

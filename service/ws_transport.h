@@ -50,7 +50,7 @@ class WsTransport : public PoseSink {
   struct Callbacks;  // the lws callbacks, in the .cc
   friend struct Callbacks;
   void on_message(Connection* c, const std::vector<uint8_t>& bytes);
-  void enqueue(Connection* c, std::vector<uint8_t> bytes);
+  void enqueue(Connection* c, Buffer bytes);
   void drain_inbox();
   void send_session_lists();
   bool origin_allowed(lws* wsi) const;

@@ -148,7 +148,7 @@ void ZmqTransport::handle(const std::string& identity, const zmq::message_t& pay
     std::erase_if(identities_, [&](const auto& e) { return !open.count(e.first); });
   }
   dispatcher_.handle({static_cast<const uint8_t*>(payload.data()), payload.size()}, steady_now_us(),
-                     &peer, [&](std::vector<uint8_t> bytes) { reply(identity, bytes); });
+                     &peer, [&](const Buffer& bytes) { reply(identity, *bytes); });
 }
 
 void ZmqTransport::run() {

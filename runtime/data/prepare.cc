@@ -121,7 +121,7 @@ class SplitWriter {
   // Encodes and writes what is pending; returns the features of the batch for statistics.
   void flush() {
     if (rotations_.empty()) return;
-    torch::NoGradGuard no_grad;
+    torch::InferenceMode inference;
     motion::WorldMotion m{torch::stack(translations_), torch::stack(rotations_)};
     const at::Tensor features = motion::encode(body_, m).features.contiguous();
     out_.write(reinterpret_cast<const char*>(features.data_ptr<float>()),

@@ -273,7 +273,7 @@ StepLosses Trainer::step(const at::Tensor& x0) {
 }
 
 StepLosses Trainer::evaluate(const at::Tensor& x0, uint64_t seed) const {
-  torch::NoGradGuard no_grad;
+  torch::InferenceMode inference;
   auto generator = at::make_generator<at::CPUGeneratorImpl>(seed);
   const at::Tensor t = torch::randint(schedule_.steps(), {x0.size(0)}, generator,
                                       torch::TensorOptions(torch::kLong));
@@ -283,7 +283,7 @@ StepLosses Trainer::evaluate(const at::Tensor& x0, uint64_t seed) const {
 }
 
 at::Tensor Trainer::reconstruct(const at::Tensor& x0, int t, uint64_t seed) const {
-  torch::NoGradGuard no_grad;
+  torch::InferenceMode inference;
   auto generator = at::make_generator<at::CPUGeneratorImpl>(seed);
   const at::Tensor noise = torch::randn(x0.sizes(), generator, x0.options());
   const at::Tensor steps = torch::full({x0.size(0)}, t, torch::kLong);

@@ -1,6 +1,7 @@
 #include "motion/metrics.h"
 
 #include <ATen/ATen.h>
+#include <c10/core/InferenceMode.h>
 
 #include "body/skeleton.h"
 #include "core/rotation_torch.h"
@@ -23,7 +24,7 @@ double foot_skating_ratio(const at::Tensor& positions, const SkatingParams& para
 }
 
 double position_consistency_m(const body::TorchBody& body, const at::Tensor& features) {
-  at::NoGradGuard no_grad;
+  c10::InferenceMode inference;
   const Decoded d = decode_canonical(body, features.unsqueeze(0));
   const at::Tensor world = d.fk.positions[0].slice(1, 0, body::kNumJoints);  // (T, 55, 3)
   const at::Tensor root = d.fk.rotations[0].select(1, 0);                    // (T, 3, 3)
@@ -47,7 +48,7 @@ double jitter(const at::Tensor& joints, double fps) {
 
 ReconstructionErrors reconstruction_errors(const body::TorchBody& body, const at::Tensor& predicted,
                                            const at::Tensor& truth) {
-  at::NoGradGuard no_grad;
+  c10::InferenceMode inference;
   const int64_t joints = body::kNumJoints;
   const at::Tensor p = decode_canonical(body, predicted).fk.positions.slice(-2, 0, joints);
   const at::Tensor q = decode_canonical(body, truth).fk.positions.slice(-2, 0, joints);
@@ -82,7 +83,7 @@ double skating_ratio(const at::Tensor& positions, double fps, double floor_heigh
 
 WindowErrors window_errors(const at::Tensor& predicted, const at::Tensor& truth,
                            const std::vector<int>& observed, double fps) {
-  at::NoGradGuard no_grad;
+  c10::InferenceMode inference;
   const at::Tensor p = predicted.to(at::kDouble), t = truth.to(at::kDouble);
   WindowErrors e;
   if (!observed.empty()) {

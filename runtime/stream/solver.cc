@@ -27,7 +27,6 @@ constexpr float kFootReach = 1.05f;    // a planted foot further than this many 
 constexpr float kFootTurn = 0.7f;      // or turned this far (radians) from the window's foot
 
 // The tracked points the window is pulled towards, in this order.
-constexpr int kNumTracked = 3 + body::kNumFingertips;
 constexpr int kTracked[kNumTracked] = {
     body::kHead,          body::kLeftWrist,     body::kRightWrist,     body::kLeftThumbTip,
     body::kLeftIndexTip,  body::kLeftMiddleTip, body::kLeftRingTip,    body::kLeftPinkyTip,
@@ -729,7 +728,10 @@ TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int
   const dno::WarmStart warm{at::stack(x0), at::stack(levels)};
   const dno::DnoResult result = dno::optimize(model.prior(), model.torch_body(), task, at::stack(z),
                                               {"stream", {stage}, 0, params.bf16}, &warm);
-  torch::NoGradGuard no_grad;
+  // What the tick keeps (the decoded window, its features) is only read again, never part of a
+  // graph: inference tensors, without autograd's version counting. The warm start and the
+  // chain's inputs stay ordinary tensors, since the next optimise step saves them for backward.
+  torch::InferenceMode inference;
   at::Tensor origins = at::tensor(origin).view({-1, 3}), yaws = at::tensor(yaw);
   if (params.align_window)
     align_to_head(model, result.features, at::stack(targets), at::stack(mask), &yaws, &origins);

@@ -32,6 +32,7 @@
 #include "body/body_model.h"
 #include "body/kinematics.h"
 #include "body/kinematics_torch.h"
+#include "core/fixed_vector.h"
 #include "diffusion/trainer.h"
 #include "stream/calibration.h"
 #include "stream/correction.h"
@@ -154,13 +155,16 @@ struct Timings {
   int steps = 0;              // optimiser steps in that tick
 };
 
+// The points a session can be given: head, wrists, fingertips.
+inline constexpr int kNumTracked = 3 + body::kNumFingertips;
+
 // A full body answering one tracker frame, at the user's size.
 struct BodyFrame {
   int64_t time_us = 0;          // the tracker frame's
   int64_t display_time_us = 0;  // the time the body is for: the frame's display time or time_us
   body::Pose pose;              // SMPL-X parameters, world (translation at the user's size)
   std::array<Eigen::Vector3f, body::kNumKeypoints> keypoints;  // world, metres
-  std::vector<Eigen::Vector3f> targets;  // tracked points given: head, wrists, fingertips
+  FixedVector<Eigen::Vector3f, kNumTracked> targets;  // tracked points given: head, wrists, tips
   Timings timings;
   float body_height_m = 0;  // the body's height it is at (Session::body_height_m())
 };

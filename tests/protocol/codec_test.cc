@@ -59,6 +59,34 @@ TEST(Codec, AbsentPartsAreNotSent) {
   EXPECT_EQ(std::get<TrackerFrame>(m.value()).valid, kHead);
 }
 
+// The encoder reuses one builder a thread: every count of points, encoded one after another
+// (a session's answers), must come back as it went.
+TEST(Codec, PoseFramesOfEveryPointCountRoundTripBackToBack) {
+  SessionList opened;  // what a session's thread encodes first
+  opened.sessions.push_back({"replay-0-786068", "n", kHead, 0, 1.6f, false});
+  ASSERT_TRUE(decode(encode(opened)).ok());
+  // Fields at their defaults are left out of the buffer: both parities of the layout.
+  for (int n = 0; n <= 2 * kNumKeypoints + 1; ++n) {
+    PoseFrame p;
+    p.session = "replay-0-786068";
+    p.sequence = static_cast<uint32_t>(n % 2);
+    p.joints.assign(kNumKeypoints, Eigen::Vector3f(0, 1, 0));
+    p.timings.steps = static_cast<uint32_t>(n);
+    p.body_height_m = 1.6f;
+    p.display_time_us = 5;
+    const int count = n / 2;
+    for (int i = 0; i < count; ++i) p.targets.push_back(Eigen::Vector3f(0.01f * i, 1.5f, 0.2f));
+    Result<Message> m = decode(encode(p));
+    ASSERT_TRUE(m.ok()) << count << " targets: " << m.status().message();
+    const auto& q = std::get<PoseFrame>(m.value());
+    ASSERT_EQ(q.targets.size(), static_cast<size_t>(count));
+    if (count > 0) {
+      EXPECT_TRUE(q.targets.back().isApprox(p.targets.back()));
+    }
+    EXPECT_EQ(q.joints.size(), 65u);
+  }
+}
+
 TEST(Codec, PoseFrameAndTheOtherMessagesRoundTrip) {
   PoseFrame p;
   p.session = "s-1";

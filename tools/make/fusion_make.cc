@@ -98,8 +98,8 @@ Status write_preview(const data::Sequence& seq, const at::Tensor& positions,
     protocol::set_joint_axis_angles(pose.axis_angle, &frame);
     const int64_t fi = static_cast<int64_t>(f);
     for (int j = 0; j < body::kNumKeypoints; ++j)
-      frame.joints.emplace_back(k[fi][j][0], k[fi][j][1], k[fi][j][2]);
-    if (f < targets.size()) frame.targets = targets[f];
+      frame.joints.push_back({k[fi][j][0], k[fi][j][1], k[fi][j][2]});
+    if (f < targets.size()) frame.targets.assign(targets[f].begin(), targets[f].end());
     FUSION_RETURN_IF_ERROR(out.write(frame.timestamp_us, protocol::Message(std::move(frame))));
   }
   return ok_status();
