@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 
 #include "core/rotation.h"
 #include "core/strings.h"
@@ -102,6 +103,15 @@ constexpr double kZeroBone = 1e-6;
 
 // Bones within this angle of the body's rest bones count as a T-pose.
 constexpr double kTPoseTolerance = 3 * M_PI / 180;
+
+// The knees and elbows, as the SMPL-X joints above, at and below each.
+struct Hinge {
+  int top, mid, bottom;
+};
+constexpr Hinge kHinges[] = {{kLeftHip, kLeftKnee, kLeftAnkle},
+                             {kRightHip, kRightKnee, kRightAnkle},
+                             {kLeftShoulder, kLeftElbow, kLeftWrist},
+                             {kRightShoulder, kRightElbow, kRightWrist}};
 
 }  // namespace
 
@@ -263,149 +273,166 @@ Eigen::Isometry3d Retargeter::to_smplx_world(const Eigen::Isometry3d& source) co
 }
 
 Status Retargeter::align(std::string_view file) {
-  const auto& joints = bvh_->joints();
-  const BodyModel& model = *model_;
-  // A descendant b of joint a in a's frame when every rotation is zero (the BVH bind pose, in
-  // which every joint's frame is the root's): the sum of the offsets on the way down.
-  const Matrix3d to_world = up_ * reflect_;
-  auto local = [&](int a, int b) -> Vector3d {
-    Vector3d v = Vector3d::Zero();
-    for (int k = b; k >= 0 && k != a; k = joints[k].parent) v += joints[k].offset;
-    return to_world * v;
-  };
-  auto driver = [&](int j) { return j >= 0 && j < kNumJoints ? drivers_[j].source : -1; };
-
-  // Bending axes of the knees and elbows, from the motion: the mean over frames of
-  // (upper bone x lower bone), in the frames of the upper and lower joints.
-  struct Hinge {
-    int top, mid, bottom;
-    Vector3d flexion;  // direction the lower bone swings to when the joint bends (T-pose)
-  };
-  std::vector<Hinge> hinges;
-  if (!hand_only_) {
-    hinges = {{kLeftHip, kLeftKnee, kLeftAnkle, -Vector3d::UnitZ()},
-              {kRightHip, kRightKnee, kRightAnkle, -Vector3d::UnitZ()},
-              {kLeftShoulder, kLeftElbow, kLeftWrist, Vector3d::UnitZ()},
-              {kRightShoulder, kRightElbow, kRightWrist, Vector3d::UnitZ()}};
-  }
-  std::array<Vector3d, kNumJoints> hinge_axis;  // per SMPL-X joint, in its driver's frame
-  std::array<bool, kNumJoints> has_hinge{};
-  {
-    std::vector<Eigen::Isometry3d> w;
-    std::vector<std::array<Vector3d, 2>> sums(hinges.size(), {Vector3d::Zero(), Vector3d::Zero()});
-    const int stride = std::max(1, bvh_->num_frames() / 400);
-    int count = 0;
-    for (int f = 0; f < bvh_->num_frames(); f += stride, ++count) {
-      source_world(f, &w);
-      for (size_t h = 0; h < hinges.size(); ++h) {
-        const int a = driver(hinges[h].top), b = driver(hinges[h].mid),
-                  c = driver(hinges[h].bottom);
-        const Vector3d upper = (w[b].translation() - w[a].translation()).normalized();
-        const Vector3d lower = (w[c].translation() - w[b].translation()).normalized();
-        const Vector3d n = upper.cross(lower);
-        sums[h][0] += w[a].linear().transpose() * n;
-        sums[h][1] += w[b].linear().transpose() * n;
-      }
-    }
-    for (size_t h = 0; h < hinges.size(); ++h) {
-      // Less than about 3 degrees of mean bend says nothing about the axis: carry the parent's.
-      for (int k = 0; k < 2; ++k) {
-        const int j = k == 0 ? hinges[h].top : hinges[h].mid;
-        if (sums[h][k].norm() / count > 0.05) {
-          hinge_axis[j] = sums[h][k].normalized();
-          has_hinge[j] = true;
-        }
-      }
-    }
-  }
-
+  const HingeAxes hinges = hinge_axes();
+  // Whether every bone towards a driven joint lies along the body's rest bone.
   bool bind_is_tpose = !hand_only_;
   for (int j = 0; j < kNumJoints; ++j) {
     const int s = drivers_[j].source;
     if (s < 0) continue;
-    const int parent_j = keypoint_parents()[j];
-    // Primary direction: towards the next driven joint down SMPL-X's chain.
-    Vector3d u = Vector3d::Zero(), d = Vector3d::Zero();
-    for (int c = primary_child(j); c >= 0; c = c < kNumJoints ? primary_child(c) : -1) {
-      const int sc = c < kNumJoints ? drivers_[c].source : -1;
-      const bool below = sc >= 0 && bvh_->is_ancestor(s, sc);
-      if (below && local(s, sc).norm() > kZeroBone) {
-        u = local(s, sc);
-        d = rest(model, c) - rest(model, j);
-        break;
-      }
-      // Past a spread joint, or a driven child at the joint's own place (a bone of zero length,
-      // as CMU's LowerBack under Hips), the next driven joint down gives the direction.
-      if (c >= kNumJoints || (drivers_[c].spread_to < 0 && !below)) break;
-    }
-    const bool driven_child = u.norm() > 0;
-    if (!driven_child) {
-      // No driven child: the source's own first child bone, else the joint's own bone extended.
-      const int c = primary_child(j);
-      d = Vector3d::UnitY();
-      if (c >= 0) d = rest(model, c) - rest(model, j);
-      // The first child's bone; children at the joint's own place (zero-length bones) are
-      // looked through, down the first child of each.
-      for (int k = s; u.norm() == 0;) {
-        int child = -1;
-        for (size_t i = 0; i < joints.size() && child < 0; ++i)
-          if (joints[i].parent == k) child = static_cast<int>(i);
-        if (child < 0) break;
-        if (local(s, child).norm() > kZeroBone) u = local(s, child);
-        k = child;
-      }
-      if (u.norm() == 0) u = to_world * joints[s].offset;
-      if (u.norm() == 0) {
-        return Status::error(ErrorCode::kInvalidArgument,
-                             cat(file, ": joint '", joints[s].name, "' has no bone to align"));
-      }
-      if (c < 0 && parent_j >= 0) d = rest(model, j) - rest(model, parent_j);
-    }
-
-    // Secondary direction.
-    Vector3d v = Vector3d::Zero(), e = Vector3d::Zero();
-    auto lateral = [&](int left, int right) {
-      const int sl = driver(left), sr = driver(right);
-      if (sl < 0 || sr < 0) return;
-      v = local(s, sl) - local(s, sr);
-      e = rest(model, left) - rest(model, right);
-    };
-    if (j == kPelvis) lateral(kLeftHip, kRightHip);
-    if (j == kSpine3) lateral(kLeftCollar, kRightCollar);
-    if (j == kLeftWrist) lateral(kLeftIndex1, kLeftPinky1);
-    if (j == kRightWrist) lateral(kRightIndex1, kRightPinky1);
-    if (has_hinge[j]) {
-      const bool leg = j == kLeftHip || j == kRightHip || j == kLeftKnee || j == kRightKnee;
-      v = hinge_axis[j];
-      e = d.normalized().cross(Vector3d(0, 0, leg ? -1 : 1));
-    }
-
-    Matrix3d a;
-    if (v.norm() > 1e-9 && std::abs(v.normalized().dot(u.normalized())) < 0.95) {
-      a = two_vector_alignment(u, v, d, e);
+    // Primary direction: the bone towards the next driven joint, else the source's own bone.
+    const std::optional<DirectionPair> child_bone = bone_to_driven_child(j);
+    DirectionPair primary;
+    if (child_bone) {
+      primary = *child_bone;
     } else {
-      // Carry the nearest aligned source ancestor's alignment down, then swing onto the bone.
-      Matrix3d inherited = Matrix3d::Identity();
-      for (int p = joints[s].parent; p >= 0; p = joints[p].parent) {
-        if (aligned_[p]) {
-          inherited = alignment_[p];
-          break;
-        }
-      }
-      a = swing(inherited * u, d) * inherited;
+      FUSION_ASSIGN_OR_RETURN(primary, own_bone(j, file));
     }
-    alignment_[s] = a;
+    alignment_[s] = rest_alignment(s, primary, secondary_direction(j, primary.body, hinges));
     aligned_[s] = true;
-    if (driven_child)
-      bind_is_tpose =
-          bind_is_tpose && u.normalized().dot(d.normalized()) > std::cos(kTPoseTolerance);
+    if (child_bone) {
+      bind_is_tpose = bind_is_tpose && primary.source.normalized().dot(primary.body.normalized()) >
+                                           std::cos(kTPoseTolerance);
+    }
   }
   // A skeleton whose bind pose already is SMPL-X's T-pose (an SMPL-X BVH, most T-posed rigs):
   // BVH frames coincide at zero rotation, so the identity is the exact alignment.
   if (bind_is_tpose) {
-    for (size_t k = 0; k < alignment_.size(); ++k) alignment_[k].setIdentity();
+    for (Matrix3d& a : alignment_) a.setIdentity();
   }
   return ok_status();
+}
+
+int Retargeter::driver(int j) const { return j >= 0 && j < kNumJoints ? drivers_[j].source : -1; }
+
+Matrix3d Retargeter::to_world_axes() const { return up_ * reflect_; }
+
+Vector3d Retargeter::bind_offset(int a, int b) const {
+  const auto& joints = bvh_->joints();
+  Vector3d v = Vector3d::Zero();
+  for (int k = b; k >= 0 && k != a; k = joints[k].parent) v += joints[k].offset;
+  return to_world_axes() * v;
+}
+
+Retargeter::HingeAxes Retargeter::hinge_axes() const {
+  HingeAxes axes;
+  if (hand_only_) return axes;
+  // Per hinge: the sum of (upper bone x lower bone) in the top joint's and the middle joint's
+  // frames, over at most about 400 frames.
+  std::vector<std::array<Vector3d, 2>> sums(std::size(kHinges),
+                                            {Vector3d::Zero(), Vector3d::Zero()});
+  std::vector<Eigen::Isometry3d> w;
+  const int stride = std::max(1, bvh_->num_frames() / 400);
+  int count = 0;
+  for (int f = 0; f < bvh_->num_frames(); f += stride, ++count) {
+    source_world(f, &w);
+    for (size_t h = 0; h < std::size(kHinges); ++h) {
+      const int a = driver(kHinges[h].top), b = driver(kHinges[h].mid),
+                c = driver(kHinges[h].bottom);
+      const Vector3d upper = (w[b].translation() - w[a].translation()).normalized();
+      const Vector3d lower = (w[c].translation() - w[b].translation()).normalized();
+      const Vector3d n = upper.cross(lower);
+      sums[h][0] += w[a].linear().transpose() * n;
+      sums[h][1] += w[b].linear().transpose() * n;
+    }
+  }
+  // Less than about 3 degrees of mean bend says nothing about the axis: the parent's is carried.
+  for (size_t h = 0; h < std::size(kHinges); ++h) {
+    for (int k = 0; k < 2; ++k) {
+      const int j = k == 0 ? kHinges[h].top : kHinges[h].mid;
+      if (sums[h][k].norm() / count > 0.05) axes[j] = sums[h][k].normalized();
+    }
+  }
+  return axes;
+}
+
+std::optional<Retargeter::DirectionPair> Retargeter::bone_to_driven_child(int j) const {
+  const int s = drivers_[j].source;
+  for (int c = primary_child(j); c >= 0; c = c < kNumJoints ? primary_child(c) : -1) {
+    const int sc = driver(c);
+    const bool below = sc >= 0 && bvh_->is_ancestor(s, sc);
+    if (below) {
+      const Vector3d bone = bind_offset(s, sc);
+      if (bone.norm() > kZeroBone) return DirectionPair{bone, rest(*model_, c) - rest(*model_, j)};
+    }
+    // Past a spread joint, or a driven child at the joint's own place (a bone of zero length,
+    // as CMU's LowerBack under Hips), the next driven joint down gives the direction.
+    if (c >= kNumJoints || (drivers_[c].spread_to < 0 && !below)) break;
+  }
+  return std::nullopt;
+}
+
+Result<Retargeter::DirectionPair> Retargeter::own_bone(int j, std::string_view file) const {
+  const auto& joints = bvh_->joints();
+  const int s = drivers_[j].source;
+  DirectionPair bone;
+  bone.source = first_child_bone(s);
+  if (bone.source.norm() == 0) bone.source = to_world_axes() * joints[s].offset;
+  if (bone.source.norm() == 0) {
+    return Status::error(ErrorCode::kInvalidArgument,
+                         cat(file, ": joint '", joints[s].name, "' has no bone to align"));
+  }
+  // The body's bone towards the primary child, else the joint's own bone extended, else up.
+  const int c = primary_child(j), parent_j = keypoint_parents()[j];
+  bone.body = Vector3d::UnitY();
+  if (c >= 0) {
+    bone.body = rest(*model_, c) - rest(*model_, j);
+  } else if (parent_j >= 0) {
+    bone.body = rest(*model_, j) - rest(*model_, parent_j);
+  }
+  return bone;
+}
+
+Vector3d Retargeter::first_child_bone(int s) const {
+  const auto& joints = bvh_->joints();
+  for (int k = s;;) {
+    int child = -1;
+    for (size_t i = 0; i < joints.size() && child < 0; ++i)
+      if (joints[i].parent == k) child = static_cast<int>(i);
+    if (child < 0) return Vector3d::Zero();
+    const Vector3d bone = bind_offset(s, child);
+    if (bone.norm() > kZeroBone) return bone;
+    k = child;
+  }
+}
+
+Retargeter::DirectionPair Retargeter::secondary_direction(int j, const Vector3d& primary_body,
+                                                          const HingeAxes& hinges) const {
+  const int s = drivers_[j].source;
+  DirectionPair second;
+  auto lateral = [&](int left, int right) {
+    const int sl = driver(left), sr = driver(right);
+    if (sl < 0 || sr < 0) return;
+    second.source = bind_offset(s, sl) - bind_offset(s, sr);
+    second.body = rest(*model_, left) - rest(*model_, right);
+  };
+  if (j == kPelvis) lateral(kLeftHip, kRightHip);
+  if (j == kSpine3) lateral(kLeftCollar, kRightCollar);
+  if (j == kLeftWrist) lateral(kLeftIndex1, kLeftPinky1);
+  if (j == kRightWrist) lateral(kRightIndex1, kRightPinky1);
+  if (hinges[j]) {
+    // In the T-pose legs bend towards -z and arms towards +z, across the bone.
+    const bool leg = j == kLeftHip || j == kRightHip || j == kLeftKnee || j == kRightKnee;
+    second.source = *hinges[j];
+    second.body = primary_body.normalized().cross(Vector3d(0, 0, leg ? -1 : 1));
+  }
+  return second;
+}
+
+Matrix3d Retargeter::rest_alignment(int s, const DirectionPair& primary,
+                                    const DirectionPair& secondary) const {
+  const Vector3d &u = primary.source, &v = secondary.source;
+  if (v.norm() > 1e-9 && std::abs(v.normalized().dot(u.normalized())) < 0.95)
+    return two_vector_alignment(u, v, primary.body, secondary.body);
+  // Carry the nearest aligned source ancestor's alignment down, then swing onto the bone.
+  const Matrix3d inherited = inherited_alignment(s);
+  return swing(inherited * u, primary.body) * inherited;
+}
+
+Matrix3d Retargeter::inherited_alignment(int s) const {
+  const auto& joints = bvh_->joints();
+  for (int p = joints[s].parent; p >= 0; p = joints[p].parent)
+    if (aligned_[p]) return alignment_[p];
+  return Matrix3d::Identity();
 }
 
 void Retargeter::world_rotations(const std::vector<Eigen::Isometry3d>& source,

@@ -22,6 +22,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -89,12 +90,54 @@ class Retargeter {
 
  private:
   Retargeter(const BvhMotion& bvh, std::shared_ptr<const body::BodyModel> model);
+  // Fills alignment_ and aligned_ (A of every driving BVH joint) from the bind pose and the
+  // motion; errors name `file`.
   Status align(std::string_view file);
   // Source world transforms of one frame, reflected and turned Y-up, in metres.
   void source_world(int frame, std::vector<Eigen::Isometry3d>* out) const;
   // The SMPL-X world rotation of every joint at `frame`, from source world transforms.
   void world_rotations(const std::vector<Eigen::Isometry3d>& source,
                        std::array<Eigen::Matrix3d, body::kNumJoints>* out) const;
+
+  // The stages of align().
+
+  // One direction A matches: `source` in the BVH bind pose (SMPL-X world axes, file units) onto
+  // `body` in the body's rest pose (metres); zero where there is none.
+  struct DirectionPair {
+    Eigen::Vector3d source = Eigen::Vector3d::Zero();
+    Eigen::Vector3d body = Eigen::Vector3d::Zero();
+  };
+  // Per SMPL-X joint: its bending axis measured from the motion, unit, in its driver's frame.
+  using HingeAxes = std::array<std::optional<Eigen::Vector3d>, body::kNumJoints>;
+  // The BVH joint driving SMPL-X joint `j`; -1 where none drives it or `j` is a fingertip.
+  int driver(int j) const;
+  // Source file axes to SMPL-X world axes: the reflection, then the up axis.
+  Eigen::Matrix3d to_world_axes() const;
+  // BVH joint `b` from its ancestor `a` in the bind pose (zero rotations, every joint's frame the
+  // root's): the sum of the offsets on the way down, in SMPL-X world axes, file units.
+  Eigen::Vector3d bind_offset(int a, int b) const;
+  // The hips', knees', shoulders' and elbows' axes: the mean over frames of upper x lower bone,
+  // where it bends enough to tell (none for hand retargets).
+  HingeAxes hinge_axes() const;
+  // SMPL-X joint `j`'s bone towards the next driven joint down its chain; none where no driven
+  // joint lies below its source at a distance.
+  std::optional<DirectionPair> bone_to_driven_child(int j) const;
+  // SMPL-X joint `j`'s bone where it has no driven child: the source's first child bone, else its
+  // own offset, onto the body's bone from `j`. Errors (naming `file`) when the source has no bone.
+  Result<DirectionPair> own_bone(int j, std::string_view file) const;
+  // BVH joint `s` to the first of its first-child descendants not at its own place (bind pose,
+  // SMPL-X world axes); zero where there is none.
+  Eigen::Vector3d first_child_bone(int s) const;
+  // SMPL-X joint `j`'s second direction: the left-right line of the hips, the collars or the
+  // knuckles, or its hinge axis (onto the body's, across `primary_body`); zero where it has none.
+  DirectionPair secondary_direction(int j, const Eigen::Vector3d& primary_body,
+                                    const HingeAxes& hinges) const;
+  // A of BVH joint `s`: from both directions where the secondary is usable, else the inherited
+  // alignment swung onto the primary bone.
+  Eigen::Matrix3d rest_alignment(int s, const DirectionPair& primary,
+                                 const DirectionPair& secondary) const;
+  // The alignment of BVH joint `s`'s nearest aligned ancestor; the identity where it has none.
+  Eigen::Matrix3d inherited_alignment(int s) const;
 
   struct Driver {
     int source = -1;     // BVH joint whose world rotation this SMPL-X joint takes
