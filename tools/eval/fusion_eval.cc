@@ -59,6 +59,10 @@ constexpr Flag kFlags[] = {
     {"--out", "FILE", "the report (JSON)", true},
 };
 
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
 // The paper's Table 1 shape: one table per task, a row per method.
 std::string markdown(const json& report) {
   static const std::vector<std::pair<const char*, const char*>> kColumns = {
@@ -171,33 +175,189 @@ at::Tensor sequential_features(const diffusion::Prior& prior, const body::TorchB
   return out;
 }
 
-Status run(const Flags& a) {
-  FUSION_ASSIGN_OR_RETURN(const dno::TaskSpec spec, dno::task_spec(a.get("--task")));
-  const std::string method = a.get("--method");
-  if (method != "paper" && method != "fast" && method != "ik" && method != "sequential" &&
+// How the keypoints are predicted: --method and, for all but ik, its DNO schedule.
+struct Method {
+  std::string name;         // --method
+  bool ik = false;          // no prior: per-frame damped least squares
+  bool sequential = false;  // the paper's ablation: the hands first, then the body
+  dno::Schedule schedule;   // ik: the name alone; bf16 from --precision
+
+  // The method's key in the report: the schedule's name, "_bf16" added under bf16.
+  std::string report_entry() const {
+    return (schedule.name == name ? name : schedule.name) + (schedule.bf16 ? "_bf16" : "");
+  }
+};
+
+// The method from --method, --schedule and --precision, checked against the task.
+Result<Method> parse_method(const Flags& a, const dno::TaskSpec& spec) {
+  Method m;
+  m.name = a.get("--method");
+  if (m.name != "paper" && m.name != "fast" && m.name != "ik" && m.name != "sequential" &&
       !a.has("--schedule"))
     return Status::error(ErrorCode::kInvalidArgument,
-                         cat("unknown method '", method, "' (ik, sequential, paper, fast)"));
-  const bool sequential = method == "sequential";
-  if (sequential && split_fingertips(spec).first.positions.empty()) {
+                         cat("unknown method '", m.name, "' (ik, sequential, paper, fast)"));
+  m.sequential = m.name == "sequential";
+  if (m.sequential && split_fingertips(spec).first.positions.empty()) {
     return Status::error(ErrorCode::kInvalidArgument,
                          cat("method 'sequential' needs a task that observes the fingertips ",
                              "(fingertips, vr), not '", spec.name, "'"));
   }
-  const bool ik = method == "ik";
-  dno::Schedule schedule{method, {}, 0};
-  if (!ik) {
-    FUSION_ASSIGN_OR_RETURN(schedule, dno::schedule(a.has("--schedule") ? a.get("--schedule")
-                                                    : sequential        ? "paper"
-                                                                        : method));
-    if (sequential) schedule.name = "sequential";
-    const std::string precision = a.get("--precision", "fp32");
-    if (precision != "fp32" && precision != "bf16")
-      return Status::error(ErrorCode::kInvalidArgument,
-                           cat("--precision '", precision, "': expected fp32 or bf16"));
-    schedule.bf16 = precision == "bf16";
+  m.ik = m.name == "ik";
+  m.schedule = {m.name, {}, 0};
+  if (m.ik) return m;
+  FUSION_ASSIGN_OR_RETURN(m.schedule, dno::schedule(a.has("--schedule") ? a.get("--schedule")
+                                                    : m.sequential      ? "paper"
+                                                                        : m.name));
+  if (m.sequential) m.schedule.name = "sequential";
+  const std::string precision = a.get("--precision", "fp32");
+  if (precision != "fp32" && precision != "bf16")
+    return Status::error(ErrorCode::kInvalidArgument,
+                         cat("--precision '", precision, "': expected fp32 or bf16"));
+  m.schedule.bf16 = precision == "bf16";
+  return m;
+}
+
+// What every batch is evaluated with.
+struct Evaluation {
+  const dno::TaskSpec& spec;
+  const Method& method;
+  const diffusion::Prior& prior;
+  const body::BodyModel& model;
+  const body::TorchBody& body;
+};
+
+// Windows order[start, start + count) of the split: (count, N, D) float features.
+at::Tensor window_features(const data::Dataset& dataset, const data::Dataset::Split& split,
+                           const at::Tensor& order, int64_t start, int64_t count) {
+  std::vector<at::Tensor> rows;
+  for (int64_t i = 0; i < count; ++i) {
+    const int64_t w = order[start + i].item<int64_t>();
+    rows.push_back(torch::from_blob(const_cast<float*>(dataset.window(split, w)),
+                                    {dataset.frames(), dataset.feature_dim()})
+                       .clone());
   }
+  return torch::stack(rows);
+}
+
+motion::Decoded decode_truth(const body::TorchBody& body, const at::Tensor& features) {
+  torch::NoGradGuard no_grad;
+  return motion::decode_canonical(body, features);
+}
+
+// The method's keypoints for a batch, (count, N, 65, 3), from its true features (count, N, D)
+// and their decoding. The DNO methods start from noise drawn from `noise_seed` alone.
+at::Tensor predict(const Evaluation& ev, const at::Tensor& features, const motion::Decoded& truth,
+                   uint64_t noise_seed) {
+  if (ev.method.ik) return ik_positions(ev.model, ev.spec, truth);
+  torch::manual_seed(noise_seed);
+  const at::Tensor z0 = torch::randn(features.sizes());
+  const at::Tensor predicted =
+      ev.method.sequential
+          ? sequential_features(ev.prior, ev.body, ev.spec, truth, z0, ev.method.schedule)
+          : dno::optimize(ev.prior, ev.body, dno::make_task(ev.spec, truth), z0, ev.method.schedule)
+                .features;
+  torch::NoGradGuard no_grad;
+  return motion::decode_canonical(ev.body, predicted).fk.positions;
+}
+
+// The errors summed over the windows scored so far.
+struct ErrorSums {
+  std::map<std::string, double> sums;  // by report key; shares in percent
+  double traj[3] = {0, 0, 0};          // 100 for each window whose track fails at 50, 10, 5 cm
+
+  void add(const motion::WindowErrors& e) {
+    sums["avg_error_cm"] += e.avg_error_cm;
+    sums["loc_err_50"] += 100 * e.loc_fail[0];
+    sums["loc_err_10"] += 100 * e.loc_fail[1];
+    sums["loc_err_5"] += 100 * e.loc_fail[2];
+    for (int k = 0; k < 3; ++k) traj[k] += e.traj_fail[k] ? 100 : 0;
+    sums["skating_ratio"] += 100 * e.skating_ratio;
+    sums["mpjpe_cm"] += e.mpjpe_cm;
+    sums["mpjpe_body_cm"] += e.mpjpe_body_cm;
+    sums["mpjpe_lower_cm"] += e.mpjpe_lower_cm;
+    sums["mpjpe_hands_cm"] += e.mpjpe_hands_cm;
+    sums["mpjve_cm_s"] += e.mpjve_cm_s;
+    sums["jitter"] += e.jitter;
+  }
+
+  // The means over n windows, by report key.
+  json means(int64_t n) const {
+    json m;
+    for (const auto& [k, v] : sums) m[k] = v / static_cast<double>(n);
+    m["traj_err_50"] = traj[0] / n;
+    m["traj_err_10"] = traj[1] / n;
+    m["traj_err_5"] = traj[2] / n;
+    return m;
+  }
+};
+
+// Every window of `order` predicted and scored, `batch` at a time, with a progress line after
+// each batch: the report's figures for the method.
+json evaluate(const Evaluation& ev, const data::Dataset& dataset, const data::Dataset::Split& split,
+              const at::Tensor& order, int batch, int seed) {
+  const int64_t n = order.size(0);
+  ErrorSums sums;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int64_t start = 0; start < n; start += batch) {
+    const int64_t count = std::min<int64_t>(batch, n - start);
+    const at::Tensor features = window_features(dataset, split, order, start, count);
+    const motion::Decoded truth = decode_truth(ev.body, features);
+    const at::Tensor predicted = predict(
+        ev, features, truth, static_cast<uint64_t>(seed) * 1000003 + static_cast<uint64_t>(start));
+    torch::NoGradGuard no_grad;
+    for (int64_t i = 0; i < count; ++i) {
+      sums.add(motion::window_errors(predicted[i], truth.fk.positions[i], ev.spec.positions,
+                                     dataset.fps()));
+    }
+    const double elapsed = seconds_since(t0);
+    const int64_t done = start + count;
+    std::fprintf(stderr, "fusion-eval %s/%s: %lld/%lld windows, %.1f s/window, ETA %.0f s\n",
+                 ev.spec.name.c_str(), ev.method.name.c_str(), static_cast<long long>(done),
+                 static_cast<long long>(n), elapsed / done, elapsed / done * (n - done));
+  }
+  json m = sums.means(n);
+  m["seconds_per_window"] = seconds_since(t0) / n;
+  m["windows"] = n;
+  return m;
+}
+
+// What the report records of the run besides its figures.
+struct ReportEntry {
+  std::string task, method;  // the results' keys
+  std::string model, data, split;
+  int64_t model_step = 0;
+};
+
+// Adds the entry to the report at `out`, keeping its other task/method entries, and rewrites the
+// Markdown table next to it from the whole report.
+Status write_report(const std::string& out, const ReportEntry& entry, const json& figures) {
+  json report = json::object();
+  if (std::ifstream in(out); in) report = json::parse(in, nullptr, false);
+  if (!report.is_object() || !report.contains("results")) report = {{"results", json::object()}};
+  report["results"][entry.task][entry.method] = figures;
+  report["model"] = entry.model;
+  report["model_step"] = entry.model_step;
+  report["data"] = entry.data;
+  report["split"] = entry.split;
+  std::error_code ec;
+  if (!fs::path(out).parent_path().empty()) fs::create_directories(fs::path(out).parent_path(), ec);
+  const std::string md_path =
+      (fs::path(out).parent_path() / (fs::path(out).stem().string() + ".md")).string();
+  std::ofstream json_file(out), md_file(md_path);
+  json_file << report.dump(2) << "\n";
+  md_file << markdown(report);
+  if (!json_file || !md_file)
+    return Status::error(ErrorCode::kIoError, cat("'", out, "': cannot write the report"));
+  return ok_status();
+}
+
+Status run(const Flags& a) {
+  // The task, the method and the prior.
+  FUSION_ASSIGN_OR_RETURN(const dno::TaskSpec spec, dno::task_spec(a.get("--task")));
+  FUSION_ASSIGN_OR_RETURN(const Method method, parse_method(a, spec));
   FUSION_ASSIGN_OR_RETURN(const diffusion::Prior prior, diffusion::load_prior(a.get("--model")));
+
+  // The windows: an even spread over the split, the same for every method.
   FUSION_ASSIGN_OR_RETURN(const data::Dataset dataset, data::Dataset::open(a.get("--data")));
   const std::string split_name = a.has("--split") ? a.get("--split") : "test";
   FUSION_ASSIGN_OR_RETURN(const data::Dataset::Split* split, dataset.split(split_name));
@@ -209,104 +369,26 @@ Status run(const Flags& a) {
   FUSION_ASSIGN_OR_RETURN(const int batch, a.positive("--batch", 8));
   FUSION_ASSIGN_OR_RETURN(const int seed, a.positive("--seed", 1));
   const int64_t n = std::min<int64_t>(max_windows, split->windows);
-  // An even spread over the split, the same for every method.
   const at::Tensor order =
       torch::linspace(0, static_cast<double>(split->windows - 1), n).to(torch::kLong);
 
+  // Every window predicted and scored.
   const auto model = body::BodyModel::default_body();
   const body::TorchBody body(*model);
-  std::vector<int> observed = spec.positions;
-  std::map<std::string, double> sums;
-  double traj[3] = {0, 0, 0};
-  const auto t0 = std::chrono::steady_clock::now();
-  for (int64_t start = 0; start < n; start += batch) {
-    const int64_t count = std::min<int64_t>(batch, n - start);
-    std::vector<at::Tensor> rows;
-    for (int64_t i = 0; i < count; ++i) {
-      const int64_t w = order[start + i].item<int64_t>();
-      rows.push_back(torch::from_blob(const_cast<float*>(dataset.window(*split, w)),
-                                      {dataset.frames(), dataset.feature_dim()})
-                         .clone());
-    }
-    const at::Tensor truth_features = torch::stack(rows);
-    motion::Decoded truth;
-    {
-      torch::NoGradGuard no_grad;
-      truth = motion::decode_canonical(body, truth_features);
-    }
-    at::Tensor predicted;  // (count, N, 65, 3)
-    if (ik) {
-      predicted = ik_positions(*model, spec, truth);
-    } else {
-      torch::manual_seed(static_cast<uint64_t>(seed) * 1000003 + static_cast<uint64_t>(start));
-      const at::Tensor z0 = torch::randn({count, dataset.frames(), dataset.feature_dim()});
-      at::Tensor features;
-      if (sequential) {
-        features = sequential_features(prior, body, spec, truth, z0, schedule);
-      } else {
-        features = dno::optimize(prior, body, dno::make_task(spec, truth), z0, schedule).features;
-      }
-      torch::NoGradGuard no_grad;
-      predicted = motion::decode_canonical(body, features).fk.positions;
-    }
-    torch::NoGradGuard no_grad;
-    for (int64_t i = 0; i < count; ++i) {
-      const motion::WindowErrors e =
-          motion::window_errors(predicted[i], truth.fk.positions[i], observed, dataset.fps());
-      sums["avg_error_cm"] += e.avg_error_cm;
-      sums["loc_err_50"] += 100 * e.loc_fail[0];
-      sums["loc_err_10"] += 100 * e.loc_fail[1];
-      sums["loc_err_5"] += 100 * e.loc_fail[2];
-      for (int k = 0; k < 3; ++k) traj[k] += e.traj_fail[k] ? 100 : 0;
-      sums["skating_ratio"] += 100 * e.skating_ratio;
-      sums["mpjpe_cm"] += e.mpjpe_cm;
-      sums["mpjpe_body_cm"] += e.mpjpe_body_cm;
-      sums["mpjpe_lower_cm"] += e.mpjpe_lower_cm;
-      sums["mpjpe_hands_cm"] += e.mpjpe_hands_cm;
-      sums["mpjve_cm_s"] += e.mpjve_cm_s;
-      sums["jitter"] += e.jitter;
-    }
-    const double elapsed =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    const int64_t done = start + count;
-    std::fprintf(stderr, "fusion-eval %s/%s: %lld/%lld windows, %.1f s/window, ETA %.0f s\n",
-                 spec.name.c_str(), method.c_str(), static_cast<long long>(done),
-                 static_cast<long long>(n), elapsed / done, elapsed / done * (n - done));
-  }
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  json m;
-  for (const auto& [k, v] : sums) m[k] = v / static_cast<double>(n);
-  m["traj_err_50"] = traj[0] / n;
-  m["traj_err_10"] = traj[1] / n;
-  m["traj_err_5"] = traj[2] / n;
-  m["seconds_per_window"] = seconds / n;
-  m["windows"] = n;
+  const json figures =
+      evaluate({spec, method, prior, *model, body}, dataset, *split, order, batch, seed);
 
+  // The report, and its headline on stdout.
   const std::string out = a.get("--out");
-  json report = json::object();
-  if (std::ifstream in(out); in) report = json::parse(in, nullptr, false);
-  if (!report.is_object() || !report.contains("results")) report = {{"results", json::object()}};
-  const std::string entry =
-      (schedule.name == method ? method : schedule.name) + (schedule.bf16 ? "_bf16" : "");
-  report["results"][spec.name][entry] = m;
-  report["model"] = a.get("--model");
-  report["model_step"] = prior.step;
-  report["data"] = a.get("--data");
-  report["split"] = split_name;
-  std::error_code ec;
-  if (!fs::path(out).parent_path().empty()) fs::create_directories(fs::path(out).parent_path(), ec);
-  const std::string md_path =
-      (fs::path(out).parent_path() / (fs::path(out).stem().string() + ".md")).string();
-  std::ofstream json_file(out), md_file(md_path);
-  json_file << report.dump(2) << "\n";
-  md_file << markdown(report);
-  if (!json_file || !md_file)
-    return Status::error(ErrorCode::kIoError, cat("'", out, "': cannot write the report"));
+  FUSION_RETURN_IF_ERROR(write_report(
+      out,
+      {spec.name, method.report_entry(), a.get("--model"), a.get("--data"), split_name, prior.step},
+      figures));
   std::printf(
       "%s/%s over %lld windows: avg error %.2f cm, MPJPE %.2f cm, skating %.2f%%, %.2f s/window\n",
-      spec.name.c_str(), method.c_str(), static_cast<long long>(n), m["avg_error_cm"].get<double>(),
-      m["mpjpe_cm"].get<double>(), m["skating_ratio"].get<double>(), seconds / n);
+      spec.name.c_str(), method.name.c_str(), static_cast<long long>(n),
+      figures.at("avg_error_cm").get<double>(), figures.at("mpjpe_cm").get<double>(),
+      figures.at("skating_ratio").get<double>(), figures.at("seconds_per_window").get<double>());
   return ok_status();
 }
 

@@ -24,6 +24,7 @@
 #include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -65,9 +66,9 @@ constexpr Flag kFlags[] = {
     {"--export", "FILE", "the inference file (averaged weights) at each save"},
 };
 constexpr int kValidationWindows = 128;
-constexpr int kCurveWindows = 32;
-constexpr int64_t kPlateauSteps = 5000;  // of the validation batch, for the reconstruction curve
+constexpr int kCurveWindows = 32;  // of the validation batch, for the reconstruction curve
 constexpr int kCurveLevels[] = {0, 50, 100, 150, 200, 250};
+constexpr int64_t kPlateauSteps = 5000;  // without a 0.5% gain on the best validation loss
 constexpr int kLogEvery = 10;
 
 std::atomic<bool> g_stop{false};
@@ -90,7 +91,11 @@ std::string format_duration(double seconds) {
   return s >= 3600 ? cat(s / 3600, "h", (s % 3600) / 60, "m") : cat(s / 60, "m", s % 60, "s");
 }
 
-// Rows of the loss CSV that survive a resume (step <= the checkpoint's).
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Rows of a log CSV that survive a resume (step <= the checkpoint's).
 std::vector<std::string> kept_rows(const std::string& csv, int64_t up_to_step) {
   std::vector<std::string> rows;
   std::ifstream in(csv);
@@ -101,6 +106,34 @@ std::vector<std::string> kept_rows(const std::string& csv, int64_t up_to_step) {
     if (std::strtoll(line.c_str(), nullptr, 10) <= up_to_step) rows.push_back(line);
   }
   return rows;
+}
+
+// A CSV file with its header and, on a resume, the earlier runs' rows up to the checkpoint's step.
+std::ofstream open_csv(const std::string& path, const char* header, bool resumed, int64_t step) {
+  const std::vector<std::string> kept =
+      resumed ? kept_rows(path, step) : std::vector<std::string>{};
+  std::ofstream csv(path, std::ios::trunc);
+  csv << header << "\n";
+  for (const auto& row : kept) csv << row << "\n";
+  csv.flush();  // a run stopped before its first row keeps the rows it resumed
+  return csv;
+}
+
+// The loss log and the reconstruction curve.
+struct Logs {
+  std::ofstream loss;   // FILE.csv
+  std::ofstream curve;  // FILE.recon.csv
+};
+
+Logs open_logs(const std::string& out, bool resumed, int64_t step) {
+  Logs logs;
+  logs.loss = open_csv(out + ".csv",
+                       "step,seconds,loss,reconstruction,geometry,foot,val_loss,val_reconstruction",
+                       resumed, step);
+  logs.curve =
+      open_csv(out + ".recon.csv", "step,t,mpjpe_cm,body_mpjpe_cm,root_relative_cm,last_frame_cm",
+               resumed, step);
+  return logs;
 }
 
 void write_plot(const std::string& csv, const std::string& svg, const std::string& title) {
@@ -124,240 +157,362 @@ void write_plot(const std::string& csv, const std::string& svg, const std::strin
   std::ofstream(svg) << tools::loss_plot_svg({train, val, geometry, foot}, title);
 }
 
+// The run's own flags; the trainer's options are in its checkpoint.
+struct RunOptions {
+  std::string data;         // --data: the prepared dataset
+  std::string out;          // --out: the checkpoint, with FILE.csv, FILE.svg, FILE.recon.csv
+  std::string resume;       // --resume: the checkpoint to go on from; empty: a fresh run
+  std::string export_path;  // --export: the inference file at each save; empty: none
+  int steps = 0;            // --steps: train up to this step
+  int val_every = 250;      // --val-every: steps between validations
+  int save_every = 250;     // --save-every: steps between checkpoints
+};
+
+Result<RunOptions> run_options(const Flags& a) {
+  RunOptions o;
+  FUSION_ASSIGN_OR_RETURN(o.steps, a.positive("--steps", o.steps));
+  FUSION_ASSIGN_OR_RETURN(o.val_every, a.positive("--val-every", o.val_every));
+  FUSION_ASSIGN_OR_RETURN(o.save_every, a.positive("--save-every", o.save_every));
+  o.data = a.get("--data");
+  o.out = a.get("--out");
+  o.resume = a.get("--resume");
+  o.export_path = a.get("--export");
+  return o;
+}
+
+// The trainer's normalisation statistics, (D,) float each.
+struct Normalization {
+  at::Tensor mean, std_dev;
+  at::Tensor normalize(const at::Tensor& x) const { return (x - mean) / std_dev; }
+  at::Tensor denormalize(const at::Tensor& x) const { return x * std_dev + mean; }
+};
+
+// Geometry and foot skating on the default body, weights 1 (the paper's 1/1/1). The terms read
+// `norm` at each step: the caller fills it once the trainer that holds them exists.
+diffusion::ExtraLosses body_losses(const body::TorchBody& torch_body, const Normalization& norm) {
+  return [&torch_body, &norm](const at::Tensor& predicted, const at::Tensor& truth) {
+    const motion::GeometryTerms g =
+        motion::geometry_terms(torch_body, norm.denormalize(predicted), norm.denormalize(truth));
+    return std::vector<std::pair<std::string, at::Tensor>>{{"geometry", g.geometry},
+                                                           {"foot", g.foot_skating}};
+  };
+}
+
+// Plateau detection: the best validation loss (fixed batch and noise) and its step; a plateau
+// is kPlateauSteps without a 0.5% improvement on it.
+struct Plateau {
+  double best_loss = std::numeric_limits<double>::infinity();
+  int64_t best_step = 0;
+
+  // Takes the validation loss at `step`, and says on stderr when the run is on a plateau.
+  void update(int64_t step, double loss) {
+    if (loss < best_loss * (1 - 0.005)) {
+      best_loss = loss;
+      best_step = step;
+    } else if (step - best_step >= kPlateauSteps) {
+      std::fprintf(stderr,
+                   "plateau: the validation loss has not improved on %.4f (step %lld) for %lld "
+                   "steps\n",
+                   best_loss, static_cast<long long>(best_step),
+                   static_cast<long long>(step - best_step));
+    }
+  }
+
+  // The best loss, its step and whether `step` is on a plateau, once there has been a validation.
+  void write_metadata(nlohmann::json& m, int64_t step) const {
+    if (!std::isfinite(best_loss)) return;
+    m["best_val_loss"] = best_loss;
+    m["best_val_step"] = best_step;
+    m["plateau"] = step - best_step >= kPlateauSteps;
+  }
+};
+
+// What a checkpoint's metadata carries into the run that resumes it.
+struct History {
+  double previous_seconds = 0;  // wall time of the runs before this one
+  Plateau plateau;
+};
+
+Result<History> read_history(const std::string& path) {
+  FUSION_ASSIGN_OR_RETURN(const diffusion::Prior prior, diffusion::load_prior(path));
+  History h;
+  const auto meta = nlohmann::json::parse(prior.metadata_json, nullptr, false);
+  if (meta.is_object() && meta.contains("wall_seconds"))
+    h.previous_seconds = meta["wall_seconds"].get<double>();
+  if (meta.is_object() && meta.contains("best_val_loss")) {
+    h.plateau.best_loss = meta["best_val_loss"].get<double>();
+    h.plateau.best_step = meta["best_val_step"].get<int64_t>();
+  }
+  return h;
+}
+
+// A trainer ready for its next step, with the history it continues (empty for a fresh one).
+struct Started {
+  diffusion::Trainer trainer;
+  History history;
+};
+
+// The options of a fresh run: TrainOptions' defaults, replaced by the flags given.
+Result<diffusion::TrainOptions> train_options(const Flags& a) {
+  diffusion::TrainOptions options;
+  FUSION_ASSIGN_OR_RETURN(options.batch, a.positive("--batch", options.batch));
+  FUSION_ASSIGN_OR_RETURN(const int seed, a.positive("--seed", static_cast<int>(options.seed)));
+  options.seed = static_cast<uint64_t>(seed);
+  FUSION_ASSIGN_OR_RETURN(options.learning_rate, a.positive_number("--lr", options.learning_rate));
+  FUSION_ASSIGN_OR_RETURN(options.warmup_steps, a.positive("--warmup", options.warmup_steps));
+  FUSION_ASSIGN_OR_RETURN(options.decay_steps, a.positive("--decay-steps", options.decay_steps));
+  if (a.has("--frame-noise")) {
+    char* end = nullptr;
+    const std::string text = a.get("--frame-noise");
+    options.frame_noise = std::strtod(text.c_str(), &end);
+    if (end == text.c_str() || *end != 0 || !(options.frame_noise >= 0) || options.frame_noise > 1)
+      return Status::error(ErrorCode::kInvalidArgument,
+                           cat("--frame-noise '", text, "': expected a number in [0, 1]"));
+  }
+  const std::string precision = a.get("--precision", "fp32");
+  if (precision != "fp32" && precision != "bf16")
+    return Status::error(ErrorCode::kInvalidArgument,
+                         cat("--precision '", precision, "': expected fp32 or bf16"));
+  options.bf16 = precision == "bf16";
+  return options;
+}
+
+// A new trainer: the --config denoiser on the dataset's normalisation, with the flags' options.
+Result<Started> fresh_trainer(const Flags& a, const data::Dataset& dataset,
+                              const diffusion::ExtraLosses& extra) {
+  FUSION_ASSIGN_OR_RETURN(const diffusion::DenoiserConfig config,
+                          diffusion::denoiser_config(a.get("--config")));
+  FUSION_ASSIGN_OR_RETURN(
+      const motion::Normalizer normalizer,
+      motion::Normalizer::load(dataset.normalization_path(), dataset.feature_dim()));
+  FUSION_ASSIGN_OR_RETURN(const diffusion::TrainOptions options, train_options(a));
+  torch::manual_seed(options.seed);  // the initial weights, the data order and the noise
+  return Started{diffusion::Trainer(config, options, normalizer.mean(), normalizer.std(), extra),
+                 {}};
+}
+
+// The --resume checkpoint's trainer, which keeps its options: flags that would change them are
+// ignored with a warning.
+Result<Started> resumed_trainer(const Flags& a, const diffusion::ExtraLosses& extra) {
+  const std::string path = a.get("--resume");
+  for (const char* ignored : {"--config", "--batch", "--lr", "--seed", "--warmup", "--decay-steps",
+                              "--frame-noise", "--precision"})
+    if (!a.get(ignored).empty())
+      std::fprintf(stderr, "fusion-train: %s ignored: a resumed run keeps its checkpoint's\n",
+                   ignored);
+  // The metadata first: loading builds a model, which draws from the generator that resume()
+  // restores.
+  FUSION_ASSIGN_OR_RETURN(const History history, read_history(path));
+  FUSION_ASSIGN_OR_RETURN(diffusion::Trainer trainer, diffusion::Trainer::resume(path, extra));
+  std::fprintf(stderr, "fusion-train: resumed %s at step %lld\n", path.c_str(),
+               static_cast<long long>(trainer.steps_done()));
+  return Started{std::move(trainer), history};
+}
+
+Status check_fits(const diffusion::DenoiserConfig& config, const data::Dataset& dataset) {
+  if (config.feature_dim == dataset.feature_dim() && config.frames >= dataset.frames())
+    return ok_status();
+  return Status::error(
+      ErrorCode::kInvalidArgument,
+      cat("config '", config.name, "' takes ", config.frames, " frames of ", config.feature_dim,
+          " features; the dataset has ", dataset.frames(), " of ", dataset.feature_dim()));
+}
+
+// A fixed validation batch: the first windows, spread over the split; (V, N, D) normalised,
+// undefined when the split is empty.
+at::Tensor validation_batch(const data::Dataset& dataset, const data::Dataset::Split& split,
+                            const Normalization& norm) {
+  if (split.windows == 0) return {};
+  const int64_t n = std::min<int64_t>(kValidationWindows, split.windows);
+  const auto idx = torch::linspace(0, static_cast<double>(split.windows - 1), n).to(torch::kLong);
+  return norm.normalize(gather(dataset, split, idx));
+}
+
+// Training losses summed over the steps since the last row of the loss log.
+struct LossWindow {
+  double total = 0;
+  std::map<std::string, double> terms;  // by name: "reconstruction", "geometry", "foot"
+  int count = 0;
+
+  void add(const diffusion::StepLosses& l) {
+    total += l.total;
+    for (const auto& [name, v] : l.terms) terms[name] += v;
+    ++count;
+  }
+  double mean() const { return total / count; }
+  double mean(const std::string& term) const {
+    const auto it = terms.find(term);
+    return (it == terms.end() ? 0.0 : it->second) / count;
+  }
+  void clear() { *this = {}; }
+};
+
+// What the training loop reads and never changes.
+struct LoopInputs {
+  const RunOptions& options;
+  const data::Dataset& dataset;
+  const data::Dataset::Split& train_split;
+  const data::Dataset::Split& val_split;
+  const body::TorchBody& torch_body;
+  const Normalization& norm;
+  at::Tensor val_batch;  // (V, N, D) normalised; undefined without validation windows
+};
+
+// What the training loop writes.
+struct LoopState {
+  diffusion::Trainer& trainer;
+  History& history;
+  Logs logs;
+  std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
+  int64_t first_step = trainer.steps_done();  // of this run
+  LossWindow window = {};
+  std::optional<diffusion::StepLosses> last_val = std::nullopt;  // the latest validation's
+};
+
+// One optimisation step on a random batch; an error once the loss is no longer finite.
+Result<diffusion::StepLosses> train_step(const LoopInputs& in, diffusion::Trainer& trainer) {
+  const at::Tensor idx =
+      torch::randint(in.train_split.windows, {trainer.options().batch}, torch::kLong);
+  const at::Tensor batch = in.norm.normalize(gather(in.dataset, in.train_split, idx));
+  const diffusion::StepLosses l = trainer.step(batch);
+  if (!std::isfinite(l.total)) {
+    return Status::error(
+        ErrorCode::kInternal,
+        cat("loss is not finite at step ", trainer.steps_done(), "; the last checkpoint is kept"));
+  }
+  return l;
+}
+
+// The reconstruction curve: the averaged model's x0 from noised validation windows.
+void log_curve(const LoopInputs& in, LoopState& st, int64_t step) {
+  const at::Tensor clean = in.val_batch.slice(0, 0, kCurveWindows);
+  std::string line;
+  for (const int t : kCurveLevels) {
+    const at::Tensor predicted = st.trainer.reconstruct(clean, t, 777);
+    const motion::ReconstructionErrors e = motion::reconstruction_errors(
+        in.torch_body, in.norm.denormalize(predicted), in.norm.denormalize(clean));
+    st.logs.curve << step << "," << t << "," << e.mpjpe_cm << "," << e.body_mpjpe_cm << ","
+                  << e.root_relative_cm << "," << e.last_frame_cm << "\n";
+    line += cat(" t", t, " ", static_cast<int>(std::lround(e.mpjpe_cm * 10)) / 10.0);
+  }
+  st.logs.curve.flush();
+  std::fprintf(stderr, "reconstruction MPJPE (cm):%s\n", line.c_str());
+}
+
+// The validation losses, the reconstruction curve and the plateau check at `step`.
+void validate(const LoopInputs& in, LoopState& st, int64_t step) {
+  st.last_val = st.trainer.evaluate(in.val_batch, 12345);
+  log_curve(in, st, step);
+  st.history.plateau.update(step, st.last_val->total);
+}
+
+// A row of the loss log and a progress line, over the steps since the last; `validated`: this
+// step's validation goes in the row.
+void log_progress(const LoopInputs& in, LoopState& st, int64_t step, bool validated) {
+  const int steps = in.options.steps;
+  const std::string val_cells =
+      validated ? cat(st.last_val->total, ",", st.last_val->terms[0].second) : ",";
+  const LossWindow& w = st.window;
+  const double rate = (step - st.first_step) / std::max(seconds_since(st.t0), 1e-9);
+  st.logs.loss << step << "," << st.history.previous_seconds + seconds_since(st.t0) << ","
+               << w.mean() << "," << w.mean("reconstruction") << "," << w.mean("geometry") << ","
+               << w.mean("foot") << "," << val_cells << "\n";
+  st.logs.loss.flush();
+  std::fprintf(stderr,
+               "step %lld/%d  %.2f steps/s  loss %.4f (rec %.4f geo %.5f foot %.6f)%s  ETA %s\n",
+               static_cast<long long>(step), steps, rate, w.mean(), w.mean("reconstruction"),
+               w.mean("geometry"), w.mean("foot"),
+               st.last_val ? cat("  val ", st.last_val->total).c_str() : "",
+               format_duration((steps - step) / std::max(rate, 1e-9)).c_str());
+  st.window.clear();
+}
+
+// The checkpoint's metadata (JSON text): the data, the run so far and its latest losses.
+std::string metadata(const LoopInputs& in, const LoopState& st) {
+  const int64_t step = st.trainer.steps_done();
+  nlohmann::json m = {{"data", in.options.data},
+                      {"train_windows", in.train_split.windows},
+                      {"window_frames", in.dataset.frames()},
+                      {"val_windows", in.val_split.windows},
+                      {"steps", step},
+                      {"wall_seconds", st.history.previous_seconds + seconds_since(st.t0)},
+                      {"threads", torch::get_num_threads()}};
+  if (st.window.count > 0) m["last_train_loss"] = st.window.mean();
+  if (st.last_val) m["last_val_loss"] = st.last_val->total;
+  st.history.plateau.write_metadata(m, step);
+  return m.dump();
+}
+
+// The checkpoint, the inference file (with --export) and the loss plot.
+Status checkpoint(const LoopInputs& in, const LoopState& st) {
+  const std::string& out = in.options.out;
+  FUSION_RETURN_IF_ERROR(st.trainer.save(out, metadata(in, st)));
+  if (!in.options.export_path.empty())
+    FUSION_RETURN_IF_ERROR(st.trainer.export_prior(in.options.export_path, metadata(in, st)));
+  write_plot(out + ".csv", out + ".svg",
+             cat("fusion-train ", st.trainer.model().config().name, ": ",
+                 fs::path(out).filename().string()));
+  return ok_status();
+}
+
+// Steps up to --steps or a signal: validating, logging and saving on their schedules, and saving
+// once more at the end.
+Status train(const LoopInputs& in, LoopState& st) {
+  const RunOptions& o = in.options;
+  while (st.trainer.steps_done() < o.steps && !g_stop) {
+    FUSION_ASSIGN_OR_RETURN(const diffusion::StepLosses losses, train_step(in, st.trainer));
+    st.window.add(losses);
+    const int64_t s = st.trainer.steps_done();
+    const bool validated = in.val_batch.defined() && (s % o.val_every == 0 || s == o.steps);
+    if (validated) validate(in, st, s);
+    if (s % kLogEvery == 0 || validated || s == o.steps) log_progress(in, st, s, validated);
+    if (s % o.save_every == 0) FUSION_RETURN_IF_ERROR(checkpoint(in, st));
+  }
+  FUSION_RETURN_IF_ERROR(checkpoint(in, st));
+  std::fprintf(stderr, "fusion-train: %s at step %lld (%s this run)\n", g_stop ? "stopped" : "done",
+               static_cast<long long>(st.trainer.steps_done()),
+               format_duration(seconds_since(st.t0)).c_str());
+  return ok_status();
+}
+
 Status run(const Flags& a) {
+  // The dataset and the run's own flags.
   FUSION_ASSIGN_OR_RETURN(const data::Dataset dataset, data::Dataset::open(a.get("--data")));
   FUSION_ASSIGN_OR_RETURN(const data::Dataset::Split* train_split, dataset.split("train"));
   FUSION_ASSIGN_OR_RETURN(const data::Dataset::Split* val_split, dataset.split("val"));
   if (train_split->windows == 0)
     return Status::error(ErrorCode::kFailedPrecondition,
                          cat(a.get("--data"), ": no training windows"));
-  FUSION_ASSIGN_OR_RETURN(const int steps, a.positive("--steps", 0));
-  FUSION_ASSIGN_OR_RETURN(const int val_every, a.positive("--val-every", 250));
-  FUSION_ASSIGN_OR_RETURN(const int save_every, a.positive("--save-every", 250));
-  const std::string out = a.get("--out");
+  FUSION_ASSIGN_OR_RETURN(const RunOptions options, run_options(a));
 
-  // Geometry and foot skating on the default body, weights 1 (the paper's 1/1/1).
+  // The body-aware loss terms, on the trainer's normalisation once it is built.
   const auto body = body::BodyModel::default_body();
   const body::TorchBody torch_body(*body);
-  at::Tensor mean, std_dev;
-  auto extra = [&](const at::Tensor& predicted, const at::Tensor& truth) {
-    const motion::GeometryTerms g =
-        motion::geometry_terms(torch_body, predicted * std_dev + mean, truth * std_dev + mean);
-    return std::vector<std::pair<std::string, at::Tensor>>{{"geometry", g.geometry},
-                                                           {"foot", g.foot_skating}};
-  };
+  Normalization norm;
+  const diffusion::ExtraLosses extra = body_losses(torch_body, norm);
 
-  std::unique_ptr<diffusion::Trainer> trainer;
-  double previous_seconds = 0;
-  // Plateau detection: the best validation loss (fixed batch and noise) and its step; a
-  // plateau is kPlateauSteps without a 0.5% improvement on it.
-  double best_val = std::numeric_limits<double>::infinity();
-  int64_t best_val_step = 0;
-  if (!a.get("--resume").empty()) {
-    for (const char* ignored : {"--config", "--batch", "--lr", "--seed", "--warmup",
-                                "--decay-steps", "--frame-noise", "--precision"})
-      if (!a.get(ignored).empty())
-        std::fprintf(stderr, "fusion-train: %s ignored: a resumed run keeps its checkpoint's\n",
-                     ignored);
-    {
-      // The metadata first: loading builds a model, which draws from the generator that
-      // resume() restores.
-      FUSION_ASSIGN_OR_RETURN(const diffusion::Prior prior,
-                              diffusion::load_prior(a.get("--resume")));
-      const auto meta = nlohmann::json::parse(prior.metadata_json, nullptr, false);
-      if (meta.is_object() && meta.contains("wall_seconds"))
-        previous_seconds = meta["wall_seconds"].get<double>();
-      if (meta.is_object() && meta.contains("best_val_loss")) {
-        best_val = meta["best_val_loss"].get<double>();
-        best_val_step = meta["best_val_step"].get<int64_t>();
-      }
-    }
-    FUSION_ASSIGN_OR_RETURN(diffusion::Trainer t,
-                            diffusion::Trainer::resume(a.get("--resume"), extra));
-    trainer = std::make_unique<diffusion::Trainer>(std::move(t));
-    std::fprintf(stderr, "fusion-train: resumed %s at step %lld\n", a.get("--resume").c_str(),
-                 static_cast<long long>(trainer->steps_done()));
-  } else {
-    FUSION_ASSIGN_OR_RETURN(const diffusion::DenoiserConfig config,
-                            diffusion::denoiser_config(a.get("--config")));
-    FUSION_ASSIGN_OR_RETURN(
-        const motion::Normalizer normalizer,
-        motion::Normalizer::load(dataset.normalization_path(), dataset.feature_dim()));
-    diffusion::TrainOptions options;
-    FUSION_ASSIGN_OR_RETURN(const int batch, a.positive("--batch", options.batch));
-    FUSION_ASSIGN_OR_RETURN(const int seed, a.positive("--seed", static_cast<int>(options.seed)));
-    options.batch = static_cast<int>(batch);
-    options.seed = static_cast<uint64_t>(seed);
-    FUSION_ASSIGN_OR_RETURN(options.learning_rate,
-                            a.positive_number("--lr", options.learning_rate));
-    FUSION_ASSIGN_OR_RETURN(options.warmup_steps, a.positive("--warmup", options.warmup_steps));
-    FUSION_ASSIGN_OR_RETURN(options.decay_steps, a.positive("--decay-steps", options.decay_steps));
-    if (a.has("--frame-noise")) {
-      char* end = nullptr;
-      const std::string text = a.get("--frame-noise");
-      options.frame_noise = std::strtod(text.c_str(), &end);
-      if (end == text.c_str() || *end != 0 || !(options.frame_noise >= 0) ||
-          options.frame_noise > 1)
-        return Status::error(ErrorCode::kInvalidArgument,
-                             cat("--frame-noise '", text, "': expected a number in [0, 1]"));
-    }
-    const std::string precision = a.get("--precision", "fp32");
-    if (precision != "fp32" && precision != "bf16")
-      return Status::error(ErrorCode::kInvalidArgument,
-                           cat("--precision '", precision, "': expected fp32 or bf16"));
-    options.bf16 = precision == "bf16";
-    torch::manual_seed(options.seed);
-    trainer = std::make_unique<diffusion::Trainer>(config, options, normalizer.mean(),
-                                                   normalizer.std(), extra);
-  }
-  mean = trainer->mean();
-  std_dev = trainer->std();
-  const auto& config = trainer->model().config();
-  if (config.feature_dim != dataset.feature_dim() || config.frames < dataset.frames()) {
-    return Status::error(
-        ErrorCode::kInvalidArgument,
-        cat("config '", config.name, "' takes ", config.frames, " frames of ", config.feature_dim,
-            " features; the dataset has ", dataset.frames(), " of ", dataset.feature_dim()));
-  }
+  // A fresh trainer, or the checkpoint's with the history its metadata carries.
+  FUSION_ASSIGN_OR_RETURN(Started started, options.resume.empty() ? fresh_trainer(a, dataset, extra)
+                                                                  : resumed_trainer(a, extra));
+  diffusion::Trainer& trainer = started.trainer;
+  norm = {trainer.mean(), trainer.std()};
+  const auto& config = trainer.model().config();
+  FUSION_RETURN_IF_ERROR(check_fits(config, dataset));
   std::fprintf(
       stderr, "fusion-train: config %s, %lld parameters, %lld training windows, %lld validation\n",
-      config.name.c_str(), static_cast<long long>(trainer->model().parameter_count()),
+      config.name.c_str(), static_cast<long long>(trainer.model().parameter_count()),
       static_cast<long long>(train_split->windows), static_cast<long long>(val_split->windows));
 
-  // A fixed validation batch: the first windows, spread over the split.
-  at::Tensor val_batch;
-  if (val_split->windows > 0) {
-    const int64_t n = std::min<int64_t>(kValidationWindows, val_split->windows);
-    const auto idx =
-        torch::linspace(0, static_cast<double>(val_split->windows - 1), n).to(torch::kLong);
-    val_batch = (gather(dataset, *val_split, idx) - mean) / std_dev;
-  }
+  // The fixed validation batch, and the logs with the rows a resume keeps.
+  const at::Tensor val_batch = validation_batch(dataset, *val_split, norm);
+  Logs logs = open_logs(options.out, !options.resume.empty(), trainer.steps_done());
 
-  const std::string csv = out + ".csv";
-  const std::vector<std::string> kept = a.get("--resume").empty()
-                                            ? std::vector<std::string>{}
-                                            : kept_rows(csv, trainer->steps_done());
-  std::ofstream log(csv, std::ios::trunc);
-  log << "step,seconds,loss,reconstruction,geometry,foot,val_loss,val_reconstruction\n";
-  for (const auto& row : kept) log << row << "\n";
-  log.flush();
-
-  // The reconstruction curve: the averaged model's x0 from noised validation windows.
-  const std::string curve_csv = out + ".recon.csv";
-  const std::vector<std::string> curve_kept = a.get("--resume").empty()
-                                                  ? std::vector<std::string>{}
-                                                  : kept_rows(curve_csv, trainer->steps_done());
-  std::ofstream curve_log(curve_csv, std::ios::trunc);
-  curve_log << "step,t,mpjpe_cm,body_mpjpe_cm,root_relative_cm,last_frame_cm\n";
-  for (const auto& row : curve_kept) curve_log << row << "\n";
-  curve_log.flush();  // a run stopped before its first validation keeps the curve it resumed
-  auto log_curve = [&](int64_t s) {
-    const at::Tensor clean = val_batch.slice(0, 0, kCurveWindows);
-    std::string line;
-    for (const int t : kCurveLevels) {
-      const at::Tensor predicted = trainer->reconstruct(clean, t, 777);
-      const motion::ReconstructionErrors e = motion::reconstruction_errors(
-          torch_body, predicted * std_dev + mean, clean * std_dev + mean);
-      curve_log << s << "," << t << "," << e.mpjpe_cm << "," << e.body_mpjpe_cm << ","
-                << e.root_relative_cm << "," << e.last_frame_cm << "\n";
-      line += cat(" t", t, " ", static_cast<int>(std::lround(e.mpjpe_cm * 10)) / 10.0);
-    }
-    curve_log.flush();
-    std::fprintf(stderr, "reconstruction MPJPE (cm):%s\n", line.c_str());
-  };
-
+  // Training until --steps or SIGINT / SIGTERM, which save a checkpoint and stop.
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  const auto t0 = std::chrono::steady_clock::now();
-  auto elapsed = [&] {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  };
-  const int64_t first = trainer->steps_done();
-  std::map<std::string, double> window_sums;
-  double window_total = 0;
-  int window_count = 0;
-  auto metadata = [&](const diffusion::StepLosses* val) {
-    nlohmann::json m = {{"data", a.get("--data")},
-                        {"train_windows", train_split->windows},
-                        {"window_frames", dataset.frames()},
-                        {"val_windows", val_split->windows},
-                        {"steps", trainer->steps_done()},
-                        {"wall_seconds", previous_seconds + elapsed()},
-                        {"threads", torch::get_num_threads()}};
-    if (window_count > 0) m["last_train_loss"] = window_total / window_count;
-    if (val) m["last_val_loss"] = val->total;
-    if (std::isfinite(best_val)) {
-      m["best_val_loss"] = best_val;
-      m["best_val_step"] = best_val_step;
-      m["plateau"] = trainer->steps_done() - best_val_step >= kPlateauSteps;
-    }
-    return m.dump();
-  };
-  auto checkpoint = [&](const diffusion::StepLosses* val) -> Status {
-    FUSION_RETURN_IF_ERROR(trainer->save(out, metadata(val)));
-    if (!a.get("--export").empty())
-      FUSION_RETURN_IF_ERROR(trainer->export_prior(a.get("--export"), metadata(val)));
-    write_plot(csv, out + ".svg",
-               cat("fusion-train ", config.name, ": ", fs::path(out).filename().string()));
-    return ok_status();
-  };
-
-  diffusion::StepLosses last_val;
-  bool have_val = false;
-  while (trainer->steps_done() < steps && !g_stop) {
-    const at::Tensor idx =
-        torch::randint(train_split->windows, {trainer->options().batch}, torch::kLong);
-    const at::Tensor batch = (gather(dataset, *train_split, idx) - mean) / std_dev;
-    const diffusion::StepLosses l = trainer->step(batch);
-    if (!std::isfinite(l.total)) {
-      return Status::error(ErrorCode::kInternal,
-                           cat("loss is not finite at step ", trainer->steps_done(),
-                               "; the last checkpoint is kept"));
-    }
-    window_total += l.total;
-    for (const auto& [name, v] : l.terms) window_sums[name] += v;
-    ++window_count;
-    const int64_t s = trainer->steps_done();
-    std::string val_cells = ",";
-    if (val_batch.defined() && (s % val_every == 0 || s == steps)) {
-      last_val = trainer->evaluate(val_batch, 12345);
-      have_val = true;
-      val_cells = cat(last_val.total, ",", last_val.terms[0].second);
-      log_curve(s);
-      if (last_val.total < best_val * (1 - 0.005)) {
-        best_val = last_val.total;
-        best_val_step = s;
-      } else if (s - best_val_step >= kPlateauSteps) {
-        std::fprintf(stderr,
-                     "plateau: the validation loss has not improved on %.4f (step %lld) for %lld "
-                     "steps\n",
-                     best_val, static_cast<long long>(best_val_step),
-                     static_cast<long long>(s - best_val_step));
-      }
-    }
-    if (s % kLogEvery == 0 || val_cells != "," || s == steps) {
-      const double rate = (s - first) / std::max(elapsed(), 1e-9);
-      log << s << "," << previous_seconds + elapsed() << "," << window_total / window_count << ","
-          << window_sums["reconstruction"] / window_count << ","
-          << window_sums["geometry"] / window_count << "," << window_sums["foot"] / window_count
-          << "," << val_cells << "\n";
-      log.flush();
-      std::fprintf(
-          stderr, "step %lld/%d  %.2f steps/s  loss %.4f (rec %.4f geo %.5f foot %.6f)%s  ETA %s\n",
-          static_cast<long long>(s), steps, rate, window_total / window_count,
-          window_sums["reconstruction"] / window_count, window_sums["geometry"] / window_count,
-          window_sums["foot"] / window_count, have_val ? cat("  val ", last_val.total).c_str() : "",
-          format_duration((steps - s) / std::max(rate, 1e-9)).c_str());
-      window_sums.clear();
-      window_total = 0;
-      window_count = 0;
-    }
-    if (s % save_every == 0) FUSION_RETURN_IF_ERROR(checkpoint(have_val ? &last_val : nullptr));
-  }
-  FUSION_RETURN_IF_ERROR(checkpoint(have_val ? &last_val : nullptr));
-  std::fprintf(stderr, "fusion-train: %s at step %lld (%s this run)\n", g_stop ? "stopped" : "done",
-               static_cast<long long>(trainer->steps_done()), format_duration(elapsed()).c_str());
-  return ok_status();
+  const LoopInputs in{options, dataset, *train_split, *val_split, torch_body, norm, val_batch};
+  LoopState st{trainer, started.history, std::move(logs)};
+  return train(in, st);
 }
 
 }  // namespace
