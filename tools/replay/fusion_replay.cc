@@ -476,139 +476,247 @@ StreamQuality stream_quality(
   return q;
 }
 
-void run_session(int index, const Clip* clip, const Recorded* recorded, const Options& o,
-                 const body::BodyModel& model, protocol::RecordWriter* recorder,
-                 std::mutex* record_mutex, SessionReport* report) {
-  client::ClientOptions co;
-  co.endpoint = o.endpoint;
-  co.token = o.token;
-  co.client_name = cat("fusion-replay ", index);
-  co.session = o.session_prefix.empty() ? cat("replay-", index, "-", steady_now_us() % 1000000)
-                                        : cat(o.session_prefix, index);
-  co.inputs = protocol::kHead | protocol::kLeftWrist | protocol::kRightWrist | o.hand_parts;
-  co.body_height_m = o.body_height_m;
-  Result<std::unique_ptr<client::Client>> connected = client::Client::connect(co);
-  if (!connected.ok()) {
-    report->error = connected.status().message();
-    if (connected.status().code() == ErrorCode::kFailedPrecondition)
-      report->refused = true;
-    else
-      report->unanswered = true;
-    return;
+// One session over the network: a frame every 1/rate s (or the recording's frames at their
+// recorded times), and each answer measured into the report as it comes. One thread runs a
+// session; of what it is given only the recorder is shared, behind record_mutex.
+class ReplaySession {
+ public:
+  // clip: null when replaying a recording. recorder: null, or where the first session's messages
+  // go. All of them outlive the session.
+  ReplaySession(int index, const Clip* clip, const Recorded* recorded, const Options& o,
+                const body::BodyModel& model, protocol::RecordWriter* recorder,
+                std::mutex* record_mutex, SessionReport* report)
+      : index_(index),
+        clip_(clip),
+        recorded_(recorded),
+        o_(o),
+        model_(model),
+        recorder_(recorder),
+        record_mutex_(record_mutex),
+        report_(report),
+        rng_(static_cast<uint32_t>(1234 + index)),
+        noise_(0.0f, static_cast<float>(o.noise_m)) {}
+
+  // Runs the session to its end. A session the service refuses or does not answer is the
+  // report's (refused or unanswered, and error), for the caller to count, not a failure here.
+  void run() {
+    if (!connect()) return;
+    send_all();
+    drain();
+    report_->reopened = client_->reopened();
+    report_->session = client_->session();
   }
-  client::Client& c = *connected.value();
-  std::mt19937 rng(static_cast<uint32_t>(1234 + index));
-  std::normal_distribution<float> noise(0.0f, static_cast<float>(o.noise_m));
+
+ private:
   struct Sent {
-    int64_t at_us;
-    double clip_time;
+    int64_t at_us;     // steady clock
+    double clip_time;  // the clip's time its answer is scored at, s
   };
-  std::map<uint32_t, Sent> in_flight;
-  int64_t action_us = -1;  // the tracker time the action was asked at
+
+  // Opens the session; false, with the report's error and refused or unanswered set, when the
+  // service refuses it or does not answer.
+  bool connect() {
+    client::ClientOptions co;
+    co.endpoint = o_.endpoint;
+    co.token = o_.token;
+    co.client_name = cat("fusion-replay ", index_);
+    co.session = o_.session_prefix.empty() ? cat("replay-", index_, "-", steady_now_us() % 1000000)
+                                           : cat(o_.session_prefix, index_);
+    co.inputs = protocol::kHead | protocol::kLeftWrist | protocol::kRightWrist | o_.hand_parts;
+    co.body_height_m = o_.body_height_m;
+    Result<std::unique_ptr<client::Client>> connected = client::Client::connect(co);
+    if (!connected.ok()) {
+      report_->error = connected.status().message();
+      if (connected.status().code() == ErrorCode::kFailedPrecondition)
+        report_->refused = true;
+      else
+        report_->unanswered = true;
+      return false;
+    }
+    client_ = std::move(connected).value();
+    return true;
+  }
+
+  // Every frame at its time, taking the answers that come before it.
+  void send_all() {
+    const int64_t start_us = steady_now_us();
+    const int64_t total = replaying() ? static_cast<int64_t>(recorded_->frames.size())
+                                      : static_cast<int64_t>(o_.seconds * o_.rate);
+    for (int64_t i = 0; i < total; ++i) {
+      const double clip_time = replaying() ? 0 : static_cast<double>(i) / o_.rate;
+      receive_until(start_us + due_after_us(i, clip_time));
+      send(next_frame(i, clip_time), clip_time);
+    }
+  }
+
+  // A recording's frames are sent as they were; otherwise each is made from the clip.
+  bool replaying() const { return recorded_ != nullptr && !recorded_->frames.empty(); }
+
+  // How long after the first frame frame i is due, µs: as recorded, or at --rate.
+  int64_t due_after_us(int64_t i, double clip_time) const {
+    if (!replaying()) return static_cast<int64_t>(clip_time * 1e6);
+    const auto& frames = recorded_->frames;
+    return static_cast<int64_t>(frames[static_cast<size_t>(i)].first - frames[0].first);
+  }
+
+  // Frame i, stamped now: the recorded one, or the clip at clip_time as the trackers see it.
+  protocol::TrackerFrame next_frame(int64_t i, double clip_time) {
+    if (replaying()) {
+      protocol::TrackerFrame frame = recorded_->frames[static_cast<size_t>(i)].second;
+      frame.sequence = static_cast<uint32_t>(i);
+      frame.timestamp_us = static_cast<uint64_t>(tracker_now_us());
+      return frame;
+    }
+    body::FkFrame fk;
+    const uint32_t parts = tracked_at(*clip_, clip_time, o_, rng_, noise_, &fk);
+    protocol::TrackerFrame frame =
+        service::to_frame(stream::tracker_input(model_, fk, parts, tracker_now_us(), o_.scale),
+                          static_cast<uint32_t>(i));
+    if (o_.predict && o_.look_ahead_s > 0)
+      frame.predicted_display_time_us =
+          frame.timestamp_us + static_cast<uint64_t>(std::llround(o_.look_ahead_s * 1e6));
+    return frame;
+  }
+
   // The service ignores a frame not after the session's newest, and frames sent back to back
   // (catching up after a stall) can read the same microsecond: the tracker clock never repeats.
-  int64_t last_stamp_us = 0;
-  const auto tracker_now_us = [&] {
-    last_stamp_us = std::max(steady_now_us(), last_stamp_us + 1);
-    return last_stamp_us;
-  };
-  const auto record = [&](const protocol::Message& m) {
-    if (recorder == nullptr || index != 0) return;
-    std::lock_guard lock(*record_mutex);
-    (void)recorder->write(static_cast<uint64_t>(steady_now_us()), m);
-  };
-  int64_t last_answer_us = 0, last_warm_us = 0;
-  bool cold_again = false;  // answered from no solved window after answers from one
-  const auto take = [&](const protocol::Message& m) {
-    if (auto* e = std::get_if<protocol::ErrorMessage>(&m)) {
-      ++report->errors;
-      if (report->error.empty()) report->error = e->text;
+  int64_t tracker_now_us() {
+    last_stamp_us_ = std::max(steady_now_us(), last_stamp_us_ + 1);
+    return last_stamp_us_;
+  }
+
+  // A frame goes in flight before it is sent: a failed send is an unanswered frame.
+  void send(const protocol::TrackerFrame& frame, double clip_time) {
+    in_flight_[frame.sequence] = {steady_now_us(), clip_time + o_.look_ahead_s};
+    ask_for_action(frame, clip_time);
+    ++report_->tried;
+    if (client_->send(frame).ok()) {
+      ++report_->sent;
+      record(frame);
+    }
+  }
+
+  // --action with the first frame at or after --action-at; asked again with the next frame
+  // when asking fails.
+  void ask_for_action(const protocol::TrackerFrame& frame, double clip_time) {
+    if (o_.action != nullptr && action_us_ < 0 && clip_time >= o_.action_at_s) {
+      action_us_ = static_cast<int64_t>(frame.timestamp_us);
+      if (o_.send_action && !client_->act(o_.action->name).ok()) action_us_ = -1;
+    }
+  }
+
+  // Only the first session is recorded: the recording is one session's stream.
+  void record(const protocol::Message& m) {
+    if (recorder_ == nullptr || index_ != 0) return;
+    std::lock_guard lock(*record_mutex_);
+    (void)recorder_->write(static_cast<uint64_t>(steady_now_us()), m);
+  }
+
+  void receive_until(int64_t due_us) {
+    for (int64_t left = due_us - steady_now_us(); left > 0; left = due_us - steady_now_us())
+      if (auto m = client_->receive(static_cast<int>(std::max<int64_t>(1, left / 1000)))) take(*m);
+  }
+
+  // The last answers: up to 1 s for the frames still in flight.
+  void drain() {
+    const int64_t until_us = steady_now_us() + 1'000'000;
+    while (!in_flight_.empty() && steady_now_us() < until_us)
+      if (auto m = client_->receive(50)) take(*m);
+  }
+
+  // Errors are counted; every pose is recorded and timed, and one answering a frame still in
+  // flight is measured.
+  void take(const protocol::Message& m) {
+    if (const auto* e = std::get_if<protocol::ErrorMessage>(&m)) {
+      count_error(*e);
       return;
     }
     const auto* pose = std::get_if<protocol::PoseFrame>(&m);
     if (pose == nullptr) return;
-    const int64_t t = steady_now_us();
+    const int64_t t_us = steady_now_us();
     record(m);
-    if (last_answer_us > 0)
-      report->max_gap_ms =
-          std::max(report->max_gap_ms, static_cast<double>(t - last_answer_us) * 1e-3);
-    last_answer_us = t;
-    if (pose->timings.steps == 0 && last_warm_us > 0) cold_again = true;
-    if (pose->timings.steps > 0) {
-      if (cold_again)
-        report->rewarm_ms =
-            std::max(report->rewarm_ms, static_cast<double>(t - last_warm_us) * 1e-3);
-      cold_again = false;
-      last_warm_us = t;
-    }
-    const auto it = in_flight.find(pose->sequence);
-    if (it == in_flight.end()) return;
-    ++report->received;
-    report->latency_ms.push_back(static_cast<double>(t - it->second.at_us) * 1e-3);
-    report->window_age_ms.push_back(static_cast<double>(pose->timings.window_age_us) * 1e-3);
-    if (o.action != nullptr && action_us >= 0) {
-      const double since =
-          static_cast<double>(static_cast<int64_t>(pose->timestamp_us) - action_us) * 1e-6;
-      for (const dno::PlannedContact& pc : o.action->contacts)
-        if (since >= pc.start_s && since <= pc.end_s)
-          report->contact_m.push_back(
-              site_distance(model, *pose, model.find_site(pc.a), model.find_site(pc.b)));
-    }
-    if (clip != nullptr && pose->joints.size() == static_cast<size_t>(body::kNumKeypoints)) {
-      std::array<Eigen::Vector3f, body::kNumKeypoints> answer;
-      std::copy(pose->joints.begin(), pose->joints.end(), answer.begin());
-      score(model, o, answer, truth_at(*clip, it->second.clip_time, o), report);
-      report->heights.emplace_back(it->second.clip_time, pose->body_height_m);
-    }
-    in_flight.erase(it);
-  };
-  const int64_t start = steady_now_us();
-  const int64_t total = recorded != nullptr && !recorded->frames.empty()
-                            ? static_cast<int64_t>(recorded->frames.size())
-                            : static_cast<int64_t>(o.seconds * o.rate);
-  for (int64_t i = 0; i < total; ++i) {
-    int64_t due;
-    protocol::TrackerFrame frame;
-    double clip_time = 0;
-    if (recorded != nullptr && !recorded->frames.empty()) {
-      due = start + static_cast<int64_t>(recorded->frames[i].first - recorded->frames[0].first);
-      frame = recorded->frames[i].second;
-    } else {
-      clip_time = static_cast<double>(i) / o.rate;
-      due = start + static_cast<int64_t>(clip_time * 1e6);
-    }
-    for (int64_t left = due - steady_now_us(); left > 0; left = due - steady_now_us()) {
-      if (auto m = c.receive(static_cast<int>(std::max<int64_t>(1, left / 1000)))) take(*m);
-    }
-    if (recorded == nullptr || recorded->frames.empty()) {
-      body::FkFrame fk;
-      const uint32_t parts = tracked_at(*clip, clip_time, o, rng, noise, &fk);
-      frame = service::to_frame(stream::tracker_input(model, fk, parts, tracker_now_us(), o.scale),
-                                static_cast<uint32_t>(i));
-      if (o.predict && o.look_ahead_s > 0)
-        frame.predicted_display_time_us =
-            frame.timestamp_us + static_cast<uint64_t>(std::llround(o.look_ahead_s * 1e6));
-    } else {
-      frame.sequence = static_cast<uint32_t>(i);
-      frame.timestamp_us = static_cast<uint64_t>(tracker_now_us());
-    }
-    in_flight[frame.sequence] = {steady_now_us(), clip_time + o.look_ahead_s};
-    if (o.action != nullptr && action_us < 0 && clip_time >= o.action_at_s) {
-      action_us = static_cast<int64_t>(frame.timestamp_us);
-      if (o.send_action && !c.act(o.action->name).ok()) action_us = -1;
-    }
-    ++report->tried;
-    if (c.send(frame).ok()) {
-      ++report->sent;
-      record(frame);
+    time_gaps(*pose, t_us);
+    const auto it = in_flight_.find(pose->sequence);
+    if (it == in_flight_.end()) return;
+    ++report_->received;
+    time_latency(*pose, it->second.at_us, t_us);
+    measure_contacts(*pose);
+    score_against_clip(*pose, it->second.clip_time);
+    in_flight_.erase(it);
+  }
+
+  void count_error(const protocol::ErrorMessage& e) {
+    ++report_->errors;
+    if (report_->error.empty()) report_->error = e.text;
+  }
+
+  // The longest time between answers, and the longest from a warm answer to the next one after
+  // the session came back cold (a restart, a move).
+  void time_gaps(const protocol::PoseFrame& pose, int64_t t_us) {
+    if (last_answer_us_ > 0)
+      report_->max_gap_ms =
+          std::max(report_->max_gap_ms, static_cast<double>(t_us - last_answer_us_) * 1e-3);
+    last_answer_us_ = t_us;
+    if (pose.timings.steps == 0 && last_warm_us_ > 0) cold_again_ = true;
+    if (pose.timings.steps > 0) {
+      if (cold_again_)
+        report_->rewarm_ms =
+            std::max(report_->rewarm_ms, static_cast<double>(t_us - last_warm_us_) * 1e-3);
+      cold_again_ = false;
+      last_warm_us_ = t_us;
     }
   }
-  // The last answers.
-  const int64_t drain_until = steady_now_us() + 1'000'000;
-  while (!in_flight.empty() && steady_now_us() < drain_until)
-    if (auto m = c.receive(50)) take(*m);
-  report->reopened = c.reopened();
-  report->session = c.session();
+
+  void time_latency(const protocol::PoseFrame& pose, int64_t sent_us, int64_t t_us) {
+    report_->latency_ms.push_back(static_cast<double>(t_us - sent_us) * 1e-3);
+    report_->window_age_ms.push_back(static_cast<double>(pose.timings.window_age_us) * 1e-3);
+  }
+
+  // The plan's site pairs, in a pose at one of its contact times.
+  void measure_contacts(const protocol::PoseFrame& pose) {
+    if (o_.action == nullptr || action_us_ < 0) return;
+    const double since =
+        static_cast<double>(static_cast<int64_t>(pose.timestamp_us) - action_us_) * 1e-6;
+    for (const dno::PlannedContact& pc : o_.action->contacts)
+      if (since >= pc.start_s && since <= pc.end_s)
+        report_->contact_m.push_back(
+            site_distance(model_, pose, model_.find_site(pc.a), model_.find_site(pc.b)));
+  }
+
+  // Only a pose of every keypoint can be scored, and only against a clip (not a recording).
+  void score_against_clip(const protocol::PoseFrame& pose, double clip_time) {
+    if (clip_ == nullptr || pose.joints.size() != static_cast<size_t>(body::kNumKeypoints)) return;
+    std::array<Eigen::Vector3f, body::kNumKeypoints> answer;
+    std::copy(pose.joints.begin(), pose.joints.end(), answer.begin());
+    score(model_, o_, answer, truth_at(*clip_, clip_time, o_), report_);
+    report_->heights.emplace_back(clip_time, pose.body_height_m);
+  }
+
+  // What the session is given.
+  const int index_;
+  const Clip* clip_;
+  const Recorded* recorded_;
+  const Options& o_;
+  const body::BodyModel& model_;
+  protocol::RecordWriter* recorder_;
+  std::mutex* record_mutex_;
+  SessionReport* report_;
+
+  // What it owns and keeps between frames.
+  std::unique_ptr<client::Client> client_;
+  std::mt19937 rng_;                       // the tracker noise's, seeded per session
+  std::normal_distribution<float> noise_;  // --noise-cm, metres
+  std::map<uint32_t, Sent> in_flight_;     // by frame sequence
+  int64_t action_us_ = -1;                 // the tracker time the action was asked at
+  int64_t last_stamp_us_ = 0;
+  int64_t last_answer_us_ = 0, last_warm_us_ = 0;
+  bool cold_again_ = false;  // answered from no solved window after answers from one
+};
+
+void run_session(int index, const Clip* clip, const Recorded* recorded, const Options& o,
+                 const body::BodyModel& model, protocol::RecordWriter* recorder,
+                 std::mutex* record_mutex, SessionReport* report) {
+  ReplaySession(index, clip, recorded, o, model, recorder, record_mutex, report).run();
 }
 
 // The same stream through a stream::Session in this process, on the clip's clock: a tick runs
