@@ -6,8 +6,11 @@
 # at 4 s) and validation walk, run and turn takes (6 s each), at 30 Hz with head, wrists and
 # fingertips. Prints a markdown table: the answered stream's lower body against standing legs,
 # the solved window's newest frame (world and pelvis-relative legs, head) and the median tick.
+# TAKES=N streams the first N validation takes of each content instead of one and gives each
+# figure's mean over them, with the ratio's range (one take's figures move with the feedback
+# between ticks: a comparison of priors or settings needs several).
 #
-#   tools/replay/window_sweep.sh [MODEL] STEPS:CONFIG...
+#   [TAKES=N] tools/replay/window_sweep.sh [MODEL] STEPS:CONFIG...
 #
 # Needs build/datasets/seen and the unpacked captures (models/README.md).
 set -euo pipefail
@@ -17,14 +20,20 @@ if [ $# -gt 0 ] && [[ "$1" == *.pt ]]; then model=$1; shift; fi
 [ $# -gt 0 ] || { echo "usage: $0 [MODEL] STEPS:CONFIG..."; exit 2; }
 out=build/window_sweep
 mkdir -p "$out"
-take() {  # the first validation take of that content
+takes=${TAKES:-1}
+take() {  # the K-th validation take of that content
   local name
-  name=$(grep -m1 "_$1_" build/datasets/seen/splits/val.txt)
+  name=$(grep "_$1_" build/datasets/seen/splits/val.txt | sed -n "$2p")
+  [ -n "$name" ] || return 0
   (find build/data/bandai2 -name "$name.bvh" || true) | sort | sed -n 1p
 }
-walk=$(take walk) run=$(take run) turn=$(take walk-turn-left)
-for f in "$walk" "$run" "$turn"; do
-  [ -n "$f" ] || { echo "unpack the captures first (tools/test.sh does)"; exit 1; }
+clips=("windows:build/datasets/seen:3.9:8:1")
+for k in $(seq "$takes"); do
+  for content in walk:walk run:run turn:walk-turn-left; do
+    f=$(take "${content#*:}" "$k")
+    [ -n "$f" ] || { echo "unpack the captures first (tools/test.sh does)"; exit 1; }
+    clips+=("${content%%:*}:$f:6:1:$k")
+  done
 done
 echo "model: $model; validation split, in process, 30 Hz, head + wrists + fingertips"
 echo
@@ -33,23 +42,28 @@ echo "|---|---|---|---|---|---|---|---|---|---|"
 for run_spec in "$@"; do
   steps=${run_spec%%:*} config=${run_spec#*:}
   name=$(basename "$config" .json)
-  for clip in "windows:build/datasets/seen:3.9:8" "walk:$walk:6:1" "run:$run:6:1" "turn:$turn:6:1"; do
-    IFS=: read -r label source seconds sessions <<< "$clip"
-    json="$out/$name-$steps-$label.json"
+  for clip in "${clips[@]}"; do
+    IFS=: read -r label source seconds sessions k <<< "$clip"
+    json="$out/$name-$steps-$label-$k.json"
     build/bin/fusion-replay --source "$source" --split val --sessions "$sessions" \
       --in-process "$config" --model "$model" --steps "$steps" --rate 30 --seconds "$seconds" \
       --hands tips --out "$json" > /dev/null
   done
-  python3 - "$steps" "$name" "$out/$name-$steps" << 'PY'
-import json, sys
-steps, name, prefix = sys.argv[1:]
+  python3 - "$steps" "$name" "$out/$name-$steps" "$takes" << 'PY'
+import json, statistics, sys
+steps, name, prefix, takes = sys.argv[1:]
 for label in ("windows", "walk", "run", "turn"):
-    r = json.load(open(f"{prefix}-{label}.json"))
-    newest = r["window_lower_by_age"][0]
-    print("| %s | %s | %s | %.2f | %.2f | %.1f | %.1f | %.1f (%.1f) | %.1f | %.0f |" % (
-        steps, name, label, r["mpjpe_lower_cm"] / r["mpjpe_lower_standing_cm"],
-        r["mpjpe_lower_cm"], 100 * r["skating_ratio"], newest["lower_cm"],
-        newest["lower_relative_cm"], newest["standing_relative_cm"], newest["head_cm"],
-        r["latency_ms_p50"]))
+    rs = [json.load(open(f"{prefix}-{label}-{k}.json"))
+          for k in range(1, 2 if label == "windows" else int(takes) + 1)]
+    mean = lambda f: statistics.mean(f(r) for r in rs)
+    ratios = [r["mpjpe_lower_cm"] / r["mpjpe_lower_standing_cm"] for r in rs]
+    ratio = "%.2f" % statistics.mean(ratios)
+    if len(rs) > 1: ratio += " (%.2f-%.2f)" % (min(ratios), max(ratios))
+    newest = lambda key: mean(lambda r: r["window_lower_by_age"][0][key])
+    print("| %s | %s | %s | %s | %.2f | %.1f | %.1f | %.1f (%.1f) | %.1f | %.0f |" % (
+        steps, name, label if len(rs) == 1 else f"{label} x{len(rs)}", ratio,
+        mean(lambda r: r["mpjpe_lower_cm"]), 100 * mean(lambda r: r["skating_ratio"]),
+        newest("lower_cm"), newest("lower_relative_cm"), newest("standing_relative_cm"),
+        newest("head_cm"), mean(lambda r: r["latency_ms_p50"])))
 PY
 done
