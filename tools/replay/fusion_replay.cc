@@ -105,11 +105,17 @@ constexpr Flag kFlags[] = {
     {"--out", "FILE", "the report (JSON)"},
 };
 
-// A clip: world keypoints of every frame at 30 fps.
+// A clip: world keypoints of every frame at 30 fps. Streamed for longer than it lasts, it goes
+// on from where it ended: each pass is the one before moved by the pelvis's turn and floor
+// displacement from the first frame to the last. (Jumping back to the start, a 2.5 s run
+// streamed for 6 s put the head metres back twice, which the service rightly takes for a
+// recentred head and starts again: the figures measured restarts, not the stream.)
 struct Clip {
   std::string name;
   std::vector<body::FkFrame> frames;
   double fps = 30;
+  float pass_turn = 0;                                   // radians about +y
+  Eigen::Vector3f pass_shift = Eigen::Vector3f::Zero();  // world, on the floor: x' = R x + shift
   double seconds() const { return static_cast<double>(frames.size()) / fps; }
 };
 
@@ -125,6 +131,16 @@ Clip clip_of(const body::BodyModel& model, const data::Sequence& s) {
   c.frames.resize(s.frames.size());
   for (size_t i = 0; i < s.frames.size(); ++i)
     body::forward_kinematics(model, s.frames[i], &c.frames[i]);
+  if (c.frames.size() < 2) return c;
+  // The pass's motion takes the first frame's pelvis (heading, floor point) to the last's.
+  const body::FkFrame &first = c.frames.front(), &last = c.frames.back();
+  c.pass_turn = heading_angle<float>(last.rotations[body::kPelvis]) -
+                heading_angle<float>(first.rotations[body::kPelvis]);
+  const auto floor_point = [](const Eigen::Vector3f& p) {
+    return Eigen::Vector3f(p.x(), 0, p.z());
+  };
+  c.pass_shift = floor_point(last.positions[body::kPelvis]) -
+                 yaw_matrix<float>(c.pass_turn) * floor_point(first.positions[body::kPelvis]);
   return c;
 }
 
@@ -205,18 +221,28 @@ Status load_source(const std::string& path, const std::string& split_name, int c
   return ok_status();
 }
 
-// The clip's keypoints at time t (looped), interpolated between frames.
+// The clip's keypoints at time t, interpolated between frames; past its end, the pass it is in
+// moved on from the last (Clip).
 body::FkFrame at_time(const Clip& c, double t) {
-  const double f = std::fmod(t * c.fps, static_cast<double>(c.frames.size() - 1));
-  const auto i = static_cast<size_t>(f);
+  const auto span = static_cast<double>(c.frames.size() - 1);
+  const double passes = std::floor(t * c.fps / span);
+  const double f = t * c.fps - passes * span;
+  const auto i = std::min(static_cast<size_t>(f), c.frames.size() - 2);
   const float w = static_cast<float>(f - static_cast<double>(i));
-  const body::FkFrame &a = c.frames[i], &b = c.frames[std::min(i + 1, c.frames.size() - 1)];
+  const body::FkFrame &a = c.frames[i], &b = c.frames[i + 1];
+  // This pass's motion: the pass's one, `passes` times over.
+  Eigen::Matrix3f turn = Eigen::Matrix3f::Identity();
+  Eigen::Vector3f shift = Eigen::Vector3f::Zero();
+  for (int k = 0; k < static_cast<int>(passes); ++k) {
+    shift = yaw_matrix<float>(c.pass_turn) * shift + c.pass_shift;
+    turn = yaw_matrix<float>(c.pass_turn) * turn;
+  }
   body::FkFrame out;
   for (int k = 0; k < body::kNumKeypoints; ++k) {
-    out.positions[k] = (1 - w) * a.positions[k] + w * b.positions[k];
-    out.rotations[k] = Eigen::Quaternionf(a.rotations[k])
-                           .slerp(w, Eigen::Quaternionf(b.rotations[k]))
-                           .toRotationMatrix();
+    out.positions[k] = turn * ((1 - w) * a.positions[k] + w * b.positions[k]) + shift;
+    out.rotations[k] = turn * Eigen::Quaternionf(a.rotations[k])
+                                  .slerp(w, Eigen::Quaternionf(b.rotations[k]))
+                                  .toRotationMatrix();
   }
   return out;
 }
@@ -285,6 +311,13 @@ double site_distance(const body::BodyModel& model, const protocol::PoseFrame& p,
   return static_cast<double>((at(a) - at(b)).norm());
 }
 
+// The value of rank p (0: the least, 1: the greatest) in v, the nearest one; 0 when v is empty.
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[static_cast<size_t>(std::min<double>(v.size() - 1, p * (v.size() - 1) + 0.5))];
+}
+
 // What one session measured.
 struct SessionReport {
   std::string session;
@@ -340,6 +373,21 @@ struct SessionReport {
     if (ages.size() < r.ages.size()) ages.resize(r.ages.size());
     for (size_t k = 0; k < r.ages.size(); ++k) ages[k].add(r.ages[k]);
     if (error.empty()) error = r.error;
+  }
+
+  // This session's own figures: its entry in the report's "per_session".
+  json to_json() const {
+    return {{"session", session},
+            {"tried", tried},
+            {"answered", received},
+            {"unanswered", tried - received},
+            {"errors", errors},
+            {"reopened", reopened},
+            {"max_gap_ms", max_gap_ms},
+            {"rewarm_ms", rewarm_ms},
+            {"latency_ms_p99", percentile(latency_ms, 0.99)},
+            {"refused", refused},
+            {"first_error", error}};
   }
 };
 
@@ -773,12 +821,6 @@ void run_in_process(const Clip& clip, const Options& o, const stream::StreamMode
   }
 }
 
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[static_cast<size_t>(std::min<double>(v.size() - 1, p * (v.size() - 1) + 0.5))];
-}
-
 // The figures of the sessions merged into `all` (and their stream's quality), as the report's
 // JSON fields.
 json figures(const SessionReport& all, const StreamQuality& quality, const Options& o,
@@ -913,193 +955,288 @@ Status read_options(const Flags& a, Options* o, dno::ContactPlan* action) {
   return ok_status();
 }
 
-Status run(const Flags& a) {
-  Options o;
-  dno::ContactPlan action;
-  FUSION_RETURN_IF_ERROR(read_options(a, &o, &action));
-  const int sessions = o.sessions;
-  const double noise_cm = o.noise_cm;
-  const std::string& hands = o.hands;
+// The recording --record asks for, opened; none without it.
+Result<std::optional<protocol::RecordWriter>> open_recorder(const std::string& path) {
+  if (path.empty()) return std::optional<protocol::RecordWriter>();
+  FUSION_ASSIGN_OR_RETURN(protocol::RecordWriter w, protocol::RecordWriter::open(path));
+  return std::optional<protocol::RecordWriter>(std::move(w));
+}
 
-  std::optional<protocol::RecordWriter> recorder;
-  if (!o.record.empty()) {
-    FUSION_ASSIGN_OR_RETURN(protocol::RecordWriter w, protocol::RecordWriter::open(o.record));
-    recorder.emplace(std::move(w));
-  }
-  // Record only: every pose the subscriber sees, for --seconds.
-  if (!a.has("--source")) {
-    if (!a.has("--subscribe") || !recorder)
-      return Status::error(ErrorCode::kInvalidArgument,
-                           "give --source and --endpoint, or --subscribe and --record");
-    FUSION_ASSIGN_OR_RETURN(auto sub, client::Subscriber::connect(a.get("--subscribe"), {}));
-    int64_t poses = 0;
-    const int64_t end = steady_now_us() + static_cast<int64_t>(o.seconds * 1e6);
-    while (steady_now_us() < end) {
-      if (auto p = sub->receive(100)) {
-        FUSION_RETURN_IF_ERROR(recorder->write(static_cast<uint64_t>(steady_now_us()), *p));
-        ++poses;
-      }
-    }
-    std::printf("recorded %lld poses to %s\n", static_cast<long long>(poses), o.record.c_str());
-    return ok_status();
-  }
-  o.endpoint = a.get("--endpoint");
-  const bool in_process = a.has("--in-process");
-  if (in_process == a.has("--endpoint"))
+// Record only (no --source): every pose the subscriber sees, for --seconds.
+Status record_subscribed(const Flags& a, const Options& o, protocol::RecordWriter* recorder) {
+  if (!a.has("--subscribe") || recorder == nullptr)
     return Status::error(ErrorCode::kInvalidArgument,
-                         "give --source with one of --endpoint and --in-process");
-  const auto model = body::BodyModel::default_body();
-  std::vector<Clip> clips;
-  Recorded recorded;
+                         "give --source and --endpoint, or --subscribe and --record");
+  FUSION_ASSIGN_OR_RETURN(auto sub, client::Subscriber::connect(a.get("--subscribe"), {}));
+  int64_t poses = 0;
+  const int64_t end = steady_now_us() + static_cast<int64_t>(o.seconds * 1e6);
+  while (steady_now_us() < end) {
+    if (auto p = sub->receive(100)) {
+      FUSION_RETURN_IF_ERROR(recorder->write(static_cast<uint64_t>(steady_now_us()), *p));
+      ++poses;
+    }
+  }
+  std::printf("recorded %lld poses to %s\n", static_cast<long long>(poses), o.record.c_str());
+  return ok_status();
+}
+
+// The clips (or the recording) of --source for `sessions` sessions, each clip two frames long at
+// least: at_time() interpolates between two.
+Status load_clips(const Flags& a, int sessions, const std::shared_ptr<const body::BodyModel>& model,
+                  std::vector<Clip>* clips, Recorded* recorded) {
   FUSION_RETURN_IF_ERROR(load_source(a.get("--source"),
                                      a.has("--split") ? a.get("--split") : "test", sessions, model,
-                                     &clips, &recorded));
-  for (const Clip& c : clips)
+                                     clips, recorded));
+  for (const Clip& c : *clips)
     if (c.frames.size() < 2)
       return Status::error(ErrorCode::kInvalidArgument, cat("clip '", c.name, "' is too short"));
+  return ok_status();
+}
 
-  // A subscriber on the side: poses of every session, as a viewer would see them.
-  std::unique_ptr<client::Subscriber> subscriber;
-  std::atomic<int64_t> subscribed{0};
-  std::atomic<bool> done{false};
-  std::thread watcher;
-  if (a.has("--subscribe")) {
-    FUSION_ASSIGN_OR_RETURN(subscriber, client::Subscriber::connect(a.get("--subscribe"), {}));
+// A subscriber on the side (--subscribe): counts the poses of every session, as a viewer would
+// see them, on a thread of its own from start() to stop(). Both are called from one thread.
+class PoseWatcher {
+ public:
+  Status start(const std::string& url) {
+    FUSION_ASSIGN_OR_RETURN(subscriber_, client::Subscriber::connect(url, {}));
     // ZeroMQ's subscription reaches the publisher after the connect returns: poses published
     // before it arrives are not this subscriber's ("slow joiner"). Let it settle first.
     std::this_thread::sleep_for(std::chrono::milliseconds(500));
-    watcher = std::thread([&] {
-      while (!done)
-        if (subscriber->receive(50)) ++subscribed;
+    thread_ = std::thread([this] {
+      while (!done_)
+        if (subscriber_->receive(50)) ++poses_;
     });
+    return ok_status();
   }
-  std::vector<SessionReport> reports(static_cast<size_t>(sessions));
-  std::vector<std::thread> threads;
+
+  // After the sessions: the poses still on their way get a moment to arrive.
+  void stop() {
+    if (watching()) std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    done_ = true;
+    if (thread_.joinable()) thread_.join();
+  }
+
+  bool watching() const { return subscriber_ != nullptr; }
+  int64_t poses() const { return poses_.load(); }
+
+  // A run that fails after start() (a bad --in-process config) still ends its thread.
+  ~PoseWatcher() {
+    done_ = true;
+    if (thread_.joinable()) thread_.join();
+  }
+
+ private:
+  std::unique_ptr<client::Subscriber> subscriber_;
+  std::atomic<int64_t> poses_{0};
+  std::atomic<bool> done_{false};
+  std::thread thread_;
+};
+
+// The service settings --in-process names (a fusion-serve config, or default: the built-in
+// ones), with the prior --model names.
+Result<service::ServeParams> in_process_params(const Flags& a) {
+  service::ServeParams serve;
+  serve.model = a.get("--model", FUSION_DEFAULT_MODEL);
+  if (a.get("--in-process") != "default")
+    FUSION_RETURN_IF_ERROR(service::apply_config(a.get("--in-process"), &serve));
+  if (a.has("--model")) serve.model = a.get("--model");
+  FUSION_RETURN_IF_ERROR(service::validate(serve));
+  return serve;
+}
+
+// In process: the sessions one after another through the streaming solver, a clip each in turn;
+// the optimiser steps a tick ran (--steps).
+Result<int> replay_in_process(const Flags& a, const Options& o, const std::vector<Clip>& clips,
+                              const std::shared_ptr<const body::BodyModel>& model,
+                              std::vector<SessionReport>* reports) {
+  if (clips.empty())
+    return Status::error(ErrorCode::kInvalidArgument, "--in-process replays clips, not recordings");
+  FUSION_ASSIGN_OR_RETURN(const service::ServeParams serve, in_process_params(a));
+  FUSION_ASSIGN_OR_RETURN(const int steps, a.positive("--steps", serve.stream.max_steps));
+  at::set_num_threads(serve.threads);
+  FUSION_ASSIGN_OR_RETURN(diffusion::Prior prior, diffusion::load_prior(serve.model));
+  const stream::StreamModel stream_model(std::move(prior), model, serve.stream);
+  for (size_t i = 0; i < reports->size(); ++i)
+    run_in_process(clips[i % clips.size()], o, stream_model, steps, &(*reports)[i]);
+  return steps;
+}
+
+// Over the network: the sessions at once, each on a thread of its own with a clip in turn (none
+// when replaying a recording); recorder: null, or where the first session's messages go.
+void replay_over_network(const Options& o, const std::vector<Clip>& clips, const Recorded& recorded,
+                         const body::BodyModel& model, protocol::RecordWriter* recorder,
+                         std::vector<SessionReport>* reports) {
   std::mutex record_mutex;
-  int in_process_steps = 0;
-  if (in_process) {
-    if (clips.empty())
-      return Status::error(ErrorCode::kInvalidArgument,
-                           "--in-process replays clips, not recordings");
-    service::ServeParams serve;
-    serve.model = a.get("--model", FUSION_DEFAULT_MODEL);
-    if (a.get("--in-process") != "default")
-      FUSION_RETURN_IF_ERROR(service::apply_config(a.get("--in-process"), &serve));
-    if (a.has("--model")) serve.model = a.get("--model");
-    FUSION_RETURN_IF_ERROR(service::validate(serve));
-    FUSION_ASSIGN_OR_RETURN(in_process_steps, a.positive("--steps", serve.stream.max_steps));
-    at::set_num_threads(serve.threads);
-    FUSION_ASSIGN_OR_RETURN(diffusion::Prior prior, diffusion::load_prior(serve.model));
-    const stream::StreamModel stream_model(std::move(prior), model, serve.stream);
-    for (int i = 0; i < sessions; ++i)
-      run_in_process(clips[static_cast<size_t>(i) % clips.size()], o, stream_model,
-                     in_process_steps, &reports[static_cast<size_t>(i)]);
-  }
-  for (int i = 0; i < sessions && !in_process; ++i) {
-    const Clip* clip = clips.empty() ? nullptr : &clips[static_cast<size_t>(i) % clips.size()];
-    threads.emplace_back(run_session, i, clip, &recorded, std::cref(o), std::cref(*model),
-                         recorder ? &*recorder : nullptr, &record_mutex, &reports[i]);
+  std::vector<std::thread> threads;
+  for (size_t i = 0; i < reports->size(); ++i) {
+    const Clip* clip = clips.empty() ? nullptr : &clips[i % clips.size()];
+    threads.emplace_back(run_session, static_cast<int>(i), clip, &recorded, std::cref(o),
+                         std::cref(model), recorder, &record_mutex, &(*reports)[i]);
   }
   for (auto& t : threads) t.join();
-  std::this_thread::sleep_for(std::chrono::milliseconds(subscriber ? 300 : 0));
-  done = true;
-  if (watcher.joinable()) watcher.join();
+}
 
-  // A session the service refused (full, wrong token) or that got no answer is counted and
-  // reported, not fatal: the over-the-limit run needs the others' figures and the refusal's text.
-  SessionReport all;
-  StreamQuality quality;
+// The sessions' reports merged. A session the service refused (full, wrong token) or that got
+// no answer is counted, not merged, and not fatal: the over-the-limit run needs the others'
+// figures and the refusal's text.
+struct Merged {
+  SessionReport all;      // the sessions that ran
+  StreamQuality quality;  // of their answered streams, each measured on its own
   int refused = 0, unanswered = 0;
-  std::string refusal, no_answer;
+  std::string refusal, no_answer;  // the first refused and unanswered session's error
+};
+
+// An error when every session failed.
+Result<Merged> merge_reports(const std::vector<SessionReport>& reports, double rate) {
+  Merged m;
   for (const SessionReport& r : reports) {
     if (r.refused) {
-      if (refused++ == 0) refusal = r.error;
+      if (m.refused++ == 0) m.refusal = r.error;
       continue;
     }
     if (r.unanswered) {
-      if (unanswered++ == 0) no_answer = r.error;
+      if (m.unanswered++ == 0) m.no_answer = r.error;
       continue;
     }
-    all.merge(r);
-    quality.merge(stream_quality(r.answered, r.captured, o.rate));
+    m.all.merge(r);
+    m.quality.merge(stream_quality(r.answered, r.captured, rate));
   }
-  if (refused + unanswered == sessions)
+  if (m.refused + m.unanswered == static_cast<int>(reports.size()))
     return Status::error(ErrorCode::kIoError,
-                         cat("every session failed: ", refused > 0 ? refusal : no_answer));
+                         cat("every session failed: ", m.refused > 0 ? m.refusal : m.no_answer));
+  return m;
+}
+
+// The run's settings and how many of its sessions failed, as the report's JSON fields.
+json run_settings(const Flags& a, const Options& o, const Merged& m) {
   json report;
   report["source"] = a.get("--source");
   report["endpoint"] = o.endpoint;
   report["rate_hz"] = o.rate;
   report["seconds"] = o.seconds;
-  report["sessions"] = sessions;
-  report["sessions_refused"] = refused;
-  if (refused > 0) report["refusal"] = refusal;
-  report["sessions_unanswered"] = unanswered;
-  if (unanswered > 0) report["no_answer"] = no_answer;
-  report["hands"] = hands;
-  report["noise_cm"] = noise_cm;
-  report.update(figures(all, quality, o, *model));
-  if (!in_process) {
+  report["sessions"] = o.sessions;
+  report["sessions_refused"] = m.refused;
+  if (m.refused > 0) report["refusal"] = m.refusal;
+  report["sessions_unanswered"] = m.unanswered;
+  if (m.unanswered > 0) report["no_answer"] = m.no_answer;
+  report["hands"] = o.hands;
+  report["noise_cm"] = o.noise_cm;
+  return report;
+}
+
+// --action's plan and its site pairs' distance in every session's poses at its contact times,
+// as the report's JSON fields.
+json action_figures(const Options& o, const std::vector<SessionReport>& reports) {
+  std::vector<double> contact;
+  for (const SessionReport& r : reports)
+    contact.insert(contact.end(), r.contact_m.begin(), r.contact_m.end());
+  json report;
+  report["action"] = o.action->name;
+  report["action_at_s"] = o.action_at_s;
+  report["action_sent"] = o.send_action;
+  report["action_poses"] = contact.size();
+  report["action_contact_cm_median"] = 100 * percentile(contact, 0.5);
+  report["action_contact_cm_min"] = 100 * percentile(contact, 0.0);
+  report["action_contact_cm_max"] = 100 * percentile(contact, 1.0);
+  return report;
+}
+
+// The whole report; in_process_steps: set only in process, where no session has a connection
+// of its own to report.
+json report_json(const Flags& a, const Options& o, const body::BodyModel& model,
+                 const std::vector<SessionReport>& reports, const Merged& m,
+                 std::optional<int> in_process_steps, const PoseWatcher& watcher) {
+  json report = run_settings(a, o, m);
+  report.update(figures(m.all, m.quality, o, model));
+  if (!in_process_steps) {
     json each = json::array();
-    for (const SessionReport& r : reports)
-      each.push_back({{"session", r.session},
-                      {"tried", r.tried},
-                      {"answered", r.received},
-                      {"unanswered", r.tried - r.received},
-                      {"errors", r.errors},
-                      {"reopened", r.reopened},
-                      {"max_gap_ms", r.max_gap_ms},
-                      {"rewarm_ms", r.rewarm_ms},
-                      {"latency_ms_p99", percentile(r.latency_ms, 0.99)},
-                      {"refused", r.refused},
-                      {"first_error", r.error}});
+    for (const SessionReport& r : reports) each.push_back(r.to_json());
     report["per_session"] = each;
   }
-  if (subscriber) report["subscriber_poses"] = subscribed.load();
+  if (watcher.watching()) report["subscriber_poses"] = watcher.poses();
   // latency_ms_* are the ticks' durations in process: nothing travels.
-  if (in_process) report["in_process_steps"] = in_process_steps;
-  if (o.action != nullptr) {
-    std::vector<double> contact;
-    for (const SessionReport& r : reports)
-      contact.insert(contact.end(), r.contact_m.begin(), r.contact_m.end());
-    report["action"] = o.action->name;
-    report["action_at_s"] = o.action_at_s;
-    report["action_sent"] = o.send_action;
-    report["action_poses"] = contact.size();
-    report["action_contact_cm_median"] = 100 * percentile(contact, 0.5);
-    report["action_contact_cm_min"] = 100 * percentile(contact, 0.0);
-    report["action_contact_cm_max"] = 100 * percentile(contact, 1.0);
-  }
-  const std::string out = a.get("--out");
+  if (in_process_steps) report["in_process_steps"] = *in_process_steps;
+  if (o.action != nullptr) report.update(action_figures(o, reports));
+  return report;
+}
+
+// Writes the report to `out`, making its folder.
+Status write_report(const std::string& out, const json& report) {
   if (!fs::path(out).parent_path().empty()) fs::create_directories(fs::path(out).parent_path());
   std::ofstream f(out);
   f << report.dump(2) << "\n";
   if (!f) return Status::error(ErrorCode::kIoError, cat("'", out, "': cannot write"));
-  if (refused > 0)
-    std::printf("%d of %d sessions refused: %s\n", refused, sessions, refusal.c_str());
-  if (unanswered > 0)
-    std::printf("%d of %d sessions got no answer: %s\n", unanswered, sessions, no_answer.c_str());
+  return ok_status();
+}
+
+// The sessions that failed and the headline figures, on stdout.
+void print_summary(const json& report, const Merged& m, int sessions) {
+  if (m.refused > 0)
+    std::printf("%d of %d sessions refused: %s\n", m.refused, sessions, m.refusal.c_str());
+  if (m.unanswered > 0)
+    std::printf("%d of %d sessions got no answer: %s\n", m.unanswered, sessions,
+                m.no_answer.c_str());
   std::printf(
       "%lld frames sent, %lld poses back; latency p50 %.2f ms p99 %.2f ms; tracked %.2f cm, "
       "MPJPE %.2f cm (body %.2f, lower %.2f cm; standing legs %.2f cm); skating %.1f%% "
       "(capture %.1f%%), jitter %.0f (capture %.0f), feet in contact off by %.2f cm\n",
-      static_cast<long long>(all.sent), static_cast<long long>(all.received),
+      static_cast<long long>(m.all.sent), static_cast<long long>(m.all.received),
       report["latency_ms_p50"].get<double>(), report["latency_ms_p99"].get<double>(),
       report["tracked_error_cm"].get<double>(), report["mpjpe_cm"].get<double>(),
       report["mpjpe_body_cm"].get<double>(), report["mpjpe_lower_cm"].get<double>(),
-      report["mpjpe_lower_standing_cm"].get<double>(), 100 * quality.skating,
-      100 * quality.capture_skating, quality.jitter, quality.capture_jitter,
+      report["mpjpe_lower_standing_cm"].get<double>(), 100 * m.quality.skating,
+      100 * m.quality.capture_skating, m.quality.jitter, m.quality.capture_jitter,
       report["foot_contact_height_error_cm"].get<double>());
-  if (in_process) {
-    std::printf("window lower body by age (frames from the newest): ");
-    for (const json& age : report["window_lower_by_age"]) {
-      const auto k = age["age_frames"].get<int>();
-      if (k % 15 == 0 || k == 3 || k == 6)
-        std::printf("%d: %.1f/%.1f/%.1f  ", k, age["lower_cm"].get<double>(),
-                    age["standing_cm"].get<double>(), age["head_cm"].get<double>());
-    }
-    std::printf("cm (window/standing/window head)\n");
+}
+
+// In process: the solved windows' lower body against the capture at a few frame ages, on stdout.
+void print_window_by_age(const json& report) {
+  std::printf("window lower body by age (frames from the newest): ");
+  for (const json& age : report["window_lower_by_age"]) {
+    const auto k = age["age_frames"].get<int>();
+    if (k % 15 == 0 || k == 3 || k == 6)
+      std::printf("%d: %.1f/%.1f/%.1f  ", k, age["lower_cm"].get<double>(),
+                  age["standing_cm"].get<double>(), age["head_cm"].get<double>());
   }
+  std::printf("cm (window/standing/window head)\n");
+}
+
+Status run(const Flags& a) {
+  // The options, the plan an --action names, and the recording --record asks for.
+  Options o;
+  dno::ContactPlan action;
+  FUSION_RETURN_IF_ERROR(read_options(a, &o, &action));
+  FUSION_ASSIGN_OR_RETURN(std::optional<protocol::RecordWriter> recorder, open_recorder(o.record));
+  protocol::RecordWriter* const writer = recorder ? &*recorder : nullptr;
+  if (!a.has("--source")) return record_subscribed(a, o, writer);
+  // To a service (--endpoint) or through the solver here (--in-process).
+  o.endpoint = a.get("--endpoint");
+  const bool in_process = a.has("--in-process");
+  if (in_process == a.has("--endpoint"))
+    return Status::error(ErrorCode::kInvalidArgument,
+                         "give --source with one of --endpoint and --in-process");
+  // The clips or the recording to play.
+  const auto model = body::BodyModel::default_body();
+  std::vector<Clip> clips;
+  Recorded recorded;
+  FUSION_RETURN_IF_ERROR(load_clips(a, o.sessions, model, &clips, &recorded));
+  // The sessions, with --subscribe watched by a subscriber on the side.
+  PoseWatcher watcher;
+  if (a.has("--subscribe")) FUSION_RETURN_IF_ERROR(watcher.start(a.get("--subscribe")));
+  std::vector<SessionReport> reports(static_cast<size_t>(o.sessions));
+  std::optional<int> in_process_steps;
+  if (in_process) {
+    FUSION_ASSIGN_OR_RETURN(in_process_steps, replay_in_process(a, o, clips, model, &reports));
+  } else {
+    replay_over_network(o, clips, recorded, *model, writer, &reports);
+  }
+  watcher.stop();
+  // Their figures merged, the report written and summed up.
+  FUSION_ASSIGN_OR_RETURN(const Merged merged, merge_reports(reports, o.rate));
+  const json report = report_json(a, o, *model, reports, merged, in_process_steps, watcher);
+  FUSION_RETURN_IF_ERROR(write_report(a.get("--out"), report));
+  print_summary(report, merged, o.sessions);
+  if (in_process) print_window_by_age(report);
   return ok_status();
 }
 
