@@ -15,7 +15,7 @@ template <typename T, size_t N>
 class FixedVector {
  public:
   FixedVector() = default;
-  template <typename It>
+  template <std::input_iterator It>
   FixedVector(It first, It last) {
     assign(first, last);
   }
@@ -33,7 +33,7 @@ class FixedVector {
     assert(count <= N);
     for (size_ = 0; size_ < count; ++size_) items_[size_] = value;
   }
-  template <typename It>
+  template <std::input_iterator It>
   void assign(It first, It last) {
     assert(static_cast<size_t>(std::distance(first, last)) <= N);
     size_ = 0;
