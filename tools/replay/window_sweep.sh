@@ -2,8 +2,8 @@
 # Streaming settings compared on the validation split, in process (fusion-replay --in-process):
 # no sockets and no scheduler, a fixed number of optimiser steps a tick, the same figures on
 # every run. For each "STEPS:CONFIG" (CONFIG a fusion-serve config with a "stream" object, or
-# "default"), the seen categories' validation windows (8 sessions of 3.9 s; a window clip loops
-# at 4 s) and validation walk, run and turn takes (6 s each), at 30 Hz with head, wrists and
+# "default"), the seen categories' validation windows (8 sessions of 3.9 s; a 4 s window clip
+# would go on past its end) and validation walk, run and turn takes (6 s each), at 30 Hz with head, wrists and
 # fingertips. Prints a markdown table: the answered stream's lower body against standing legs,
 # the solved window's newest frame (world and pelvis-relative legs, head) and the median tick.
 # TAKES=N streams the first N validation takes of each content instead of one and gives each
