@@ -82,10 +82,13 @@ struct StreamParams {
   // window alike (SDEdit-style); a lower past keeps what earlier ticks solved (a rolling,
   // diffusion-forcing window; at 0 it is clean context, kept as solved). A first window starts
   // from the standing pose under the head, at noise_t.
-  // Design A, the whole window at 200: chosen on the validation split over B (a past at 50
-  // rising to 250) with this stop's x0 prior (README, streaming designs).
-  int noise_t = 200;
-  int past_noise_t = 200;
+  // Design A, the whole window at one level (chosen on the validation split over B, a past at 50
+  // rising to 250), at 275: the longer-trained prior pulls a noised window back to the motion it
+  // holds, and takes more noise to let the trackers move the legs (README, "Takes that go on":
+  // 0.64 / 0.62 / 0.77 / 0.66 of standing legs' error on the validation windows, walk, run and
+  // turn at 275, against 0.67 / 0.75 / 0.84 / 0.79 at 200).
+  int noise_t = 275;
+  int past_noise_t = 275;
   int ramp_frames = 30;
   bool bf16 = false;  // the tick's network passes in bf16 (dno::Schedule::bf16)
   // The window reaches this many frames past the newest observation: the prior's own guess of

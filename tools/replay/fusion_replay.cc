@@ -336,6 +336,7 @@ struct SessionReport {
   std::vector<std::array<Eigen::Vector3f, body::kNumKeypoints>> answered, captured;
   std::vector<double> contact_m;                  // per answered pose at a planned contact time
   std::vector<double> window_age_ms;              // how old the window each pose came from was
+  std::vector<double> steps;  // optimiser steps of the tick each warm pose's window came from
   std::vector<std::pair<double, float>> heights;  // (clip time, the body height it answered at)
   // In process: each solved window's lower body against the capture, by the frame's age in the
   // window (0 the newest), and the standing legs' at the same frames.
@@ -360,6 +361,7 @@ struct SessionReport {
     max_gap_ms = std::max(max_gap_ms, r.max_gap_ms), rewarm_ms = std::max(rewarm_ms, r.rewarm_ms);
     latency_ms.insert(latency_ms.end(), r.latency_ms.begin(), r.latency_ms.end());
     window_age_ms.insert(window_age_ms.end(), r.window_age_ms.begin(), r.window_age_ms.end());
+    steps.insert(steps.end(), r.steps.begin(), r.steps.end());
     heights.insert(heights.end(), r.heights.begin(), r.heights.end());
     height_step_m = std::max(height_step_m, r.height_step_m);
     for (size_t k = 1; k < r.heights.size(); ++k)
@@ -718,6 +720,7 @@ class ReplaySession {
   void time_latency(const protocol::PoseFrame& pose, int64_t sent_us, int64_t t_us) {
     report_->latency_ms.push_back(static_cast<double>(t_us - sent_us) * 1e-3);
     report_->window_age_ms.push_back(static_cast<double>(pose.timings.window_age_us) * 1e-3);
+    if (pose.timings.steps > 0) report_->steps.push_back(pose.timings.steps);
   }
 
   // The plan's site pairs, in a pose at one of its contact times.
@@ -794,6 +797,7 @@ void run_in_process(const Clip& clip, const Options& o, const stream::StreamMode
     ++report->sent;
     ++report->received;
     report->window_age_ms.push_back(static_cast<double>(answer.timings.window_age_us) * 1e-3);
+    if (answer.timings.steps > 0) report->steps.push_back(answer.timings.steps);
     score(model, o, answer.keypoints, truth, report);
     if (!session.due()) continue;
     stream::Session* batch[] = {&session};
@@ -842,6 +846,9 @@ json figures(const SessionReport& all, const StreamQuality& quality, const Optio
   report["latency_ms_max"] = percentile(all.latency_ms, 1.0);
   report["window_age_ms_p50"] = percentile(all.window_age_ms, 0.50);
   report["window_age_ms_p99"] = percentile(all.window_age_ms, 0.99);
+  // Through the service the scheduler adapts the steps to the tick budget (StepController).
+  report["steps_p10"] = percentile(all.steps, 0.10);
+  report["steps_p50"] = percentile(all.steps, 0.50);
   const auto mean_cm = [](double sum, int64_t n) { return n > 0 ? 100 * sum / n : 0.0; };
   report["tracked_error_cm"] = mean_cm(all.tracked_sum, all.tracked_n);
   report["head_wrists_error_cm"] = mean_cm(all.head_wrists_sum, all.compared);

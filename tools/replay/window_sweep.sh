@@ -3,12 +3,14 @@
 # no sockets and no scheduler, a fixed number of optimiser steps a tick, the same figures on
 # every run. For each "STEPS:CONFIG" (CONFIG a fusion-serve config with a "stream" object, or
 # "default"), the seen categories' validation windows (8 sessions of 3.9 s; a 4 s window clip
-# would go on past its end) and validation walk, run and turn takes (6 s each), at 30 Hz with head, wrists and
-# fingertips. Prints a markdown table: the answered stream's lower body against standing legs,
+# would go on past its end) and validation walk, run, turn, one-hand wave and one-hand raise
+# takes (6 s each; the last two stand, as the held-out categories do), at 30 Hz with head, wrists
+# and fingertips. Prints a markdown table: the answered stream's lower body against standing legs,
 # the solved window's newest frame (world and pelvis-relative legs, head) and the median tick.
 # TAKES=N streams the first N validation takes of each content instead of one and gives each
 # figure's mean over them, with the ratio's range (one take's figures move with the feedback
-# between ticks: a comparison of priors or settings needs several).
+# between ticks: a comparison of priors or settings needs several). ONLY="wave raise" streams
+# only the contents named (a quick look; the comparisons in the README stream them all).
 #
 #   [TAKES=N] tools/replay/window_sweep.sh [MODEL] STEPS:CONFIG...
 #
@@ -27,9 +29,13 @@ take() {  # the K-th validation take of that content
   [ -n "$name" ] || return 0
   (find build/data/bandai2 -name "$name.bvh" || true) | sort | sed -n 1p
 }
-clips=("windows:build/datasets/seen:3.9:8:1")
+only=${ONLY:-windows walk run turn wave raise}
+wanted() { [[ " $only " == *" $1 "* ]]; }
+clips=()
+if wanted windows; then clips+=("windows:build/datasets/seen:3.9:8:1"); fi
 for k in $(seq "$takes"); do
-  for content in walk:walk run:run turn:walk-turn-left; do
+  for content in walk:walk run:run turn:walk-turn-left wave:wave-right-hand raise:raise-up-left-hand; do
+    wanted "${content%%:*}" || continue
     f=$(take "${content#*:}" "$k")
     [ -n "$f" ] || { echo "unpack the captures first (tools/test.sh does)"; exit 1; }
     clips+=("${content%%:*}:$f:6:1:$k")
@@ -49,10 +55,10 @@ for run_spec in "$@"; do
       --in-process "$config" --model "$model" --steps "$steps" --rate 30 --seconds "$seconds" \
       --hands tips --out "$json" > /dev/null
   done
-  python3 - "$steps" "$name" "$out/$name-$steps" "$takes" << 'PY'
+  python3 - "$steps" "$name" "$out/$name-$steps" "$takes" "$only" << 'PY'
 import json, statistics, sys
-steps, name, prefix, takes = sys.argv[1:]
-for label in ("windows", "walk", "run", "turn"):
+steps, name, prefix, takes, only = sys.argv[1:]
+for label in only.split():
     rs = [json.load(open(f"{prefix}-{label}-{k}.json"))
           for k in range(1, 2 if label == "windows" else int(takes) + 1)]
     mean = lambda f: statistics.mean(f(r) for r in rs)
