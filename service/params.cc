@@ -121,6 +121,7 @@ Status apply_config(const std::string& path, ServeParams* p) {
     run(get(js, "ddim_steps", &sp.ddim_steps, &stream_seen));
     run(get(js, "min_steps", &sp.min_steps, &stream_seen));
     run(get(js, "max_steps", &sp.max_steps, &stream_seen));
+    run(get(js, "tick_budget", &sp.tick_budget, &stream_seen));
     run(get(js, "learning_rate", &sp.learning_rate, &stream_seen));
     run(get(js, "align_window", &sp.align_window, &stream_seen));
     run(get(js, "prior_weight", &sp.prior_weight, &stream_seen));
@@ -164,6 +165,8 @@ Status validate(const ServeParams& p) {
     return bad("stream.window must be in [2 hop, 120] and hop at least 1");
   if (s.ddim_steps < 1 || s.min_steps < 1 || s.max_steps < s.min_steps)
     return bad("stream: ddim_steps and min_steps at least 1, max_steps at least min_steps");
+  if (!(s.tick_budget > 0) || s.tick_budget > 10)
+    return bad("stream.tick_budget must be in (0, 10] (a fraction of the hop's time)");
   if (s.noise_t < 1 || s.noise_t >= diffusion::kDiffusionSteps || s.past_noise_t < 0 ||
       s.past_noise_t > s.noise_t || s.ramp_frames < 1 || s.ramp_frames > s.window ||
       s.lookahead_frames < 0 || s.lookahead_frames > s.window - 2 * s.hop || !(s.recentre_m > 0) ||

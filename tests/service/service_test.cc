@@ -844,6 +844,15 @@ TEST(Params, FlagsConfigAndLoopbackRules) {
   EXPECT_EQ(p.value().max_sessions, 5);  // the flag wins over the file
   EXPECT_EQ(p.value().stream.hop, 4);
 
+  std::ofstream(config) << R"({"stream": {"tick_budget": 1.5}})";
+  p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
+  ASSERT_TRUE(p.ok()) << p.status().message();
+  EXPECT_DOUBLE_EQ(p.value().stream.tick_budget, 1.5);
+  std::ofstream(config) << R"({"stream": {"tick_budget": 0}})";
+  p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
+  ASSERT_FALSE(p.ok());
+  EXPECT_NE(p.status().message().find("tick_budget"), std::string::npos);
+
   std::ofstream(config) << R"({"max_sesions": 3})";
   p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
   ASSERT_FALSE(p.ok());

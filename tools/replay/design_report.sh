@@ -11,7 +11,10 @@
 # CLIPS="seen walk,unseen turn" runs only the clips named (a quick sweep; never for the tables).
 # SPLIT=val streams the seen categories' validation takes and windows instead, and no held-out
 # clip (those are test data only): the run to choose a design or a setting on; the tables are
-# the test run's.
+# the test run's. With SPLIT=val, TAKES=N streams the first N validation takes of each content,
+# and a one-hand wave and a one-hand raise besides (people who stand, as in the held-out
+# categories), each row one take, and prints the ratio's mean per design and content after the
+# table: through a real-time service one take's figures move between runs.
 # Needs build/datasets/seen and build/datasets/unseen (models/README.md says how they are made).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -27,11 +30,14 @@ take() {  # take PATTERN: the first unpacked Bandai-Namco take whose name matche
   (find build/data/bandai2 -name "$1" || true) | sort | sed -n 1p
 }
 split=${SPLIT:-test}
-test_take() {  # test_take CONTENT: the first take of that content in the seen split
+test_take() {  # test_take CONTENT [K]: the K-th (default first) take of that content in the split
   local name
-  name=$(grep -m1 "_$1_" "build/datasets/seen/splits/$split.txt")
+  name=$(grep "_$1_" "build/datasets/seen/splits/$split.txt" | sed -n "${2:-1}p")
+  [ -n "$name" ] || return 0
   take "$name.bvh"
 }
+takes=${TAKES:-1}
+[ "$split" = val ] || takes=1
 walk=$(test_take walk) run=$(test_take run) turn=$(test_take walk-turn-left)
 wave=$(take '*wave-both-hands_normal_001.bvh') raise=$(take '*raise-up-both-hands_normal_001.bvh')
 for f in "$walk" "$run" "$turn" "$wave" "$raise"; do
@@ -53,6 +59,16 @@ for design in "${designs[@]}"; do
   start_service "$out/serve-$name.log" --model "$model" --config "$design"
   clips=("seen walk:$walk" "seen run:$run" "seen turn:$turn"
          "seen $split windows:build/datasets/seen")
+  if [ "$takes" -gt 1 ]; then
+    clips=("seen $split windows:build/datasets/seen")
+    for k in $(seq "$takes"); do
+      for content in walk:walk run:run turn:walk-turn-left wave:wave-right-hand \
+                     raise:raise-up-left-hand; do
+        f=$(test_take "${content#*:}" "$k")
+        [ -n "$f" ] && clips+=("seen ${content%%:*} $k:$f")
+      done
+    done
+  fi
   [ "$split" = test ] && clips+=("unseen wave:$wave" "unseen raise:$raise"
                                  "unseen windows:build/datasets/unseen")
   for clip in "${clips[@]}"; do
@@ -76,4 +92,21 @@ PY
   kill "$pid" 2> /dev/null || true
   wait "$pid" 2> /dev/null || true
 done
+if [ "$takes" -gt 1 ]; then
+  python3 - "$out/report.md" >> "$out/report.md" << 'PY'
+import collections, re, statistics, sys
+ratios = collections.defaultdict(list)
+for line in open(sys.argv[1]):
+    cells = [c.strip() for c in line.strip().strip("|").split("|")]
+    if len(cells) < 10 or not re.match(r"seen \w+ \d+$", cells[1]):
+        continue
+    ratios[(cells[0], cells[1].rsplit(" ", 1)[0])].append(float(cells[9]))
+print()
+print("| design | clips | lower / standing, mean (range) |")
+print("|---|---|---|")
+for (design, clip), r in ratios.items():
+    print("| %s | %s x%d | %.2f (%.2f-%.2f) |" % (design, clip, len(r), statistics.mean(r),
+                                                  min(r), max(r)))
+PY
+fi
 cat "$out/report.md"
