@@ -334,8 +334,8 @@ struct SessionReport {
   // The answered stream and the capture at the same times, in the order answered: for the
   // figures of the motion as a whole (skating, foot contact, jitter).
   std::vector<std::array<Eigen::Vector3f, body::kNumKeypoints>> answered, captured;
-  std::vector<double> contact_m;                  // per answered pose at a planned contact time
-  std::vector<double> window_age_ms;              // how old the window each pose came from was
+  std::vector<double> contact_m;      // per answered pose at a planned contact time
+  std::vector<double> window_age_ms;  // how old the window each pose came from was
   std::vector<double> steps;  // optimiser steps of the tick each warm pose's window came from
   std::vector<std::pair<double, float>> heights;  // (clip time, the body height it answered at)
   // In process: each solved window's lower body against the capture, by the frame's age in the
