@@ -31,6 +31,10 @@ take() {  # the K-th validation take of that content
 }
 only=${ONLY:-windows walk run turn wave raise}
 wanted() { [[ " $only " == *" $1 "* ]]; }
+for label in $only; do
+  [[ " windows walk run turn wave raise " == *" $label "* ]] ||
+    { echo "ONLY: unknown content '$label' (windows walk run turn wave raise)"; exit 2; }
+done
 clips=()
 if wanted windows; then clips+=("windows:build/datasets/seen:3.9:8:1"); fi
 for k in $(seq "$takes"); do

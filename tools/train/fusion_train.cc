@@ -386,7 +386,7 @@ Result<diffusion::StepLosses> train_step(const LoopInputs& in, diffusion::Traine
 // The reconstruction curve: the averaged model's x0 from noised validation windows.
 void log_curve(const LoopInputs& in, LoopState& st, int64_t step) {
   // Spread over the validation batch (itself spread over the split). Its first quarter, which the
-  // curve took until step 25,000, is the split's first categories by name: people raising one
+  // curve took until step 25,668, is the split's first categories by name: people raising one
   // hand, who stand, and whose windows reconstruct two to three times better than the rest.
   const int64_t stride = std::max<int64_t>(1, in.val_batch.size(0) / kCurveWindows);
   const at::Tensor clean = in.val_batch.slice(0, 0, stride * kCurveWindows, stride);
