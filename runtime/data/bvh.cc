@@ -114,6 +114,7 @@ Result<BvhMotion> BvhMotion::parse(std::string_view text, std::string_view name)
   std::vector<int> stack;
   int pending = -1;  // joint declared, its '{' not yet seen
   bool saw_root = false;
+  std::vector<bool> has_channels;  // per joint, kept beside joints_
   while (true) {
     const std::string_view token = tokens.next();
     if (token.empty()) return tokens.error("unexpected end of file in HIERARCHY");
@@ -124,6 +125,7 @@ Result<BvhMotion> BvhMotion::parse(std::string_view text, std::string_view name)
       if (joint.name.empty()) return tokens.error("joint without a name");
       joint.parent = stack.empty() ? -1 : stack.back();
       motion.joints_.push_back(std::move(joint));
+      has_channels.push_back(false);
       pending = static_cast<int>(motion.joints_.size()) - 1;
       saw_root = true;
     } else if (token == "End") {
@@ -134,6 +136,7 @@ Result<BvhMotion> BvhMotion::parse(std::string_view text, std::string_view name)
       joint.parent = stack.back();
       joint.end_site = true;
       motion.joints_.push_back(std::move(joint));
+      has_channels.push_back(false);
       pending = static_cast<int>(motion.joints_.size()) - 1;
     } else if (token == "{") {
       if (pending < 0) return tokens.error("'{' without a joint");
@@ -152,6 +155,11 @@ Result<BvhMotion> BvhMotion::parse(std::string_view text, std::string_view name)
       if (stack.empty()) return tokens.error("CHANNELS outside of a joint");
       auto& joint = motion.joints_[stack.back()];
       if (joint.end_site) return tokens.error("an End Site has no channels");
+      // A second CHANNELS line would leave the joint's first column pointing past its first
+      // channels; no exporter writes one.
+      if (has_channels[stack.back()])
+        return tokens.error(cat("joint '", joint.name, "' has a second CHANNELS line"));
+      has_channels[stack.back()] = true;
       FUSION_ASSIGN_OR_RETURN(const long count, tokens.integer());
       if (count < 0 || count > 6) return tokens.error(cat("channel count ", count, " not in 0..6"));
       joint.first_channel = motion.num_channels_;

@@ -45,7 +45,9 @@ class BvhMotion {
   bool is_ancestor(int ancestor, int joint) const;
 
   // Channel value of `frame`, in file units and degrees.
-  double value(int frame, int column) const { return values_[frame * num_channels_ + column]; }
+  double value(int frame, int column) const {
+    return values_[static_cast<size_t>(frame) * num_channels_ + column];
+  }
 
   // Local rotation of `joint` at `frame`: the product of its rotation channels in file order
   // (for "Zrotation Xrotation Yrotation", Rz * Rx * Ry); identity without rotation channels.

@@ -106,6 +106,20 @@ Frame Time: 0.008333334
 1.0 3.5 2.8 -24.5 -0.8 1.1
 1.0 3.5 2.9 -24.0 -0.9 1.0
 )";
+  // The reproducer of a bug the fuzzer found (a second CHANNELS line for one joint), kept so a
+  // regression is found on the first execution.
+  std::ofstream(dir / "bvh" / "second_channels.txt") << R"(HIERARCHY
+ROOT a
+{
+  OFFSET 0 0 0
+  CHANNELS 1 Xrotation
+  CHANNELS 2 Yrotation Zrotation
+}
+MOTION
+Frames: 1
+Frame Time: 0.1
+1 2 3
+)";
 
   NpzArchive amass;
   const std::vector<float> poses(2 * 165, 0.1f), trans(2 * 3, 0.5f);

@@ -143,6 +143,17 @@ TEST(BvhTest, UnknownKeywordIsReported) {
       << s.message();
 }
 
+// Found by the BVH fuzzer: a second CHANNELS line used to move the joint's first column past
+// the channels it already had, and reading a frame ran off the end of the values.
+TEST(BvhTest, ASecondChannelsLineForAJointIsRefused) {
+  std::string text = kTwoJoints;
+  text.replace(text.find("    CHANNELS 3"), 0, "    CHANNELS 1 Xrotation\n");
+  const Status s = parse_error(text);
+  EXPECT_NE(s.message().find("bad.bvh:10: joint 'Knee' has a second CHANNELS line"),
+            std::string::npos)
+      << s.message();
+}
+
 TEST(BvhTest, MissingFileIsNotFound) {
   EXPECT_EQ(BvhMotion::read("/nonexistent/take.bvh").status().code(), ErrorCode::kNotFound);
 }
