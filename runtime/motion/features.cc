@@ -122,4 +122,23 @@ Decoded decode_canonical(const body::TorchBody& body, const at::Tensor& features
   return decode(body, features, c);
 }
 
+at::Tensor crop_windows(const body::TorchBody& body, const at::Tensor& features,
+                        const at::Tensor& offsets, int64_t frames) {
+  FUSION_CHECK(features.dim() == 3 && offsets.dim() == 1 && offsets.size(0) == features.size(0),
+               "crop_windows: features (B, N, D) and offsets (B,)");
+  FUSION_CHECK(frames >= 2 && frames <= features.size(1), "crop_windows: 2 <= frames <= N");
+  const int64_t b = features.size(0);
+  const at::Tensor index = offsets.unsqueeze(1) + at::arange(frames, offsets.options());
+  FUSION_CHECK(index.min().item<int64_t>() >= 0 && index.max().item<int64_t>() < features.size(1),
+               "crop_windows: an offset runs past its window");
+  const at::Tensor rows = at::arange(b, offsets.options()).unsqueeze(1);  // (B, 1)
+  const Decoded world = decode_canonical(body, features);
+  const WorldMotion cropped{world.motion.translation.index({rows, index}),
+                            world.motion.local_rotations.index({rows, index})};
+  at::Tensor out = encode(body, cropped).features;
+  out.narrow(-1, kContacts, kFeatureDim - kContacts)
+      .copy_(features.index({rows, index}).narrow(-1, kContacts, kFeatureDim - kContacts));
+  return out;
+}
+
 }  // namespace fusion::motion

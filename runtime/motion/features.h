@@ -78,4 +78,10 @@ Decoded decode(const body::TorchBody& body, const at::Tensor& features,
 Decoded decode_canonical(const body::TorchBody& body, const at::Tensor& features,
                          double floor_height_m = 0.0);
 
+// Sub-windows of canonical windows (B, N, 508), each canonical again at its own first frame:
+// window b's frames [offsets[b], offsets[b] + frames) decoded to the world, encoded again, with
+// the contacts as they were. (B, frames, 508). Offsets (B,) int64 in [0, N - frames].
+at::Tensor crop_windows(const body::TorchBody& body, const at::Tensor& features,
+                        const at::Tensor& offsets, int64_t frames);
+
 }  // namespace fusion::motion

@@ -20,6 +20,7 @@
 #include <fstream>
 #include <functional>
 #include <map>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -55,35 +56,63 @@ constexpr Flag kFlags[] = {
     {"--data", "DIR", "a prepared dataset: nearest training windows for the report"},
     {"--report", "FILE.json", "the sample report (skating, consistency, copies)"},
     {"--curve", "DATA[,DATA...]", "the reconstruction curve on these datasets' test windows"},
+    {"--curve-split", "SPLIT", "the split the curve is on (default test; val to choose by)"},
+    {"--curve-frames", "N", "the curve on each window's first N frames alone (the stream's 40)"},
 };
 
 constexpr int kCurveWindows = 128;
 constexpr int kCurveLevels[] = {0, 50, 100, 150, 200, 250};
 
 // The reconstruction curve of `prior` on the test split of the dataset in `dir`.
+// crop > 0: on the first `crop` frames of each window, predicted from those frames alone (the
+// streaming window's view; the features are canonical at frame 0, so the crop is a window of its
+// own), beside the full window's prediction scored on the same frames (in context).
 Result<nlohmann::json> reconstruction_curve(const diffusion::Prior& prior,
-                                            const body::TorchBody& body, const std::string& dir) {
+                                            const body::TorchBody& body, const std::string& dir,
+                                            int64_t crop, const std::string& split) {
   FUSION_ASSIGN_OR_RETURN(const data::Dataset dataset, data::Dataset::open(dir));
-  FUSION_ASSIGN_OR_RETURN(const data::Dataset::Split* test, dataset.split("test"));
+  FUSION_ASSIGN_OR_RETURN(const data::Dataset::Split* test, dataset.split(split));
   if (test->windows == 0)
-    return Status::error(ErrorCode::kInvalidArgument, cat("'", dir, "': no test windows"));
+    return Status::error(ErrorCode::kInvalidArgument, cat("'", dir, "': no ", split, " windows"));
   const int64_t n = std::min<int64_t>(kCurveWindows, test->windows);
   const at::Tensor idx =
       torch::linspace(0, static_cast<double>(test->windows - 1), n).to(torch::kLong);
-  const at::Tensor clean =
+  if (crop < 0 || crop > dataset.frames())
+    return Status::error(ErrorCode::kInvalidArgument,
+                         cat("--curve-frames ", crop, ": not in [1, ", dataset.frames(), "]"));
+  const int64_t scored = crop > 0 ? crop : dataset.frames();
+  const at::Tensor full_clean =
       torch::from_blob(const_cast<float*>(test->data),
                        {test->windows, dataset.frames(), dataset.feature_dim()})
           .index_select(0, idx);
-  const at::Tensor x0 = (clean - prior.mean) / prior.std;
+  const at::Tensor clean = full_clean.slice(1, 0, scored);
+  const at::Tensor full_x0 = (full_clean - prior.mean) / prior.std;
+  const at::Tensor x0 = full_x0.slice(1, 0, scored);
   const diffusion::NoiseSchedule schedule;
   auto generator = at::make_generator<at::CPUGeneratorImpl>(777);
-  const at::Tensor noise = torch::randn(x0.sizes(), generator, x0.options());
+  const at::Tensor full_noise = torch::randn(full_x0.sizes(), generator, full_x0.options());
+  const at::Tensor noise = full_noise.slice(1, 0, scored);
   nlohmann::json rows = nlohmann::json::array();
+  // levels: (n) or (n, scored).
   auto measure = [&](const std::string& name, const at::Tensor& levels) {
     torch::NoGradGuard no_grad;
     const at::Tensor predicted =
         prior.denoiser->forward(schedule.add_noise(x0, noise, levels), levels);
     const at::Tensor denormalised = predicted * prior.std + prior.mean;
+    std::optional<motion::ReconstructionErrors> in_context;
+    if (crop > 0) {
+      // The rest of the window at the last frame's level.
+      const at::Tensor full_levels =
+          levels.dim() == 1 ? levels
+                            : at::cat({levels, levels.slice(1, scored - 1, scored)
+                                                   .expand({n, dataset.frames() - scored})},
+                                      1);
+      const at::Tensor whole =
+          prior.denoiser->forward(schedule.add_noise(full_x0, full_noise, full_levels),
+                                  full_levels)
+              .slice(1, 0, scored);
+      in_context = motion::reconstruction_errors(body, whole * prior.std + prior.mean, clean);
+    }
     const motion::ReconstructionErrors e = motion::reconstruction_errors(body, denormalised, clean);
     // The same with the true root path (velocity, orientation, heading change and height): the
     // error of the pose alone, without what the integrated root adds.
@@ -125,11 +154,17 @@ Result<nlohmann::json> reconstruction_curve(const diffusion::Prior& prior,
         "true root %6.2f (body %6.2f)\n             normalised MSE:%s\n",
         name.c_str(), e.mpjpe_cm, e.body_mpjpe_cm, e.root_relative_cm, e.last_frame_cm,
         pose.mpjpe_cm, pose.body_mpjpe_cm, block_text.c_str());
+    if (in_context) {
+      rows.back()["in_context_mpjpe_cm"] = in_context->mpjpe_cm;
+      rows.back()["in_context_body_mpjpe_cm"] = in_context->body_mpjpe_cm;
+      std::printf("  %-10s the same frames in the whole window: MPJPE %6.2f cm  body %6.2f\n", name.c_str(),
+                  in_context->mpjpe_cm, in_context->body_mpjpe_cm);
+    }
   };
-  std::printf("reconstruction curve, %s (%lld test windows)\n", dir.c_str(),
-              static_cast<long long>(n));
+  std::printf("reconstruction curve, %s (%lld %s windows, %lld frames)\n", dir.c_str(),
+              static_cast<long long>(n), split.c_str(), static_cast<long long>(scored));
   for (const int t : kCurveLevels) measure(std::to_string(t), torch::full({n}, t, torch::kLong));
-  const int64_t frames = dataset.frames(), ramp = 30;
+  const int64_t frames = scored, ramp = std::min<int64_t>(30, scored);
   const at::Tensor rise =
       ((torch::arange(frames, torch::kDouble) - static_cast<double>(frames - ramp) + 1) / ramp)
           .clamp(0, 1);
@@ -170,8 +205,12 @@ Result<nlohmann::json> reconstruction_curve(const diffusion::Prior& prior,
     measure_step("warm start, ramp",
                  warm((50 + 200 * rise).round().to(torch::kLong).unsqueeze(0).expand({m, frames})));
   }
-  return nlohmann::json{
-      {"data", dir}, {"windows", n}, {"rows", rows}, {"sensitivity", sensitivity}};
+  return nlohmann::json{{"data", dir},
+                        {"split", split},
+                        {"windows", n},
+                        {"frames", scored},
+                        {"rows", rows},
+                        {"sensitivity", sensitivity}};
 }
 
 data::Sequence to_sequence(const motion::Decoded& d, int64_t b, const std::string& name) {
@@ -327,9 +366,14 @@ Status run(const Flags& a) {
   std::printf("%-28s %12lld\n", "windows with NaN", static_cast<long long>(gen.nan_windows));
   if (a.has("--curve")) {
     report["reconstruction"] = nlohmann::json::array();
+    int crop = 0;
+    if (a.has("--curve-frames")) {
+      FUSION_ASSIGN_OR_RETURN(crop, a.positive("--curve-frames", 0));
+    }
     std::stringstream dirs(a.get("--curve"));
     for (std::string dir; std::getline(dirs, dir, ',');) {
-      FUSION_ASSIGN_OR_RETURN(nlohmann::json curve, reconstruction_curve(prior, body, dir));
+      FUSION_ASSIGN_OR_RETURN(nlohmann::json curve,
+                              reconstruction_curve(prior, body, dir, crop, a.get("--curve-split", "test")));
       report["reconstruction"].push_back(std::move(curve));
     }
   }

@@ -3,7 +3,7 @@
 //   fusion-train --data DIR --config NAME|FILE --steps N --out FILE [--resume FILE]
 //                [--batch B] [--lr LR] [--seed S] [--val-every N] [--save-every N]
 //                [--warmup N] [--decay-steps N] [--frame-noise F] [--precision fp32|bf16]
-//                [--export FILE]
+//                [--export FILE] [--crop-frames N] [--crop-share P]
 //
 // Writes FILE (checkpoint), FILE.csv (losses), FILE.svg (their plot) and FILE.recon.csv (the
 // reconstruction curve of the averaged weights at each validation: keypoint error of x0
@@ -37,6 +37,7 @@
 #include "diffusion/config.h"
 #include "diffusion/trainer.h"
 #include "loss_plot.h"
+#include "motion/features.h"
 #include "motion/losses.h"
 #include "motion/metrics.h"
 #include "motion/normalization.h"
@@ -64,6 +65,8 @@ constexpr Flag kFlags[] = {
     {"--frame-noise", "F", "share of each batch noised per frame (0-1)"},
     {"--precision", "fp32|bf16", "of the forward and backward pass"},
     {"--export", "FILE", "the inference file (averaged weights) at each save"},
+    {"--crop-frames", "N", "a share of the steps train on sub-windows of N frames"},
+    {"--crop-share", "P", "that share of the steps (0-1; default 0.5)"},
 };
 constexpr int kValidationWindows = 128;
 constexpr int kCurveWindows = 32;  // of the validation batch, for the reconstruction curve
@@ -166,6 +169,13 @@ struct RunOptions {
   int steps = 0;            // --steps: train up to this step
   int val_every = 250;      // --val-every: steps between validations
   int save_every = 250;     // --save-every: steps between checkpoints
+  // --crop-frames, --crop-share: a share of the steps train on sub-windows of this many frames,
+  // each canonical at its own first frame (motion::crop_windows), at a random offset: the
+  // streaming window's length (a window trained only at 120 frames reconstructs its first 40
+  // frames alone about 30% worse than inside the whole window). 0: every step on whole windows.
+  // Kept in the checkpoint's metadata; a resume without the flags goes on with them.
+  int crop_frames = 0;
+  double crop_share = 0.5;
 };
 
 Result<RunOptions> run_options(const Flags& a) {
@@ -177,6 +187,15 @@ Result<RunOptions> run_options(const Flags& a) {
   o.out = a.get("--out");
   o.resume = a.get("--resume");
   o.export_path = a.get("--export");
+  if (a.has("--crop-frames")) {
+    FUSION_ASSIGN_OR_RETURN(o.crop_frames, a.positive("--crop-frames", 0));
+  }
+  if (a.has("--crop-share")) {
+    FUSION_ASSIGN_OR_RETURN(o.crop_share, a.number("--crop-share", o.crop_share));
+    if (!(o.crop_share >= 0) || o.crop_share > 1)
+      return Status::error(ErrorCode::kInvalidArgument,
+                           cat("--crop-share ", o.crop_share, ": expected a number in [0, 1]"));
+  }
   return o;
 }
 
@@ -231,6 +250,8 @@ struct Plateau {
 struct History {
   double previous_seconds = 0;  // wall time of the runs before this one
   Plateau plateau;
+  int crop_frames = 0;  // the run's sub-windows (RunOptions), when it had them
+  double crop_share = 0.5;
 };
 
 Result<History> read_history(const std::string& path) {
@@ -242,6 +263,10 @@ Result<History> read_history(const std::string& path) {
   if (meta.is_object() && meta.contains("best_val_loss")) {
     h.plateau.best_loss = meta["best_val_loss"].get<double>();
     h.plateau.best_step = meta["best_val_step"].get<int64_t>();
+  }
+  if (meta.is_object() && meta.contains("crop_frames")) {
+    h.crop_frames = meta["crop_frames"].get<int>();
+    h.crop_share = meta["crop_share"].get<double>();
   }
   return h;
 }
@@ -373,7 +398,16 @@ struct LoopState {
 Result<diffusion::StepLosses> train_step(const LoopInputs& in, diffusion::Trainer& trainer) {
   const at::Tensor idx =
       torch::randint(in.train_split.windows, {trainer.options().batch}, torch::kLong);
-  const at::Tensor batch = in.norm.normalize(gather(in.dataset, in.train_split, idx));
+  at::Tensor windows = gather(in.dataset, in.train_split, idx);
+  const RunOptions& o = in.options;
+  if (o.crop_frames > 0 && o.crop_frames < windows.size(1) &&
+      torch::rand({1}).item<double>() < o.crop_share) {
+    torch::NoGradGuard no_grad;
+    const at::Tensor offsets =
+        torch::randint(windows.size(1) - o.crop_frames + 1, {windows.size(0)}, torch::kLong);
+    windows = motion::crop_windows(in.torch_body, windows, offsets, o.crop_frames);
+  }
+  const at::Tensor batch = in.norm.normalize(windows);
   const diffusion::StepLosses l = trainer.step(batch);
   if (!std::isfinite(l.total)) {
     return Status::error(
@@ -440,7 +474,9 @@ std::string metadata(const LoopInputs& in, const LoopState& st) {
                       {"val_windows", in.val_split.windows},
                       {"steps", step},
                       {"wall_seconds", st.history.previous_seconds + seconds_since(st.t0)},
-                      {"threads", torch::get_num_threads()}};
+                      {"threads", torch::get_num_threads()},
+                      {"crop_frames", in.options.crop_frames},
+                      {"crop_share", in.options.crop_share}};
   if (st.window.count > 0) m["last_train_loss"] = st.window.mean();
   if (st.last_val) m["last_val_loss"] = st.last_val->total;
   st.history.plateau.write_metadata(m, step);
@@ -487,7 +523,7 @@ Status run(const Flags& a) {
   if (train_split->windows == 0)
     return Status::error(ErrorCode::kFailedPrecondition,
                          cat(a.get("--data"), ": no training windows"));
-  FUSION_ASSIGN_OR_RETURN(const RunOptions options, run_options(a));
+  FUSION_ASSIGN_OR_RETURN(RunOptions options, run_options(a));
 
   // The body-aware loss terms, on the trainer's normalisation once it is built.
   const auto body = body::BodyModel::default_body();
@@ -499,6 +535,13 @@ Status run(const Flags& a) {
   FUSION_ASSIGN_OR_RETURN(Started started, options.resume.empty() ? fresh_trainer(a, dataset, extra)
                                                                   : resumed_trainer(a, extra));
   diffusion::Trainer& trainer = started.trainer;
+  if (!options.resume.empty() && !a.has("--crop-frames")) {
+    options.crop_frames = started.history.crop_frames;
+    if (!a.has("--crop-share")) options.crop_share = started.history.crop_share;
+  }
+  if (options.crop_frames > 0)
+    std::fprintf(stderr, "fusion-train: %.0f%% of the steps on sub-windows of %d frames\n",
+                 100 * options.crop_share, options.crop_frames);
   norm = {trainer.mean(), trainer.std()};
   const auto& config = trainer.model().config();
   FUSION_RETURN_IF_ERROR(check_fits(config, dataset));

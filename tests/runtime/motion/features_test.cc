@@ -136,6 +136,27 @@ TEST_F(FeaturesTest, StandingStillFeetAreInContactAndSwingingFeetAreNot) {
   EXPECT_EQ(contacts.select(1, 2).narrow(0, 2, frames - 2).max().item<float>(), 0.0f);
 }
 
+TEST_F(FeaturesTest, ACropIsTheWindowOfItsFramesCanonicalAtItsFirst) {
+  const body::TorchBody tb(*body_, torch::kFloat64);
+  const WorldMotion motion = smooth_motion(60, torch::kFloat64);
+  const at::Tensor windows = encode(tb, motion).features.unsqueeze(0).expand({2, 60, kFeatureDim});
+  const at::Tensor crops =
+      crop_windows(tb, windows.contiguous(), torch::tensor({0L, 17L}), /*frames=*/30);
+  ASSERT_EQ(crops.sizes(), (std::vector<int64_t>{2, 30, kFeatureDim}));
+  for (const int64_t offset : {0L, 17L}) {
+    const at::Tensor crop = crops[offset == 0 ? 0 : 1];
+    const at::Tensor direct =
+        encode(tb, {motion.translation.narrow(0, offset, 30),
+                    motion.local_rotations.narrow(0, offset, 30)})
+            .features;
+    EXPECT_LT((crop - direct).narrow(-1, 0, kContacts).abs().max().item<double>(), 1e-6)
+        << "offset " << offset;
+    // The contacts are the window's own at those frames.
+    EXPECT_TRUE(crop.narrow(-1, kContacts, 4).equal(
+        windows[0].narrow(0, offset, 30).narrow(-1, kContacts, 4)));
+  }
+}
+
 TEST_F(FeaturesTest, DecodeIsDifferentiable) {
   const body::TorchBody tb(*body_);
   const auto motion = smooth_motion(16, torch::kFloat32);
