@@ -11,6 +11,7 @@
 #include "body/kinematics.h"
 #include "body/kinematics_torch.h"
 #include "core/rotation_torch.h"
+#include "core/strings.h"
 #include "diffusion/config.h"
 #include "diffusion/ddim.h"
 #include "diffusion/denoiser.h"
@@ -294,13 +295,16 @@ void BM_StreamTick(benchmark::State& state) {
 }
 BENCHMARK(BM_StreamTick)->Arg(1)->Arg(2)->Arg(4)->Arg(8)->Unit(benchmark::kMillisecond);
 
-// One session's tick for each streaming design (tools/replay/designs): 0, the whole window
-// noised alike to 200 (A); 1, a rolling window, 50 on the solved past rising to 250 (B).
+// One session's tick for each streaming design (tools/replay/designs): 0, the default, the
+// whole window noised alike (A, StreamParams' level); 1, a rolling window, 50 on the solved past
+// rising to 250 (B).
 void BM_StreamTickDesign(benchmark::State& state) {
   stream::StreamParams params;
-  params.noise_t = state.range(0) == 0 ? 200 : 250;
-  params.past_noise_t = state.range(0) == 0 ? 200 : 50;
-  state.SetLabel(state.range(0) == 0 ? "A uniform 200" : "B rolling 250/50");
+  if (state.range(0) == 1) {
+    params.noise_t = 250;
+    params.past_noise_t = 50;
+  }
+  state.SetLabel(state.range(0) == 0 ? cat("A uniform ", params.noise_t) : "B rolling 250/50");
   StreamBench b(1, params);
   time_ticks(state, b);
 }
