@@ -274,14 +274,18 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
     }
   }
   // The body at the frame's predicted display time when it gave one: the trackers carried on at
-  // their velocity over the last model frame, the window at that time.
+  // their velocity, the window at that time. The velocity is taken over as long as the look
+  // ahead, in whole model frames (at least one): carried further than the span it was measured
+  // over, the tracking's noise comes out more than doubled (at 40 ms ahead, over one frame, the
+  // answers' jitter was 1.4-1.9x the current pose's on the validation takes; over two, 1.3-1.4x).
   const int64_t at_us = input.display_time_us > user.time_us
                             ? std::min(input.display_time_us, user.time_us + kMaxLookAheadUs)
                             : user.time_us;
+  const int64_t span_us = (at_us - user.time_us + kFrameUs - 1) / kFrameUs * kFrameUs;
   Observation o =
       at_model_size(at_us > user.time_us
                         ? extrapolated(user,
-                                       buffer_.sample(user.time_us - kFrameUs,
+                                       buffer_.sample(user.time_us - span_us,
                                                       static_cast<int64_t>(params.max_gap_s * 1e6)),
                                        at_us)
                         : user,
@@ -584,8 +588,20 @@ void TickAccess::warm_start(const StreamModel& model, const Snapshot& snap,
     // on the features whose spread in the data is tiny (the collars, the spine) the difference
     // is ten standard deviations and more, where the prior answers with nonsense.
     const int64_t shift = snap.shift;
-    const at::Tensor kept = at::cat({snap.features.narrow(0, shift, n - shift),
-                                     snap.features[n - 1].unsqueeze(0).expand({shift, d})});
+    at::Tensor fresh = snap.features[n - 1].unsqueeze(0).expand({shift, d});
+    if (params.carry_velocity > 0) {
+      const int64_t span = std::min<int64_t>(3, n - 1);  // frames the velocity is taken over
+      const at::Tensor velocity =
+          (snap.features[n - 1] - snap.features[n - 1 - span]) / static_cast<double>(span);
+      std::vector<float> reach(static_cast<size_t>(shift));
+      double term = 1, sum = 0;
+      for (auto& r : reach) r = static_cast<float>(sum += (term *= params.carry_velocity));
+      const at::Tensor frames = at::tensor(reach).unsqueeze(1);
+      fresh = fresh + frames * velocity;
+      fresh.narrow(1, motion::kContacts, d - motion::kContacts)
+          .copy_(snap.features[n - 1].narrow(0, motion::kContacts, d - motion::kContacts));
+    }
+    const at::Tensor kept = at::cat({snap.features.narrow(0, shift, n - shift), fresh});
     const auto copy = [&](int64_t from, int64_t to) {
       p->x0.narrow(1, from, to - from).copy_(kept.narrow(1, from, to - from));
     };

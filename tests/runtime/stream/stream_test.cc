@@ -475,6 +475,28 @@ TEST_F(SolverTest, ABodyForTheDisplayTimeIsWhereTheTrackersWillBe) {
   }
 }
 
+TEST_F(SolverTest, AHeadCarriedToTheDisplayTimeDoesNotAmplifyTheTrackingsNoise) {
+  // A head standing still, tracked with 5 mm of noise that changes sign each 90 Hz frame; each
+  // answer shown 40 ms on. A velocity over the last model frame alone (33 ms, three frames back:
+  // the other sign) would carry the noise on 1.2 times more, to 3.4 times its size.
+  Session s(*model_, 1.0f * model_->body().height_m(), 1);
+  double squared = 0;
+  int count = 0;
+  for (int i = 0; i < 180; ++i) {
+    const int64_t t = i * 11'111;
+    body::FkFrame seen = truth_;
+    const float noise = (i % 2 == 0 ? 1 : -1) * 0.005f;
+    for (auto& p : seen.positions) p.x() += noise;
+    TrackerInput in = tracker_input(model_->body(), seen, kVr, t);
+    in.display_time_us = t + 40'000;
+    const BodyFrame b = s.observe(in, t);
+    if (i < 90) continue;
+    squared += (b.keypoints[body::kHead] - truth_.positions[body::kHead]).squaredNorm();
+    ++count;
+  }
+  EXPECT_LT(std::sqrt(squared / count), 1.5 * 0.005);
+}
+
 TEST_F(SolverTest, AnswersAreOnTheUsersOwnBody) {
   // A user's body 1.1 times the default one: the window is the prior's body's, the answers the
   // user's, at its height, with its keypoints.
