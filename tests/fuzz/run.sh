@@ -2,8 +2,10 @@
 # Builds the fuzz targets (clang, libFuzzer, ASan + UBSan) and runs each on its committed seed
 # corpus (new finds go to build/fuzz/corpus, never into the repository).
 #
-#   tests/fuzz/run.sh [RUNS [TARGET...]]   executions per target (default 200000: the short run
-#                                          .ci/run does); targets codec, bvh, npz (default all)
+#   [SEED=N] tests/fuzz/run.sh [RUNS [TARGET...]]
+#       RUNS: executions per target (default 200000: the short run .ci/run does); targets codec,
+#       bvh, npz (default all); SEED: libFuzzer's seed (default: a new one each run, to explore;
+#       .ci/run fixes it, so a tree's CI run finds what a run here with the same seed finds)
 #
 # Prints each target's executions, speed and coverage; exits non-zero on a crash, a leak or a
 # sanitizer report (the reproducer is left in build/fuzz/artifacts).
@@ -22,7 +24,8 @@ for target in "${targets[@]}"; do
   mkdir -p "$work"
   log=build/fuzz/$target.log
   start=$(date +%s)
-  build/fuzz/fuzz_$target -runs="$runs" -max_len=65536 -timeout=10 -rss_limit_mb=2048 \
+  build/fuzz/fuzz_$target -runs="$runs" -seed="${SEED:-0}" -max_len=65536 -timeout=10 \
+    -rss_limit_mb=2048 \
     -print_final_stats=1 -artifact_prefix=build/fuzz/artifacts/$target- \
     "$work" "tests/fuzz/corpus/$target" > "$log" 2>&1 || {
     tail -40 "$log"
