@@ -133,7 +133,6 @@ Status apply_config(const std::string& path, ServeParams* p) {
     run(get(js, "noise_t", &sp.noise_t, &stream_seen));
     run(get(js, "past_noise_t", &sp.past_noise_t, &stream_seen));
     run(get(js, "ramp_frames", &sp.ramp_frames, &stream_seen));
-    run(get(js, "carry_velocity", &sp.carry_velocity, &stream_seen));
     run(get(js, "bf16", &sp.bf16, &stream_seen));
     run(get(js, "lookahead_frames", &sp.lookahead_frames, &stream_seen));
     run(get(js, "recentre_m", &sp.recentre_m, &stream_seen));
@@ -176,8 +175,6 @@ Status validate(const ServeParams& p) {
                    "], past_noise_t in [0, noise_t], ramp_frames in [1, window] and ",
                    "lookahead_frames in [0, window - 2 hop], recentre_m positive, foot_plant_m ",
                    "below foot_release_m and foot_release_s at least 0"));
-  if (!(s.carry_velocity >= 0) || s.carry_velocity > 1)
-    return bad("stream.carry_velocity must be in [0, 1]");
   for (const float b : p.betas)
     if (!std::isfinite(b) || std::abs(b) > 10) return bad("betas must be finite, within +-10");
   if ((!p.betas.empty() || !p.fingertip_vertices.empty()) && p.smplx.empty())

@@ -588,20 +588,8 @@ void TickAccess::warm_start(const StreamModel& model, const Snapshot& snap,
     // on the features whose spread in the data is tiny (the collars, the spine) the difference
     // is ten standard deviations and more, where the prior answers with nonsense.
     const int64_t shift = snap.shift;
-    at::Tensor fresh = snap.features[n - 1].unsqueeze(0).expand({shift, d});
-    if (params.carry_velocity > 0) {
-      const int64_t span = std::min<int64_t>(3, n - 1);  // frames the velocity is taken over
-      const at::Tensor velocity =
-          (snap.features[n - 1] - snap.features[n - 1 - span]) / static_cast<double>(span);
-      std::vector<float> reach(static_cast<size_t>(shift));
-      double term = 1, sum = 0;
-      for (auto& r : reach) r = static_cast<float>(sum += (term *= params.carry_velocity));
-      const at::Tensor frames = at::tensor(reach).unsqueeze(1);
-      fresh = fresh + frames * velocity;
-      fresh.narrow(1, motion::kContacts, d - motion::kContacts)
-          .copy_(snap.features[n - 1].narrow(0, motion::kContacts, d - motion::kContacts));
-    }
-    const at::Tensor kept = at::cat({snap.features.narrow(0, shift, n - shift), fresh});
+    const at::Tensor kept = at::cat({snap.features.narrow(0, shift, n - shift),
+                                     snap.features[n - 1].unsqueeze(0).expand({shift, d})});
     const auto copy = [&](int64_t from, int64_t to) {
       p->x0.narrow(1, from, to - from).copy_(kept.narrow(1, from, to - from));
     };

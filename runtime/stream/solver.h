@@ -90,10 +90,6 @@ struct StreamParams {
   int noise_t = 275;
   int past_noise_t = 275;
   int ramp_frames = 30;
-  // The frames a tick adds start from the last frame's pose moved on at its pose velocity
-  // (the prior's features over the last 3 frames): the i-th new frame by carry_velocity +
-  // carry_velocity^2 + ... + carry_velocity^i frames' worth. 0 holds the last pose.
-  double carry_velocity = 0;
   bool bf16 = false;  // the tick's network passes in bf16 (dno::Schedule::bf16)
   // The window reaches this many frames past the newest observation: the prior's own guess of
   // what comes next (no targets there, the highest noise level), so frames that arrive between

@@ -20,8 +20,8 @@
 #include <fstream>
 #include <functional>
 #include <map>
-#include <optional>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -103,13 +103,14 @@ Result<nlohmann::json> reconstruction_curve(const diffusion::Prior& prior,
     if (crop > 0) {
       // The rest of the window at the last frame's level.
       const at::Tensor full_levels =
-          levels.dim() == 1 ? levels
-                            : at::cat({levels, levels.slice(1, scored - 1, scored)
-                                                   .expand({n, dataset.frames() - scored})},
-                                      1);
+          levels.dim() == 1
+              ? levels
+              : at::cat(
+                    {levels,
+                     levels.slice(1, scored - 1, scored).expand({n, dataset.frames() - scored})},
+                    1);
       const at::Tensor whole =
-          prior.denoiser->forward(schedule.add_noise(full_x0, full_noise, full_levels),
-                                  full_levels)
+          prior.denoiser->forward(schedule.add_noise(full_x0, full_noise, full_levels), full_levels)
               .slice(1, 0, scored);
       in_context = motion::reconstruction_errors(body, whole * prior.std + prior.mean, clean);
     }
@@ -157,8 +158,8 @@ Result<nlohmann::json> reconstruction_curve(const diffusion::Prior& prior,
     if (in_context) {
       rows.back()["in_context_mpjpe_cm"] = in_context->mpjpe_cm;
       rows.back()["in_context_body_mpjpe_cm"] = in_context->body_mpjpe_cm;
-      std::printf("  %-10s the same frames in the whole window: MPJPE %6.2f cm  body %6.2f\n", name.c_str(),
-                  in_context->mpjpe_cm, in_context->body_mpjpe_cm);
+      std::printf("  %-10s the same frames in the whole window: MPJPE %6.2f cm  body %6.2f\n",
+                  name.c_str(), in_context->mpjpe_cm, in_context->body_mpjpe_cm);
     }
   };
   std::printf("reconstruction curve, %s (%lld %s windows, %lld frames)\n", dir.c_str(),
@@ -205,12 +206,8 @@ Result<nlohmann::json> reconstruction_curve(const diffusion::Prior& prior,
     measure_step("warm start, ramp",
                  warm((50 + 200 * rise).round().to(torch::kLong).unsqueeze(0).expand({m, frames})));
   }
-  return nlohmann::json{{"data", dir},
-                        {"split", split},
-                        {"windows", n},
-                        {"frames", scored},
-                        {"rows", rows},
-                        {"sensitivity", sensitivity}};
+  return nlohmann::json{{"data", dir},      {"split", split}, {"windows", n},
+                        {"frames", scored}, {"rows", rows},   {"sensitivity", sensitivity}};
 }
 
 data::Sequence to_sequence(const motion::Decoded& d, int64_t b, const std::string& name) {
@@ -372,8 +369,9 @@ Status run(const Flags& a) {
     }
     std::stringstream dirs(a.get("--curve"));
     for (std::string dir; std::getline(dirs, dir, ',');) {
-      FUSION_ASSIGN_OR_RETURN(nlohmann::json curve,
-                              reconstruction_curve(prior, body, dir, crop, a.get("--curve-split", "test")));
+      FUSION_ASSIGN_OR_RETURN(
+          nlohmann::json curve,
+          reconstruction_curve(prior, body, dir, crop, a.get("--curve-split", "test")));
       report["reconstruction"].push_back(std::move(curve));
     }
   }

@@ -145,15 +145,14 @@ TEST_F(FeaturesTest, ACropIsTheWindowOfItsFramesCanonicalAtItsFirst) {
   ASSERT_EQ(crops.sizes(), (std::vector<int64_t>{2, 30, kFeatureDim}));
   for (const int64_t offset : {0L, 17L}) {
     const at::Tensor crop = crops[offset == 0 ? 0 : 1];
-    const at::Tensor direct =
-        encode(tb, {motion.translation.narrow(0, offset, 30),
-                    motion.local_rotations.narrow(0, offset, 30)})
-            .features;
+    const at::Tensor direct = encode(tb, {motion.translation.narrow(0, offset, 30),
+                                          motion.local_rotations.narrow(0, offset, 30)})
+                                  .features;
     EXPECT_LT((crop - direct).narrow(-1, 0, kContacts).abs().max().item<double>(), 1e-6)
         << "offset " << offset;
     // The contacts are the window's own at those frames.
-    EXPECT_TRUE(crop.narrow(-1, kContacts, 4).equal(
-        windows[0].narrow(0, offset, 30).narrow(-1, kContacts, 4)));
+    EXPECT_TRUE(crop.narrow(-1, kContacts, 4)
+                    .equal(windows[0].narrow(0, offset, 30).narrow(-1, kContacts, 4)));
   }
 }
 
