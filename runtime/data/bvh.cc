@@ -114,7 +114,6 @@ Result<BvhMotion> BvhMotion::parse(std::string_view text, std::string_view name)
   std::vector<int> stack;
   int pending = -1;  // joint declared, its '{' not yet seen
   bool saw_root = false;
-  std::vector<bool> has_channels;  // per joint, kept beside joints_
   while (true) {
     const std::string_view token = tokens.next();
     if (token.empty()) return tokens.error("unexpected end of file in HIERARCHY");
@@ -125,7 +124,6 @@ Result<BvhMotion> BvhMotion::parse(std::string_view text, std::string_view name)
       if (joint.name.empty()) return tokens.error("joint without a name");
       joint.parent = stack.empty() ? -1 : stack.back();
       motion.joints_.push_back(std::move(joint));
-      has_channels.push_back(false);
       pending = static_cast<int>(motion.joints_.size()) - 1;
       saw_root = true;
     } else if (token == "End") {
@@ -136,7 +134,6 @@ Result<BvhMotion> BvhMotion::parse(std::string_view text, std::string_view name)
       joint.parent = stack.back();
       joint.end_site = true;
       motion.joints_.push_back(std::move(joint));
-      has_channels.push_back(false);
       pending = static_cast<int>(motion.joints_.size()) - 1;
     } else if (token == "{") {
       if (pending < 0) return tokens.error("'{' without a joint");
@@ -156,10 +153,10 @@ Result<BvhMotion> BvhMotion::parse(std::string_view text, std::string_view name)
       auto& joint = motion.joints_[stack.back()];
       if (joint.end_site) return tokens.error("an End Site has no channels");
       // A second CHANNELS line would leave the joint's first column pointing past its first
-      // channels; no exporter writes one.
-      if (has_channels[stack.back()])
+      // channels; no exporter writes one. (A first line of 0 channels leaves nothing to point
+      // past: a second line then starts the joint's columns afresh.)
+      if (!joint.channels.empty())
         return tokens.error(cat("joint '", joint.name, "' has a second CHANNELS line"));
-      has_channels[stack.back()] = true;
       FUSION_ASSIGN_OR_RETURN(const long count, tokens.integer());
       if (count < 0 || count > 6) return tokens.error(cat("channel count ", count, " not in 0..6"));
       joint.first_channel = motion.num_channels_;

@@ -28,6 +28,20 @@ grep -q "<svg" "$out/m.pt.svg"
 # The reconstruction curve is logged at each validation and kept over the resume; --export
 # writes the inference file (the averaged weights, no optimiser state); bf16 steps run.
 grep -q '^20,250,' "$out/m.pt.recon.csv" && grep -q '^30,0,' "$out/m.pt.recon.csv"
+# Sub-window steps (--crop-frames): the flags are kept in the checkpoint, and a resume without
+# them goes on with them; the 40-frame curve is measured alone and in context.
+"$bin/fusion-train" --data "$out/ds" --config tiny --steps 6 --out "$out/c.pt" --batch 4 \
+  --val-every 3 --save-every 3 --crop-frames 40 --crop-share 1 2> "$out/crop.txt"
+grep -q "100% of the steps on sub-windows of 40 frames" "$out/crop.txt"
+grep -q "step 6/6" "$out/crop.txt"
+"$bin/fusion-train" --data "$out/ds" --steps 8 --out "$out/c.pt" --resume "$out/c.pt" \
+  2> "$out/crop_resume.txt"
+grep -q "100% of the steps on sub-windows of 40 frames" "$out/crop_resume.txt"
+grep -q "step 8/8" "$out/crop_resume.txt"
+"$bin/fusion-sample" --model "$out/c.pt" --count 1 --ddim-steps 1 --out "$out/s4" \
+  --curve "$out/ds" --curve-frames 40 --report "$out/crop_curve.json" \
+  > /dev/null
+grep -q '"in_context_mpjpe_cm"' "$out/crop_curve.json"
 "$bin/fusion-train" --data "$out/ds" --config tiny --steps 4 --out "$out/b.pt" --batch 4 \
   --val-every 2 --save-every 2 --precision bf16 --export "$out/b_prior.pt" 2> "$out/bf16.txt"
 grep -q "step 4/4" "$out/bf16.txt"
@@ -68,6 +82,16 @@ set +e
 [ $? -eq 1 ] && grep -q "run fusion-data prepare first" "$out/e1.txt" || { cat "$out/e1.txt"; exit 1; }
 "$bin/fusion-train" --data "$out/ds" --config enormous --steps 1 --out "$out/x.pt" 2> "$out/e2.txt"
 [ $? -eq 1 ] && grep -q "not a size name" "$out/e2.txt" || { cat "$out/e2.txt"; exit 1; }
+for frames in 1 120; do
+  "$bin/fusion-train" --data "$out/ds" --config tiny --steps 1 --out "$out/x.pt" \
+    --crop-frames "$frames" 2> "$out/e5.txt"
+  [ $? -eq 1 ] && grep -q -- "--crop-frames $frames: not in \[2, 119\]" "$out/e5.txt" \
+    || { cat "$out/e5.txt"; exit 1; }
+done
+"$bin/fusion-sample" --model "$out/m.pt" --count 1 --ddim-steps 1 --out "$out/s5" \
+  --curve "$out/ds" --curve-frames 1 > /dev/null 2> "$out/e6.txt"
+[ $? -eq 1 ] && grep -q -- "--curve-frames 1: not in \[2, 120\]" "$out/e6.txt" \
+  || { cat "$out/e6.txt"; exit 1; }
 echo "garbage" > "$out/bad.pt"
 "$bin/fusion-sample" --model "$out/bad.pt" --count 1 --ddim-steps 1 --out "$out/s2" 2> "$out/e3.txt"
 [ $? -eq 1 ] && grep -q "not a readable fusion checkpoint" "$out/e3.txt" || { cat "$out/e3.txt"; exit 1; }

@@ -2,7 +2,7 @@
 # Runs the evaluation behind README.md's results tables, most important first, and resumes:
 # an entry already in a report is skipped, so a stopped run picks up where it was.
 #
-#   tools/eval/tables.sh [MODEL] [DATA] [OUT_DIR]
+#   [UPTO=report] tools/eval/tables.sh [MODEL] [DATA] [OUT_DIR]
 #
 # Defaults: models/fusion-stream.pt, build/datasets/seen, build/eval. Writes
 #   OUT_DIR/report.json (.md): every task with ik (64 windows) and fast (16 windows);
@@ -37,6 +37,8 @@ run() {  # report task method windows batch
 tasks=(vr pelvis head left_wrist right_wrist left_foot right_foot all_joints fingertips)
 for t in "${tasks[@]}"; do run "$dir/report.json" "$t" ik 64 64; done
 for t in "${tasks[@]}"; do run "$dir/report.json" "$t" fast 16 16; done
+# UPTO=report stops here: the paper schedule below costs 5-10 CPU minutes a window.
+if [ "${UPTO:-}" = report ]; then exit 0; fi
 for m in ik fast paper; do run "$dir/vr8.json" vr "$m" 8 8; done
 run "$dir/vr8.json" vr sequential 2 2
 # The paper schedule on 1 window of every other task, one report each (runs can go in parallel).

@@ -7,10 +7,11 @@
 // (with --out FILE.bvh: FILE_000.bvh and FILE_000.npz).
 // With --data, the report sets the samples against the validation set's real motions: foot
 // skating, position consistency, nearest training window, NaNs. With --curve, the report also
-// holds the reconstruction curve on each dataset's test split (up to 128 windows spread over
-// it): the keypoint error of x0 predicted in one pass from the windows noised to t = 0, 50, ...,
-// 250, and from the streaming window's ramp (levels 50 on the older frames rising to 250 over
-// the newest 30, design B of tools/replay/designs), on the whole window and on its last frame.
+// holds the reconstruction curve on each dataset's test split (or --curve-split's; up to 128
+// windows spread over it): the keypoint error of x0 predicted in one pass from the windows
+// noised to t = 0, 50, ..., 250, and from the streaming window's ramp (levels 50 on the older
+// frames rising to 250 over the newest 30, design B of tools/replay/designs), on the whole window
+// and on its last frame.
 #include <ATen/CPUGeneratorImpl.h>
 #include <torch/torch.h>
 
@@ -63,7 +64,8 @@ constexpr Flag kFlags[] = {
 constexpr int kCurveWindows = 128;
 constexpr int kCurveLevels[] = {0, 50, 100, 150, 200, 250};
 
-// The reconstruction curve of `prior` on the test split of the dataset in `dir`.
+// The reconstruction curve of `prior` on the `split` split (--curve-split; test by default) of
+// the dataset in `dir`.
 // crop > 0: on the first `crop` frames of each window, predicted from those frames alone (the
 // streaming window's view; the features are canonical at frame 0, so the crop is a window of its
 // own), beside the full window's prediction scored on the same frames (in context).
@@ -77,9 +79,9 @@ Result<nlohmann::json> reconstruction_curve(const diffusion::Prior& prior,
   const int64_t n = std::min<int64_t>(kCurveWindows, test->windows);
   const at::Tensor idx =
       torch::linspace(0, static_cast<double>(test->windows - 1), n).to(torch::kLong);
-  if (crop < 0 || crop > dataset.frames())
+  if (crop != 0 && (crop < 2 || crop > dataset.frames()))
     return Status::error(ErrorCode::kInvalidArgument,
-                         cat("--curve-frames ", crop, ": not in [1, ", dataset.frames(), "]"));
+                         cat("--curve-frames ", crop, ": not in [2, ", dataset.frames(), "]"));
   const int64_t scored = crop > 0 ? crop : dataset.frames();
   const at::Tensor full_clean =
       torch::from_blob(const_cast<float*>(test->data),

@@ -545,6 +545,12 @@ Status run(const Flags& a) {
   norm = {trainer.mean(), trainer.std()};
   const auto& config = trainer.model().config();
   FUSION_RETURN_IF_ERROR(check_fits(config, dataset));
+  if (options.crop_frames != 0 &&
+      (options.crop_frames < 2 || options.crop_frames >= dataset.frames()))
+    return Status::error(
+        ErrorCode::kInvalidArgument,
+        cat("--crop-frames ", options.crop_frames, ": not in [2, ", dataset.frames() - 1,
+            "] (the dataset's windows have ", dataset.frames(), " frames)"));
   std::fprintf(
       stderr, "fusion-train: config %s, %lld parameters, %lld training windows, %lld validation\n",
       config.name.c_str(), static_cast<long long>(trainer.model().parameter_count()),

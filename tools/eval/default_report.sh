@@ -1,0 +1,85 @@
+#!/usr/bin/env bash
+# Every quality table the README quotes for the default model, rerun in one go: what a new
+# default needs before it ships. Most important first, and resumable: a part whose output is
+# already in OUT_DIR is skipped, so a stopped run (or a session's end) picks up where it was.
+#
+#   tools/eval/default_report.sh [OUT_DIR]      (default build/default_report)
+#
+# Runs on models/fusion-stream.pt (the service's scripts stream the default file), with the
+# training paused or at `nice -n 19` in autogroup 19 (models/README.md): the in-process figures
+# are the same either way, the latencies are not. Writes OUT_DIR/
+#   prior/       tools/eval/prior_report.sh: the reconstruction curve, samples, the offline VR
+#                task and the service tables (validation, test split, held-out categories);
+#   stream.md    tools/replay/streaming_report.sh 10: rates, transports, sessions;
+#   predict.md   tools/replay/predict_report.sh: poses for the display time;
+#   height.md    tools/replay/height_report.sh: the height estimated from the tracking;
+#   actions.md   tools/replay/actions_report.sh: live actions;
+#   plans/       fusion-make --plan: every self-contact plan, offline;
+#   objects/, objects_plans/   fusion-make --object: the ManipNet grasps, two schedules;
+#   eval/        tools/eval/tables.sh up to the paper schedule (every task, ik and fast) and
+#                eval.md, its README table (tools/eval/readme_table.py).
+# Takes about an hour and a half of the two cores.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+out=${1:-build/default_report}
+model=models/fusion-stream.pt
+bin=build/bin
+mkdir -p "$out"
+
+part() {  # part OUTPUT COMMAND...: runs COMMAND unless OUTPUT exists; OUTPUT appears at the end
+  local output=$1
+  shift
+  if [ -e "$out/$output" ]; then
+    echo "default_report: $output done already" >&2
+    return
+  fi
+  echo "default_report: $output ($(date +%H:%M:%S))" >&2
+  "$@"
+}
+
+prior() {
+  DESIGNS=tools/replay/designs/default.json BENCH=no \
+    bash tools/eval/prior_report.sh "$model" "$out/prior.partial" 12 > "$out/prior.partial.txt"
+  mv "$out/prior.partial.txt" "$out/prior.partial/summary.md"
+  mv "$out/prior.partial" "$out/prior"
+}
+to_file() {  # to_file NAME COMMAND...: COMMAND's stdout into OUT_DIR/NAME once it succeeded
+  local name=$1
+  shift
+  "$@" > "$out/$name.partial"
+  mv "$out/$name.partial" "$out/$name"
+}
+stream() {
+  bash tools/replay/streaming_report.sh 10 > /dev/null
+  cp build/stream_report/report.md "$out/stream.md"
+}
+actions() {
+  bash tools/replay/actions_report.sh > /dev/null
+  cp build/actions_report/report.md "$out/actions.md"
+}
+make_into() {  # make_into DIR ARGS...: fusion-make into OUT_DIR/DIR
+  local dir=$1
+  shift
+  rm -rf "$out/$dir.partial"
+  "$bin/fusion-make" --model "$model" "$@" --out "$out/$dir.partial" > "$out/$dir.partial.txt"
+  mv "$out/$dir.partial.txt" "$out/$dir.partial/summary.md"
+  mv "$out/$dir.partial" "$out/$dir"
+}
+tables() {
+  OMP_NUM_THREADS=1 UPTO=report bash tools/eval/tables.sh "$model" build/datasets/seen \
+    "$out/eval.partial"
+  python3 tools/eval/readme_table.py "$out/eval.partial" > "$out/eval.partial/table.md"
+  mv "$out/eval.partial" "$out/eval"
+}
+
+part prior prior
+part stream.md stream
+part predict.md to_file predict.md bash tools/replay/predict_report.sh "$model" 6
+part height.md to_file height.md bash tools/replay/height_report.sh "$model" 8
+part actions.md actions
+part plans make_into plans --plan models/contact_plans
+part objects make_into objects --object build/data/manipnet --windows 3 --schedule fast
+part objects_plans make_into objects_plans --object build/data/manipnet --windows 3 \
+  --schedule plans
+part eval tables
+echo "default_report: all parts in $out ($(date +%H:%M:%S))" >&2
