@@ -74,7 +74,8 @@ for method in ik sequential short; do
 done
 grep -q '| ik |' "$out/eval/report.md" && grep -q '| sequential |' "$out/eval/report.md" \
   && grep -q '| short |' "$out/eval/report.md"
-grep -q '"mpjpe_lower_cm"' "$out/eval/report.json"
+grep -q '"mpjpe_lower_cm"' "$out/eval/report.json" && grep -q '"capture_jitter"' "$out/eval/report.json"
+grep -q "jitter (capture)" "$out/eval/report.md"
 
 # Errors: a missing dataset, a wrong config, a corrupt checkpoint.
 set +e

@@ -80,6 +80,8 @@ std::string markdown(const json& report) {
       {"mpjpe_hands_cm", "hands"},
       {"mpjve_cm_s", "MPJVE"},
       {"jitter", "jitter"},
+      {"capture_skating_ratio", "skating % (capture)"},
+      {"capture_jitter", "jitter (capture)"},
       {"seconds_per_window", "s/window"},
       {"windows", "windows"}};
   std::string md =
@@ -279,6 +281,12 @@ struct ErrorSums {
     sums["mpjve_cm_s"] += e.mpjve_cm_s;
     sums["jitter"] += e.jitter;
   }
+  // The captured motion's own figures on the same window (window_errors of the truth against
+  // itself): what the jitter and skating targets are relative to.
+  void add_capture(const motion::WindowErrors& e) {
+    sums["capture_jitter"] += e.jitter;
+    sums["capture_skating_ratio"] += 100 * e.skating_ratio;
+  }
 
   // The means over n windows, by report key.
   json means(int64_t n) const {
@@ -308,6 +316,8 @@ json evaluate(const Evaluation& ev, const data::Dataset& dataset, const data::Da
     for (int64_t i = 0; i < count; ++i) {
       sums.add(motion::window_errors(predicted[i], truth.fk.positions[i], ev.spec.positions,
                                      dataset.fps()));
+      sums.add_capture(motion::window_errors(truth.fk.positions[i], truth.fk.positions[i],
+                                             ev.spec.positions, dataset.fps()));
     }
     const double elapsed = seconds_since(t0);
     const int64_t done = start + count;

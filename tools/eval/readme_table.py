@@ -28,15 +28,17 @@ def number(v):
 
 cols = ["avg_error_cm", "traj_err_50", "traj_err_10", "traj_err_5", "loc_err_50", "loc_err_10",
         "loc_err_5", "skating_ratio", "mpjpe_cm", "mpjpe_lower_cm", "mpjpe_hands_cm",
-        "mpjve_cm_s", "jitter", "seconds_per_window", "windows"]
+        "mpjve_cm_s", "jitter", "capture_jitter", "seconds_per_window", "windows"]
 print("| task | method | avg err | traj 50 | traj 10 | traj 5 | loc 50 | loc 10 | loc 5 | skating % "
-      "| MPJPE | lower | hands | MPJVE | jitter | s/window | windows | report |")
-print("|" + "---|" * 18)
+      "| MPJPE | lower | hands | MPJVE | jitter | jitter (capture) | s/window | windows | report |")
+print("|" + "---|" * 19)
 for t in tasks:
     for m in methods:
         for name, r in reports.items():
             row = r.get(t, {}).get(m)
             if row is None:
                 continue
-            cells = [number(row[c]) if c != "windows" else str(row[c]) for c in cols]
+            # Reports written before the capture's figures were added have no capture_jitter.
+            cells = [str(row[c]) if c == "windows" else number(row[c]) if c in row else "-"
+                     for c in cols]
             print("| %s | %s | %s | %s |" % (t, m, " | ".join(cells), name))
