@@ -5,9 +5,12 @@
 #
 #   tools/eval/default_report.sh [OUT_DIR]      (default build/default_report)
 #
-# Runs on models/fusion-stream.pt (the service's scripts stream the default file), with the
-# training paused or at `nice -n 19` in autogroup 19 (models/README.md): the in-process figures
-# are the same either way, the latencies are not. Writes OUT_DIR/
+# Runs on models/fusion-stream.pt (the service's scripts stream the default file). A training
+# run on the same two cores slows every part (single-threaded ones by up to 2x) and moves the
+# service's latencies and step counts, so the script pauses any `fusion-train --data` process
+# (SIGSTOP) while it runs and resumes it (SIGCONT) when it ends, however it ends;
+# PAUSE_TRAINING=no leaves it running. The in-process figures are the same either way.
+# Writes OUT_DIR/
 #   prior/       tools/eval/prior_report.sh: the reconstruction curve, samples, the offline VR
 #                task and the service tables (validation, test split, held-out categories);
 #   stream.md    tools/replay/streaming_report.sh 10: rates, transports, sessions;
@@ -17,7 +20,7 @@
 #   plans/       fusion-make --plan: every self-contact plan, offline;
 #   objects/, objects_plans/   fusion-make --object: the ManipNet grasps, two schedules;
 #   eval/        tools/eval/tables.sh up to the paper schedule (every task, ik and fast) and
-#                eval.md, its README table (tools/eval/readme_table.py).
+#                eval/table.md, its README table (tools/eval/readme_table.py).
 # Takes about an hour and a half of the two cores.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -25,6 +28,12 @@ out=${1:-build/default_report}
 model=models/fusion-stream.pt
 bin=build/bin
 mkdir -p "$out"
+
+if [ "${PAUSE_TRAINING:-yes}" != no ] && pkill -STOP -f 'fusion-train --data'; then
+  echo "default_report: the training is paused until this ends" >&2
+  trap "pkill -CONT -f 'fusion-train --data' || true" EXIT
+  trap 'exit 130' INT TERM
+fi
 
 part() {  # part OUTPUT COMMAND...: runs COMMAND unless OUTPUT exists; OUTPUT appears at the end
   local output=$1
