@@ -64,6 +64,18 @@ class FootHeight : public Objective {
   double floor_;
 };
 
+class Smoothness : public Objective {
+ public:
+  std::string name() const override { return kSmoothness; }
+  at::Tensor loss(const Evaluation& e) const override {
+    const at::Tensor p = e.decoded.fk.positions.slice(-2, 0, kNumJoints);  // (B, N, 55, 3)
+    if (p.size(-3) < 4) return at::zeros({}, p.options());
+    const at::Tensor jerk =
+        p.slice(-3, 3) - 3 * p.slice(-3, 2, -1) + 3 * p.slice(-3, 1, -2) - p.slice(-3, 0, -3);
+    return jerk.pow(2).sum(-1).mean();
+  }
+};
+
 class Close : public Objective {
  public:
   Close(std::vector<Point> points, at::Tensor targets, at::Tensor mask)
@@ -176,6 +188,7 @@ std::shared_ptr<const Objective> foot_skating() { return std::make_shared<FootSk
 std::shared_ptr<const Objective> foot_height(double floor) {
   return std::make_shared<FootHeight>(floor);
 }
+std::shared_ptr<const Objective> smoothness() { return std::make_shared<Smoothness>(); }
 std::shared_ptr<const Objective> close(std::vector<Point> points, at::Tensor targets,
                                        at::Tensor mask) {
   return std::make_shared<Close>(std::move(points), std::move(targets), std::move(mask));

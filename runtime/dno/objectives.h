@@ -7,6 +7,7 @@
 //                 squared mean lag-1 autocorrelation of z along time, per channel
 //   foot          squared velocity of ankles and feet, weighted by the predicted contact
 //   foot_height   squared height above floor + 8 cm of ankles and feet, same weights
+//   smoothness    squared third difference along time (jerk, m per frame^3) of the 55 joints
 //   close         L1 distance of chosen keypoints or contact sites to targets, masked per frame
 //   orientation   squared Frobenius distance of chosen keypoints' rotations to targets
 //   contact       distance between pairs of contact sites at given frames
@@ -30,12 +31,14 @@ inline constexpr const char* kLikelihood = "likelihood";
 inline constexpr const char* kDecorrelation = "decorrelation";
 inline constexpr const char* kFoot = "foot";
 inline constexpr const char* kFootHeight = "foot_height";
+inline constexpr const char* kSmoothness = "smoothness";
 inline constexpr const char* kClose = "close";
 inline constexpr const char* kOrientation = "orientation";
 inline constexpr const char* kContact = "contact";
 inline constexpr const char* kPenetration = "penetration";
-inline constexpr const char* kObjectiveNames[] = {
-    kLikelihood, kDecorrelation, kFoot, kFootHeight, kClose, kOrientation, kContact, kPenetration};
+inline constexpr const char* kObjectiveNames[] = {kLikelihood,  kDecorrelation, kFoot,
+                                                  kFootHeight,  kSmoothness,    kClose,
+                                                  kOrientation, kContact,       kPenetration};
 
 // One evaluation of the decoded window(s) the objectives score.
 struct Evaluation {
@@ -60,6 +63,7 @@ std::shared_ptr<const Objective> likelihood();
 std::shared_ptr<const Objective> decorrelation();
 std::shared_ptr<const Objective> foot_skating();
 std::shared_ptr<const Objective> foot_height(double floor_height_m = 0.0);
+std::shared_ptr<const Objective> smoothness();
 
 // Where a position target sits: a keypoint (joint or fingertip) or a contact site.
 struct Point {

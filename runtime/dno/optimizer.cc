@@ -53,7 +53,13 @@ Schedule paper_schedule() {
 Schedule fast_schedule() {
   // 1/50 of the paper's network passes: (800 + 800) x 10 = 16,000 against (80 + 80) x 2 = 320.
   // Chosen on the validation split's VR task over 2 x 40 at K = 4 and 2 x 160 at K = 1 (README).
-  return {"fast", {stage(80, 2, 4e-2, 5, 20, 0.5), stage(80, 2, 1e-2, 10, 20, 0.1)}, 0};
+  // The second stage also weights the joints' jerk at 100: without it the motion between the
+  // tracked points was 6.9x as jerky as the capture (validation, 8 windows); at 100 it is 1.7x,
+  // the tracked points 1.11 cm against 1.03 and the lower body level. Smoothing the first stage
+  // too cost tracking and legs for little less jitter (README, "Smoothness").
+  Stage refine = stage(80, 2, 1e-2, 10, 20, 0.1);
+  refine.weights[kSmoothness] = 100;
+  return {"fast", {stage(80, 2, 4e-2, 5, 20, 0.5), refine}, 0};
 }
 
 Schedule plans_schedule() {

@@ -43,10 +43,11 @@ struct Schedule {
 // The paper's two stages of 800 steps, K = 10, weights likelihood/foot/foot_height/close =
 // 0.5/0.5/0.5/1 then 0.1/0.1/0.1/1 (decorrelation 1, other task terms 1 in both).
 Schedule paper_schedule();
-// The same shape with 1/50 of the network passes: 2 stages of 80 steps at K = 2.
+// The same shape with 1/50 of the network passes: 2 stages of 80 steps at K = 2, the second
+// with the smoothness term at 100.
 Schedule fast_schedule();
-// `fast` with the foot-skating weight at 5 in both stages, for the applications (self-contact
-// plans), whose feet nothing tracks.
+// `fast`'s stages without the smoothness term and with the foot-skating weight at 5 in both,
+// for the applications (self-contact plans), whose feet nothing tracks.
 Schedule plans_schedule();
 // "paper", "fast", "plans", or a JSON file: {"name": ..., "tolerance": ..., "bf16": ...,
 // "stages": [{"steps": ..., "ddim_steps": ..., "learning_rate": ..., "warmup": ..., "decay": ...,

@@ -43,7 +43,7 @@ Result<TaskSpec> task_spec(const std::string& name) {
 }
 
 Task make_task(const TaskSpec& spec, const motion::Decoded& truth) {
-  Task task = {likelihood(), decorrelation(), foot_skating(), foot_height()};
+  Task task = {likelihood(), decorrelation(), foot_skating(), foot_height(), smoothness()};
   const at::Tensor& p = truth.fk.positions;  // (B, N, 65, 3)
   if (!spec.positions.empty()) {
     std::vector<Point> points;

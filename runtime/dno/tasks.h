@@ -4,8 +4,8 @@
 //   vr: what a headset with hand tracking delivers, head and both wrist poses (position and
 //       orientation) and the 10 fingertip positions, every frame.
 // Names: pelvis, head, left_wrist, right_wrist, left_foot, right_foot, all_joints, fingertips,
-// vr. Every task also carries the prior terms (likelihood, decorrelation, foot, foot_height)
-// that a schedule weights.
+// vr. Every task also carries the prior terms (likelihood, decorrelation, foot, foot_height,
+// smoothness) that a schedule weights.
 #pragma once
 
 #include <ATen/core/Tensor.h>

@@ -23,6 +23,7 @@
 
 #include "body/body_model.h"
 #include "body/kinematics_torch.h"
+#include "body/skeleton.h"
 #include "core/flags.h"
 #include "core/strings.h"
 #include "data/dataset.h"
@@ -281,11 +282,11 @@ struct ErrorSums {
     sums["mpjve_cm_s"] += e.mpjve_cm_s;
     sums["jitter"] += e.jitter;
   }
-  // The captured motion's own figures on the same window (window_errors of the truth against
-  // itself): what the jitter and skating targets are relative to.
-  void add_capture(const motion::WindowErrors& e) {
-    sums["capture_jitter"] += e.jitter;
-    sums["capture_skating_ratio"] += 100 * e.skating_ratio;
+  // The captured motion's own figures on the same window, (T, 65, 3): what the jitter and
+  // skating targets are relative to.
+  void add_capture(const at::Tensor& positions, double fps) {
+    sums["capture_jitter"] += motion::jitter(positions.slice(1, 0, body::kNumJoints), fps);
+    sums["capture_skating_ratio"] += 100 * motion::skating_ratio(positions, fps);
   }
 
   // The means over n windows, by report key.
@@ -316,8 +317,7 @@ json evaluate(const Evaluation& ev, const data::Dataset& dataset, const data::Da
     for (int64_t i = 0; i < count; ++i) {
       sums.add(motion::window_errors(predicted[i], truth.fk.positions[i], ev.spec.positions,
                                      dataset.fps()));
-      sums.add_capture(motion::window_errors(truth.fk.positions[i], truth.fk.positions[i],
-                                             ev.spec.positions, dataset.fps()));
+      sums.add_capture(truth.fk.positions[i], dataset.fps());
     }
     const double elapsed = seconds_since(t0);
     const int64_t done = start + count;

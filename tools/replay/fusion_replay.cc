@@ -29,6 +29,7 @@
 #include <ATen/ATen.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -467,8 +468,34 @@ void score(const body::BodyModel& model, const Options& o,
 // frames, has jerk spikes at every frame), and how far the
 // answered feet (joints 10, 11) are from the capture's height while the capture's foot is in
 // contact (below 8 cm and slower than 0.3 m/s, the training data's contact rule).
+// The jitter by part of the body, for where it comes from: SMPL-X joints.
+struct JitterPart {
+  const char* name;
+  std::vector<int64_t> joints;
+};
+const std::array<JitterPart, 4>& jitter_parts() {
+  using namespace body;
+  static const std::array<JitterPart, 4> kParts = {{
+      {"legs",
+       {kLeftHip, kRightHip, kLeftKnee, kRightKnee, kLeftAnkle, kRightAnkle, kLeftFoot,
+        kRightFoot}},
+      {"trunk", {kPelvis, kSpine1, kSpine2, kSpine3, kNeck, kHead}},
+      {"arms",
+       {kLeftCollar, kRightCollar, kLeftShoulder, kRightShoulder, kLeftElbow, kRightElbow,
+        kLeftWrist, kRightWrist}},
+      {"fingers",
+       [] {
+         std::vector<int64_t> f;
+         for (int j = kLeftIndex1; j < kNumJoints; ++j) f.push_back(j);
+         return f;
+       }()},
+  }};
+  return kParts;
+}
+
 struct StreamQuality {
   double skating = 0, capture_skating = 0, jitter = 0, capture_jitter = 0;
+  std::array<double, 4> part_jitter{}, capture_part_jitter{};
   double contact_height_sum_m = 0;
   int64_t frames = 0, contact_frames = 0;
 
@@ -483,6 +510,10 @@ struct StreamQuality {
     capture_skating = weighted(capture_skating, q.capture_skating);
     jitter = weighted(jitter, q.jitter);
     capture_jitter = weighted(capture_jitter, q.capture_jitter);
+    for (size_t i = 0; i < part_jitter.size(); ++i) {
+      part_jitter[i] = weighted(part_jitter[i], q.part_jitter[i]);
+      capture_part_jitter[i] = weighted(capture_part_jitter[i], q.capture_part_jitter[i]);
+    }
     contact_height_sum_m += q.contact_height_sum_m;
     frames += q.frames;
     contact_frames += q.contact_frames;
@@ -514,6 +545,11 @@ StreamQuality stream_quality(
   };
   q.jitter = motion::jitter(sampled(mine), jitter_fps);
   q.capture_jitter = motion::jitter(sampled(theirs), jitter_fps);
+  for (size_t i = 0; i < jitter_parts().size(); ++i) {
+    const at::Tensor index = at::tensor(jitter_parts()[i].joints);
+    q.part_jitter[i] = motion::jitter(sampled(mine).index_select(1, index), jitter_fps);
+    q.capture_part_jitter[i] = motion::jitter(sampled(theirs).index_select(1, index), jitter_fps);
+  }
   for (size_t i = 1; i < answered.size(); ++i) {
     for (int foot : {body::kLeftFoot, body::kRightFoot}) {
       const Eigen::Vector3f& c = captured[i][foot];
@@ -861,6 +897,10 @@ json figures(const SessionReport& all, const StreamQuality& quality, const Optio
   report["capture_skating_ratio"] = quality.capture_skating;
   report["jitter"] = quality.jitter;
   report["capture_jitter"] = quality.capture_jitter;
+  for (size_t i = 0; i < jitter_parts().size(); ++i) {
+    report["jitter_by_part"][jitter_parts()[i].name] = quality.part_jitter[i];
+    report["capture_jitter_by_part"][jitter_parts()[i].name] = quality.capture_part_jitter[i];
+  }
   report["foot_contact_height_error_cm"] =
       mean_cm(quality.contact_height_sum_m, quality.contact_frames);
   // The body height the answers were at: the truth is the clip's body at --scale.

@@ -524,6 +524,15 @@ Status run(const Flags& a) {
     return Status::error(ErrorCode::kFailedPrecondition,
                          cat(a.get("--data"), ": no training windows"));
   FUSION_ASSIGN_OR_RETURN(RunOptions options, run_options(a));
+  // Sub-windows shorter than the dataset's windows: checked before a trainer is built, and again
+  // below for the length a resumed run inherits.
+  auto check_crop = [&](int frames) -> Status {
+    if (frames == 0 || (frames >= 2 && frames < dataset.frames())) return ok_status();
+    return Status::error(ErrorCode::kInvalidArgument,
+                         cat("--crop-frames ", frames, ": not in [2, ", dataset.frames() - 1,
+                             "] (the dataset's windows have ", dataset.frames(), " frames)"));
+  };
+  FUSION_RETURN_IF_ERROR(check_crop(options.crop_frames));
 
   // The body-aware loss terms, on the trainer's normalisation once it is built.
   const auto body = body::BodyModel::default_body();
@@ -538,6 +547,7 @@ Status run(const Flags& a) {
   if (!options.resume.empty() && !a.has("--crop-frames")) {
     options.crop_frames = started.history.crop_frames;
     if (!a.has("--crop-share")) options.crop_share = started.history.crop_share;
+    FUSION_RETURN_IF_ERROR(check_crop(options.crop_frames));
   }
   if (options.crop_frames > 0)
     std::fprintf(stderr, "fusion-train: %.0f%% of the steps on sub-windows of %d frames\n",
@@ -545,12 +555,6 @@ Status run(const Flags& a) {
   norm = {trainer.mean(), trainer.std()};
   const auto& config = trainer.model().config();
   FUSION_RETURN_IF_ERROR(check_fits(config, dataset));
-  if (options.crop_frames != 0 &&
-      (options.crop_frames < 2 || options.crop_frames >= dataset.frames()))
-    return Status::error(
-        ErrorCode::kInvalidArgument,
-        cat("--crop-frames ", options.crop_frames, ": not in [2, ", dataset.frames() - 1,
-            "] (the dataset's windows have ", dataset.frames(), " frames)"));
   std::fprintf(
       stderr, "fusion-train: config %s, %lld parameters, %lld training windows, %lld validation\n",
       config.name.c_str(), static_cast<long long>(trainer.model().parameter_count()),

@@ -88,6 +88,7 @@ TEST(ObjectivesTest, GradientsMatchFiniteDifferences) {
       decorrelation(),
       foot_skating(),
       foot_height(),
+      smoothness(),
       close(points, targets, mask),
       orientation({kHead, kLeftWrist}, rotations, torch::ones({1, frames, 2}, torch::kDouble)),
       contact({{model().find_site("right_palm"), model().find_site("left_knee"), 3}}),
@@ -105,6 +106,33 @@ TEST(ObjectivesTest, DecorrelationIsLowForWhiteNoiseAndHighForSmoothNoise) {
   const double s = decorrelation()->loss(smooth).item<double>();
   EXPECT_LT(w, 0.05);
   EXPECT_GT(s, 20 * w);
+}
+
+TEST(ObjectivesTest, SmoothnessIsZeroUnderConstantAccelerationAndGrowsWithJitter) {
+  torch::manual_seed(6);
+  const int frames = 16;
+  const at::Tensor t = torch::arange(frames, torch::kDouble).view({1, frames, 1, 1});
+  const at::Tensor a = torch::randn({1, 1, kNumKeypoints, 3}, torch::kDouble);
+  const at::Tensor v = torch::randn({1, 1, kNumKeypoints, 3}, torch::kDouble);
+  Evaluation parabola;
+  parabola.decoded.fk.positions = 0.01 * (a * t * t + v * t);
+  EXPECT_NEAR(smoothness()->loss(parabola).item<double>(), 0, 1e-12);
+
+  // A 1 mm alternating offset on one joint: a third difference of 8 mm on every frame triple.
+  Evaluation jittered = parabola;
+  jittered.decoded.fk.positions = parabola.decoded.fk.positions.clone();
+  const at::Tensor sign = 1 - 2 * torch::arange(frames, torch::kDouble).remainder(2);
+  jittered.decoded.fk.positions.select(-2, kLeftKnee).select(-1, 0) += 1e-3 * sign.view({1, -1});
+  EXPECT_NEAR(smoothness()->loss(jittered).item<double>(), 64e-6 / kNumJoints, 1e-12);
+
+  // The fingertips (keypoints past the joints) are not scored, and short windows score zero.
+  Evaluation tips = parabola;
+  tips.decoded.fk.positions = parabola.decoded.fk.positions.clone();
+  tips.decoded.fk.positions.select(-2, kNumJoints).select(-1, 0) += 1e-3 * sign.view({1, -1});
+  EXPECT_NEAR(smoothness()->loss(tips).item<double>(), 0, 1e-12);
+  Evaluation short_window;
+  short_window.decoded.fk.positions = parabola.decoded.fk.positions.slice(1, 0, 3);
+  EXPECT_EQ(smoothness()->loss(short_window).item<double>(), 0);
 }
 
 TEST(OptimizerTest, ReducesTheCloseLossOnATinyModel) {
@@ -145,10 +173,15 @@ TEST(OptimizerTest, SchedulesAreData) {
   for (const auto& st : paper->stages) paper_passes += st.steps * st.ddim_steps;
   for (const auto& st : fast->stages) fast_passes += st.steps * st.ddim_steps;
   EXPECT_LE(fast_passes * 50, paper_passes);
+  // Only fast's second stage smooths; the paper's schedule and the plans' do not.
+  EXPECT_EQ(fast->stages[0].weights.count("smoothness"), 0u);
+  EXPECT_DOUBLE_EQ(fast->stages[1].weights.at("smoothness"), 100);
+  for (const auto& st : paper->stages) EXPECT_EQ(st.weights.count("smoothness"), 0u);
   const auto plans = schedule("plans");
   ASSERT_TRUE(plans.ok());
   EXPECT_DOUBLE_EQ(plans->stages[1].weights.at("foot"), 5);
   EXPECT_EQ(plans->stages[1].ddim_steps, fast->stages[1].ddim_steps);
+  EXPECT_EQ(plans->stages[1].weights.count("smoothness"), 0u);
   EXPECT_NE(schedule("slow").status().message().find("not paper, fast, plans"), std::string::npos);
 }
 
