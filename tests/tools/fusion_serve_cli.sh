@@ -127,6 +127,10 @@ ages = a["window_lower_by_age"]
 assert ages[0]["age_frames"] == 0 and len(ages) >= 20, ages[:3]
 assert all(x["lower_cm"] > 0 and x["standing_cm"] > 0 and x["head_cm"] >= 0 for x in ages), ages
 assert a["head_wrists_error_cm"] < 2.0, a
+# The jitter by part of the body, the answered stream's and the capture's, both positive.
+parts = ("legs", "trunk", "arms", "fingers")
+for key in ("jitter_by_part", "capture_jitter_by_part"):
+    assert sorted(a[key]) == sorted(parts) and all(a[key][p] > 0 for p in parts), (key, a[key])
 PY
   if "$bin/fusion-replay" --source "$clip" --in-process default --endpoint "$zin" \
       --out "$out/both.json" > "$out/both.txt" 2>&1; then
