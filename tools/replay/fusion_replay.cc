@@ -462,20 +462,15 @@ void score(const body::BodyModel& model, const Options& o,
   ++report->compared;
 }
 
-// The motion as a whole, for the answered stream and for the capture at the same times:
-// skating (DESIGN.md's definition), jitter (mean jerk of the 55 joints, on every answer nearest
-// the model's 30 fps: at the sending rate the capture itself, interpolated linearly between its
-// frames, has jerk spikes at every frame), and how far the
-// answered feet (joints 10, 11) are from the capture's height while the capture's foot is in
-// contact (below 8 cm and slower than 0.3 m/s, the training data's contact rule).
 // The jitter by part of the body, for where it comes from: SMPL-X joints.
 struct JitterPart {
   const char* name;
   std::vector<int64_t> joints;
 };
-const std::array<JitterPart, 4>& jitter_parts() {
+inline constexpr size_t kJitterParts = 4;
+const std::array<JitterPart, kJitterParts>& jitter_parts() {
   using namespace body;
-  static const std::array<JitterPart, 4> kParts = {{
+  static const std::array<JitterPart, kJitterParts> kParts = {{
       {"legs",
        {kLeftHip, kRightHip, kLeftKnee, kRightKnee, kLeftAnkle, kRightAnkle, kLeftFoot,
         kRightFoot}},
@@ -493,9 +488,16 @@ const std::array<JitterPart, 4>& jitter_parts() {
   return kParts;
 }
 
+// The motion as a whole, for the answered stream and for the capture at the same times:
+// skating (DESIGN.md's definition), jitter (mean jerk of the 55 joints, on every answer nearest
+// the model's 30 fps: at the sending rate the capture itself, interpolated linearly between its
+// frames, has jerk spikes at every frame), and how far the
+// answered feet (joints 10, 11) are from the capture's height while the capture's foot is in
+// contact (below 8 cm and slower than 0.3 m/s, the training data's contact rule).
+// The jitter also by part of the body (jitter_parts), the answers' and the capture's.
 struct StreamQuality {
   double skating = 0, capture_skating = 0, jitter = 0, capture_jitter = 0;
-  std::array<double, 4> part_jitter{}, capture_part_jitter{};
+  std::array<double, kJitterParts> part_jitter{}, capture_part_jitter{};
   double contact_height_sum_m = 0;
   int64_t frames = 0, contact_frames = 0;
 
@@ -510,7 +512,7 @@ struct StreamQuality {
     capture_skating = weighted(capture_skating, q.capture_skating);
     jitter = weighted(jitter, q.jitter);
     capture_jitter = weighted(capture_jitter, q.capture_jitter);
-    for (size_t i = 0; i < part_jitter.size(); ++i) {
+    for (size_t i = 0; i < kJitterParts; ++i) {
       part_jitter[i] = weighted(part_jitter[i], q.part_jitter[i]);
       capture_part_jitter[i] = weighted(capture_part_jitter[i], q.capture_part_jitter[i]);
     }
@@ -543,12 +545,13 @@ StreamQuality stream_quality(
   const auto sampled = [&](const at::Tensor& t) {
     return t.slice(0, 0, n, every).slice(1, 0, body::kNumJoints);
   };
-  q.jitter = motion::jitter(sampled(mine), jitter_fps);
-  q.capture_jitter = motion::jitter(sampled(theirs), jitter_fps);
-  for (size_t i = 0; i < jitter_parts().size(); ++i) {
+  const at::Tensor my_joints = sampled(mine), their_joints = sampled(theirs);
+  q.jitter = motion::jitter(my_joints, jitter_fps);
+  q.capture_jitter = motion::jitter(their_joints, jitter_fps);
+  for (size_t i = 0; i < kJitterParts; ++i) {
     const at::Tensor index = at::tensor(jitter_parts()[i].joints);
-    q.part_jitter[i] = motion::jitter(sampled(mine).index_select(1, index), jitter_fps);
-    q.capture_part_jitter[i] = motion::jitter(sampled(theirs).index_select(1, index), jitter_fps);
+    q.part_jitter[i] = motion::jitter(my_joints.index_select(1, index), jitter_fps);
+    q.capture_part_jitter[i] = motion::jitter(their_joints.index_select(1, index), jitter_fps);
   }
   for (size_t i = 1; i < answered.size(); ++i) {
     for (int foot : {body::kLeftFoot, body::kRightFoot}) {
@@ -897,7 +900,7 @@ json figures(const SessionReport& all, const StreamQuality& quality, const Optio
   report["capture_skating_ratio"] = quality.capture_skating;
   report["jitter"] = quality.jitter;
   report["capture_jitter"] = quality.capture_jitter;
-  for (size_t i = 0; i < jitter_parts().size(); ++i) {
+  for (size_t i = 0; i < kJitterParts; ++i) {
     report["jitter_by_part"][jitter_parts()[i].name] = quality.part_jitter[i];
     report["capture_jitter_by_part"][jitter_parts()[i].name] = quality.capture_part_jitter[i];
   }
