@@ -98,7 +98,8 @@ bool has_tensor(torch::serialize::InputArchive& archive, const std::string& key)
 
 }  // namespace
 
-double TrainOptions::learning_rate_at(int64_t n) const {
+double TrainOptions::learning_rate_at(int64_t step) const {
+  const int64_t n = std::max<int64_t>(0, step - schedule_start);
   if (n < warmup_steps) return learning_rate * static_cast<double>(n + 1) / warmup_steps;
   const double span = std::max(1, decay_steps - warmup_steps);
   const double progress = std::min(1.0, static_cast<double>(n - warmup_steps) / span);
@@ -115,6 +116,7 @@ std::string TrainOptions::to_json() const {
                          {"warmup_steps", warmup_steps},
                          {"decay_steps", decay_steps},
                          {"final_lr_fraction", final_lr_fraction},
+                         {"schedule_start", schedule_start},
                          {"ema_decay", ema_decay},
                          {"frame_noise", frame_noise},
                          {"snr_weight_cap", snr_weight_cap},
@@ -134,6 +136,7 @@ Result<TrainOptions> TrainOptions::from_json(const std::string& text, const std:
     o.warmup_steps = j.at("warmup_steps").get<int>();
     o.decay_steps = j.at("decay_steps").get<int>();
     o.final_lr_fraction = j.at("final_lr_fraction").get<double>();
+    o.schedule_start = j.value("schedule_start", int64_t{0});  // absent before stop 32
     o.ema_decay = j.at("ema_decay").get<double>();
     o.frame_noise = j.at("frame_noise").get<double>();
     o.snr_weight_cap = j.at("snr_weight_cap").get<double>();
@@ -245,6 +248,13 @@ at::Tensor Trainer::draw_levels(int64_t batch, int64_t frames) const {
       ((a + b * position).clamp(0, 1) * static_cast<double>(top)).round().to(torch::kLong);
   const at::Tensor framed = torch::where(ramp.unsqueeze(1), ramps, independent);
   return torch::where(per_frame.unsqueeze(1), framed, levels);
+}
+
+void Trainer::restart_schedule(double learning_rate, int warmup_steps, int decay_steps) {
+  options_.learning_rate = learning_rate;
+  options_.warmup_steps = warmup_steps;
+  options_.decay_steps = decay_steps;
+  options_.schedule_start = step_;
 }
 
 void Trainer::update_average() {

@@ -8,7 +8,8 @@
 //    half of those drawn independently and half as a ramp that rises toward the window's end
 //    (the shapes a streaming window holds: a clean past, a noisy future).
 //  - Learning rate: linear warm-up, then cosine decay to `final_lr_fraction` of the peak at
-//    `decay_steps`, constant after.
+//    `decay_steps`, constant after, all counted from `schedule_start` (0 unless a resumed run
+//    restarted its schedule: Trainer::restart_schedule).
 //  - An exponential moving average of the weights (decay min(ema_decay, (1 + n) / (10 + n))
 //    after n steps) is what evaluate(), the reconstruction curve and load_prior() use.
 //  - `bf16`: the forward and backward passes under LibTorch's CPU autocast (bf16 matrix
@@ -43,13 +44,14 @@ struct TrainOptions {
   int warmup_steps = 500;
   int decay_steps = 40000;          // the cosine reaches its floor here
   double final_lr_fraction = 0.05;  // of the peak
+  int64_t schedule_start = 0;       // the step the warm-up and the cosine count from
   double ema_decay = 0.999;
   double frame_noise = 0.5;   // share of each batch noised per frame
   double snr_weight_cap = 5;  // reconstruction weight 1 + min(SNR_t, cap)
   bool bf16 = false;
 
-  // The learning rate at step n (0-based).
-  double learning_rate_at(int64_t n) const;
+  // The learning rate at the run's step `step` (0-based).
+  double learning_rate_at(int64_t step) const;
 
   std::string to_json() const;
   static Result<TrainOptions> from_json(const std::string& text, const std::string& what);
@@ -99,6 +101,10 @@ class Trainer {
   // The exponential moving average of the weights (evaluation mode).
   const Denoiser& averaged_model() const { return *ema_; }
   const TrainOptions& options() const { return options_; }
+
+  // A new warm-up and cosine from the current step, with this peak and these lengths (a warm
+  // restart of a run whose learning rate sits at its floor). Saved with the checkpoint.
+  void restart_schedule(double learning_rate, int warmup_steps, int decay_steps);
   const at::Tensor& mean() const { return mean_; }
   const at::Tensor& std() const { return std_; }
 

@@ -3,15 +3,16 @@
 //   fusion-train --data DIR --config NAME|FILE --steps N --out FILE [--resume FILE]
 //                [--batch B] [--lr LR] [--seed S] [--val-every N] [--save-every N]
 //                [--warmup N] [--decay-steps N] [--frame-noise F] [--precision fp32|bf16]
-//                [--export FILE] [--crop-frames N] [--crop-share P]
+//                [--export FILE] [--crop-frames N] [--crop-share P] [--restart-schedule]
 //
 // Writes FILE (checkpoint), FILE.csv (losses), FILE.svg (their plot) and FILE.recon.csv (the
 // reconstruction curve of the averaged weights at each validation: keypoint error of x0
 // predicted from validation windows noised to t = 0, 50, ..., 250). SIGINT / SIGTERM save a
-// checkpoint and stop; --resume continues exactly where a checkpoint stopped. The log says
-// "plateau" when the validation loss has not improved by 0.5% for 5,000 steps (the checkpoint's
-// metadata keeps the best and its step). --export writes
-// the inference file (the averaged weights, no optimiser state) at every checkpoint.
+// checkpoint and stop; --resume continues exactly where a checkpoint stopped (with
+// --restart-schedule, under a new warm-up and cosine from there: --lr, --warmup, --decay-steps).
+// The log says "plateau" when the validation loss has not improved by 0.5% for 5,000 steps (the
+// checkpoint's metadata keeps the best and its step). --export writes the inference file (the
+// averaged weights, no optimiser state) at every checkpoint.
 #include <torch/torch.h>
 
 #include <atomic>
@@ -27,6 +28,7 @@
 #include <optional>
 #include <sstream>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "body/body_model.h"
@@ -55,6 +57,7 @@ constexpr Flag kFlags[] = {
     {"--steps", "N", "train up to this step", true},
     {"--out", "FILE", "the checkpoint (with FILE.csv, FILE.svg, FILE.recon.csv)", true},
     {"--resume", "FILE", "go on from this checkpoint, with its options"},
+    {"--restart-schedule", nullptr, "with --resume: a new warm-up and cosine from the checkpoint's step"},
     {"--batch", "B", "windows a step"},
     {"--lr", "LR", "peak learning rate"},
     {"--seed", "S", "of the data order and the noise"},
@@ -317,20 +320,38 @@ Result<Started> fresh_trainer(const Flags& a, const data::Dataset& dataset,
 }
 
 // The --resume checkpoint's trainer, which keeps its options: flags that would change them are
-// ignored with a warning.
+// ignored with a warning, except that --restart-schedule takes --lr, --warmup and --decay-steps
+// for a new warm-up and cosine from the checkpoint's step (a warm restart).
 Result<Started> resumed_trainer(const Flags& a, const diffusion::ExtraLosses& extra) {
   const std::string path = a.get("--resume");
+  const bool restart = a.has("--restart-schedule");
   for (const char* ignored : {"--config", "--batch", "--lr", "--seed", "--warmup", "--decay-steps",
-                              "--frame-noise", "--precision"})
+                              "--frame-noise", "--precision"}) {
+    const std::string_view flag = ignored;
+    if (restart && (flag == "--lr" || flag == "--warmup" || flag == "--decay-steps")) continue;
     if (!a.get(ignored).empty())
       std::fprintf(stderr, "fusion-train: %s ignored: a resumed run keeps its checkpoint's\n",
                    ignored);
+  }
   // The metadata first: loading builds a model, which draws from the generator that resume()
   // restores.
   FUSION_ASSIGN_OR_RETURN(const History history, read_history(path));
   FUSION_ASSIGN_OR_RETURN(diffusion::Trainer trainer, diffusion::Trainer::resume(path, extra));
   std::fprintf(stderr, "fusion-train: resumed %s at step %lld\n", path.c_str(),
                static_cast<long long>(trainer.steps_done()));
+  if (restart) {
+    // The checkpoint's peak and lengths unless the flags give new ones.
+    const diffusion::TrainOptions& kept = trainer.options();
+    FUSION_ASSIGN_OR_RETURN(const double lr, a.positive_number("--lr", kept.learning_rate));
+    FUSION_ASSIGN_OR_RETURN(const int warmup, a.positive("--warmup", kept.warmup_steps));
+    FUSION_ASSIGN_OR_RETURN(const int decay, a.positive("--decay-steps", kept.decay_steps));
+    trainer.restart_schedule(lr, warmup, decay);
+    std::fprintf(stderr,
+                 "fusion-train: schedule restarted at step %lld: peak %.3g after %d warm-up "
+                 "steps, cosine to step %lld\n",
+                 static_cast<long long>(trainer.steps_done()), lr, warmup,
+                 static_cast<long long>(trainer.steps_done() + decay));
+  }
   return Started{std::move(trainer), history};
 }
 

@@ -246,6 +246,34 @@ TEST(TrainerTest, LearningRateWarmsUpThenFollowsACosine) {
   EXPECT_NEAR(o.learning_rate_at(60), 0.55e-3, 1e-12);  // half way: the mean of peak and floor
   EXPECT_NEAR(o.learning_rate_at(110), 1e-4, 1e-12);
   EXPECT_NEAR(o.learning_rate_at(5000), 1e-4, 1e-12);
+  // A restart at step 5000 runs the same schedule again from there.
+  o.schedule_start = 5000;
+  EXPECT_DOUBLE_EQ(o.learning_rate_at(5000), 1e-4);
+  EXPECT_DOUBLE_EQ(o.learning_rate_at(5009), 1e-3);
+  EXPECT_NEAR(o.learning_rate_at(5060), 0.55e-3, 1e-12);
+  EXPECT_NEAR(o.learning_rate_at(5110), 1e-4, 1e-12);
+  const auto round_trip = TrainOptions::from_json(o.to_json(), "options");
+  ASSERT_TRUE(round_trip.ok()) << round_trip.status().to_string();
+  EXPECT_EQ(round_trip->schedule_start, 5000);
+}
+
+TEST(TrainerTest, ARestartedScheduleIsSavedWithTheCheckpoint) {
+  testing::ScopedTempDir dir;
+  torch::manual_seed(4);
+  TrainOptions o;
+  o.batch = 8;
+  Trainer a(toy_config(), o, torch::zeros({6}), torch::ones({6}));
+  const at::Tensor data = toy_data(16);
+  for (int s = 0; s < 2; ++s) a.step(data.slice(0, 8 * s, 8 * s + 8));
+  a.restart_schedule(5e-4, 4, 20);
+  EXPECT_EQ(a.options().schedule_start, 2);
+  EXPECT_DOUBLE_EQ(a.options().learning_rate_at(2), 5e-4 / 4);  // the warm-up's first step
+  ASSERT_TRUE(a.save(dir.file("c.pt"), "{}").ok());
+  auto b = Trainer::resume(dir.file("c.pt"));
+  ASSERT_TRUE(b.ok()) << b.status().to_string();
+  EXPECT_EQ(b->options().schedule_start, 2);
+  EXPECT_DOUBLE_EQ(b->options().learning_rate, 5e-4);
+  EXPECT_EQ(b->options().decay_steps, 20);
 }
 
 TEST(TrainerTest, PriorsUseTheAveragedWeights) {
