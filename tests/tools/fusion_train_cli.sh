@@ -28,6 +28,16 @@ grep -q "<svg" "$out/m.pt.svg"
 # The reconstruction curve is logged at each validation and kept over the resume; --export
 # writes the inference file (the averaged weights, no optimiser state); bf16 steps run.
 grep -q '^20,250,' "$out/m.pt.recon.csv" && grep -q '^30,0,' "$out/m.pt.recon.csv"
+# A warm restart: a new warm-up and cosine from the checkpoint's step; a later resume keeps
+# the checkpoint's options again.
+"$bin/fusion-train" --data "$out/ds" --steps 32 --out "$out/m.pt" --resume "$out/m.pt" \
+  --restart-schedule --lr 5e-4 --warmup 2 --decay-steps 10 2> "$out/restart.txt"
+grep -q "schedule restarted at step 30: peak 0.0005 after 2 warm-up steps, cosine to step 40" \
+  "$out/restart.txt"
+if grep -q "ignored" "$out/restart.txt"; then echo "restart flags were ignored"; exit 1; fi
+"$bin/fusion-train" --data "$out/ds" --steps 33 --out "$out/m.pt" --resume "$out/m.pt" \
+  --lr 1e-3 2> "$out/after_restart.txt"
+grep -q -- "--lr ignored" "$out/after_restart.txt"
 # Sub-window steps (--crop-frames): the flags are kept in the checkpoint, and a resume without
 # them goes on with them; the 40-frame curve is measured alone and in context.
 "$bin/fusion-train" --data "$out/ds" --config tiny --steps 6 --out "$out/c.pt" --batch 4 \
