@@ -21,10 +21,11 @@ namespace {
 using Eigen::Matrix3f;
 using Eigen::Vector3f;
 
-constexpr double kFastestPerson = 10;  // m/s: a head faster than this was moved by the app
-constexpr float kFootReach = 1.05f;    // a planted foot further than this many leg lengths
-                                       // from its hip is released
-constexpr float kFootTurn = 0.7f;      // or turned this far (radians) from the window's foot
+constexpr double kFastestPerson = 10;      // m/s: a head faster than this was moved by the app
+constexpr int64_t kHeadSpeedUs = 100'000;  // the span the head's speed is taken over
+constexpr float kFootReach = 1.05f;        // a planted foot further than this many leg lengths
+                                           // from its hip is released
+constexpr float kFootTurn = 0.7f;          // or turned this far (radians) from the window's foot
 
 // The tracked points the window is pulled towards, in this order.
 constexpr int kTracked[kNumTracked] = {
@@ -258,6 +259,7 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
       solved_ = false;
       answer_frames_.clear();
       feet_ = {};
+      pose_filter_.reset();
       ++anchor_;
       ++recentres_;
     }
@@ -309,7 +311,18 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
         from_start ? 1.0f : static_cast<float>(std::min(1.0, since_s / params.arm_blend_s));
   }
   const int64_t t0 = steady_now_us();
-  const body::Pose base = solved_ ? pose_at(o.time_us) : standing_under(model_, o);
+  body::Pose base;
+  if (solved_) {
+    // The head's speed over the last kHeadSpeedUs, which opens the smoothing (smoothing.h).
+    const Observation before = buffer_.sample(user.time_us - kHeadSpeedUs, kHeadSpeedUs);
+    const float head_speed =
+        (user.parts & before.parts & kPartHead)
+            ? (user.head - before.head).norm() / (static_cast<float>(kHeadSpeedUs) * 1e-6f)
+            : 0.0f;
+    base = pose_filter_.filter(pose_at(o.time_us), head_speed, o.time_us, params.smoothing);
+  } else {
+    base = standing_under(model_, o);
+  }
   BodyFrame out;
   out.time_us = input.time_us;
   out.display_time_us = at_us;
@@ -365,6 +378,16 @@ body::Pose Session::lock_feet_locked(int64_t time_us, const body::Pose& pose) {
     const float height = fk.positions[toe].y();
     const double since_release_s =
         f.released_us < 0 ? 1e9 : std::max<double>(0, time_us - f.released_us) * 1e-6;
+    const double since_seen_s =
+        f.seen_us < 0 ? 0.0 : std::max<double>(0, time_us - f.seen_us) * 1e-6;
+    f.seen_us = time_us;
+    if (f.planted && params.foot_follow_mps > 0) {
+      Vector3f toward = fk.positions[ankle] - f.ankle;
+      toward.y() = 0;
+      const auto most = static_cast<float>(params.foot_follow_mps * since_seen_s);
+      if (toward.norm() > most) toward *= most / toward.norm();
+      f.ankle += toward;
+    }
     if (f.planted) {
       const bool lifted = height > params.foot_release_m;
       // Beyond the straight leg by more than 5%: the body has gone on, the foot must step.

@@ -37,6 +37,7 @@
 #include "stream/calibration.h"
 #include "stream/correction.h"
 #include "stream/observation.h"
+#include "stream/smoothing.h"
 
 namespace fusion::stream {
 
@@ -113,7 +114,14 @@ struct StreamParams {
   double foot_plant_m = 0.05;
   double foot_release_m = 0.07;
   double foot_release_s = 0.1;
+  // A planted foot creeps along the floor toward the window's foot at most this fast (m/s;
+  // 0: it stays where it stood), so that a foot planted where an early window put it does not
+  // hold the leg there while later windows put it elsewhere. Under the skating metric's 0.5 m/s
+  // (validation one-hand waves: 0.67 of standing legs' error without, 0.53 with).
+  double foot_follow_mps = 0.1;
   CorrectionParams correction;
+  // A One Euro filter on the window's joints before the correction (smoothing.h).
+  SmoothingParams smoothing;
   // The user's height, estimated from the tracking when SessionOpen gives none.
   CalibrationParams calibration;
 };
@@ -239,8 +247,10 @@ class Session {
     Eigen::Vector3f ankle = Eigen::Vector3f::Zero();  // where it stands (model size, world)
     Eigen::Matrix3f rotation = Eigen::Matrix3f::Identity();
     int64_t released_us = -1;  // when it was last released; -1 never
+    int64_t seen_us = -1;      // the last answer it was in
   };
   std::array<FootState, 2> feet_;
+  PoseFilter pose_filter_;  // the window's pose as answered (StreamParams::smoothing)
   body::Pose lock_feet_locked(int64_t time_us, const body::Pose& pose);
   // The window: valid once solved.
   bool solved_ = false;

@@ -853,6 +853,19 @@ TEST(Params, FlagsConfigAndLoopbackRules) {
   ASSERT_FALSE(p.ok());
   EXPECT_NE(p.status().message().find("tick_budget"), std::string::npos);
 
+  // The answers' smoothing and the feet's creep are settings like the rest, and checked.
+  std::ofstream(config)
+      << R"({"stream": {"smooth_answers": false, "smoothing_beta": 2, "foot_follow_mps": 0.2}})";
+  p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
+  ASSERT_TRUE(p.ok()) << p.status().message();
+  EXPECT_FALSE(p.value().stream.smoothing.enabled);
+  EXPECT_DOUBLE_EQ(p.value().stream.smoothing.beta, 2);
+  EXPECT_DOUBLE_EQ(p.value().stream.foot_follow_mps, 0.2);
+  std::ofstream(config) << R"({"stream": {"smoothing_min_cutoff_hz": 0}})";
+  p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
+  ASSERT_FALSE(p.ok());
+  EXPECT_NE(p.status().message().find("smoothing_min_cutoff_hz"), std::string::npos);
+
   std::ofstream(config) << R"({"max_sesions": 3})";
   p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
   ASSERT_FALSE(p.ok());

@@ -9,6 +9,7 @@
 #include "stream/calibration.h"
 #include "stream/correction.h"
 #include "stream/observation.h"
+#include "stream/smoothing.h"
 #include "stream/solver.h"
 #include "stream/xr.h"
 #include "support/test_prior.h"
@@ -115,6 +116,66 @@ TEST(ObservationBuffer, InterpolatesHoldsAndForgets) {
   c.time_us = 2'000'000;
   ASSERT_TRUE(buffer.push(c));
   EXPECT_EQ(buffer.oldest().time_us, 2'000'000);
+}
+
+// The mean norm of the third difference of a sequence, per step.
+double jerk_of(const std::vector<float>& x) {
+  double sum = 0;
+  for (size_t i = 3; i < x.size(); ++i)
+    sum += std::abs(x[i] - 3 * x[i - 1] + 3 * x[i - 2] - x[i - 3]);
+  return sum / static_cast<double>(x.size() - 3);
+}
+
+TEST(PoseFilter, TakesOutTickStepsOfAStandingBodyAndKeepsUpWithAWalkersLegs) {
+  SmoothingParams params;
+  params.enabled = true;
+  constexpr int64_t kStepUs = 11111;  // 90 Hz answers
+  const int joint = body::kLeftKnee;
+  // A person who stands, whose knee each tick puts 0.1 rad elsewhere (a tick every 9 answers),
+  // and one who walks at 1.3 m/s, whose knee swings at 1 Hz through +-0.6 rad: as answered and as
+  // filtered.
+  for (const bool walking : {false, true}) {
+    PoseFilter filter;
+    std::vector<float> raw, filtered;
+    double worst_lag = 0;
+    for (int i = 0; i < 360; ++i) {
+      const double t = static_cast<double>(i * kStepUs) * 1e-6;
+      const auto angle =
+          static_cast<float>(walking ? 0.6 * std::sin(2 * M_PI * t) : ((i / 9) % 2 ? 0.05 : -0.05));
+      body::Pose pose = body::Pose::rest();
+      pose.axis_angle[joint] = Vector3f(angle, 0, 0);
+      pose.axis_angle[body::kLeftIndex1] = Vector3f(0, 0, angle);  // fingers pass through
+      const body::Pose out = filter.filter(pose, walking ? 1.3f : 0.0f, i * kStepUs, params);
+      EXPECT_EQ(out.axis_angle[body::kLeftIndex1], pose.axis_angle[body::kLeftIndex1]);
+      raw.push_back(angle);
+      filtered.push_back(out.axis_angle[joint].x());
+      if (i >= 90) worst_lag = std::max<double>(worst_lag, std::abs(filtered.back() - angle));
+    }
+    if (walking) {
+      EXPECT_LT(worst_lag, 0.1) << "a walker's knee is left behind";
+    } else {
+      EXPECT_LT(jerk_of(filtered), 0.05 * jerk_of(raw)) << "the tick steps come through";
+    }
+  }
+}
+
+TEST(PoseFilter, PassesThroughWhenOffOrFirstAndHoldsOnAnOldTime) {
+  SmoothingParams params;
+  body::Pose a = body::Pose::rest(), b = body::Pose::rest();
+  b.axis_angle[body::kPelvis] = Vector3f(0, 1.0f, 0);
+  PoseFilter filter;
+  // Off: every pose as given.
+  params.enabled = false;
+  EXPECT_EQ(filter.filter(b, 0, 0, params).axis_angle[0], b.axis_angle[0]);
+  params.enabled = true;
+  EXPECT_TRUE(filter.filter(a, 0, 0, params).axis_angle[0].isZero());  // the first passes
+  const Vector3f moved = filter.filter(b, 0, 11111, params).axis_angle[0];
+  EXPECT_GT(moved.y(), 0.0f);
+  EXPECT_LT(moved.y(), 0.5f);  // part of the way
+  // A time before the last gives the last answer.
+  EXPECT_TRUE(filter.filter(a, 0, 5000, params).axis_angle[0].isApprox(moved));
+  filter.reset();
+  EXPECT_EQ(filter.filter(b, 0, 20000, params).axis_angle[0], b.axis_angle[0]);
 }
 
 TEST(Correction, ReachesTheTrackedPartsFromAnyPose) {
@@ -335,10 +396,13 @@ TEST_F(SolverTest, ARecentredHeadReanchorsTheSessionAtItsNewPlace) {
 
 TEST_F(SolverTest, PlantedFeetStayWhereTheyStoodWhileTheBodySlides) {
   // Between ticks the correction slides the body under the moving head; feet on the floor stay
-  // where they stood (foot_lock), or slide with it (without).
-  for (const bool lock : {true, false}) {
+  // where they stood (foot_lock), creep after the window's feet no faster than foot_follow_mps,
+  // or slide with the body (without the lock).
+  enum class Feet { kLocked, kFollowing, kFree };
+  for (const Feet feet : {Feet::kLocked, Feet::kFollowing, Feet::kFree}) {
     StreamParams params = model_->params();
-    params.foot_lock = lock;
+    params.foot_lock = feet != Feet::kFree;
+    params.foot_follow_mps = feet == Feet::kFollowing ? 0.1 : 0.0;
     const StreamModel standing(testing::standing_prior(0.1), body::BodyModel::default_body(),
                                params);
     Session s(standing, 0, 1);
@@ -360,10 +424,14 @@ TEST_F(SolverTest, PlantedFeetStayWhereTheyStoodWhileTheBodySlides) {
       for (int ankle : {body::kLeftAnkle, body::kRightAnkle})
         drift = std::max(drift, (f.keypoints[ankle] - first.keypoints[ankle]).norm());
     }
-    if (lock) {
+    if (feet == Feet::kLocked) {
       // Straight legs cannot quite follow an 8 cm lean: the ankle lifts by the leg's few
       // millimetres of shortfall, and no more.
       EXPECT_LT(drift, 0.01f) << "planted ankles moved";
+    } else if (feet == Feet::kFollowing) {
+      // 8 frames at 0.1 m/s: 2.7 cm toward the window's feet, which went 8 cm with the body.
+      EXPECT_GT(drift, 0.015f) << "planted ankles did not follow the window's";
+      EXPECT_LT(drift, 0.027f + 0.01f) << "planted ankles followed faster than foot_follow_mps";
     } else {
       EXPECT_GT(drift, 0.07f) << "without the lock the feet go with the body";
     }
@@ -621,7 +689,8 @@ TEST_F(SolverTest, FramesAreAnsweredFromTheWindowAtTheirOwnTime) {
   // says (the correction slides the body and bends the arms, and leaves the legs' shape alone).
   StreamParams params = model_->params();
   params.lookahead_frames = 6;
-  params.foot_lock = false;  // the legs' shape is the window's here
+  params.foot_lock = false;          // the legs' shape is the window's here,
+  params.smoothing.enabled = false;  // unfiltered
   // Random weights, so the window's legs differ from frame to frame.
   const StreamModel ahead_model(testing::standing_prior(0.1, 0.3), body::BodyModel::default_body(),
                                 params);
