@@ -25,12 +25,12 @@
 
 namespace fusion::stream {
 
-// On by default since stop 32, at 1 Hz rising by 4 Hz per m/s (chosen on the validation split:
-// the top-level README, "Answers that do not shake").
+// On by default since stop 32, at 1 Hz rising by 10 Hz per m/s of the head's speed (chosen on
+// the validation split: the top-level README, "Answers that do not shake").
 struct SmoothingParams {
   bool enabled = true;
   double min_cutoff_hz = 1.0;  // the cutoff while the head stands still
-  double beta = 4.0;           // cutoff Hz added per m/s of the head's speed
+  double beta = 10.0;          // cutoff Hz added per m/s of the head's speed
 };
 
 // The joints filtered: the body's (root, legs, trunk, arms, jaw and eyes), not the fingers.

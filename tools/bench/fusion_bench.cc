@@ -312,8 +312,11 @@ BENCHMARK(BM_StreamTickDesign)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 // The per-frame answer: buffer the frame, correct the newest decoded pose (head, two-bone arms,
 // fingertip CCD), forward kinematics.
+// Arg: the answers' smoothing (stream::PoseFilter) off (0) or on (1, the default).
 void BM_StreamAnswer(benchmark::State& state) {
-  StreamBench b(1);
+  stream::StreamParams params;
+  params.smoothing.enabled = state.range(0) != 0;
+  StreamBench b(1, params);
   stream::Session* s = b.sessions.front().get();
   b.advance(1'000'000);
   stream::Session* batch[] = {s};
@@ -323,7 +326,7 @@ void BM_StreamAnswer(benchmark::State& state) {
     benchmark::DoNotOptimize(b.observe(*s).keypoints[0].x());
   }
 }
-BENCHMARK(BM_StreamAnswer)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_StreamAnswer)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 
