@@ -2,13 +2,13 @@
 
 #include <cmath>
 
+#include "core/rotation.h"
+
 namespace fusion::stream {
 
 namespace {
 
-using Eigen::AngleAxisf;
 using Eigen::Quaternionf;
-using Eigen::Vector3f;
 
 // The One Euro filter's smoothing factor for a cutoff over a step of dt seconds.
 float smoothing_factor(double cutoff_hz, double dt) {
@@ -16,15 +16,8 @@ float smoothing_factor(double cutoff_hz, double dt) {
   return static_cast<float>(1 / (1 + tau / dt));
 }
 
-Quaternionf to_quaternion(const Vector3f& axis_angle) {
-  const float angle = axis_angle.norm();
-  if (angle < 1e-8f) return Quaternionf::Identity();
-  return Quaternionf(AngleAxisf(angle, axis_angle / angle));
-}
-
-Vector3f to_axis_angle(const Quaternionf& q) {
-  const AngleAxisf r(q);
-  return r.angle() * r.axis();
+Quaternionf to_quaternion(const Eigen::Vector3f& axis_angle) {
+  return Quaternionf(axis_angle_to_quaternion<float>(axis_angle));  // (x, y, z, w) both
 }
 
 }  // namespace
@@ -51,7 +44,7 @@ body::Pose PoseFilter::filter(const body::Pose& pose, float head_speed, int64_t 
         input = stage[j];
       }
     }
-    out.axis_angle[j] = to_axis_angle(value_[kStages - 1][j]);
+    out.axis_angle[j] = quaternion_to_axis_angle<float>(value_[kStages - 1][j].coeffs());
   }
   return out;
 }

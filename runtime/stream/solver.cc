@@ -433,10 +433,9 @@ body::Pose Session::pose_at(int64_t time_us) const {
   const AnswerFrame& b = answer_frames_[k];
   body::Pose pose;
   pose.translation = (1 - w) * a.translation + w * b.translation;
-  for (int j = 0; j < body::kNumJoints; ++j) {
-    const Eigen::AngleAxisf r(a.rotations[j].slerp(w, b.rotations[j]));
-    pose.axis_angle[j] = r.angle() * r.axis();
-  }
+  for (int j = 0; j < body::kNumJoints; ++j)
+    pose.axis_angle[j] =
+        quaternion_to_axis_angle<float>(a.rotations[j].slerp(w, b.rotations[j]).coeffs());
   return pose;
 }
 

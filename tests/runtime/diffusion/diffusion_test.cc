@@ -186,6 +186,17 @@ at::Tensor toy_data(int64_t n) {
   return torch::sin(t * 6.28 + phase);
 }
 
+// A trainer on the toy config with unit statistics and batches of 8 windows.
+Trainer toy_trainer(TrainOptions options = {}) {
+  options.batch = 8;
+  return Trainer(toy_config(), options, torch::zeros({6}), torch::ones({6}));
+}
+
+// One step on batch s of the data: windows [8s, 8s + 8). Returns the step's total loss.
+double step_on_batch(Trainer& trainer, const at::Tensor& data, int s) {
+  return trainer.step(data.slice(0, 8 * s, 8 * s + 8)).total;
+}
+
 TEST(TrainerTest, LossFallsOnATinyDataset) {
   torch::manual_seed(2);
   DenoiserConfig c = toy_config();
@@ -209,21 +220,18 @@ TEST(TrainerTest, LossFallsOnATinyDataset) {
 TEST(TrainerTest, ResumeGivesBitIdenticalNextSteps) {
   testing::ScopedTempDir dir;
   torch::manual_seed(3);
-  TrainOptions o;
-  o.batch = 8;
-  Trainer a(toy_config(), o, torch::zeros({6}), torch::ones({6}));
+  Trainer a = toy_trainer();
   const at::Tensor data = toy_data(64);
-  for (int s = 0; s < 3; ++s) a.step(data.slice(0, 8 * s, 8 * s + 8));
+  for (int s = 0; s < 3; ++s) step_on_batch(a, data, s);
   ASSERT_TRUE(a.save(dir.file("c.pt"), R"({"note": "test"})").ok());
   // The original goes on...
   std::vector<double> expected;
-  for (int s = 3; s < 6; ++s) expected.push_back(a.step(data.slice(0, 8 * s, 8 * s + 8)).total);
+  for (int s = 3; s < 6; ++s) expected.push_back(step_on_batch(a, data, s));
   // ...and so does the resumed one, with the generator state restored from the file.
   auto b = Trainer::resume(dir.file("c.pt"));
   ASSERT_TRUE(b.ok()) << b.status().to_string();
   EXPECT_EQ(b->steps_done(), 3);
-  for (int s = 3; s < 6; ++s)
-    EXPECT_EQ(b->step(data.slice(0, 8 * s, 8 * s + 8)).total, expected[s - 3]);
+  for (int s = 3; s < 6; ++s) EXPECT_EQ(step_on_batch(*b, data, s), expected[s - 3]);
   const auto pa = a.model().parameters(), pb = b->model().parameters();
   for (size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pa[i], pb[i]));
   const auto ea = a.averaged_model().parameters(), eb = b->averaged_model().parameters();
@@ -260,11 +268,9 @@ TEST(TrainerTest, LearningRateWarmsUpThenFollowsACosine) {
 TEST(TrainerTest, ARestartedScheduleIsSavedWithTheCheckpoint) {
   testing::ScopedTempDir dir;
   torch::manual_seed(4);
-  TrainOptions o;
-  o.batch = 8;
-  Trainer a(toy_config(), o, torch::zeros({6}), torch::ones({6}));
+  Trainer a = toy_trainer();
   const at::Tensor data = toy_data(16);
-  for (int s = 0; s < 2; ++s) a.step(data.slice(0, 8 * s, 8 * s + 8));
+  for (int s = 0; s < 2; ++s) step_on_batch(a, data, s);
   a.restart_schedule(5e-4, 4, 20);
   EXPECT_EQ(a.options().schedule_start, 2);
   EXPECT_DOUBLE_EQ(a.options().learning_rate_at(2), 5e-4 / 4);  // the warm-up's first step
@@ -280,13 +286,12 @@ TEST(TrainerTest, PriorsUseTheAveragedWeights) {
   testing::ScopedTempDir dir;
   torch::manual_seed(6);
   TrainOptions o;
-  o.batch = 8;
   o.warmup_steps = 1;
   o.learning_rate = 1e-2;
   o.ema_decay = 0.5;
-  Trainer trainer(toy_config(), o, torch::zeros({6}), torch::ones({6}));
+  Trainer trainer = toy_trainer(o);
   const at::Tensor data = toy_data(32);
-  for (int s = 0; s < 4; ++s) trainer.step(data.slice(0, 8 * s, 8 * s + 8));
+  for (int s = 0; s < 4; ++s) step_on_batch(trainer, data, s);
   // The average lags the weights.
   const auto raw = trainer.model().parameters(), average = trainer.averaged_model().parameters();
   EXPECT_FALSE(torch::equal(raw[0], average[0]));
