@@ -103,7 +103,8 @@ Result<Schedule> schedule(const std::string& name_or_file) {
     s.bf16 = j.value("bf16", false);
     for (const auto& js : j.at("stages")) {
       FUSION_RETURN_IF_ERROR(unknown(
-          js, {"steps", "ddim_steps", "learning_rate", "warmup", "start_t", "decay", "weights"},
+          js,
+          {"steps", "ddim_steps", "learning_rate", "warmup", "start_t", "decay", "bf16", "weights"},
           cat("stages[", s.stages.size(), "]")));
       Stage st;
       st.steps = js.at("steps").get<int>();
@@ -112,6 +113,7 @@ Result<Schedule> schedule(const std::string& name_or_file) {
       st.warmup = js.value("warmup", 0);
       st.start_t = js.value("start_t", -1);
       st.decay = js.value("decay", 0);
+      if (js.contains("bf16")) st.bf16 = js.at("bf16").get<bool>();
       st.weights = js.at("weights").get<std::map<std::string, double>>();
       for (const auto& [weight, value] : st.weights) {
         if (std::find_if(std::begin(kObjectiveNames), std::end(kObjectiveNames),
@@ -177,7 +179,7 @@ DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, c
       std::optional<torch::NoGradGuard> no_grad;
       if (last) no_grad.emplace();
       const Evaluation e =
-          evaluate(prior, body, z, st.ddim_steps, sites, st.start_t, warm, schedule.bf16);
+          evaluate(prior, body, z, st.ddim_steps, sites, st.start_t, warm, schedule.stage_bf16(st));
       at::Tensor loss = torch::zeros({}, z.options());
       for (const auto& o : task) {
         const auto w = st.weights.find(o->name());

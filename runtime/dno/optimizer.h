@@ -11,6 +11,7 @@
 #include <ATen/core/Tensor.h>
 
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,10 @@ struct Stage {
   int decay = 50;
   std::map<std::string, double> weights;
   int start_t = -1;  // the chain's first noise level; -1: pure noise (T - 1)
+  // This stage's passes in bf16 (Schedule::bf16); unset: the schedule's choice. A schedule in
+  // bf16 but its last stage (fusion-eval --precision mixed) explores at bf16's speed and ends
+  // on FP32 passes, which decide what the optimisation returns.
+  std::optional<bool> bf16 = std::nullopt;
 };
 
 struct Schedule {
@@ -38,6 +43,9 @@ struct Schedule {
   // The denoiser's passes under LibTorch's CPU autocast (bf16 matrix products), the objectives
   // and the optimiser in FP32.
   bool bf16 = false;
+
+  // Whether a stage's passes run in bf16.
+  bool stage_bf16(const Stage& stage) const { return stage.bf16.value_or(bf16); }
 };
 
 // The paper's two stages of 800 steps, K = 10, weights likelihood/foot/foot_height/close =
@@ -51,7 +59,7 @@ Schedule fast_schedule();
 Schedule plans_schedule();
 // "paper", "fast", "plans", or a JSON file: {"name": ..., "tolerance": ..., "bf16": ...,
 // "stages": [{"steps": ..., "ddim_steps": ..., "learning_rate": ..., "warmup": ..., "decay": ...,
-// "weights": {...}}]}.
+// "bf16": ..., "weights": {...}}]}.
 Result<Schedule> schedule(const std::string& name_or_file);
 
 // A warm start in motion space: z is then the noise of a known clean motion noised part of the

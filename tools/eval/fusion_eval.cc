@@ -2,7 +2,7 @@
 //
 //   fusion-eval --model FILE --data DIR --split test --task TASK --method METHOD
 //               [--max-windows N] [--batch B] [--seed S] [--schedule FILE]
-//               [--precision fp32|bf16] --out report.json
+//               [--precision fp32|bf16|mixed] --out report.json
 //
 // TASK: pelvis head left_wrist right_wrist left_foot right_foot all_joints fingertips vr.
 // METHOD: ik (no prior: per-frame damped least squares), sequential (the paper's ablation: hands
@@ -56,7 +56,8 @@ constexpr Flag kFlags[] = {
     {"--batch", "B", "windows optimised together"},
     {"--seed", "S", "of the initial noise"},
     {"--schedule", "FILE", "a DNO schedule in JSON instead of the method's"},
-    {"--precision", "fp32|bf16", "of the denoiser's passes"},
+    {"--precision", "fp32|bf16|mixed",
+     "of the denoiser's passes (mixed: bf16 but the last stage's)"},
     {"--out", "FILE", "the report (JSON)", true},
 };
 
@@ -184,10 +185,12 @@ struct Method {
   bool ik = false;          // no prior: per-frame damped least squares
   bool sequential = false;  // the paper's ablation: the hands first, then the body
   dno::Schedule schedule;   // ik: the name alone; bf16 from --precision
+  std::string precision = "fp32";
 
-  // The method's key in the report: the schedule's name, "_bf16" added under bf16.
+  // The method's key in the report: the schedule's name, "_bf16" or "_mixed" added.
   std::string report_entry() const {
-    return (schedule.name == name ? name : schedule.name) + (schedule.bf16 ? "_bf16" : "");
+    return (schedule.name == name ? name : schedule.name) +
+           (precision == "fp32" ? "" : "_" + precision);
   }
 };
 
@@ -212,11 +215,13 @@ Result<Method> parse_method(const Flags& a, const dno::TaskSpec& spec) {
                                                     : m.sequential      ? "paper"
                                                                         : m.name));
   if (m.sequential) m.schedule.name = "sequential";
-  const std::string precision = a.get("--precision", "fp32");
-  if (precision != "fp32" && precision != "bf16")
+  m.precision = a.get("--precision", "fp32");
+  if (m.precision != "fp32" && m.precision != "bf16" && m.precision != "mixed")
     return Status::error(ErrorCode::kInvalidArgument,
-                         cat("--precision '", precision, "': expected fp32 or bf16"));
-  m.schedule.bf16 = precision == "bf16";
+                         cat("--precision '", m.precision, "': expected fp32, bf16 or mixed"));
+  // mixed: every stage in bf16 but the last, which refines in FP32.
+  m.schedule.bf16 = m.precision != "fp32";
+  if (m.precision == "mixed") m.schedule.stages.back().bf16 = false;
   return m;
 }
 

@@ -197,6 +197,12 @@ TEST(OptimizerTest, ScheduleFilesAreReadStrictly) {
   const std::string stage =
       R"("steps": 2, "ddim_steps": 1, "learning_rate": 0.04, "weights": {"close": 1})";
   ASSERT_TRUE(read("ok.json", "{\"stages\": [{" + stage + "}]}").ok());
+  // A stage may choose its own precision; one that does not follows the schedule.
+  const auto mixed = read("mixed.json", "{\"bf16\": true, \"stages\": [{" + stage + "}, {" + stage +
+                                            ", \"bf16\": false}]}");
+  ASSERT_TRUE(mixed.ok()) << mixed.status().to_string();
+  EXPECT_TRUE(mixed->stage_bf16(mixed->stages[0]));
+  EXPECT_FALSE(mixed->stage_bf16(mixed->stages[1]));
   const auto top = read("top.json", "{\"stage\": [], \"stages\": [{" + stage + "}]}");
   ASSERT_FALSE(top.ok());
   EXPECT_NE(top.status().message().find("top.json: unknown key 'stage' (expected name, tolerance, "
