@@ -31,9 +31,10 @@ echo "+ fusion-sample --curve" >&2
   --data build/datasets/seen --curve build/datasets/seen,build/datasets/unseen \
   --report "$out/samples.json" | tee "$out/samples.txt"
 for split in seen unseen; do
-  for method in ik fast fast_bf16; do
+  for method in ik fast fast_bf16 fast_mixed; do
     precision=fp32 m=$method
     [ "$method" = fast_bf16 ] && precision=bf16 m=fast
+    [ "$method" = fast_mixed ] && precision=mixed m=fast
     echo "+ fusion-eval $split $method" >&2
     "$bin/fusion-eval" --model "$model" --data "build/datasets/$split" --split test --task vr \
       --method "$m" --precision "$precision" --max-windows 8 --batch 8 \
