@@ -272,16 +272,16 @@ struct StreamBench {
 
 // Ticks of every session of `b`, one optimiser step each, with the frames of one hop (100 ms at
 // 90 Hz) observed before each (not timed), after 4 s of frames and a first tick.
-void time_ticks(benchmark::State& state, StreamBench& b) {
+void time_ticks(benchmark::State& state, StreamBench& b, int steps = 1) {
   std::vector<stream::Session*> batch;
   for (auto& s : b.sessions) batch.push_back(s.get());
   b.advance(4'000'000);
-  stream::tick(*b.model, batch, 1, b.t_us);
+  stream::tick(*b.model, batch, steps, b.t_us);
   for (auto _ : state) {
     state.PauseTiming();
     b.advance(100'000);
     state.ResumeTiming();
-    benchmark::DoNotOptimize(stream::tick(*b.model, batch, 1, b.t_us).duration_us);
+    benchmark::DoNotOptimize(stream::tick(*b.model, batch, steps, b.t_us).duration_us);
   }
 }
 
@@ -294,6 +294,14 @@ void BM_StreamTick(benchmark::State& state) {
       benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
 }
 BENCHMARK(BM_StreamTick)->Arg(1)->Arg(2)->Arg(4)->Arg(8)->Unit(benchmark::kMillisecond);
+
+// One session's tick at 1, 2, 4 and 8 optimiser steps (range): what a step costs against what
+// every tick costs once (preparing the warm start, aligning and decoding the solved window).
+void BM_StreamTickSteps(benchmark::State& state) {
+  StreamBench b(1);
+  time_ticks(state, b, static_cast<int>(state.range(0)));
+}
+BENCHMARK(BM_StreamTickSteps)->Arg(1)->Arg(2)->Arg(4)->Arg(8)->Unit(benchmark::kMillisecond);
 
 // One session's tick for each streaming design (tools/replay/designs): 0, the default, the
 // whole window noised alike (A, StreamParams' level); 1, a rolling window, 50 on the solved past
