@@ -56,7 +56,8 @@ std::span<const Flag> serve_flags();
 // "prior_weight", "max_gap_s", "arm_blend_s", "contact_weight",
 // "action_lead_s", "action_tail_s", "noise_t", "past_noise_t", "ramp_frames", "bf16",
 // "lookahead_frames", "recentre_m", "foot_lock", "foot_plant_m", "foot_release_m",
-// "foot_release_s", "foot_follow_mps", "max_lift_m", "smooth_answers",
+// "foot_release_s", "foot_follow_mps", "foot_step_m", "foot_reach",
+// "max_lift_m", "smooth_answers",
 // "smoothing_min_cutoff_hz", "smoothing_beta", "calibrate_height",
 // "calibration_settle_s", "calibration_tau_s"}. Unknown keys fail.
 Status apply_config(const std::string& path, ServeParams* params);

@@ -23,8 +23,6 @@ using Eigen::Vector3f;
 
 constexpr double kFastestPerson = 10;      // m/s: a head faster than this was moved by the app
 constexpr int64_t kHeadSpeedUs = 100'000;  // the span the head's speed is taken over
-constexpr float kFootReach = 1.05f;        // a planted foot further than this many leg lengths
-                                           // from its hip is released
 constexpr float kFootTurn = 0.7f;          // or turned this far (radians) from the window's foot
 
 // The tracked points the window is pulled towards, in this order.
@@ -390,8 +388,9 @@ body::Pose Session::lock_feet_locked(int64_t time_us, const body::Pose& pose) {
     }
     if (f.planted) {
       const bool lifted = height > params.foot_release_m;
-      // Beyond the straight leg by more than 5%: the body has gone on, the foot must step.
-      const bool out_of_reach = (f.ankle - fk.positions[hip]).norm() > kFootReach * leg;
+      // Beyond the leg's reach: the body has gone on, the foot must step.
+      const bool out_of_reach =
+          (f.ankle - fk.positions[hip]).norm() > static_cast<float>(params.foot_reach) * leg;
       // The window's foot has turned away from the planted one (turning on the spot).
       const Vector3f a = fk.rotations[ankle].col(2), b = f.rotation.col(2);
       const float yaw_between =
@@ -415,6 +414,24 @@ body::Pose Session::lock_feet_locked(int64_t time_us, const body::Pose& pose) {
     } else if (f.released_us >= 0 && params.foot_release_s > 0) {
       const double since_s = std::max<double>(0, time_us - f.released_us) * 1e-6;
       plant.weight = static_cast<float>(std::max(0.0, 1 - since_s / params.foot_release_s));
+      if (params.foot_step_m > 0 && plant.weight > 0) {
+        // A step: the ankle on an arc from where it stood to the window's ankle, eased in and
+        // out, reached in full; at its end the target is the window's own ankle, which the leg
+        // already has, so the foot passes to the window's leg without a jump.
+        const float u = 1 - plant.weight;
+        const float s = u * u * (3 - 2 * u);
+        const Vector3f window_ankle = fk.positions[ankle];
+        Vector3f target = f.ankle + s * (window_ankle - f.ankle);
+        const float lifted =
+            std::min(f.ankle.y(), window_ankle.y()) +
+            static_cast<float>(params.foot_step_m) * std::sin(static_cast<float>(M_PI) * s);
+        target.y() = std::max(target.y(), lifted);
+        plant.ankle = target;
+        plant.ankle_rotation = Eigen::Quaternionf(f.rotation)
+                                   .slerp(s, Eigen::Quaternionf(fk.rotations[ankle]))
+                                   .toRotationMatrix();
+        plant.weight = 1;
+      }
     }
   }
   return plant_feet(body, pose, plants);

@@ -119,6 +119,18 @@ struct StreamParams {
   // hold the leg there while later windows put it elsewhere. Under the skating metric's 0.5 m/s
   // (validation one-hand waves: 0.67 of standing legs' error without, 0.53 with).
   double foot_follow_mps = 0.1;
+  // A released foot goes to the window's foot by a step rather than along the floor: over
+  // foot_release_s its ankle follows an arc from where it stood to the window's ankle, lifted
+  // this high in the middle (m). 0: the leg's joints are blended from the planted leg to the
+  // window's instead, and a foot the window holds low slides along the floor while they are.
+  // A planted foot further from its hip than foot_reach leg lengths is released.
+  // 0.08 m and 1.02 since stop 33 (0 and 1.05 before), chosen on the validation split, in
+  // process, three takes of each content: skating 4.7 / 5.8 / 20.3 / 9.5% -> 1.8 / 1.7 / 19.4 /
+  // 2.4% on the windows, walk, run and turn, the legs 0.69 / 0.66 / 0.77 / 0.74 -> 0.65 / 0.65 /
+  // 0.78 / 0.72 of standing legs' error, feet in contact within 1.9 cm of the floor on the walk
+  // and the turn (1.5 before; 2.3 with a 0.12 m step) (README, "Feet that step").
+  double foot_step_m = 0.08;
+  double foot_reach = 1.02;
   CorrectionParams correction;
   // A One Euro filter on the window's joints before the correction (smoothing.h).
   SmoothingParams smoothing;

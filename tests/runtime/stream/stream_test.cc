@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <map>
+
 #include "body/skeleton.h"
 #include "core/rotation.h"
 #include "core/rotation_torch.h"
@@ -436,6 +438,50 @@ TEST_F(SolverTest, PlantedFeetStayWhereTheyStoodWhileTheBodySlides) {
       EXPECT_GT(drift, 0.07f) << "without the lock the feet go with the body";
     }
   }
+}
+
+TEST_F(SolverTest, AFootLeftBehindStepsAfterTheBodyInsteadOfSliding) {
+  // The head walks on 2 cm a frame with no tick, so the window's legs go with the body and a
+  // planted foot falls behind until it is out of reach. Released, it goes to the window's foot
+  // by a step lifted foot_step_m at its middle (foot_step_m > 0), or slides there along the
+  // floor as the leg's joints are blended (0), which lifts it only by the swing of the blend.
+  std::map<double, float> rise_of;
+  for (const double step_m : {0.1, 0.0}) {
+    StreamParams params = model_->params();
+    params.foot_step_m = step_m;
+    params.foot_follow_mps = 0;
+    params.smoothing.enabled = false;
+    const StreamModel standing(testing::standing_prior(0.1), body::BodyModel::default_body(),
+                               params);
+    Session s(standing, 0, 1);
+    Session* batch[] = {&s};
+    int i = 0;
+    for (; i < 6; ++i) {
+      s.observe(tracker_input(standing.body(), truth_, kVr, i * kFrameUs), i * kFrameUs);
+      if (s.due()) tick(standing, batch, 2, i * kFrameUs);
+    }
+    const int ankle = body::kLeftAnkle;
+    const BodyFrame first =
+        s.observe(tracker_input(standing.body(), truth_, kVr, i * kFrameUs), i * kFrameUs);
+    float rise = 0, travelled = 0, biggest_move = 0;
+    Vector3f last = first.keypoints[ankle];
+    for (int k = 1; k <= 30; ++k) {
+      body::FkFrame moved = truth_;
+      for (auto& p : moved.positions) p.z() += 0.02f * static_cast<float>(k);
+      const int64_t t = (i + k) * kFrameUs;
+      const BodyFrame f = s.observe(tracker_input(standing.body(), moved, kVr, t), t);
+      const Vector3f a = f.keypoints[ankle];
+      rise = std::max(rise, a.y() - first.keypoints[ankle].y());
+      travelled = a.z() - first.keypoints[ankle].z();
+      biggest_move = std::max(biggest_move, (a - last).norm());
+      last = a;
+    }
+    EXPECT_GT(travelled, 0.3f) << step_m << ": the foot stayed behind";
+    EXPECT_LT(biggest_move, 0.2f) << step_m << ": the foot jumped";
+    rise_of[step_m] = rise;
+  }
+  EXPECT_GT(rise_of[0.1], rise_of[0.0] + 0.025f) << "the released foot did not step";
+  EXPECT_LT(rise_of[0.1], 0.1f + 0.01f) << "it lifted higher than foot_step_m";
 }
 
 TEST_F(SolverTest, AWindowIsMovedAlongTheFloorToMeetTheHead) {
