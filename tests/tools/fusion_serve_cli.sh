@@ -2,7 +2,8 @@
 # fusion-serve and fusion-replay end to end, as a user runs them: the service on loopback ports
 # with the default model, a real capture replayed over ZeroMQ (recorded) and the recording
 # replayed over WebSocket, /metrics, a clean SIGTERM, a full service, no secret in the log; and
-# the start-up errors a user meets first.
+# the start-up errors a user meets first. Start-ups are waited for up to 60 s (the test once
+# failed after 19 s beside a training run and the browser test, at the old 20 s wait).
 # Usage: fusion_serve_cli.sh BIN_DIR DATA_DIR
 set -euo pipefail
 bin=$1
@@ -35,7 +36,7 @@ grep -q "set a token" "$out/err.txt"
 "$bin/fusion-serve" --zmq-in "$zin" --zmq-out "$zout" --http "$http" --record-dir "$out/takes" \
   2> "$out/serve.txt" &
 pid=$!
-for _ in $(seq 100); do grep -q "ready: open" "$out/serve.txt" && break; sleep 0.2; done
+for _ in $(seq 300); do grep -q "ready: open" "$out/serve.txt" && break; sleep 0.2; done
 grep -q "ready: open http://$http/" "$out/serve.txt"
 
 # A walking take (legs matter), when the captures are unpacked.
@@ -90,7 +91,7 @@ if [ -n "$clip" ]; then
   "$bin/fusion-serve" --zmq-in "$zin" --zmq-out "$zout" --http "$http" --max-sessions 1 \
     2> "$out/serve.txt" &
   pid=$!
-  for _ in $(seq 100); do grep -q "ready: open" "$out/serve.txt" && break; sleep 0.2; done
+  for _ in $(seq 300); do grep -q "ready: open" "$out/serve.txt" && break; sleep 0.2; done
   "$bin/fusion-replay" --source "$out/live.fsnrec" --endpoint "$zin" --sessions 2 \
     --out "$out/full.json" > "$out/full.txt"
   grep -q "1 of 2 sessions refused" "$out/full.txt"
@@ -147,7 +148,7 @@ if [ -n "$clip" ]; then
   "$bin/fusion-serve" --zmq-in "$zin" --zmq-out "$zout" --http "$http" \
     --token tok-must-not-leak 2> "$out/secrets.txt" &
   pid=$!
-  for _ in $(seq 100); do grep -q "ready: open" "$out/secrets.txt" && break; sleep 0.2; done
+  for _ in $(seq 300); do grep -q "ready: open" "$out/secrets.txt" && break; sleep 0.2; done
   if "$bin/fusion-replay" --source "$clip" --endpoint "$zin" --seconds 1 \
       --token wrong-tok-must-not-leak --out "$out/wrong.json" > "$out/wrong.txt" 2>&1; then
     echo "a wrong token must be refused"; exit 1
@@ -163,7 +164,7 @@ if [ -n "$clip" ]; then
   "$bin/fusion-serve" --zmq-in "$zin" --zmq-out "$zout" --http "$http" \
     --curve-key-file "$out/server.key" 2>> "$out/secrets.txt" &
   pid=$!
-  for _ in $(seq 100); do [ "$(grep -c "ready: open" "$out/secrets.txt")" -eq 2 ] && break; sleep 0.2; done
+  for _ in $(seq 300); do [ "$(grep -c "ready: open" "$out/secrets.txt")" -eq 2 ] && break; sleep 0.2; done
   kill -TERM "$pid"
   wait "$pid"
   pid=
