@@ -177,12 +177,12 @@ Status validate(const ServeParams& p) {
       s.past_noise_t > s.noise_t || s.ramp_frames < 1 || s.ramp_frames > s.window ||
       s.lookahead_frames < 0 || s.lookahead_frames > s.window - 2 * s.hop || !(s.recentre_m > 0) ||
       !(s.foot_plant_m < s.foot_release_m) || s.foot_release_s < 0 || !(s.foot_follow_mps >= 0) ||
-      !(s.foot_step_m >= 0) || s.foot_step_m > 0.5 || !(s.foot_reach >= 0.8) || s.foot_reach > 1.5)
+      !(s.foot_step_m >= 0) || s.foot_step_m > 0.5 || !(s.foot_reach >= 1.0) || s.foot_reach > 1.5)
     return bad(cat("stream: noise_t must be in [1, ", diffusion::kDiffusionSteps - 1,
                    "], past_noise_t in [0, noise_t], ramp_frames in [1, window] and ",
                    "lookahead_frames in [0, window - 2 hop], recentre_m positive, foot_plant_m ",
                    "below foot_release_m, foot_release_s and foot_follow_mps at least 0, ",
-                   "foot_step_m in [0, 0.5], foot_reach in [0.8, 1.5]"));
+                   "foot_step_m in [0, 0.5], foot_reach in [1, 1.5]"));
   if (!(s.smoothing.min_cutoff_hz > 0) || !(s.smoothing.beta >= 0))
     return bad("stream: smoothing_min_cutoff_hz must be positive, smoothing_beta at least 0");
   for (const float b : p.betas)

@@ -32,7 +32,8 @@ struct Stage {
   int start_t = -1;  // the chain's first noise level; -1: pure noise (T - 1)
   // This stage's passes in bf16 (Schedule::bf16); unset: the schedule's choice. A schedule in
   // bf16 but its last stage (fusion-eval --precision mixed) explores at bf16's speed and ends
-  // on FP32 passes, which decide what the optimisation returns.
+  // on FP32 passes, which decide what the optimisation returns (unless a tolerance stops it in
+  // an earlier stage).
   std::optional<bool> bf16 = std::nullopt;
 };
 

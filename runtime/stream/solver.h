@@ -104,9 +104,9 @@ struct StreamParams {
   double recentre_m = 1.0;
   // Foot locking in the answers: a foot whose toe is below foot_plant_m (the floor is y = 0)
   // plants and stays where it stood while the body slides under the head between ticks; it is
-  // released when its toe lifts above foot_release_m, the leg would have to stretch 5% past
-  // straight, or the window's foot turns 40 degrees away, and eases back to the window's leg
-  // over foot_release_s (no new plant until it has).
+  // released when its toe lifts above foot_release_m, its hip is further than foot_reach leg
+  // lengths away, or the window's foot turns 40 degrees away, and steps back to the window's
+  // leg over foot_release_s (foot_step_m below; no new plant until it has).
   // 5 cm is the skating metric's own height (motion::skating_ratio): at 4 cm feet slid between
   // the two (validation split, in process: skating 21 -> 14% on the walk, 11 -> 6% on the
   // windows, the legs' error within 5%).
@@ -123,7 +123,12 @@ struct StreamParams {
   // foot_release_s its ankle follows an arc from where it stood to the window's ankle, lifted
   // this high in the middle (m). 0: the leg's joints are blended from the planted leg to the
   // window's instead, and a foot the window holds low slides along the floor while they are.
-  // A planted foot further from its hip than foot_reach leg lengths is released.
+  // A planted foot further from its hip than foot_reach leg lengths is released (at least 1: a
+  // straight leg could not hold a foot planted any nearer, and it would step every release).
+  // Every release lifts the full foot_step_m, whatever the distance (a foot turned on the spot
+  // too; letting it pivot instead changed nothing measurable). The step's frames fall at the
+  // answers' times: at 90 Hz the last one is 97% of the way, at 30 Hz 74%, and the rest comes
+  // as one move onto the window's leg.
   // 0.08 m and 1.02 since stop 33 (0 and 1.05 before), chosen on the validation split, in
   // process, three takes of each content: skating 4.7 / 5.8 / 20.3 / 9.5% -> 1.8 / 1.7 / 19.4 /
   // 2.4% on the windows, walk, run and turn, the legs 0.69 / 0.66 / 0.77 / 0.74 -> 0.65 / 0.65 /

@@ -871,10 +871,14 @@ TEST(Params, FlagsConfigAndLoopbackRules) {
   ASSERT_TRUE(p.ok()) << p.status().message();
   EXPECT_DOUBLE_EQ(p.value().stream.foot_step_m, 0.05);
   EXPECT_DOUBLE_EQ(p.value().stream.foot_reach, 1.1);
-  std::ofstream(config) << R"({"stream": {"foot_reach": 0.5}})";
-  p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
-  ASSERT_FALSE(p.ok());
-  EXPECT_NE(p.status().message().find("foot_reach in [0.8, 1.5]"), std::string::npos);
+  for (const char* bad :
+       {R"({"stream": {"foot_reach": 0.95}})", R"({"stream": {"foot_step_m": -0.1}})"}) {
+    std::ofstream(config) << bad;
+    p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
+    ASSERT_FALSE(p.ok()) << bad;
+    EXPECT_NE(p.status().message().find("foot_step_m in [0, 0.5], foot_reach in [1, 1.5]"),
+              std::string::npos);
+  }
 
   std::ofstream(config) << R"({"max_sesions": 3})";
   p = parse_serve_args(static_cast<int>(argv.size()), argv.data());

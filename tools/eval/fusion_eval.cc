@@ -185,12 +185,15 @@ struct Method {
   bool ik = false;          // no prior: per-frame damped least squares
   bool sequential = false;  // the paper's ablation: the hands first, then the body
   dno::Schedule schedule;   // ik: the name alone; bf16 from --precision
-  std::string precision = "fp32";
 
-  // The method's key in the report: the schedule's name, "_bf16" or "_mixed" added.
+  // The method's key in the report: the schedule's name, with "_bf16" added when every stage
+  // ran in bf16 and "_mixed" when some did (--precision, or a schedule file's own stages).
   std::string report_entry() const {
-    return (schedule.name == name ? name : schedule.name) +
-           (precision == "fp32" ? "" : "_" + precision);
+    const std::string base = schedule.name == name ? name : schedule.name;
+    size_t bf16 = 0;
+    for (const dno::Stage& stage : schedule.stages) bf16 += schedule.stage_bf16(stage) ? 1 : 0;
+    if (ik || bf16 == 0) return base;
+    return base + (bf16 == schedule.stages.size() ? "_bf16" : "_mixed");
   }
 };
 
@@ -215,13 +218,13 @@ Result<Method> parse_method(const Flags& a, const dno::TaskSpec& spec) {
                                                     : m.sequential      ? "paper"
                                                                         : m.name));
   if (m.sequential) m.schedule.name = "sequential";
-  m.precision = a.get("--precision", "fp32");
-  if (m.precision != "fp32" && m.precision != "bf16" && m.precision != "mixed")
+  const std::string precision = a.get("--precision", "fp32");
+  if (precision != "fp32" && precision != "bf16" && precision != "mixed")
     return Status::error(ErrorCode::kInvalidArgument,
-                         cat("--precision '", m.precision, "': expected fp32, bf16 or mixed"));
+                         cat("--precision '", precision, "': expected fp32, bf16 or mixed"));
   // mixed: every stage in bf16 but the last, which refines in FP32.
-  m.schedule.bf16 = m.precision != "fp32";
-  if (m.precision == "mixed") m.schedule.stages.back().bf16 = false;
+  m.schedule.bf16 = precision != "fp32";
+  if (precision == "mixed") m.schedule.stages.back().bf16 = false;
   return m;
 }
 
