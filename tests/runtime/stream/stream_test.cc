@@ -396,6 +396,18 @@ TEST_F(SolverTest, ARecentredHeadReanchorsTheSessionAtItsNewPlace) {
   EXPECT_LT((f.keypoints[body::kHead] - back.positions[body::kHead]).norm(), 0.02f);
 }
 
+// Six frames of the tracked body standing still, ticking when due: the session's first windows.
+// Returns the next frame's index.
+int stand_still(const StreamModel& model, Session* s, const body::FkFrame& truth) {
+  Session* batch[] = {s};
+  int i = 0;
+  for (; i < 6; ++i) {
+    s->observe(tracker_input(model.body(), truth, kVr, i * kFrameUs), i * kFrameUs);
+    if (s->due()) tick(model, batch, 2, i * kFrameUs);
+  }
+  return i;
+}
+
 TEST_F(SolverTest, PlantedFeetStayWhereTheyStoodWhileTheBodySlides) {
   // Between ticks the correction slides the body under the moving head; feet on the floor stay
   // where they stood (foot_lock), creep after the window's feet no faster than foot_follow_mps,
@@ -408,12 +420,7 @@ TEST_F(SolverTest, PlantedFeetStayWhereTheyStoodWhileTheBodySlides) {
     const StreamModel standing(testing::standing_prior(0.1), body::BodyModel::default_body(),
                                params);
     Session s(standing, 0, 1);
-    Session* batch[] = {&s};
-    int i = 0;
-    for (; i < 6; ++i) {
-      s.observe(tracker_input(standing.body(), truth_, kVr, i * kFrameUs), i * kFrameUs);
-      if (s.due()) tick(standing, batch, 2, i * kFrameUs);
-    }
+    const int i = stand_still(standing, &s, truth_);
     const BodyFrame first =
         s.observe(tracker_input(standing.body(), truth_, kVr, i * kFrameUs), i * kFrameUs);
     float drift = 0;
@@ -454,12 +461,7 @@ TEST_F(SolverTest, AFootLeftBehindStepsAfterTheBodyInsteadOfSliding) {
     const StreamModel standing(testing::standing_prior(0.1), body::BodyModel::default_body(),
                                params);
     Session s(standing, 0, 1);
-    Session* batch[] = {&s};
-    int i = 0;
-    for (; i < 6; ++i) {
-      s.observe(tracker_input(standing.body(), truth_, kVr, i * kFrameUs), i * kFrameUs);
-      if (s.due()) tick(standing, batch, 2, i * kFrameUs);
-    }
+    const int i = stand_still(standing, &s, truth_);
     const int ankle = body::kLeftAnkle;
     const BodyFrame first =
         s.observe(tracker_input(standing.body(), truth_, kVr, i * kFrameUs), i * kFrameUs);
