@@ -124,6 +124,37 @@ void align_to_head(const StreamModel& model, const at::Tensor& features, const a
   *yaws = *yaws + theta;
 }
 
+// A few steps a tick move a window's speed slowly: on a run the solved window's head path comes
+// out shorter than the tracked one, its middle on the head and its ends half a metre off
+// (README, "A window at the tracked speed"). So after the alignment the head's horizontal miss
+// over the frames it was seen in is fitted by least squares as an offset plus a velocity in the
+// frame index, and `weight` of that line is added to the window's root (and its keypoints). A
+// speed is not a symmetry of the prior the way a place is: what this moves is the next tick's
+// warm start, which then starts at the tracked speed. The answers it touches only through that
+// (correct() slides every answered body under the head). world: the decoded window (B, N);
+// targets (B, N, 13, 3) and mask (B, N, 13) as the tick's, in the canonical frame yaws and
+// origins, the tick's own (before the alignment moved it).
+void fit_speed(const at::Tensor& targets, const at::Tensor& mask, const at::Tensor& yaws,
+               const at::Tensor& origins, double weight, motion::Decoded* world) {
+  const at::Tensor target =
+      at::matmul(yaw_matrix(yaws).unsqueeze(1), targets.select(2, 0).unsqueeze(-1)).squeeze(-1) +
+      origins.unsqueeze(1);                                            // (B, N, 3) world
+  const at::Tensor head = world->fk.positions.select(2, body::kHead);  // (B, N, 3)
+  const at::Tensor seen = mask.select(2, 0).unsqueeze(-1);             // (B, N, 1)
+  const int64_t n = head.size(1);
+  const at::Tensor count = seen.sum(1, true).clamp_min(1);
+  const at::Tensor frame = at::arange(n, head.options()).view({1, n, 1});
+  const at::Tensor centred = frame - (frame * seen).sum(1, true) / count;  // about the seen mean
+  at::Tensor miss = (target - head) * seen;
+  miss.select(2, 1).zero_();  // along the floor only
+  const at::Tensor offset = miss.sum(1, true) / count;
+  const at::Tensor velocity =
+      (centred * seen * miss).sum(1, true) / (centred * centred * seen).sum(1, true).clamp_min(1);
+  const at::Tensor move = weight * (offset + velocity * centred);  // (B, N, 3)
+  world->motion.translation.add_(move);
+  world->fk.positions.add_(move.unsqueeze(2));
+}
+
 }  // namespace
 
 void carry_window(const at::Tensor& translation, const at::Tensor& rotations,
@@ -739,6 +770,7 @@ TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int
     yaw.push_back(p.yaw);
     origin.insert(origin.end(), {p.origin.x(), p.origin.y(), p.origin.z()});
   }
+  const at::Tensor all_targets = at::stack(targets), all_mask = at::stack(mask);
   std::vector<dno::Point> points;
   for (int k : kTracked) points.push_back({dno::Point::kKeypoint, k});
   std::vector<dno::ContactPair> contacts;
@@ -751,7 +783,7 @@ TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int
                     dno::decorrelation(),
                     dno::foot_skating(),
                     dno::foot_height(),
-                    dno::close(points, at::stack(targets), at::stack(mask)),
+                    dno::close(points, all_targets, all_mask),
                     dno::orientation({kOriented[0], kOriented[1], kOriented[2]},
                                      at::stack(rotations), at::stack(rotation_mask))};
   if (!contacts.empty()) task.push_back(dno::contact(std::move(contacts)));
@@ -775,11 +807,13 @@ TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int
   // graph: inference tensors, without autograd's version counting. The warm start and the
   // chain's inputs stay ordinary tensors, since the next optimise step saves them for backward.
   torch::InferenceMode inference;
-  at::Tensor origins = at::tensor(origin).view({-1, 3}), yaws = at::tensor(yaw);
+  const at::Tensor tick_origins = at::tensor(origin).view({-1, 3}), tick_yaws = at::tensor(yaw);
+  at::Tensor origins = tick_origins, yaws = tick_yaws;
   if (params.align_window)
-    align_to_head(model, result.features, at::stack(targets), at::stack(mask), &yaws, &origins);
-  const motion::Decoded world =
-      motion::decode(model.torch_body(), result.features, {yaws, origins});
+    align_to_head(model, result.features, all_targets, all_mask, &yaws, &origins);
+  motion::Decoded world = motion::decode(model.torch_body(), result.features, {yaws, origins});
+  if (params.speed_fit > 0)
+    fit_speed(all_targets, all_mask, tick_yaws, tick_origins, params.speed_fit, &world);
   const at::Tensor normalized = (result.features - model.prior().mean) / model.prior().std;
   stats.sessions = static_cast<int>(prepared.size());
   stats.steps = stage.steps;

@@ -70,6 +70,12 @@ struct StreamParams {
   // Each solved window is moved along the floor so that its head meets the tracked head on
   // average (the prior does not see where a window stands; see tick()).
   bool align_window = true;
+  // Then this share of the head's remaining miss along the floor, fitted as an offset and a
+  // velocity over the window, moves the window's root, so the next tick starts at the tracked
+  // speed (fit_speed in solver.cc; 0: off). At 1 on the validation split, in process: 0.645 ->
+  // 0.617 of standing legs' error over the six contents, the run's newest head 63 -> 36 cm from
+  // the tracked (README, "A window at the tracked speed").
+  double speed_fit = 1.0;
   double prior_weight = 0.1;  // likelihood, foot and foot-height weights
   double orientation_weight = 1.0;
   double contact_weight = 1.0;  // L_contact of a live action, against close's 1

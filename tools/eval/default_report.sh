@@ -22,12 +22,38 @@
 #   eval/        tools/eval/tables.sh up to the paper schedule (every task, ik and fast) and
 #                eval/table.md, its README table (tools/eval/readme_table.py).
 # Takes about an hour and a half of the two cores.
+#
+# OFFLINE_FROM=DIR: a change to the stream alone, the model the same file. The parts that never
+# stream (the prior's samples, VR task and window-0 runs; plans; objects; eval) are copied from
+# DIR, an earlier report of this model (its model.sha256 must match), and only what streams is
+# rerun: about 20 minutes. DESIGNS="A.json B.json" streams those designs in the prior's service
+# tables instead of tools/replay/designs/default.json alone (a change compared in one run).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 out=${1:-build/default_report}
 model=models/fusion-stream.pt
 bin=build/bin
 mkdir -p "$out"
+sha=$(sha256sum "$model" | cut -d' ' -f1)
+if [ -e "$out/model.sha256" ] && [ "$(cat "$out/model.sha256")" != "$sha" ]; then
+  echo "default_report: $out was made with another model; move it aside" >&2
+  exit 2
+fi
+echo "$sha" > "$out/model.sha256"
+if [ -n "${OFFLINE_FROM:-}" ]; then
+  if [ "$(cat "$OFFLINE_FROM/model.sha256" 2> /dev/null)" != "$sha" ]; then
+    echo "default_report: $OFFLINE_FROM is not a report of $model (model.sha256)" >&2
+    exit 2
+  fi
+  for part in plans objects objects_plans eval; do
+    [ -e "$out/$part" ] || cp -r "$OFFLINE_FROM/$part" "$out/$part"
+  done
+  mkdir -p "$out/prior.offline"
+  for f in samples samples.json samples.txt vr_seen.json vr_seen.md vr_unseen.json vr_unseen.md \
+    window0_seen.json window0_seen.md window0_unseen.json window0_unseen.md; do
+    [ -e "$out/prior.offline/$f" ] || cp -r "$OFFLINE_FROM/prior/$f" "$out/prior.offline/$f"
+  done
+fi
 
 if [ "${PAUSE_TRAINING:-yes}" != no ] && pkill -STOP -f 'fusion-train --data'; then
   echo "default_report: the training is paused until this ends" >&2
@@ -47,7 +73,9 @@ part() {  # part OUTPUT COMMAND...: runs COMMAND unless OUTPUT exists; OUTPUT ap
 }
 
 prior() {
-  DESIGNS=tools/replay/designs/default.json BENCH=no \
+  rm -rf "$out/prior.partial"
+  if [ -n "${OFFLINE_FROM:-}" ]; then cp -r "$out/prior.offline" "$out/prior.partial"; fi
+  DESIGNS=${DESIGNS:-tools/replay/designs/default.json} BENCH=no OFFLINE=${OFFLINE_FROM:+no} \
     bash tools/eval/prior_report.sh "$model" "$out/prior.partial" 12 > "$out/prior.partial.txt"
   mv "$out/prior.partial.txt" "$out/prior.partial/summary.md"
   mv "$out/prior.partial" "$out/prior"

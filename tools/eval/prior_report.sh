@@ -6,7 +6,8 @@
 #   tools/eval/prior_report.sh [MODEL] [OUT_DIR] [STREAM_SECONDS]
 #
 # DESIGNS="a.json b.json" streams only those designs (default: all of tools/replay/designs);
-# BENCH=no leaves the benchmarks out.
+# BENCH=no leaves the benchmarks out; OFFLINE=no leaves out what never streams (samples, the VR
+# task, window 0), whose files OUT_DIR must then hold already.
 # Defaults: models/fusion-stream.pt, build/prior_report, 15. Writes OUT_DIR/
 #   samples.json    64 samples at K = 10 against real validation motion, and the reconstruction
 #                   curve and noise sensitivity on both test splits (fusion-sample --curve);
@@ -26,26 +27,35 @@ out=${2:-build/prior_report}
 seconds=${3:-15}
 bin=build/bin
 mkdir -p "$out"
-echo "+ fusion-sample --curve" >&2
-"$bin/fusion-sample" --model "$model" --count 64 --ddim-steps 10 --out "$out/samples" \
-  --data build/datasets/seen --curve build/datasets/seen,build/datasets/unseen \
-  --report "$out/samples.json" | tee "$out/samples.txt"
-for split in seen unseen; do
-  for method in ik fast fast_bf16 fast_mixed; do
-    precision=fp32 m=$method
-    [ "$method" = fast_bf16 ] && precision=bf16 m=fast
-    [ "$method" = fast_mixed ] && precision=mixed m=fast
-    echo "+ fusion-eval $split $method" >&2
-    "$bin/fusion-eval" --model "$model" --data "build/datasets/$split" --split test --task vr \
-      --method "$m" --precision "$precision" --max-windows 8 --batch 8 \
-      --out "$out/vr_$split.json"
+offline() {  # what never streams
+  echo "+ fusion-sample --curve" >&2
+  "$bin/fusion-sample" --model "$model" --count 64 --ddim-steps 10 --out "$out/samples" \
+    --data build/datasets/seen --curve build/datasets/seen,build/datasets/unseen \
+    --report "$out/samples.json" | tee "$out/samples.txt"
+  for split in seen unseen; do
+    for method in ik fast fast_bf16 fast_mixed; do
+      precision=fp32 m=$method
+      [ "$method" = fast_bf16 ] && precision=bf16 m=fast
+      [ "$method" = fast_mixed ] && precision=mixed m=fast
+      echo "+ fusion-eval $split $method" >&2
+      "$bin/fusion-eval" --model "$model" --data "build/datasets/$split" --split test --task vr \
+        --method "$m" --precision "$precision" --max-windows 8 --batch 8 \
+        --out "$out/vr_$split.json"
+    done
   done
-done
-# The offline `fast` schedule on window 0 of each split: the window the design report streams.
-for split in seen unseen; do
-  "$bin/fusion-eval" --model "$model" --data "build/datasets/$split" --split test --task vr \
-    --method fast --max-windows 1 --batch 1 --out "$out/window0_$split.json"
-done
+  # The offline `fast` schedule on window 0 of each split: the window the design report streams.
+  for split in seen unseen; do
+    "$bin/fusion-eval" --model "$model" --data "build/datasets/$split" --split test --task vr \
+      --method fast --max-windows 1 --batch 1 --out "$out/window0_$split.json"
+  done
+}
+if [ "${OFFLINE:-yes}" != no ]; then
+  offline
+else
+  for f in samples.json vr_seen.md vr_unseen.md window0_seen.json window0_unseen.json; do
+    [ -e "$out/$f" ] || { echo "OFFLINE=no: $out/$f is missing" >&2; exit 2; }
+  done
+fi
 # shellcheck disable=SC2086
 SPLIT=val bash tools/replay/design_report.sh "$seconds" "$model" ${DESIGNS:-} > /dev/null
 cp build/design_report/report.md "$out/val_designs.md"

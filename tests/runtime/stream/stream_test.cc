@@ -491,6 +491,7 @@ TEST_F(SolverTest, AWindowIsMovedAlongTheFloorToMeetTheHead) {
   // a body standing at its canonical origin, where the first frame was. Aligned, the window's
   // head meets the tracked head on average; not aligned, it stays half a metre behind.
   StreamParams params = model_->params();
+  params.speed_fit = 0;  // the alignment alone
   for (const bool align : {true, false}) {
     params.align_window = align;
     const StreamModel model(testing::standing_prior(0.1), body::BodyModel::default_body(), params);
@@ -517,6 +518,43 @@ TEST_F(SolverTest, AWindowIsMovedAlongTheFloorToMeetTheHead) {
     else
       EXPECT_GT(miss, 0.3f);
   }
+}
+
+TEST_F(SolverTest, AWindowIsGivenTheTrackedSpeed) {
+  // The head walks 1 m along +x over the window, and the untrained prior answers with a body
+  // standing still. Aligned alone, the window's head is where the tracked head is on average
+  // and half a metre off at the window's ends; with the speed fit, it is with the head on every
+  // frame. Half the fit closes half the miss.
+  StreamParams params = model_->params();
+  params.align_window = true;
+  std::map<double, float> worst_miss;
+  for (const double fit : {0.0, 0.5, 1.0}) {
+    params.speed_fit = fit;
+    const StreamModel model(testing::standing_prior(0.1), body::BodyModel::default_body(), params);
+    Session s(model, 0, 1);
+    const int n = params.window;
+    std::vector<Vector3f> heads;
+    for (int i = 0; i < n; ++i) {
+      body::FkFrame moved = truth_;
+      for (Vector3f& p : moved.positions) p.x() += static_cast<float>(i) / (n - 1);
+      s.observe(tracker_input(model.body(), moved, kVr, i * kFrameUs), i * kFrameUs);
+      heads.push_back(moved.positions[body::kHead]);
+    }
+    Session* batch[] = {&s};
+    ASSERT_EQ(tick(model, batch, 1, 0).sessions, 1);
+    int64_t end = 0;
+    const auto window = s.window_keypoints(&end);
+    ASSERT_EQ(window.size(), static_cast<size_t>(n));
+    float worst = 0;
+    for (int i = 0; i < n; ++i) {
+      const Vector3f d = window[i][body::kHead] - heads[i];
+      worst = std::max(worst, Eigen::Vector2f(d.x(), d.z()).norm());
+    }
+    worst_miss[fit] = worst;
+  }
+  EXPECT_GT(worst_miss[0.0], 0.4f) << "without the fit the window's ends should miss";
+  EXPECT_LT(worst_miss[1.0], 0.03f) << "the fitted window did not take the head's speed";
+  EXPECT_NEAR(worst_miss[0.5], worst_miss[0.0] / 2, 0.03f);
 }
 
 // A head at the given height, upright, and wrists `span` apart, at time t.
