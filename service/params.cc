@@ -125,6 +125,7 @@ Status apply_config(const std::string& path, ServeParams* p) {
     run(get(js, "learning_rate", &sp.learning_rate, &stream_seen));
     run(get(js, "align_window", &sp.align_window, &stream_seen));
     run(get(js, "speed_fit", &sp.speed_fit, &stream_seen));
+    run(get(js, "speed_fit_min_mps", &sp.speed_fit_min_mps, &stream_seen));
     run(get(js, "prior_weight", &sp.prior_weight, &stream_seen));
     run(get(js, "max_gap_s", &sp.max_gap_s, &stream_seen));
     run(get(js, "arm_blend_s", &sp.arm_blend_s, &stream_seen));
@@ -179,12 +180,14 @@ Status validate(const ServeParams& p) {
       s.lookahead_frames < 0 || s.lookahead_frames > s.window - 2 * s.hop || !(s.recentre_m > 0) ||
       !(s.foot_plant_m < s.foot_release_m) || s.foot_release_s < 0 || !(s.foot_follow_mps >= 0) ||
       !(s.foot_step_m >= 0) || s.foot_step_m > 0.5 || !(s.foot_reach >= 1.0) ||
-      s.foot_reach > 1.5 || !(s.speed_fit >= 0) || s.speed_fit > 2)
+      s.foot_reach > 1.5 || !(s.speed_fit >= 0) || s.speed_fit > 2 || !(s.speed_fit_min_mps >= 0) ||
+      s.speed_fit_min_mps > 2)
     return bad(cat("stream: noise_t must be in [1, ", diffusion::kDiffusionSteps - 1,
                    "], past_noise_t in [0, noise_t], ramp_frames in [1, window] and ",
                    "lookahead_frames in [0, window - 2 hop], recentre_m positive, foot_plant_m ",
                    "below foot_release_m, foot_release_s and foot_follow_mps at least 0, ",
-                   "foot_step_m in [0, 0.5], foot_reach in [1, 1.5], speed_fit in [0, 2]"));
+                   "foot_step_m in [0, 0.5], foot_reach in [1, 1.5], speed_fit and "
+                   "speed_fit_min_mps in [0, 2]"));
   if (!(s.smoothing.min_cutoff_hz > 0) || !(s.smoothing.beta >= 0))
     return bad("stream: smoothing_min_cutoff_hz must be positive, smoothing_beta at least 0");
   for (const float b : p.betas)

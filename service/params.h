@@ -52,7 +52,7 @@ std::span<const Flag> serve_flags();
 
 // JSON keys as the struct members ("betas": [numbers], "fingertip_vertices": [10 ids]);
 // "stream": {"window", "hop", "ddim_steps", "min_steps",
-// "max_steps", "learning_rate", "align_window", "speed_fit",
+// "max_steps", "learning_rate", "align_window", "speed_fit", "speed_fit_min_mps",
 // "prior_weight", "max_gap_s", "arm_blend_s", "contact_weight",
 // "action_lead_s", "action_tail_s", "noise_t", "past_noise_t", "ramp_frames", "bf16",
 // "lookahead_frames", "recentre_m", "foot_lock", "foot_plant_m", "foot_release_m",

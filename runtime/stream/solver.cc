@@ -135,7 +135,7 @@ void align_to_head(const StreamModel& model, const at::Tensor& features, const a
 // targets (B, N, 13, 3) and mask (B, N, 13) as the tick's, in the canonical frame yaws and
 // origins, the tick's own (before the alignment moved it).
 void fit_speed(const at::Tensor& targets, const at::Tensor& mask, const at::Tensor& yaws,
-               const at::Tensor& origins, double weight, motion::Decoded* world) {
+               const at::Tensor& origins, double weight, double min_mps, motion::Decoded* world) {
   const at::Tensor target =
       at::matmul(yaw_matrix(yaws).unsqueeze(1), targets.select(2, 0).unsqueeze(-1)).squeeze(-1) +
       origins.unsqueeze(1);                                            // (B, N, 3) world
@@ -150,7 +150,16 @@ void fit_speed(const at::Tensor& targets, const at::Tensor& mask, const at::Tens
   const at::Tensor offset = miss.sum(1, true) / count;
   const at::Tensor velocity =
       (centred * seen * miss).sum(1, true) / (centred * centred * seen).sum(1, true).clamp_min(1);
-  const at::Tensor move = weight * (offset + velocity * centred);  // (B, N, 3)
+  // A head that hardly travels is a person leaning, not walking: the weight rises from 0 at
+  // min_mps of the tracked head's speed over the window to `weight` at twice that.
+  const at::Tensor travel = (centred * seen * target).sum(1, true) /
+                            (centred * centred * seen).sum(1, true).clamp_min(1);  // m a frame
+  const at::Tensor mps =
+      travel.select(2, 0).square().add(travel.select(2, 2).square()).sqrt() * (1e6 / kFrameUs);
+  const at::Tensor share =
+      min_mps > 0 ? ((mps - min_mps) / min_mps).clamp(0, 1) : at::ones_like(mps);  // (B, 1)
+  const at::Tensor move =
+      weight * share.unsqueeze(-1) * (offset + velocity * centred);  // (B, N, 3)
   world->motion.translation.add_(move);
   world->fk.positions.add_(move.unsqueeze(2));
 }
@@ -813,7 +822,8 @@ TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int
     align_to_head(model, result.features, all_targets, all_mask, &yaws, &origins);
   motion::Decoded world = motion::decode(model.torch_body(), result.features, {yaws, origins});
   if (params.speed_fit > 0)
-    fit_speed(all_targets, all_mask, tick_yaws, tick_origins, params.speed_fit, &world);
+    fit_speed(all_targets, all_mask, tick_yaws, tick_origins, params.speed_fit,
+              params.speed_fit_min_mps, &world);
   const at::Tensor normalized = (result.features - model.prior().mean) / model.prior().std;
   stats.sessions = static_cast<int>(prepared.size());
   stats.steps = stage.steps;

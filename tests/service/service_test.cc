@@ -880,16 +880,18 @@ TEST(Params, FlagsConfigAndLoopbackRules) {
               std::string::npos);
   }
   // And the window's speed fit.
-  std::ofstream(config) << R"({"stream": {"speed_fit": 0.5}})";
+  std::ofstream(config) << R"({"stream": {"speed_fit": 0.5, "speed_fit_min_mps": 0.1}})";
   p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
   ASSERT_TRUE(p.ok()) << p.status().message();
   EXPECT_DOUBLE_EQ(p.value().stream.speed_fit, 0.5);
-  for (const char* bad :
-       {R"({"stream": {"speed_fit": -0.1}})", R"({"stream": {"speed_fit": 3}})"}) {
+  EXPECT_DOUBLE_EQ(p.value().stream.speed_fit_min_mps, 0.1);
+  for (const char* bad : {R"({"stream": {"speed_fit": -0.1}})", R"({"stream": {"speed_fit": 3}})",
+                          R"({"stream": {"speed_fit_min_mps": -1}})"}) {
     std::ofstream(config) << bad;
     p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
     ASSERT_FALSE(p.ok()) << bad;
-    EXPECT_NE(p.status().message().find("speed_fit in [0, 2]"), std::string::npos);
+    EXPECT_NE(p.status().message().find("speed_fit and speed_fit_min_mps in [0, 2]"),
+              std::string::npos);
   }
 
   std::ofstream(config) << R"({"max_sesions": 3})";

@@ -520,41 +520,47 @@ TEST_F(SolverTest, AWindowIsMovedAlongTheFloorToMeetTheHead) {
   }
 }
 
-TEST_F(SolverTest, AWindowIsGivenTheTrackedSpeed) {
-  // The head walks 1 m along +x over the window, and the untrained prior answers with a body
+TEST_F(SolverTest, AWindowIsGivenTheTrackedSpeedWhenTheHeadTravels) {
+  // The head goes `metres` along +x over the window, and the untrained prior answers with a body
   // standing still. Aligned alone, the window's head is where the tracked head is on average
-  // and half a metre off at the window's ends; with the speed fit, it is with the head on every
-  // frame. Half the fit closes half the miss.
-  StreamParams params = model_->params();
-  params.align_window = true;
-  std::map<double, float> worst_miss;
-  for (const double fit : {0.0, 0.5, 1.0}) {
+  // and off at the window's ends; with the speed fit, it is with the head on every frame. Half
+  // the fit closes half the miss. A head that hardly travels (a person leaning) is left alone.
+  const auto worst_miss = [&](float metres, double fit) {
+    StreamParams params = model_->params();
+    params.align_window = true;
     params.speed_fit = fit;
+    params.speed_fit_min_mps = 0.25;
     const StreamModel model(testing::standing_prior(0.1), body::BodyModel::default_body(), params);
     Session s(model, 0, 1);
     const int n = params.window;
     std::vector<Vector3f> heads;
     for (int i = 0; i < n; ++i) {
       body::FkFrame moved = truth_;
-      for (Vector3f& p : moved.positions) p.x() += static_cast<float>(i) / (n - 1);
+      for (Vector3f& p : moved.positions) p.x() += metres * static_cast<float>(i) / (n - 1);
       s.observe(tracker_input(model.body(), moved, kVr, i * kFrameUs), i * kFrameUs);
       heads.push_back(moved.positions[body::kHead]);
     }
     Session* batch[] = {&s};
-    ASSERT_EQ(tick(model, batch, 1, 0).sessions, 1);
+    EXPECT_EQ(tick(model, batch, 1, 0).sessions, 1);
     int64_t end = 0;
     const auto window = s.window_keypoints(&end);
-    ASSERT_EQ(window.size(), static_cast<size_t>(n));
+    EXPECT_EQ(window.size(), static_cast<size_t>(n));
     float worst = 0;
-    for (int i = 0; i < n; ++i) {
+    for (size_t i = 0; i < window.size(); ++i) {
       const Vector3f d = window[i][body::kHead] - heads[i];
       worst = std::max(worst, Eigen::Vector2f(d.x(), d.z()).norm());
     }
-    worst_miss[fit] = worst;
-  }
-  EXPECT_GT(worst_miss[0.0], 0.4f) << "without the fit the window's ends should miss";
-  EXPECT_LT(worst_miss[1.0], 0.03f) << "the fitted window did not take the head's speed";
-  EXPECT_NEAR(worst_miss[0.5], worst_miss[0.0] / 2, 0.03f);
+    return worst;
+  };
+  // 1 m in 1.3 s: a walk.
+  const float unfitted = worst_miss(1.0f, 0.0);
+  EXPECT_GT(unfitted, 0.4f) << "without the fit the window's ends should miss";
+  EXPECT_LT(worst_miss(1.0f, 1.0), 0.03f) << "the fitted window did not take the head's speed";
+  EXPECT_NEAR(worst_miss(1.0f, 0.5), unfitted / 2, 0.03f);
+  // 15 cm in 1.3 s (0.12 m/s): a lean, under speed_fit_min_mps.
+  const float leaning = worst_miss(0.15f, 0.0);
+  EXPECT_GT(leaning, 0.05f);
+  EXPECT_NEAR(worst_miss(0.15f, 1.0), leaning, 1e-4f) << "a leaning head moved the window";
 }
 
 // A head at the given height, upright, and wrists `span` apart, at time t.
