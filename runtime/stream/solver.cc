@@ -147,13 +147,12 @@ void fit_speed(const at::Tensor& targets, const at::Tensor& mask, const at::Tens
   const at::Tensor centred = frame - (frame * seen).sum(1, true) / count;  // about the seen mean
   at::Tensor miss = (target - head) * seen;
   miss.select(2, 1).zero_();  // along the floor only
+  const at::Tensor spread = (centred * centred * seen).sum(1, true).clamp_min(1);
   const at::Tensor offset = miss.sum(1, true) / count;
-  const at::Tensor velocity =
-      (centred * seen * miss).sum(1, true) / (centred * centred * seen).sum(1, true).clamp_min(1);
+  const at::Tensor velocity = (centred * seen * miss).sum(1, true) / spread;  // m a frame
   // A head that hardly travels is a person leaning, not walking: the weight rises from 0 at
   // min_mps of the tracked head's speed over the window to `weight` at twice that.
-  const at::Tensor travel = (centred * seen * target).sum(1, true) /
-                            (centred * centred * seen).sum(1, true).clamp_min(1);  // m a frame
+  const at::Tensor travel = (centred * seen * target).sum(1, true) / spread;
   const at::Tensor mps =
       travel.select(2, 0).square().add(travel.select(2, 2).square()).sqrt() * (1e6 / kFrameUs);
   const at::Tensor share =
