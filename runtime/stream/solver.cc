@@ -125,15 +125,17 @@ void align_to_head(const StreamModel& model, const at::Tensor& features, const a
 }
 
 // A few steps a tick move a window's speed slowly: on a run the solved window's head path comes
-// out shorter than the tracked one, its middle on the head and its ends half a metre off
+// out shorter than the tracked one, its middle near the head and its ends half a metre off
 // (README, "A window at the tracked speed"). So after the alignment the head's horizontal miss
 // over the frames it was seen in is fitted by least squares as an offset plus a velocity in the
 // frame index, and `weight` of that line is added to the window's root (and its keypoints). A
 // speed is not a symmetry of the prior the way a place is: what this moves is the next tick's
-// warm start, which then starts at the tracked speed. The answers it touches only through that
-// (correct() slides every answered body under the head). world: the decoded window (B, N);
-// targets (B, N, 13, 3) and mask (B, N, 13) as the tick's, in the canonical frame yaws and
-// origins, the tick's own (before the alignment moved it).
+// warm start, which then starts at the tracked speed; the answers hardly feel it directly, since
+// correct() slides every answered body under the head. The first ticks of a session fit the few
+// frames seen so far: a centimetre of tracker jitter over three frames is about 0.15 m/s, under
+// the gate. world: the
+// decoded window (B, N); targets (B, N, 13, 3) and mask (B, N, 13) as the tick's, in the tick's own
+// canonical frame (yaws, origins: before the alignment moved it).
 void fit_speed(const at::Tensor& targets, const at::Tensor& mask, const at::Tensor& yaws,
                const at::Tensor& origins, double weight, double min_mps, motion::Decoded* world) {
   const at::Tensor target =
@@ -152,7 +154,7 @@ void fit_speed(const at::Tensor& targets, const at::Tensor& mask, const at::Tens
   const at::Tensor velocity = (centred * seen * miss).sum(1, true) / spread;  // m a frame
   // A head that hardly travels is a person leaning, not walking: the weight rises from 0 at
   // min_mps of the tracked head's speed over the window to `weight` at twice that.
-  const at::Tensor travel = (centred * seen * target).sum(1, true) / spread;
+  const at::Tensor travel = (centred * seen * target).sum(1, true) / spread;  // m a frame
   const at::Tensor mps =
       travel.select(2, 0).square().add(travel.select(2, 2).square()).sqrt() * (1e6 / kFrameUs);
   const at::Tensor share =

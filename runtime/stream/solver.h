@@ -70,14 +70,15 @@ struct StreamParams {
   // Each solved window is moved along the floor so that its head meets the tracked head on
   // average (the prior does not see where a window stands; see tick()).
   bool align_window = true;
-  // Then this share of the head's remaining miss along the floor, fitted as an offset and a
+  // Then this weight of the head's remaining miss along the floor, fitted as an offset and a
   // velocity over the window, moves the window's root, so the next tick starts at the tracked
-  // speed (fit_speed in solver.cc; 0: off). Only for a head that travels: the share rises from 0
-  // at speed_fit_min_mps of the tracked head's speed over the window to all of it at twice that
-  // (0: always all). A person who stands and leans moves the head, not the root: ungated, the
-  // one-hand raises' legs went from 0.43 to 0.59 of standing legs' error at 3 steps a tick.
-  // Validation split, in process, the six contents' mean at 2 / 3 steps a tick: 0.646 / 0.603
-  // without, 0.631 / 0.585 with (README, "A window at the tracked speed").
+  // speed (fit_speed in solver.cc; 0: off; with align_window off, its offset still places the
+  // window). Only for a head that travels: the weight is scaled from 0 at speed_fit_min_mps of
+  // the tracked head's speed over the window to all of it at twice that (0: no gate). A person who
+  // stands and leans moves the head, not the root: ungated, the one-hand raises' legs went from
+  // 0.43 to 0.59 of standing legs' error at 3 steps a tick. Validation split, in process, the six
+  // contents' mean at 2 / 3 steps a tick: 0.646 / 0.603 without, 0.631 / 0.585 with (README, "A
+  // window at the tracked speed").
   double speed_fit = 1.0;
   double speed_fit_min_mps = 0.4;
   double prior_weight = 0.1;  // likelihood, foot and foot-height weights

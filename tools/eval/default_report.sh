@@ -26,8 +26,10 @@
 # OFFLINE_FROM=DIR: a change to the stream alone, the model the same file. The parts that never
 # stream (the prior's samples, VR task and window-0 runs; plans; objects; eval) are copied from
 # DIR, an earlier report of this model (its model.sha256 must match), and only what streams is
-# rerun: about 20 minutes. DESIGNS="A.json B.json" streams those designs in the prior's service
-# tables instead of tools/replay/designs/default.json alone (a change compared in one run).
+# rerun: about 20 minutes. A report made before model.sha256 existed can be stamped by hand when
+# its model is known to be this file (`sha256sum MODEL | cut -d' ' -f1 > DIR/model.sha256`).
+# DESIGNS="A.json B.json" streams those designs in the prior's service tables instead of
+# tools/replay/designs/default.json alone (a change compared in one run).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 out=${1:-build/default_report}
@@ -45,13 +47,17 @@ if [ -n "${OFFLINE_FROM:-}" ]; then
     echo "default_report: $OFFLINE_FROM is not a report of $model (model.sha256)" >&2
     exit 2
   fi
-  for part in plans objects objects_plans eval; do
-    [ -e "$out/$part" ] || cp -r "$OFFLINE_FROM/$part" "$out/$part"
-  done
+  copy() {  # copy FROM TO: once, whole or not at all
+    [ -e "$2" ] && return
+    rm -rf "$2.partial"
+    cp -r "$1" "$2.partial"
+    mv "$2.partial" "$2"
+  }
+  for part in plans objects objects_plans eval; do copy "$OFFLINE_FROM/$part" "$out/$part"; done
   mkdir -p "$out/prior.offline"
   for f in samples samples.json samples.txt vr_seen.json vr_seen.md vr_unseen.json vr_unseen.md \
     window0_seen.json window0_seen.md window0_unseen.json window0_unseen.md; do
-    [ -e "$out/prior.offline/$f" ] || cp -r "$OFFLINE_FROM/prior/$f" "$out/prior.offline/$f"
+    copy "$OFFLINE_FROM/prior/$f" "$out/prior.offline/$f"
   done
 fi
 

@@ -552,12 +552,12 @@ TEST_F(SolverTest, AWindowIsGivenTheTrackedSpeedWhenTheHeadTravels) {
     }
     return worst;
   };
-  // 1 m in 1.3 s: a walk.
+  // 1 m over the window's 30 frames (about 1 m/s): a walk.
   const float unfitted = worst_miss(1.0f, 0.0);
   EXPECT_GT(unfitted, 0.4f) << "without the fit the window's ends should miss";
   EXPECT_LT(worst_miss(1.0f, 1.0), 0.03f) << "the fitted window did not take the head's speed";
   EXPECT_NEAR(worst_miss(1.0f, 0.5), unfitted / 2, 0.03f);
-  // 15 cm in 1.3 s (0.12 m/s): a lean, under speed_fit_min_mps.
+  // 15 cm over the window (about 0.15 m/s): a lean, under speed_fit_min_mps.
   const float leaning = worst_miss(0.15f, 0.0);
   EXPECT_GT(leaning, 0.05f);
   EXPECT_NEAR(worst_miss(0.15f, 1.0), leaning, 1e-4f) << "a leaning head moved the window";
