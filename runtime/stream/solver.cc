@@ -24,6 +24,15 @@ using Eigen::Vector3f;
 constexpr double kFastestPerson = 10;      // m/s: a head faster than this was moved by the app
 constexpr int64_t kHeadSpeedUs = 100'000;  // the span the head's speed is taken over
 constexpr float kFootTurn = 0.7f;          // or turned this far (radians) from the window's foot
+// A step lifts over its first kStepLift of foot_release_s and comes down over its last kStepLand.
+constexpr float kStepLift = 0.15f;
+constexpr float kStepLand = 0.15f;
+constexpr double kStepSlackS = 1e-3;
+
+float smoothstep(float x) {
+  x = std::clamp(x, 0.0f, 1.0f);
+  return x * x * (3 - 2 * x);
+}
 
 // The tracked points the window is pulled towards, in this order.
 constexpr int kTracked[kNumTracked] = {
@@ -415,8 +424,10 @@ body::Pose Session::lock_feet_locked(int64_t time_us, const body::Pose& pose) {
     const int toe = side == 0 ? body::kLeftFoot : body::kRightFoot;
     const float leg = (rest[knee] - rest[hip]).norm() + (rest[ankle] - rest[knee]).norm();
     const float height = fk.positions[toe].y();
+    // A step is over a millisecond early: three frames at 30 Hz are 99,999 us on the clock, and
+    // a foot that came down on the last of them plants there rather than sliding one frame on.
     const double since_release_s =
-        f.released_us < 0 ? 1e9 : std::max<double>(0, time_us - f.released_us) * 1e-6;
+        f.released_us < 0 ? 1e9 : std::max<double>(0, time_us - f.released_us) * 1e-6 + kStepSlackS;
     const double since_seen_s =
         f.seen_us < 0 ? 0.0 : std::max<double>(0, time_us - f.seen_us) * 1e-6;
     f.seen_us = time_us;
@@ -453,24 +464,30 @@ body::Pose Session::lock_feet_locked(int64_t time_us, const body::Pose& pose) {
     if (f.planted) {
       plant.weight = 1;
     } else if (f.released_us >= 0 && params.foot_release_s > 0) {
-      const double since_s = std::max<double>(0, time_us - f.released_us) * 1e-6;
+      const double since_s = std::max<double>(0, time_us - f.released_us) * 1e-6 + kStepSlackS;
       plant.weight = static_cast<float>(std::max(0.0, 1 - since_s / params.foot_release_s));
       if (params.foot_step_m > 0 && plant.weight > 0) {
-        // A step: the ankle on an arc from where it stood to the window's ankle, eased in and
-        // out, reached in full; at its end the target is the window's own ankle, which the leg
-        // already has, so the foot passes to the window's leg without a jump.
+        // A step: the foot lifts where it stood, swings to the window's ankle and comes down on
+        // it, eased in and out. The swing waits for the lift and the foot is down only once it
+        // has arrived, so it never moves along the floor (that is skating). The toe clears the
+        // lower of its two heights (or the floor, for a toe the window put below it) by
+        // foot_step_m, whatever the foot's turn. At the end the target is the window's own ankle,
+        // which the leg already has, so the foot passes to the window's leg without a jump.
         const float u = 1 - plant.weight;
-        const float s = u * u * (3 - 2 * u);
+        const float swing = smoothstep((u - kStepLift) / (1 - kStepLift - kStepLand));
+        const float lift = smoothstep(u / kStepLift) * smoothstep((1 - u) / kStepLand);
         const Vector3f window_ankle = fk.positions[ankle];
-        Vector3f target = f.ankle + s * (window_ankle - f.ankle);
-        const float lifted =
-            std::min(f.ankle.y(), window_ankle.y()) +
-            static_cast<float>(params.foot_step_m) * std::sin(static_cast<float>(M_PI) * s);
-        target.y() = std::max(target.y(), lifted);
+        const Eigen::Quaternionf turned =
+            Eigen::Quaternionf(f.rotation).slerp(swing, Eigen::Quaternionf(fk.rotations[ankle]));
+        const Vector3f toe_offset = turned * (rest[toe] - rest[ankle]);
+        const float start_toe = f.ankle.y() + (f.rotation * (rest[toe] - rest[ankle])).y();
+        const float low_toe = std::min(start_toe, height);
+        const float toe_lift =
+            lift * (std::max(low_toe, 0.0f) - low_toe + static_cast<float>(params.foot_step_m));
+        Vector3f target = f.ankle + swing * (window_ankle - f.ankle);
+        target.y() = std::max(target.y(), low_toe + toe_lift - toe_offset.y());
         plant.ankle = target;
-        plant.ankle_rotation = Eigen::Quaternionf(f.rotation)
-                                   .slerp(s, Eigen::Quaternionf(fk.rotations[ankle]))
-                                   .toRotationMatrix();
+        plant.ankle_rotation = turned.toRotationMatrix();
         plant.weight = 1;
       }
     }

@@ -131,21 +131,25 @@ struct StreamParams {
   // (validation one-hand waves: 0.67 of standing legs' error without, 0.53 with).
   double foot_follow_mps = 0.1;
   // A released foot goes to the window's foot by a step rather than along the floor: over
-  // foot_release_s its ankle follows an arc from where it stood to the window's ankle, lifted
-  // this high in the middle (m). 0: the leg's joints are blended from the planted leg to the
-  // window's instead, and a foot the window holds low slides along the floor while they are.
-  // A planted foot further from its hip than foot_reach leg lengths is released (at least 1: a
-  // straight leg could not hold a foot planted any nearer, and it would step every release).
-  // Every release lifts the full foot_step_m, whatever the distance (a foot turned on the spot
-  // too; letting it pivot instead changed nothing measurable). The step's frames fall at the
-  // answers' times: at 90 Hz the last one is 97% of the way, at 30 Hz 74%, and the rest comes
-  // as one move onto the window's leg.
-  // 0.08 m and 1.02 since stop 33 (0 and 1.05 before), chosen on the validation split, in
-  // process, three takes of each content: skating 4.7 / 5.8 / 20.3 / 9.5% -> 1.8 / 1.7 / 19.4 /
-  // 2.4% on the windows, walk, run and turn, the legs 0.69 / 0.66 / 0.77 / 0.74 -> 0.65 / 0.65 /
-  // 0.78 / 0.72 of standing legs' error, feet in contact within 1.9 cm of the floor on the walk
-  // and the turn (1.5 before; 2.3 with a 0.12 m step) (README, "Feet that step").
-  double foot_step_m = 0.08;
+  // foot_release_s it lifts where it stood until its toe is this high (m) above the lower of
+  // where it stood and where it goes (or above the floor, for a toe the window put below it),
+  // swings to the window's ankle while lifted, and comes down on it over the step's last 15%:
+  // it moves along the floor at no point. 0: the leg's joints are blended from the planted leg
+  // to the window's instead, and a foot the window holds low slides along the floor while they
+  // are. A planted foot further from its hip than foot_reach leg lengths is released (at least
+  // 1: a straight leg could not hold a foot planted any nearer, and it would step every
+  // release). Every release lifts the full foot_step_m, whatever the distance (a foot turned on
+  // the spot too; letting it pivot instead changed nothing measurable). The step's frames fall
+  // at the answers' times; at 30 and 90 Hz its last one is its end, and the foot plants there
+  // if the window's is down (a millisecond's slack for the frames' whole-microsecond clocks).
+  // This shape since stop 36, 0.065 m (stop 33's arc lifted the ankle 0.08 m by a sine of the
+  // swing's progress, so a foot near the floor moved along it at both ends): on the validation
+  // split, in process, 2 steps a tick, three takes of each content, skating 1.3 / 3.0 / 17.1 /
+  // 3.7% -> 0.0 / 0.0 / 3.5 / 0.0% on the windows, walk, run and turn, the legs' error 0.631 ->
+  // 0.641 of standing legs' averaged over six contents (0.585 -> 0.585 at 3 steps); 0.05 m
+  // lets the run skate 6.0%, 0.08 m lifts feet the capture has down (README, "Feet that lift
+  // before they swing"). foot_reach 1.02 since stop 33 (1.05 before; "Feet that step").
+  double foot_step_m = 0.065;
   double foot_reach = 1.02;
   CorrectionParams correction;
   // A One Euro filter on the window's joints before the correction (smoothing.h).

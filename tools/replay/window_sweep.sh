@@ -12,6 +12,8 @@
 # figure's mean over them, with the ratio's range (one take's figures move with the feedback
 # between ticks: a comparison of priors or settings needs several). ONLY="wave raise" streams
 # only the contents named (a quick look; the comparisons in the README stream them all).
+# REPLAY=BINARY streams with another build of fusion-replay (an earlier commit's, to compare code
+# rather than settings; name its config differently, the reports are named after the config).
 #
 #   [TAKES=N] tools/replay/window_sweep.sh [MODEL] STEPS:CONFIG...
 #
@@ -56,7 +58,7 @@ for run_spec in "$@"; do
   for clip in "${clips[@]}"; do
     IFS=: read -r label source seconds sessions k <<< "$clip"
     json="$out/$name-$steps-$label-$k.json"
-    build/bin/fusion-replay --source "$source" --split val --sessions "$sessions" \
+    "${REPLAY:-build/bin/fusion-replay}" --source "$source" --split val --sessions "$sessions" \
       --in-process "$config" --model "$model" --steps "$steps" --rate 30 --seconds "$seconds" \
       --hands tips --out "$json" > /dev/null
   done

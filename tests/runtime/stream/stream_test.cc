@@ -452,7 +452,10 @@ TEST_F(SolverTest, AFootLeftBehindStepsAfterTheBodyInsteadOfSliding) {
   // planted foot falls behind until it is out of reach. Released, it goes to the window's foot
   // by a step lifted foot_step_m at its middle (foot_step_m > 0), or slides there along the
   // floor as the leg's joints are blended (0), which lifts it only by the swing of the blend.
+  // A step swings only once lifted: its toe never moves along the floor (below the skating
+  // metric's 5 cm, faster than its 0.5 m/s, motion::skating_ratio).
   std::map<double, float> rise_of;
+  std::map<double, int> skating_of;
   for (const double step_m : {0.1, 0.0}) {
     StreamParams params = model_->params();
     params.foot_step_m = step_m;
@@ -465,8 +468,10 @@ TEST_F(SolverTest, AFootLeftBehindStepsAfterTheBodyInsteadOfSliding) {
     const int ankle = body::kLeftAnkle;
     const BodyFrame first =
         s.observe(tracker_input(standing.body(), truth_, kVr, i * kFrameUs), i * kFrameUs);
+    ASSERT_LT(first.keypoints[body::kLeftFoot].y(), 0.05f) << "the toe starts off the floor";
     float rise = 0, travelled = 0, biggest_move = 0;
-    Vector3f last = first.keypoints[ankle];
+    Vector3f last = first.keypoints[ankle], last_toe = first.keypoints[body::kLeftFoot];
+    int skating = 0;
     for (int k = 1; k <= 30; ++k) {
       body::FkFrame moved = truth_;
       for (auto& p : moved.positions) p.z() += 0.02f * static_cast<float>(k);
@@ -477,13 +482,20 @@ TEST_F(SolverTest, AFootLeftBehindStepsAfterTheBodyInsteadOfSliding) {
       travelled = a.z() - first.keypoints[ankle].z();
       biggest_move = std::max(biggest_move, (a - last).norm());
       last = a;
+      const Vector3f toe = f.keypoints[body::kLeftFoot];
+      const float slid = Eigen::Vector2f(toe.x() - last_toe.x(), toe.z() - last_toe.z()).norm();
+      if (toe.y() < 0.05f && last_toe.y() < 0.05f && slid > 0.5f * kFrameUs * 1e-6f) ++skating;
+      last_toe = toe;
     }
+    skating_of[step_m] = skating;
     EXPECT_GT(travelled, 0.3f) << step_m << ": the foot stayed behind";
     EXPECT_LT(biggest_move, 0.2f) << step_m << ": the foot jumped";
     rise_of[step_m] = rise;
   }
   EXPECT_GT(rise_of[0.1], rise_of[0.0] + 0.025f) << "the released foot did not step";
   EXPECT_LT(rise_of[0.1], 0.1f + 0.01f) << "it lifted higher than foot_step_m";
+  EXPECT_EQ(skating_of[0.1], 0) << "frames the stepping toe moved along the floor";
+  EXPECT_GT(skating_of[0.0], 0) << "the blended leg's foot did not slide (the check is blind)";
 }
 
 TEST_F(SolverTest, AWindowIsMovedAlongTheFloorToMeetTheHead) {
