@@ -469,7 +469,8 @@ body::Pose Session::lock_feet_locked(int64_t time_us, const body::Pose& pose) {
       if (params.foot_step_m > 0 && plant.weight > 0) {
         // A step: the foot lifts where it stood, swings to the window's ankle and comes down on
         // it, eased in and out. The swing waits for the lift and the foot is down only once it
-        // has arrived, so it never moves along the floor (that is skating). The toe clears the
+        // has arrived, so it does not move along the floor (that is skating; see foot_step_m for
+        // the frame a landing can ride the window's ankle at some rates). The toe clears the
         // lower of its two heights (or the floor, for a toe the window put below it) by
         // foot_step_m, whatever the foot's turn. At the end the target is the window's own ankle,
         // which the leg already has, so the foot passes to the window's leg without a jump.

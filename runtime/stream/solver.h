@@ -134,10 +134,12 @@ struct StreamParams {
   // foot_release_s it lifts where it stood until its toe is this high (m) above the lower of
   // where it stood and where it goes (or above the floor, for a toe the window put below it),
   // swings to the window's ankle while lifted, and comes down on it over the step's last 15%:
-  // it moves along the floor at no point. 0: the leg's joints are blended from the planted leg
-  // to the window's instead, and a foot the window holds low slides along the floor while they
-  // are. A planted foot further from its hip than foot_reach leg lengths is released (at least
-  // 1: a straight leg could not hold a foot planted any nearer, and it would step every
+  // at 30 and 90 Hz it does not move along the floor (the landing rides the window's ankle,
+  // which goes on with the body: at 90 Hz one frame falls in it, 65% of the lift up, and at
+  // 72 Hz one near its end, 4% up, which can skate). 0: the leg's joints are blended from the
+  // planted leg to the window's instead, and a foot the window holds low slides along the floor
+  // while they are. A planted foot further from its hip than foot_reach leg lengths is released (at
+  // least 1: a straight leg could not hold a foot planted any nearer, and it would step every
   // release). Every release lifts the full foot_step_m, whatever the distance (a foot turned on
   // the spot too; letting it pivot instead changed nothing measurable). The step's frames fall
   // at the answers' times; at 30 and 90 Hz its last one is its end, and the foot plants there

@@ -448,54 +448,64 @@ TEST_F(SolverTest, PlantedFeetStayWhereTheyStoodWhileTheBodySlides) {
 }
 
 TEST_F(SolverTest, AFootLeftBehindStepsAfterTheBodyInsteadOfSliding) {
-  // The head walks on 2 cm a frame with no tick, so the window's legs go with the body and a
+  // The head walks on at 0.6 m/s with no tick, so the window's legs go with the body and a
   // planted foot falls behind until it is out of reach. Released, it goes to the window's foot
-  // by a step lifted foot_step_m at its middle (foot_step_m > 0), or slides there along the
+  // by a step that lifts its toe foot_step_m (the default, or 0.1 m), or slides there along the
   // floor as the leg's joints are blended (0), which lifts it only by the swing of the blend.
-  // A step swings only once lifted: its toe never moves along the floor (below the skating
-  // metric's 5 cm, faster than its 0.5 m/s, motion::skating_ratio).
-  std::map<double, float> rise_of;
-  std::map<double, int> skating_of;
-  for (const double step_m : {0.1, 0.0}) {
-    StreamParams params = model_->params();
-    params.foot_step_m = step_m;
-    params.foot_follow_mps = 0;
-    params.smoothing.enabled = false;
-    const StreamModel standing(testing::standing_prior(0.1), body::BodyModel::default_body(),
-                               params);
-    Session s(standing, 0, 1);
-    const int i = stand_still(standing, &s, truth_);
-    const int ankle = body::kLeftAnkle;
-    const BodyFrame first =
-        s.observe(tracker_input(standing.body(), truth_, kVr, i * kFrameUs), i * kFrameUs);
-    ASSERT_LT(first.keypoints[body::kLeftFoot].y(), 0.05f) << "the toe starts off the floor";
-    float rise = 0, travelled = 0, biggest_move = 0;
-    Vector3f last = first.keypoints[ankle], last_toe = first.keypoints[body::kLeftFoot];
-    int skating = 0;
-    for (int k = 1; k <= 30; ++k) {
-      body::FkFrame moved = truth_;
-      for (auto& p : moved.positions) p.z() += 0.02f * static_cast<float>(k);
-      const int64_t t = (i + k) * kFrameUs;
-      const BodyFrame f = s.observe(tracker_input(standing.body(), moved, kVr, t), t);
-      const Vector3f a = f.keypoints[ankle];
-      rise = std::max(rise, a.y() - first.keypoints[ankle].y());
-      travelled = a.z() - first.keypoints[ankle].z();
-      biggest_move = std::max(biggest_move, (a - last).norm());
-      last = a;
-      const Vector3f toe = f.keypoints[body::kLeftFoot];
-      const float slid = Eigen::Vector2f(toe.x() - last_toe.x(), toe.z() - last_toe.z()).norm();
-      if (toe.y() < 0.05f && last_toe.y() < 0.05f && slid > 0.5f * kFrameUs * 1e-6f) ++skating;
-      last_toe = toe;
+  // A step swings only once lifted: at 30 and at 90 Hz its toe never moves along the floor
+  // (below the skating metric's 5 cm, faster than its 0.5 m/s, motion::skating_ratio). At 72 Hz
+  // a frame falls inside the landing and rides the window's ankle: not checked (solver.h).
+  const double shipped = model_->params().foot_step_m;
+  for (const int64_t frame_us : {kFrameUs, kFrameUs / 3}) {  // 30 and 90 Hz
+    std::map<double, float> rise_of;
+    std::map<double, int> skating_of;
+    for (const double step_m : {shipped, 0.1, 0.0}) {
+      SCOPED_TRACE(::testing::Message()
+                   << "foot_step_m " << step_m << ", frames of " << frame_us << " us");
+      StreamParams params = model_->params();
+      params.foot_step_m = step_m;
+      params.foot_follow_mps = 0;
+      params.smoothing.enabled = false;
+      const StreamModel standing(testing::standing_prior(0.1), body::BodyModel::default_body(),
+                                 params);
+      Session s(standing, 0, 1);
+      const int i = stand_still(standing, &s, truth_);
+      const int64_t start = i * kFrameUs;
+      const int ankle = body::kLeftAnkle;
+      const BodyFrame first = s.observe(tracker_input(standing.body(), truth_, kVr, start), start);
+      ASSERT_LT(first.keypoints[body::kLeftFoot].y(), 0.05f) << "the toe starts off the floor";
+      float rise = 0, travelled = 0, biggest_move = 0;
+      Vector3f last = first.keypoints[ankle], last_toe = first.keypoints[body::kLeftFoot];
+      int skating = 0;
+      const auto frames = static_cast<int>(1'000'000 / frame_us);  // a second
+      for (int k = 1; k <= frames; ++k) {
+        const int64_t t = start + k * frame_us;
+        body::FkFrame moved = truth_;
+        for (auto& p : moved.positions) p.z() += 0.6f * static_cast<float>(t - start) * 1e-6f;
+        const BodyFrame f = s.observe(tracker_input(standing.body(), moved, kVr, t), t);
+        const Vector3f a = f.keypoints[ankle];
+        rise = std::max(rise, a.y() - first.keypoints[ankle].y());
+        travelled = a.z() - first.keypoints[ankle].z();
+        biggest_move = std::max(biggest_move, (a - last).norm());
+        last = a;
+        const Vector3f toe = f.keypoints[body::kLeftFoot];
+        const float slid = Eigen::Vector2f(toe.x() - last_toe.x(), toe.z() - last_toe.z()).norm();
+        if (toe.y() < 0.05f && last_toe.y() < 0.05f && slid > 0.5f * frame_us * 1e-6f) ++skating;
+        last_toe = toe;
+      }
+      skating_of[step_m] = skating;
+      EXPECT_GT(travelled, 0.3f) << "the foot stayed behind";
+      EXPECT_LT(biggest_move, 0.2f) << "the foot jumped";
+      rise_of[step_m] = rise;
     }
-    skating_of[step_m] = skating;
-    EXPECT_GT(travelled, 0.3f) << step_m << ": the foot stayed behind";
-    EXPECT_LT(biggest_move, 0.2f) << step_m << ": the foot jumped";
-    rise_of[step_m] = rise;
+    SCOPED_TRACE(::testing::Message() << "frames of " << frame_us << " us");
+    // The ankle rises with the toe (the foot keeps its turn here).
+    EXPECT_GT(rise_of[0.1], rise_of[0.0] + 0.025f) << "the released foot did not step";
+    EXPECT_LT(rise_of[0.1], 0.1f + 0.01f) << "it lifted higher than foot_step_m";
+    EXPECT_EQ(skating_of[shipped], 0) << "frames the stepping toe moved along the floor";
+    EXPECT_EQ(skating_of[0.1], 0) << "frames the stepping toe moved along the floor";
+    EXPECT_GT(skating_of[0.0], 0) << "the blended leg's foot did not slide (the check is blind)";
   }
-  EXPECT_GT(rise_of[0.1], rise_of[0.0] + 0.025f) << "the released foot did not step";
-  EXPECT_LT(rise_of[0.1], 0.1f + 0.01f) << "it lifted higher than foot_step_m";
-  EXPECT_EQ(skating_of[0.1], 0) << "frames the stepping toe moved along the floor";
-  EXPECT_GT(skating_of[0.0], 0) << "the blended leg's foot did not slide (the check is blind)";
 }
 
 TEST_F(SolverTest, AWindowIsMovedAlongTheFloorToMeetTheHead) {
