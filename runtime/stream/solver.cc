@@ -449,13 +449,18 @@ body::Pose Session::lock_feet_locked(int64_t time_us, const body::Pose& pose) {
           std::atan2(a.x() * b.z() - a.z() * b.x(), a.x() * b.x() + a.z() * b.z());
       const bool turned = std::abs(yaw_between) > kFootTurn;
       if (lifted || out_of_reach || turned) {
+        f.landing_set = false;
         f.planted = false;
         f.released_us = time_us;
       }
     } else if (height < params.foot_plant_m && since_release_s >= params.foot_release_s) {
       // Planted where it stands (not while a release is still easing out: the foot would jump).
       f.planted = true;
-      f.ankle = fk.positions[ankle];
+      // At a step's end it plants where it came down (the landing's point), not where the
+      // window's foot has gone on to since.
+      f.ankle = f.landing_set ? Vector3f(f.landing.x(), fk.positions[ankle].y(), f.landing.z())
+                              : fk.positions[ankle];
+      f.landing_set = false;
       f.rotation = fk.rotations[ankle];
     }
     FootPlant& plant = plants[static_cast<size_t>(side)];
@@ -466,18 +471,27 @@ body::Pose Session::lock_feet_locked(int64_t time_us, const body::Pose& pose) {
     } else if (f.released_us >= 0 && params.foot_release_s > 0) {
       const double since_s = std::max<double>(0, time_us - f.released_us) * 1e-6 + kStepSlackS;
       plant.weight = static_cast<float>(std::max(0.0, 1 - since_s / params.foot_release_s));
+      if (plant.weight <= 0) f.landing_set = false;  // over, and not planted: the window's leg
       if (params.foot_step_m > 0 && plant.weight > 0) {
         // A step: the foot lifts where it stood, swings to the window's ankle and comes down on
         // it, eased in and out. The swing waits for the lift and the foot is down only once it
-        // has arrived, so it does not move along the floor (that is skating; see foot_step_m for
-        // the frame a landing can ride the window's ankle at some rates). The toe clears the
+        // has arrived, so it does not move along the floor (that is skating). The toe clears the
         // lower of its two heights (or the floor, for a toe the window put below it) by
         // foot_step_m, whatever the foot's turn. At the end the target is the window's own ankle,
         // which the leg already has, so the foot passes to the window's leg without a jump.
         const float u = 1 - plant.weight;
         const float swing = smoothstep((u - kStepLift) / (1 - kStepLift - kStepLand));
         const float lift = smoothstep(u / kStepLift) * smoothstep((1 - u) / kStepLand);
-        const Vector3f window_ankle = fk.positions[ankle];
+        // The landing comes down where the window's ankle was when it began.
+        if (u >= 1 - kStepLand && !f.landing_set) {
+          f.landing = fk.positions[ankle];
+          f.landing_set = true;
+        }
+        Vector3f window_ankle = fk.positions[ankle];
+        if (f.landing_set) {
+          window_ankle.x() = f.landing.x();
+          window_ankle.z() = f.landing.z();
+        }
         const Eigen::Quaternionf turned =
             Eigen::Quaternionf(f.rotation).slerp(swing, Eigen::Quaternionf(fk.rotations[ankle]));
         const Vector3f toe_offset = turned * (rest[toe] - rest[ankle]);

@@ -133,17 +133,18 @@ struct StreamParams {
   // A released foot goes to the window's foot by a step rather than along the floor: over
   // foot_release_s it lifts where it stood until its toe is this high (m) above the lower of
   // where it stood and where it goes (or above the floor, for a toe the window put below it),
-  // swings to the window's ankle while lifted, and comes down on it over the step's last 15%:
-  // at 30 and 90 Hz it does not move along the floor (the landing rides the window's ankle,
-  // which goes on with the body: at 90 Hz one frame falls in it, 65% of the lift up, and at
-  // 72 Hz one near its end, 4% up, which can skate). 0: the leg's joints are blended from the
+  // swings to the window's ankle while lifted, and comes down over the step's last 15% where
+  // the window's ankle was when the landing began, and plants there: it does not move along
+  // the floor at any rate (the window's foot goes on with the body meanwhile; a landing that
+  // followed it slid for a frame at 72 Hz). 0: the leg's joints are blended from the
   // planted leg to the window's instead, and a foot the window holds low slides along the floor
   // while they are. A planted foot further from its hip than foot_reach leg lengths is released (at
   // least 1: a straight leg could not hold a foot planted any nearer, and it would step every
   // release). Every release lifts the full foot_step_m, whatever the distance (a foot turned on
   // the spot too; letting it pivot instead changed nothing measurable). The step's frames fall
-  // at the answers' times; at 30 and 90 Hz its last one is its end, and the foot plants there
-  // if the window's is down (a millisecond's slack for the frames' whole-microsecond clocks).
+  // at the answers' times; at 30, 72, 90 and 120 Hz its last one is its end, and the foot
+  // plants there if the window's is down (a millisecond's slack for the frames'
+  // whole-microsecond clocks).
   // This shape since stop 36, 0.065 m (stop 33's arc lifted the ankle 0.08 m by a sine of the
   // swing's progress, so a foot near the floor moved along it at both ends): on the validation
   // split, in process, 2 steps a tick, three takes of each content, skating 1.3 / 3.0 / 17.1 /
@@ -282,6 +283,8 @@ class Session {
     Eigen::Matrix3f rotation = Eigen::Matrix3f::Identity();
     int64_t released_us = -1;  // when it was last released; -1 never
     int64_t seen_us = -1;      // the last answer it was in
+    bool landing_set = false;  // a step is coming down on `landing` (x and z)
+    Eigen::Vector3f landing = Eigen::Vector3f::Zero();
   };
   std::array<FootState, 2> feet_;
   PoseFilter pose_filter_;  // the window's pose as answered (StreamParams::smoothing)

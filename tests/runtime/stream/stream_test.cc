@@ -452,11 +452,12 @@ TEST_F(SolverTest, AFootLeftBehindStepsAfterTheBodyInsteadOfSliding) {
   // planted foot falls behind until it is out of reach. Released, it goes to the window's foot
   // by a step that lifts its toe foot_step_m (the default, or 0.1 m), or slides there along the
   // floor as the leg's joints are blended (0), which lifts it only by the swing of the blend.
-  // A step swings only once lifted: at 30 and at 90 Hz its toe never moves along the floor
-  // (below the skating metric's 5 cm, faster than its 0.5 m/s, motion::skating_ratio). At 72 Hz
-  // a frame falls inside the landing and rides the window's ankle: not checked (solver.h).
+  // A step swings only once lifted and comes down where its landing began: at 30, 72, 90 and
+  // 120 Hz its toe never moves along the floor (below the skating metric's 5 cm, faster than
+  // its 0.5 m/s, motion::skating_ratio).
   const double shipped = model_->params().foot_step_m;
-  for (const int64_t frame_us : {kFrameUs, kFrameUs / 3}) {  // 30 and 90 Hz
+  for (const int64_t frame_us :
+       {kFrameUs, int64_t{13'889}, kFrameUs / 3, int64_t{8'333}}) {  // 30, 72, 90, 120 Hz
     std::map<double, float> rise_of;
     std::map<double, int> skating_of;
     for (const double step_m : {shipped, 0.1, 0.0}) {
