@@ -142,9 +142,9 @@ struct StreamParams {
   // least 1: a straight leg could not hold a foot planted any nearer, and it would step every
   // release). Every release lifts the full foot_step_m, whatever the distance (a foot turned on
   // the spot too; letting it pivot instead changed nothing measurable). The step's frames fall
-  // at the answers' times; at 30, 72, 90 and 120 Hz its last one is its end, and the foot
-  // plants there if the window's is down (a millisecond's slack for the frames'
-  // whole-microsecond clocks).
+  // at the answers' times, and the first answer at or past its end plants the foot where it
+  // came down if the window's is down (a millisecond's slack for the frames' whole-microsecond
+  // clocks, so that three frames at 30 Hz and nine at 90 Hz end it).
   // This shape since stop 36, 0.065 m (stop 33's arc lifted the ankle 0.08 m by a sine of the
   // swing's progress, so a foot near the floor moved along it at both ends): on the validation
   // split, in process, 2 steps a tick, three takes of each content, skating 1.3 / 3.0 / 17.1 /
