@@ -120,6 +120,7 @@ std::string TrainOptions::to_json() const {
                          {"ema_decay", ema_decay},
                          {"frame_noise", frame_noise},
                          {"snr_weight_cap", snr_weight_cap},
+                         {"min_level", min_level},
                          {"bf16", bf16}})
       .dump();
 }
@@ -140,6 +141,7 @@ Result<TrainOptions> TrainOptions::from_json(const std::string& text, const std:
     o.ema_decay = j.at("ema_decay").get<double>();
     o.frame_noise = j.at("frame_noise").get<double>();
     o.snr_weight_cap = j.at("snr_weight_cap").get<double>();
+    o.min_level = j.value("min_level", 0);  // absent before stop 37
     o.bf16 = j.at("bf16").get<bool>();
   } catch (const nlohmann::json::exception& e) {
     return Status::error(ErrorCode::kParseError, cat(what, ": ", e.what()));
@@ -234,23 +236,30 @@ StepLosses Trainer::losses(const Denoiser& model, const at::Tensor& x0, const at
 
 at::Tensor Trainer::draw_levels(int64_t batch, int64_t frames) const {
   const int64_t top = schedule_.steps() - 1;
+  const int64_t low = std::clamp<int64_t>(options_.min_level, 0, top);
   // One level per window, broadcast over its frames.
-  at::Tensor levels =
-      torch::randint(schedule_.steps(), {batch, 1}, torch::kLong).expand({batch, frames}).clone();
+  at::Tensor levels = torch::randint(low, schedule_.steps(), {batch, 1}, torch::kLong)
+                          .expand({batch, frames})
+                          .clone();
   const at::Tensor per_frame = torch::rand({batch}) < options_.frame_noise;
   const at::Tensor ramp = torch::rand({batch}) < 0.5;
   // Independent per frame.
-  const at::Tensor independent = torch::randint(schedule_.steps(), {batch, frames}, torch::kLong);
-  // A ramp a + b i / (N - 1), clamped to [0, 1]: a in [-1, 1], b in [0, 2].
+  const at::Tensor independent =
+      torch::randint(low, schedule_.steps(), {batch, frames}, torch::kLong);
+  // A ramp a + b i / (N - 1), clamped to [0, 1]: a in [-1, 1], b in [0, 2], over [low, top].
   const at::Tensor a = torch::rand({batch, 1}) * 2 - 1, b = torch::rand({batch, 1}) * 2;
   const at::Tensor position = torch::linspace(0, 1, frames).unsqueeze(0);
   const at::Tensor ramps =
-      ((a + b * position).clamp(0, 1) * static_cast<double>(top)).round().to(torch::kLong);
+      ((a + b * position).clamp(0, 1) * static_cast<double>(top - low) + static_cast<double>(low))
+          .round()
+          .to(torch::kLong);
   const at::Tensor framed = torch::where(ramp.unsqueeze(1), ramps, independent);
   return torch::where(per_frame.unsqueeze(1), framed, levels);
 }
 
-void Trainer::restart_schedule(double learning_rate, int warmup_steps, int decay_steps) {
+void Trainer::restart_schedule(double learning_rate, int warmup_steps, int decay_steps,
+                               int min_level) {
+  options_.min_level = min_level;
   options_.learning_rate = learning_rate;
   options_.warmup_steps = warmup_steps;
   options_.decay_steps = decay_steps;

@@ -48,6 +48,9 @@ struct TrainOptions {
   double ema_decay = 0.999;
   double frame_noise = 0.5;   // share of each batch noised per frame
   double snr_weight_cap = 5;  // reconstruction weight 1 + min(SNR_t, cap)
+  // Training noise levels are drawn from [min_level, T): a branch that trains only the levels
+  // a streaming window is solved at (0: every level).
+  int min_level = 0;
   bool bf16 = false;
 
   // The learning rate at the run's step `step` (0-based).
@@ -96,6 +99,9 @@ class Trainer {
   // The averaged model's x0 from x0 noised to step t with noise drawn from `seed`: (B, N, D).
   at::Tensor reconstruct(const at::Tensor& x0, int t, uint64_t seed) const;
 
+  // The noise levels (batch, frames) a step draws for its windows (the header's mix).
+  at::Tensor draw_levels(int64_t batch, int64_t frames) const;
+
   int64_t steps_done() const { return step_; }
   const Denoiser& model() const { return *model_; }
   // The exponential moving average of the weights (evaluation mode).
@@ -103,8 +109,10 @@ class Trainer {
   const TrainOptions& options() const { return options_; }
 
   // A new warm-up and cosine from the current step, with this peak and these lengths (a warm
-  // restart of a run whose learning rate sits at its floor). Saved with the checkpoint.
-  void restart_schedule(double learning_rate, int warmup_steps, int decay_steps);
+  // restart of a run whose learning rate sits at its floor), and the lowest training noise
+  // level from then on. Saved with the checkpoint.
+  void restart_schedule(double learning_rate, int warmup_steps, int decay_steps,
+                        int min_level = 0);
   const at::Tensor& mean() const { return mean_; }
   const at::Tensor& std() const { return std_; }
 
@@ -119,7 +127,6 @@ class Trainer {
  private:
   StepLosses losses(const Denoiser& model, const at::Tensor& x0, const at::Tensor& t,
                     const at::Tensor& noise, at::Tensor* total) const;
-  at::Tensor draw_levels(int64_t batch, int64_t frames) const;
   void update_average();
 
   struct Optimizer;

@@ -4,12 +4,14 @@
 //                [--batch B] [--lr LR] [--seed S] [--val-every N] [--save-every N]
 //                [--warmup N] [--decay-steps N] [--frame-noise F] [--precision fp32|bf16]
 //                [--export FILE] [--crop-frames N] [--crop-share P] [--restart-schedule]
+//                [--min-level T]
 //
 // Writes FILE (checkpoint), FILE.csv (losses), FILE.svg (their plot) and FILE.recon.csv (the
 // reconstruction curve of the averaged weights at each validation: keypoint error of x0
 // predicted from validation windows noised to t = 0, 50, ..., 250). SIGINT / SIGTERM save a
 // checkpoint and stop; --resume continues exactly where a checkpoint stopped (with
-// --restart-schedule, under a new warm-up and cosine from there: --lr, --warmup, --decay-steps).
+// --restart-schedule, under a new warm-up and cosine from there: --lr, --warmup, --decay-steps,
+// and --min-level, training only noise levels T and up from there).
 // The log says "plateau" when the validation loss has not improved by 0.5% for 5,000 steps (the
 // checkpoint's metadata keeps the best and its step). --export writes the inference file (the
 // averaged weights, no optimiser state) at every checkpoint.
@@ -71,6 +73,7 @@ constexpr Flag kFlags[] = {
     {"--export", "FILE", "the inference file (averaged weights) at each save"},
     {"--crop-frames", "N", "a share of the steps train on sub-windows of N frames"},
     {"--crop-share", "P", "that share of the steps (0-1; default 0.5)"},
+    {"--min-level", "T", "train noise levels T and up only (with --restart-schedule on a resume)"},
 };
 constexpr int kValidationWindows = 128;
 constexpr int kCurveWindows = 32;  // of the validation batch, for the reconstruction curve
@@ -322,14 +325,17 @@ Result<Started> fresh_trainer(const Flags& a, const data::Dataset& dataset,
 
 // The --resume checkpoint's trainer, which keeps its options: flags that would change them are
 // ignored with a warning, except that --restart-schedule takes --lr, --warmup and --decay-steps
-// for a new warm-up and cosine from the checkpoint's step (a warm restart).
+// for a new warm-up and cosine from the checkpoint's step (a warm restart), and --min-level for
+// the noise levels trained from then on (a branch for the levels a stream is solved at).
 Result<Started> resumed_trainer(const Flags& a, const diffusion::ExtraLosses& extra) {
   const std::string path = a.get("--resume");
   const bool restart = a.has("--restart-schedule");
   for (const char* ignored : {"--config", "--batch", "--lr", "--seed", "--warmup", "--decay-steps",
-                              "--frame-noise", "--precision"}) {
+                              "--frame-noise", "--precision", "--min-level"}) {
     const std::string_view flag = ignored;
-    if (restart && (flag == "--lr" || flag == "--warmup" || flag == "--decay-steps")) continue;
+    if (restart && (flag == "--lr" || flag == "--warmup" || flag == "--decay-steps" ||
+                    flag == "--min-level"))
+      continue;
     if (!a.get(ignored).empty())
       std::fprintf(stderr, "fusion-train: %s ignored: a resumed run keeps its checkpoint's\n",
                    ignored);
@@ -346,12 +352,17 @@ Result<Started> resumed_trainer(const Flags& a, const diffusion::ExtraLosses& ex
     FUSION_ASSIGN_OR_RETURN(const double lr, a.positive_number("--lr", kept.learning_rate));
     FUSION_ASSIGN_OR_RETURN(const int warmup, a.positive("--warmup", kept.warmup_steps));
     FUSION_ASSIGN_OR_RETURN(const int decay, a.positive("--decay-steps", kept.decay_steps));
-    trainer.restart_schedule(lr, warmup, decay);
+    FUSION_ASSIGN_OR_RETURN(const int min_level, a.positive("--min-level", kept.min_level));
+    if (min_level >= diffusion::kDiffusionSteps)
+      return Status::error(ErrorCode::kInvalidArgument,
+                           cat("--min-level ", min_level, ": expected below ",
+                               diffusion::kDiffusionSteps, ", the schedule's steps"));
+    trainer.restart_schedule(lr, warmup, decay, min_level);
     std::fprintf(stderr,
                  "fusion-train: schedule restarted at step %lld: peak %.3g after %d warm-up "
-                 "steps, cosine to step %lld\n",
+                 "steps, cosine to step %lld, noise levels %d and up\n",
                  static_cast<long long>(trainer.steps_done()), lr, warmup,
-                 static_cast<long long>(trainer.steps_done() + decay));
+                 static_cast<long long>(trainer.steps_done() + decay), min_level);
   }
   return Started{std::move(trainer), history};
 }

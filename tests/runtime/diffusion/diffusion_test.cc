@@ -282,6 +282,23 @@ TEST(TrainerTest, ARestartedScheduleIsSavedWithTheCheckpoint) {
   EXPECT_EQ(b->options().decay_steps, 20);
 }
 
+TEST(TrainerTest, ABranchTrainsOnlyTheNoiseLevelsFromItsMinimum) {
+  testing::ScopedTempDir dir;
+  torch::manual_seed(5);
+  Trainer a = toy_trainer();
+  EXPECT_LT(a.draw_levels(64, 20).min().item<int64_t>(), 100);
+  a.restart_schedule(5e-4, 4, 20, 200);
+  ASSERT_TRUE(a.save(dir.file("c.pt"), "{}").ok());
+  auto b = Trainer::resume(dir.file("c.pt"));
+  ASSERT_TRUE(b.ok()) << b.status().to_string();
+  EXPECT_EQ(b->options().min_level, 200);
+  // Every mix: one level a window, independent per frame and ramps.
+  const at::Tensor levels = b->draw_levels(256, 20);
+  EXPECT_GE(levels.min().item<int64_t>(), 200);
+  EXPECT_LE(levels.max().item<int64_t>(), kDiffusionSteps - 1);
+  EXPECT_EQ(levels.max().item<int64_t>(), kDiffusionSteps - 1);  // the ramps reach the top
+}
+
 TEST(TrainerTest, PriorsUseTheAveragedWeights) {
   testing::ScopedTempDir dir;
   torch::manual_seed(6);
