@@ -449,7 +449,6 @@ body::Pose Session::lock_feet_locked(int64_t time_us, const body::Pose& pose) {
           std::atan2(a.x() * b.z() - a.z() * b.x(), a.x() * b.x() + a.z() * b.z());
       const bool turned = std::abs(yaw_between) > kFootTurn;
       if (lifted || out_of_reach || turned) {
-        f.landing_set = false;
         f.planted = false;
         f.released_us = time_us;
       }
@@ -469,6 +468,7 @@ body::Pose Session::lock_feet_locked(int64_t time_us, const body::Pose& pose) {
     if (f.planted) {
       plant.weight = 1;
     } else if (f.released_us >= 0 && params.foot_release_s > 0) {
+      // Counted again: a foot released by this very answer has a new released_us.
       const double since_s = std::max<double>(0, time_us - f.released_us) * 1e-6 + kStepSlackS;
       plant.weight = static_cast<float>(std::max(0.0, 1 - since_s / params.foot_release_s));
       if (plant.weight <= 0) f.landing_set = false;  // over, and not planted: the window's leg
@@ -494,8 +494,9 @@ body::Pose Session::lock_feet_locked(int64_t time_us, const body::Pose& pose) {
         }
         const Eigen::Quaternionf turned =
             Eigen::Quaternionf(f.rotation).slerp(swing, Eigen::Quaternionf(fk.rotations[ankle]));
-        const Vector3f toe_offset = turned * (rest[toe] - rest[ankle]);
-        const float start_toe = f.ankle.y() + (f.rotation * (rest[toe] - rest[ankle])).y();
+        const Vector3f foot = rest[toe] - rest[ankle];
+        const Vector3f toe_offset = turned * foot;
+        const float start_toe = f.ankle.y() + (f.rotation * foot).y();
         const float low_toe = std::min(start_toe, height);
         const float toe_lift =
             lift * (std::max(low_toe, 0.0f) - low_toe + static_cast<float>(params.foot_step_m));
