@@ -27,7 +27,7 @@ grep -q "step 30/30" "$out/resume.txt"
 grep -q "<svg" "$out/m.pt.svg"
 # The reconstruction curve is logged at each validation and kept over the resume; --export
 # writes the inference file (the averaged weights, no optimiser state); bf16 steps run.
-grep -q '^20,250,' "$out/m.pt.recon.csv" && grep -q '^30,0,' "$out/m.pt.recon.csv"
+grep -q '^20,250,' "$out/m.pt.recon.csv" && grep -q '^20,275,' "$out/m.pt.recon.csv" && grep -q '^30,0,' "$out/m.pt.recon.csv"
 # A warm restart: a new warm-up and cosine from the checkpoint's step; a later resume keeps
 # the checkpoint's options again.
 "$bin/fusion-train" --data "$out/ds" --steps 32 --out "$out/m.pt" --resume "$out/m.pt" \

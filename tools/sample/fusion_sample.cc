@@ -9,9 +9,9 @@
 // skating, position consistency, nearest training window, NaNs. With --curve, the report also
 // holds the reconstruction curve on each dataset's test split (or --curve-split's; up to 128
 // windows spread over it): the keypoint error of x0 predicted in one pass from the windows
-// noised to t = 0, 50, ..., 250, and from the streaming window's ramp (levels 50 on the older
-// frames rising to 250 over the newest 30, design B of tools/replay/designs), on the whole window
-// and on its last frame.
+// noised to t = 0, 50, ..., 250 and 275 (the stream's level), and from the streaming window's
+// ramp (levels 50 on the older frames rising to 250 over the newest 30, design B of
+// tools/replay/designs), on the whole window and on its last frame.
 #include <ATen/CPUGeneratorImpl.h>
 #include <torch/torch.h>
 
@@ -62,7 +62,7 @@ constexpr Flag kFlags[] = {
 };
 
 constexpr int kCurveWindows = 128;
-constexpr int kCurveLevels[] = {0, 50, 100, 150, 200, 250};
+constexpr int kCurveLevels[] = {0, 50, 100, 150, 200, 250, 275};  // 275: the stream's level
 
 // The reconstruction curve of `prior` on the `split` split (--curve-split; test by default) of
 // the dataset in `dir`.

@@ -8,7 +8,7 @@
 //
 // Writes FILE (checkpoint), FILE.csv (losses), FILE.svg (their plot) and FILE.recon.csv (the
 // reconstruction curve of the averaged weights at each validation: keypoint error of x0
-// predicted from validation windows noised to t = 0, 50, ..., 250). SIGINT / SIGTERM save a
+// predicted from validation windows noised to t = 0, 50, ..., 250 and 275). SIGINT / SIGTERM save a
 // checkpoint and stop; --resume continues exactly where a checkpoint stopped (with
 // --restart-schedule, under a new warm-up and cosine from there: --lr, --warmup, --decay-steps,
 // and --min-level, training only noise levels T and up from there).
@@ -77,7 +77,7 @@ constexpr Flag kFlags[] = {
 };
 constexpr int kValidationWindows = 128;
 constexpr int kCurveWindows = 32;  // of the validation batch, for the reconstruction curve
-constexpr int kCurveLevels[] = {0, 50, 100, 150, 200, 250};
+constexpr int kCurveLevels[] = {0, 50, 100, 150, 200, 250, 275};  // 275: the stream's level
 constexpr int64_t kPlateauSteps = 5000;  // without a 0.5% gain on the best validation loss
 constexpr int kLogEvery = 10;
 
@@ -333,8 +333,8 @@ Result<Started> resumed_trainer(const Flags& a, const diffusion::ExtraLosses& ex
   for (const char* ignored : {"--config", "--batch", "--lr", "--seed", "--warmup", "--decay-steps",
                               "--frame-noise", "--precision", "--min-level"}) {
     const std::string_view flag = ignored;
-    if (restart && (flag == "--lr" || flag == "--warmup" || flag == "--decay-steps" ||
-                    flag == "--min-level"))
+    if (restart &&
+        (flag == "--lr" || flag == "--warmup" || flag == "--decay-steps" || flag == "--min-level"))
       continue;
     if (!a.get(ignored).empty())
       std::fprintf(stderr, "fusion-train: %s ignored: a resumed run keeps its checkpoint's\n",
