@@ -111,7 +111,7 @@ class Trainer {
   // A new warm-up and cosine from the current step, with this peak and these lengths (a warm
   // restart of a run whose learning rate sits at its floor), and the lowest training noise
   // level from then on. Saved with the checkpoint.
-  void restart_schedule(double learning_rate, int warmup_steps, int decay_steps, int min_level = 0);
+  void restart_schedule(double learning_rate, int warmup_steps, int decay_steps, int min_level);
   const at::Tensor& mean() const { return mean_; }
   const at::Tensor& std() const { return std_; }
 

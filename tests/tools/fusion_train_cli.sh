@@ -27,7 +27,8 @@ grep -q "step 30/30" "$out/resume.txt"
 grep -q "<svg" "$out/m.pt.svg"
 # The reconstruction curve is logged at each validation and kept over the resume; --export
 # writes the inference file (the averaged weights, no optimiser state); bf16 steps run.
-grep -q '^20,250,' "$out/m.pt.recon.csv" && grep -q '^20,275,' "$out/m.pt.recon.csv" && grep -q '^30,0,' "$out/m.pt.recon.csv"
+grep -q '^20,250,' "$out/m.pt.recon.csv" && grep -q '^20,275,' "$out/m.pt.recon.csv" &&
+  grep -q '^30,0,' "$out/m.pt.recon.csv"
 # A warm restart: a new warm-up and cosine from the checkpoint's step; a later resume keeps
 # the checkpoint's options again.
 "$bin/fusion-train" --data "$out/ds" --steps 32 --out "$out/m.pt" --resume "$out/m.pt" \
@@ -38,6 +39,15 @@ if grep -q "ignored" "$out/restart.txt"; then echo "restart flags were ignored";
 "$bin/fusion-train" --data "$out/ds" --steps 33 --out "$out/m.pt" --resume "$out/m.pt" \
   --lr 1e-3 2> "$out/after_restart.txt"
 grep -q -- "--lr ignored" "$out/after_restart.txt"
+# A branch that trains only the high noise levels; a level past the schedule is refused.
+"$bin/fusion-train" --data "$out/ds" --steps 34 --out "$out/m.pt" --resume "$out/m.pt" \
+  --restart-schedule --min-level 200 2> "$out/branch.txt"
+grep -q "noise levels 200 and up" "$out/branch.txt"
+if "$bin/fusion-train" --data "$out/ds" --steps 35 --out "$out/m.pt" --resume "$out/m.pt" \
+  --restart-schedule --min-level 300 2> "$out/bad_level.txt"; then
+  echo "--min-level 300 accepted"; exit 1
+fi
+grep -q -- "--min-level 300: expected a whole level below 300" "$out/bad_level.txt"
 # Sub-window steps (--crop-frames): the flags are kept in the checkpoint, and a resume without
 # them goes on with them; the 40-frame curve is measured alone and in context.
 "$bin/fusion-train" --data "$out/ds" --config tiny --steps 6 --out "$out/c.pt" --batch 4 \

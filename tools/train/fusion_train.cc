@@ -73,7 +73,7 @@ constexpr Flag kFlags[] = {
     {"--export", "FILE", "the inference file (averaged weights) at each save"},
     {"--crop-frames", "N", "a share of the steps train on sub-windows of N frames"},
     {"--crop-share", "P", "that share of the steps (0-1; default 0.5)"},
-    {"--min-level", "T", "train noise levels T and up only (with --restart-schedule on a resume)"},
+    {"--min-level", "T", "train only noise levels T and up (on a resume: with --restart-schedule)"},
 };
 constexpr int kValidationWindows = 128;
 constexpr int kCurveWindows = 32;  // of the validation batch, for the reconstruction curve
@@ -284,6 +284,17 @@ struct Started {
   History history;
 };
 
+// --min-level: a whole level in [0, T), or `fallback` when absent.
+Result<int> min_level(const Flags& a, int fallback) {
+  FUSION_ASSIGN_OR_RETURN(const double level, a.number("--min-level", fallback));
+  if (level != std::floor(level) || level >= diffusion::kDiffusionSteps)
+    return Status::error(
+        ErrorCode::kInvalidArgument,
+        cat("--min-level ", a.get("--min-level"), ": expected a whole level below ",
+            diffusion::kDiffusionSteps, ", the schedule's steps"));
+  return static_cast<int>(level);
+}
+
 // The options of a fresh run: TrainOptions' defaults, replaced by the flags given.
 Result<diffusion::TrainOptions> train_options(const Flags& a) {
   diffusion::TrainOptions options;
@@ -293,6 +304,7 @@ Result<diffusion::TrainOptions> train_options(const Flags& a) {
   FUSION_ASSIGN_OR_RETURN(options.learning_rate, a.positive_number("--lr", options.learning_rate));
   FUSION_ASSIGN_OR_RETURN(options.warmup_steps, a.positive("--warmup", options.warmup_steps));
   FUSION_ASSIGN_OR_RETURN(options.decay_steps, a.positive("--decay-steps", options.decay_steps));
+  FUSION_ASSIGN_OR_RETURN(options.min_level, min_level(a, options.min_level));
   if (a.has("--frame-noise")) {
     char* end = nullptr;
     const std::string text = a.get("--frame-noise");
@@ -352,17 +364,13 @@ Result<Started> resumed_trainer(const Flags& a, const diffusion::ExtraLosses& ex
     FUSION_ASSIGN_OR_RETURN(const double lr, a.positive_number("--lr", kept.learning_rate));
     FUSION_ASSIGN_OR_RETURN(const int warmup, a.positive("--warmup", kept.warmup_steps));
     FUSION_ASSIGN_OR_RETURN(const int decay, a.positive("--decay-steps", kept.decay_steps));
-    FUSION_ASSIGN_OR_RETURN(const int min_level, a.positive("--min-level", kept.min_level));
-    if (min_level >= diffusion::kDiffusionSteps)
-      return Status::error(ErrorCode::kInvalidArgument,
-                           cat("--min-level ", min_level, ": expected below ",
-                               diffusion::kDiffusionSteps, ", the schedule's steps"));
-    trainer.restart_schedule(lr, warmup, decay, min_level);
+    FUSION_ASSIGN_OR_RETURN(const int lowest, min_level(a, kept.min_level));
+    trainer.restart_schedule(lr, warmup, decay, lowest);
     std::fprintf(stderr,
                  "fusion-train: schedule restarted at step %lld: peak %.3g after %d warm-up "
                  "steps, cosine to step %lld, noise levels %d and up\n",
                  static_cast<long long>(trainer.steps_done()), lr, warmup,
-                 static_cast<long long>(trainer.steps_done() + decay), min_level);
+                 static_cast<long long>(trainer.steps_done() + decay), lowest);
   }
   return Started{std::move(trainer), history};
 }

@@ -271,7 +271,7 @@ TEST(TrainerTest, ARestartedScheduleIsSavedWithTheCheckpoint) {
   Trainer a = toy_trainer();
   const at::Tensor data = toy_data(16);
   for (int s = 0; s < 2; ++s) step_on_batch(a, data, s);
-  a.restart_schedule(5e-4, 4, 20);
+  a.restart_schedule(5e-4, 4, 20, 0);
   EXPECT_EQ(a.options().schedule_start, 2);
   EXPECT_DOUBLE_EQ(a.options().learning_rate_at(2), 5e-4 / 4);  // the warm-up's first step
   ASSERT_TRUE(a.save(dir.file("c.pt"), "{}").ok());
@@ -295,8 +295,7 @@ TEST(TrainerTest, ABranchTrainsOnlyTheNoiseLevelsFromItsMinimum) {
   // Every mix: one level a window, independent per frame and ramps.
   const at::Tensor levels = b->draw_levels(256, 20);
   EXPECT_GE(levels.min().item<int64_t>(), 200);
-  EXPECT_LE(levels.max().item<int64_t>(), kDiffusionSteps - 1);
-  EXPECT_EQ(levels.max().item<int64_t>(), kDiffusionSteps - 1);  // the ramps reach the top
+  EXPECT_EQ(levels.max().item<int64_t>(), kDiffusionSteps - 1);  // and up to the top
 }
 
 TEST(TrainerTest, PriorsUseTheAveragedWeights) {
