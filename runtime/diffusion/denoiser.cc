@@ -61,7 +61,7 @@ struct EncoderLayer : torch::nn::Module {
 }  // namespace
 
 struct DenoiserNet : torch::nn::Module {
-  DenoiserNet(const DenoiserConfig& c, int steps)
+  DenoiserNet(const DenoiserConfig& c, const at::Tensor& alpha_bar)
       : input(register_module("input", torch::nn::Linear(c.feature_dim, c.width))),
         time1(register_module("time1", torch::nn::Linear(c.width, c.width))),
         time2(register_module("time2", torch::nn::Linear(c.width, c.width))),
@@ -70,8 +70,11 @@ struct DenoiserNet : torch::nn::Module {
         output(register_module("output", torch::nn::Linear(c.width, c.feature_dim))) {
     for (int i = 0; i < c.layers; ++i)
       layers.push_back(register_module(cat("layer", i), std::make_shared<EncoderLayer>(c)));
-    time_table = register_buffer("time_table", sinusoid_table(steps, c.width));
+    time_table = register_buffer("time_table", sinusoid_table(alpha_bar.size(0), c.width));
     position_table = register_buffer("position_table", sinusoid_table(c.frames, c.width));
+    skip_in = alpha_bar.sqrt().to(torch::kFloat);
+    skip_out = (1 - alpha_bar).sqrt().to(torch::kFloat);
+    set_skip(c);
     // The output starts at zero: an untrained model predicts the data mean.
     torch::NoGradGuard no_grad;
     output->weight.zero_();
@@ -84,13 +87,28 @@ struct DenoiserNet : torch::nn::Module {
     const auto level = time_table.index_select(0, t.reshape({-1})).view({t.size(0), t.size(1), -1});
     auto h = input(x) + time2(torch::silu(time1(level))) + position_table.slice(0, 0, n);
     for (auto& layer : layers) h = layer->forward(h);
-    // The output projection in FP32 even under bf16 autocast: x0 comes out of it whole (no skip
-    // path), and bf16's 8 bits would round a walked-off pelvis entry to centimetres.
+    // The output projection in FP32 even under bf16 autocast: most of x0 comes out of it whole
+    // (no skip path), and bf16's 8 bits would round a walked-off pelvis entry to centimetres.
     const bool autocast = at::autocast::is_cpu_enabled();
     at::autocast::set_cpu_enabled(false);
     torch::Tensor x0 = output(final_norm(h).to(torch::kFloat));
     at::autocast::set_cpu_enabled(autocast);
-    return x0;
+    if (!skip_mask.defined()) return x0;
+    // The skip features: sqrt(abar) x_t + sqrt(1 - abar) F, the others F.
+    const auto flat = t.reshape({-1});
+    const auto gain_in = skip_in.to(x.device()).index_select(0, flat).view({t.size(0), n, 1});
+    const auto gain_out = skip_out.to(x.device()).index_select(0, flat).view({t.size(0), n, 1});
+    const auto mask = skip_mask.to(x.device());
+    return x0 + mask * (gain_in * x + (gain_out - 1) * x0);
+  }
+
+  // The mask of the config's skip features (D,), undefined when there are none. Derived from
+  // the config, not state: it is not saved with the weights.
+  void set_skip(const DenoiserConfig& c) {
+    skip_mask = at::Tensor();
+    if (c.skip.empty()) return;
+    skip_mask = torch::zeros({c.feature_dim});
+    for (const auto& [begin, end] : c.skip) skip_mask.slice(0, begin, end).fill_(1);
   }
 
   torch::nn::Linear input, time1, time2;
@@ -98,6 +116,7 @@ struct DenoiserNet : torch::nn::Module {
   torch::nn::LayerNorm final_norm;
   torch::nn::Linear output;
   torch::Tensor time_table, position_table;
+  torch::Tensor skip_in, skip_out, skip_mask;  // sqrt(abar_t), sqrt(1 - abar_t) (T,); (D,)
 };
 
 struct Denoiser::Impl {
@@ -107,7 +126,8 @@ struct Denoiser::Impl {
 Denoiser::Denoiser(const DenoiserConfig& config)
     : config_(config), impl_(std::make_unique<Impl>()) {
   const NoiseSchedule schedule;
-  impl_->net = std::make_shared<DenoiserNet>(config, schedule.steps());
+  FUSION_CHECK(check_skip(config, "denoiser config").ok(), "skip ranges within the features");
+  impl_->net = std::make_shared<DenoiserNet>(config, schedule.alpha_bar());
   impl_->net->eval();
 }
 
@@ -133,6 +153,15 @@ int64_t Denoiser::parameter_count() const {
   int64_t n = 0;
   for (const auto& p : impl_->net->parameters()) n += p.numel();
   return n;
+}
+
+Status Denoiser::set_skip(const std::vector<std::pair<int, int>>& ranges) {
+  DenoiserConfig changed = config_;
+  changed.skip = ranges;
+  FUSION_RETURN_IF_ERROR(check_skip(changed, "skip"));
+  config_ = changed;
+  impl_->net->set_skip(config_);
+  return ok_status();
 }
 
 void Denoiser::train(bool on) { impl_->net->train(on); }

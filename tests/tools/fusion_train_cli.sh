@@ -43,6 +43,16 @@ grep -q -- "--lr ignored" "$out/after_restart.txt"
 "$bin/fusion-train" --data "$out/ds" --steps 34 --out "$out/m.pt" --resume "$out/m.pt" \
   --restart-schedule --min-level 200 2> "$out/branch.txt"
 grep -q "noise levels 200 and up" "$out/branch.txt"
+# A branch that puts the root's features through the skip path; its resume keeps it.
+"$bin/fusion-train" --data "$out/ds" --steps 35 --out "$out/r.pt" --resume "$out/m.pt" \
+  --restart-schedule --root-skip 2> "$out/skip.txt"
+grep -q "the root's features through the skip path from here" "$out/skip.txt"
+"$bin/fusion-train" --data "$out/ds" --steps 36 --out "$out/r.pt" --resume "$out/r.pt" \
+  --export "$out/r_prior.pt" 2> "$out/skip_resume.txt"
+grep -q "step 36/36" "$out/skip_resume.txt"
+"$bin/fusion-sample" --model "$out/r_prior.pt" --count 1 --ddim-steps 1 --out "$out/s5" \
+  --curve "$out/ds" --report "$out/skip_curve.json" > /dev/null
+grep -q '"mpjpe_cm"' "$out/skip_curve.json"
 if "$bin/fusion-train" --data "$out/ds" --steps 35 --out "$out/m.pt" --resume "$out/m.pt" \
   --restart-schedule --min-level 300 2> "$out/bad_level.txt"; then
   echo "--min-level 300 accepted"; exit 1

@@ -116,6 +116,40 @@ TEST(DenoiserTest, PerFrameLevelsAgreeWithOnePerWindow) {
   EXPECT_GT(changed[0][7].max().item<float>(), 1e-3f);
 }
 
+TEST(DenoiserTest, SkipFeaturesComeBackFromANearlyCleanInput) {
+  torch::manual_seed(6);
+  DenoiserConfig c = toy_config();
+  Denoiser plain(c);
+  {
+    torch::NoGradGuard no_grad;
+    for (auto& p : plain.parameters()) p.normal_(0, 0.3);
+  }
+  c.skip = {{0, 2}, {4, 5}};
+  Denoiser skipped(c);
+  ASSERT_TRUE(skipped.load_state(plain.named_state(), "plain").ok());
+  const NoiseSchedule schedule;
+  const at::Tensor x = torch::randn({2, 8, 6});
+  for (int t : {0, 150, 299}) {
+    const at::Tensor level = torch::tensor({t, t}, torch::kLong);
+    const at::Tensor f = plain.forward(x, level), x0 = skipped.forward(x, level);
+    const double a = schedule.alpha_bar(t);
+    const at::Tensor expected = std::sqrt(a) * x + std::sqrt(1 - a) * f;
+    for (int d : {0, 1, 4})
+      EXPECT_TRUE(x0.select(2, d).allclose(expected.select(2, d), 1e-5, 1e-6)) << t << " " << d;
+    for (int d : {2, 3, 5}) EXPECT_TRUE(x0.select(2, d).equal(f.select(2, d))) << t << " " << d;
+  }
+  // At t = 0 the skip features are the input, up to sqrt(1 - abar(0)) of F.
+  const at::Tensor zero = torch::tensor({0, 0}, torch::kLong);
+  const double f_max = plain.forward(x, zero).abs().max().item<double>();
+  const double off = (skipped.forward(x, zero) - x).select(2, 0).abs().max().item<double>();
+  EXPECT_LT(off, std::sqrt(1 - schedule.alpha_bar(0)) * f_max + 1e-4);
+  EXPECT_LT(std::sqrt(1 - schedule.alpha_bar(0)), 0.02);
+  // The ranges travel with the config.
+  const auto back = denoiser_config_from_json(c.to_json(), "round trip");
+  ASSERT_TRUE(back.ok()) << back.status().to_string();
+  EXPECT_EQ(back->skip, c.skip);
+}
+
 TEST(DdimTest, FramesAtLevelZeroComeBackAsTheyWentIn) {
   // The constant denoiser predicts c everywhere; a frame at level 0 is clean context and keeps
   // its own value, through one pass or several.
@@ -177,6 +211,11 @@ TEST(DenoiserTest, BadConfigsSayWhy) {
             std::string::npos);
   const auto unknown = denoiser_config_from_json(R"({"depth": 3})", "c.json");
   EXPECT_NE(unknown.status().message().find("unknown key 'depth'"), std::string::npos);
+  const auto outside = denoiser_config_from_json(R"({"skip": [[0, 15], [500, 509]]})", "c.json");
+  EXPECT_NE(outside.status().message().find("c.json: skip range [500, 509)"), std::string::npos);
+  const auto shape = denoiser_config_from_json(R"({"skip": [0, 15]})", "c.json");
+  EXPECT_NE(shape.status().message().find("list of [begin, end] feature ranges"),
+            std::string::npos);
 }
 
 // Windows of a smooth signal the toy model can learn.
@@ -296,6 +335,31 @@ TEST(TrainerTest, ABranchTrainsOnlyTheNoiseLevelsFromItsMinimum) {
   const at::Tensor levels = b->draw_levels(256, 20);
   EXPECT_GE(levels.min().item<int64_t>(), 200);
   EXPECT_EQ(levels.max().item<int64_t>(), kDiffusionSteps - 1);  // and up to the top
+}
+
+TEST(TrainerTest, ABranchWithASkipPathKeepsItsWeightsAndSavesTheRanges) {
+  testing::ScopedTempDir dir;
+  torch::manual_seed(7);
+  Trainer a = toy_trainer();
+  const at::Tensor data = toy_data(16);
+  for (int s = 0; s < 2; ++s) step_on_batch(a, data, s);
+  const auto before = a.averaged_model().parameters()[0].clone();
+  ASSERT_TRUE(a.set_skip({{0, 3}}).ok());
+  EXPECT_TRUE(torch::equal(a.averaged_model().parameters()[0], before));
+  EXPECT_FALSE(a.set_skip({{4, 7}}).ok());  // past the 6 features
+  ASSERT_TRUE(a.save(dir.file("c.pt"), "{}").ok());
+  ASSERT_TRUE(a.export_prior(dir.file("p.pt"), "{}").ok());
+  auto b = Trainer::resume(dir.file("c.pt"));
+  ASSERT_TRUE(b.ok()) << b.status().to_string();
+  const std::vector<std::pair<int, int>> expected = {{0, 3}};
+  EXPECT_EQ(b->config().skip, expected);
+  const auto prior = load_prior(dir.file("p.pt"));
+  ASSERT_TRUE(prior.ok()) << prior.status().to_string();
+  EXPECT_EQ(prior->denoiser->config().skip, expected);
+  // The resumed model predicts what the branch did.
+  const at::Tensor x = torch::randn({1, 8, 6});
+  const at::Tensor t = torch::tensor({20}, torch::kLong);
+  EXPECT_TRUE(prior->denoiser->forward(x, t).allclose(a.averaged_model().forward(x, t)));
 }
 
 TEST(TrainerTest, PriorsUseTheAveragedWeights) {
