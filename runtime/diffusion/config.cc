@@ -1,6 +1,5 @@
 #include "diffusion/config.h"
 
-#include <algorithm>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -13,11 +12,7 @@ std::string DenoiserConfig::to_json() const {
   nlohmann::json j = {
       {"name", name},   {"feature_dim", feature_dim}, {"frames", frames}, {"layers", layers},
       {"width", width}, {"feedforward", feedforward}, {"heads", heads},   {"dropout", dropout}};
-  if (!skip.empty()) {
-    nlohmann::json ranges = nlohmann::json::array();
-    for (const auto& [begin, end] : skip) ranges.push_back({begin, end});
-    j["skip"] = ranges;
-  }
+  if (skip_error > 0) j["skip_error"] = skip_error;  // older builds read models without one
   return j.dump();
 }
 
@@ -61,42 +56,23 @@ Result<DenoiserConfig> denoiser_config_from_json(const std::string& json_text,
         return Status::error(ErrorCode::kInvalidArgument,
                              cat(what, ": 'dropout' must be in [0, 1)"));
       c.dropout = value.get<double>();
-    } else if (key == "skip") {
-      const auto is_range = [](const nlohmann::json& r) {
-        return r.is_array() && r.size() == 2 && r[0].is_number_integer() &&
-               r[1].is_number_integer();
-      };
-      if (!value.is_array() || !std::all_of(value.begin(), value.end(), is_range))
+    } else if (key == "skip_error") {
+      if (!value.is_number() || value.get<double>() < 0 || value.get<double>() > 1)
         return Status::error(ErrorCode::kInvalidArgument,
-                             cat(what, ": 'skip' must be a list of [begin, end] feature ranges"));
-      c.skip.clear();
-      for (const auto& r : value) c.skip.emplace_back(r[0].get<int>(), r[1].get<int>());
+                             cat(what, ": 'skip_error' must be in [0, 1]"));
+      c.skip_error = value.get<double>();
     } else {
       return Status::error(ErrorCode::kInvalidArgument,
                            cat(what, ": unknown key '", key,
                                "' (expected name, feature_dim, frames, layers, width, ",
-                               "feedforward, heads, dropout, skip)"));
+                               "feedforward, heads, dropout, skip_error)"));
     }
   }
   if (c.width % c.heads != 0) {
     return Status::error(ErrorCode::kInvalidArgument,
                          cat(what, ": width ", c.width, " is not a multiple of heads ", c.heads));
   }
-  FUSION_RETURN_IF_ERROR(check_skip(c, what));
   return c;
-}
-
-Status check_skip(const DenoiserConfig& config, const std::string& what) {
-  int previous_end = 0;
-  for (const auto& [begin, end] : config.skip) {
-    if (begin < previous_end || end <= begin || end > config.feature_dim)
-      return Status::error(ErrorCode::kInvalidArgument,
-                           cat(what, ": skip range [", begin, ", ", end,
-                               ") must be non-empty, after the one before and within the ",
-                               config.feature_dim, " features"));
-    previous_end = end;
-  }
-  return ok_status();
 }
 
 Result<DenoiserConfig> denoiser_config(const std::string& name_or_file) {

@@ -6,13 +6,11 @@
 //   tiny    2 layers, width 64, feed-forward 128, 2 heads: tests
 //
 // JSON: {"name": "mine", "layers": 6, "width": 384, "feedforward": 768, "heads": 6,
-//        "dropout": 0.1, "frames": 120, "feature_dim": 508, "skip": [[0, 15], [339, 342]]};
-//        missing keys keep the stream size's.
+//        "dropout": 0.1, "frames": 120, "feature_dim": 508, "skip_error": 0.1}; missing keys
+//        keep the stream size's.
 #pragma once
 
 #include <string>
-#include <utility>
-#include <vector>
 
 #include "core/status.h"
 
@@ -27,10 +25,9 @@ struct DenoiserConfig {
   int feedforward = 512;
   int heads = 4;
   double dropout = 0.1;
-  // Feature ranges [begin, end) predicted through a skip path, x0 = sqrt(abar) x_t +
-  // sqrt(1 - abar) F, so that a nearly clean input comes back nearly whole (the root's, whose
-  // x0 error at t = 0 was most of the keypoint error). Empty: x0 = F for every feature.
-  std::vector<std::pair<int, int>> skip;
+  // The skip path's blend (Denoiser): the error of F's x0 assumed for weighing it against the
+  // noisy input, a standard deviation in normalised units. 0: no skip path, x0 = F.
+  double skip_error = 0;
 
   std::string to_json() const;
 };
@@ -39,9 +36,5 @@ struct DenoiserConfig {
 Result<DenoiserConfig> denoiser_config(const std::string& name_or_file);
 Result<DenoiserConfig> denoiser_config_from_json(const std::string& json_text,
                                                  const std::string& what);
-
-// Ranges that lie within [0, feature_dim), each non-empty and after the one before; the error
-// names `what`.
-Status check_skip(const DenoiserConfig& config, const std::string& what);
 
 }  // namespace fusion::diffusion

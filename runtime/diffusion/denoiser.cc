@@ -72,9 +72,8 @@ struct DenoiserNet : torch::nn::Module {
       layers.push_back(register_module(cat("layer", i), std::make_shared<EncoderLayer>(c)));
     time_table = register_buffer("time_table", sinusoid_table(alpha_bar.size(0), c.width));
     position_table = register_buffer("position_table", sinusoid_table(c.frames, c.width));
-    skip_in = alpha_bar.sqrt().to(torch::kFloat);
-    skip_out = (1 - alpha_bar).sqrt().to(torch::kFloat);
-    set_skip(c);
+    abar = alpha_bar.to(torch::kDouble);
+    set_skip(c.skip_error);
     // The output starts at zero: an untrained model predicts the data mean.
     torch::NoGradGuard no_grad;
     output->weight.zero_();
@@ -93,22 +92,25 @@ struct DenoiserNet : torch::nn::Module {
     at::autocast::set_cpu_enabled(false);
     torch::Tensor x0 = output(final_norm(h).to(torch::kFloat));
     at::autocast::set_cpu_enabled(autocast);
-    if (!skip_mask.defined()) return x0;
-    // The skip features: sqrt(abar) x_t + sqrt(1 - abar) F, the others F.
+    if (!skip_in.defined()) return x0;
     const auto flat = t.reshape({-1});
     const auto gain_in = skip_in.to(x.device()).index_select(0, flat).view({t.size(0), n, 1});
     const auto gain_out = skip_out.to(x.device()).index_select(0, flat).view({t.size(0), n, 1});
-    const auto mask = skip_mask.to(x.device());
-    return x0 + mask * (gain_in * x + (gain_out - 1) * x0);
+    return gain_in * x + gain_out * x0;
   }
 
-  // The mask of the config's skip features (D,), undefined when there are none. Derived from
-  // the config, not state: it is not saved with the weights.
-  void set_skip(const DenoiserConfig& c) {
-    skip_mask = at::Tensor();
-    if (c.skip.empty()) return;
-    skip_mask = torch::zeros({c.feature_dim});
-    for (const auto& [begin, end] : c.skip) skip_mask.slice(0, begin, end).fill_(1);
+  // The blend of F's x0 (error s) with the input's own estimate x_t / sqrt(abar) (error
+  // sqrt((1 - abar) / abar)), each weighed by its inverse variance:
+  //   x0 = c_in x_t + (1 - c_in sqrt(abar)) F,   c_in = sqrt(abar) s^2 / (abar s^2 + 1 - abar).
+  // Nearly clean, the input decides; from the level where its noise passes F's error, F does.
+  // Derived from the config, not saved as state: an x0 model branches onto it with its weights.
+  void set_skip(double s) {
+    skip_in = at::Tensor();
+    skip_out = at::Tensor();
+    if (s <= 0) return;
+    const auto gain = abar.sqrt() * (s * s) / (abar * (s * s) + 1 - abar);
+    skip_in = gain.to(torch::kFloat);
+    skip_out = (1 - gain * abar.sqrt()).to(torch::kFloat);
   }
 
   torch::nn::Linear input, time1, time2;
@@ -116,7 +118,8 @@ struct DenoiserNet : torch::nn::Module {
   torch::nn::LayerNorm final_norm;
   torch::nn::Linear output;
   torch::Tensor time_table, position_table;
-  torch::Tensor skip_in, skip_out, skip_mask;  // sqrt(abar_t), sqrt(1 - abar_t) (T,); (D,)
+  torch::Tensor abar;               // (T,) the schedule's, double
+  torch::Tensor skip_in, skip_out;  // (T,) c_in and c_out; undefined: no skip path
 };
 
 struct Denoiser::Impl {
@@ -126,7 +129,6 @@ struct Denoiser::Impl {
 Denoiser::Denoiser(const DenoiserConfig& config)
     : config_(config), impl_(std::make_unique<Impl>()) {
   const NoiseSchedule schedule;
-  FUSION_CHECK(check_skip(config, "denoiser config").ok(), "skip ranges within the features");
   impl_->net = std::make_shared<DenoiserNet>(config, schedule.alpha_bar());
   impl_->net->eval();
 }
@@ -155,13 +157,9 @@ int64_t Denoiser::parameter_count() const {
   return n;
 }
 
-Status Denoiser::set_skip(const std::vector<std::pair<int, int>>& ranges) {
-  DenoiserConfig changed = config_;
-  changed.skip = ranges;
-  FUSION_RETURN_IF_ERROR(check_skip(changed, "skip"));
-  config_ = changed;
-  impl_->net->set_skip(config_);
-  return ok_status();
+void Denoiser::set_skip_error(double s) {
+  config_.skip_error = s;
+  impl_->net->set_skip(s);
 }
 
 void Denoiser::train(bool on) { impl_->net->train(on); }

@@ -6,9 +6,10 @@
 // and middle noise it must output the noise itself, 508 numbers per frame through a 256-wide
 // network, and could not; its x0 error at t = 50 was the untrained posterior mean's, 0.067 per
 // normalised feature. An x0 output only has to span the motion's own, lower-dimensional space.)
-// A config may still name a few features for that form (DenoiserConfig::skip: the root's), so
-// that a nearly clean root comes back nearly whole: x0 = sqrt(abar) x_t + sqrt(1 - abar) F on
-// those features only.
+// A config may give F's x0 a skip path that only the nearly clean levels use
+// (DenoiserConfig::skip_error): x0 = c_in x_t + (1 - c_in sqrt(abar)) F, F's estimate and the
+// input's weighed by their variances, so a clean input comes back whole while F still predicts
+// x0 wherever the noise is larger than its own error.
 // F is
 //   frames (B, N, D) --Linear--> tokens (B, N, W)
 //     + noise-level embedding per frame: t --sinusoid--Linear-SiLU-Linear--> (B, N, W)
@@ -47,8 +48,8 @@ class Denoiser {
 
   const DenoiserConfig& config() const { return config_; }
 
-  // Replaces the config's skip ranges (a branch of a trained model: the weights stay).
-  Status set_skip(const std::vector<std::pair<int, int>>& ranges);
+  // Replaces the config's skip_error (a branch of a trained model: the weights stay).
+  void set_skip_error(double s);
   std::vector<at::Tensor> parameters() const;
   int64_t parameter_count() const;
   // Training mode turns dropout on; evaluation (the default after loading) turns it off.

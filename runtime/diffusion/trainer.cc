@@ -266,11 +266,10 @@ void Trainer::restart_schedule(double learning_rate, int warmup_steps, int decay
   options_.schedule_start = step_;
 }
 
-Status Trainer::set_skip(const std::vector<std::pair<int, int>>& ranges) {
-  FUSION_RETURN_IF_ERROR(model_->set_skip(ranges));
-  FUSION_RETURN_IF_ERROR(ema_->set_skip(ranges));
-  config_.skip = ranges;
-  return ok_status();
+void Trainer::set_skip_error(double s) {
+  model_->set_skip_error(s);
+  ema_->set_skip_error(s);
+  config_.skip_error = s;
 }
 
 void Trainer::update_average() {

@@ -112,9 +112,9 @@ class Trainer {
   // restart of a run whose learning rate sits at its floor), and the lowest training noise
   // level from then on. Saved with the checkpoint.
   void restart_schedule(double learning_rate, int warmup_steps, int decay_steps, int min_level);
-  // Puts these feature ranges through the skip path (DenoiserConfig::skip) in the trained and
-  // the averaged model, weights kept: a branch. Saved with the checkpoint's config.
-  Status set_skip(const std::vector<std::pair<int, int>>& ranges);
+  // Gives the trained and the averaged model the skip path with this error
+  // (DenoiserConfig::skip_error), weights kept: a branch. Saved with the checkpoint's config.
+  void set_skip_error(double s);
   const DenoiserConfig& config() const { return config_; }
   const at::Tensor& mean() const { return mean_; }
   const at::Tensor& std() const { return std_; }

@@ -43,10 +43,10 @@ grep -q -- "--lr ignored" "$out/after_restart.txt"
 "$bin/fusion-train" --data "$out/ds" --steps 34 --out "$out/m.pt" --resume "$out/m.pt" \
   --restart-schedule --min-level 200 2> "$out/branch.txt"
 grep -q "noise levels 200 and up" "$out/branch.txt"
-# A branch that puts the root's features through the skip path; its resume keeps it.
+# A branch with a skip path for the nearly clean levels; its resume keeps it.
 "$bin/fusion-train" --data "$out/ds" --steps 35 --out "$out/r.pt" --resume "$out/m.pt" \
-  --restart-schedule --root-skip 2> "$out/skip.txt"
-grep -q "the root's features through the skip path from here" "$out/skip.txt"
+  --restart-schedule --skip-error 0.1 2> "$out/skip.txt"
+grep -q "a skip path with F's error 0.1 from here" "$out/skip.txt"
 "$bin/fusion-train" --data "$out/ds" --steps 36 --out "$out/r.pt" --resume "$out/r.pt" \
   --export "$out/r_prior.pt" 2> "$out/skip_resume.txt"
 grep -q "step 36/36" "$out/skip_resume.txt"

@@ -74,8 +74,8 @@ constexpr Flag kFlags[] = {
     {"--crop-frames", "N", "a share of the steps train on sub-windows of N frames"},
     {"--crop-share", "P", "that share of the steps (0-1; default 0.5)"},
     {"--min-level", "T", "train only noise levels T and up (on a resume: with --restart-schedule)"},
-    {"--root-skip", nullptr,
-     "the root's features through a skip path (on a resume: with --restart-schedule)"},
+    {"--skip-error", "S",
+     "a skip path for the nearly clean levels, F's error S (on a resume: with --restart-schedule)"},
 };
 constexpr int kValidationWindows = 128;
 constexpr int kCurveWindows = 32;  // of the validation batch, for the reconstruction curve
@@ -323,18 +323,23 @@ Result<diffusion::TrainOptions> train_options(const Flags& a) {
   return options;
 }
 
-// The root's features, whose x0 error at t = 0 was most of the keypoint error (the velocity,
-// orientation and heading blocks and the pelvis entry): for --root-skip.
-const std::vector<std::pair<int, int>> kRootFeatures = {
-    {motion::kRootVelocity, motion::kLocalRotations},
-    {motion::kJointPositions, motion::kJointPositions + 3}};
+// --skip-error: F's assumed error in (0, 1], normalised units.
+Result<double> skip_error(const Flags& a) {
+  FUSION_ASSIGN_OR_RETURN(const double s, a.positive_number("--skip-error", 0.1));
+  if (s > 1)
+    return Status::error(ErrorCode::kInvalidArgument,
+                         cat("--skip-error ", a.get("--skip-error"), ": expected at most 1"));
+  return s;
+}
 
 // A new trainer: the --config denoiser on the dataset's normalisation, with the flags' options.
 Result<Started> fresh_trainer(const Flags& a, const data::Dataset& dataset,
                               const diffusion::ExtraLosses& extra) {
   FUSION_ASSIGN_OR_RETURN(diffusion::DenoiserConfig config,
                           diffusion::denoiser_config(a.get("--config")));
-  if (a.has("--root-skip")) config.skip = kRootFeatures;
+  if (a.has("--skip-error")) {
+    FUSION_ASSIGN_OR_RETURN(config.skip_error, skip_error(a));
+  }
   FUSION_ASSIGN_OR_RETURN(
       const motion::Normalizer normalizer,
       motion::Normalizer::load(dataset.normalization_path(), dataset.feature_dim()));
@@ -352,10 +357,10 @@ Result<Started> resumed_trainer(const Flags& a, const diffusion::ExtraLosses& ex
   const std::string path = a.get("--resume");
   const bool restart = a.has("--restart-schedule");
   for (const char* ignored : {"--config", "--batch", "--lr", "--seed", "--warmup", "--decay-steps",
-                              "--frame-noise", "--precision", "--min-level", "--root-skip"}) {
+                              "--frame-noise", "--precision", "--min-level", "--skip-error"}) {
     const std::string_view flag = ignored;
     if (restart && (flag == "--lr" || flag == "--warmup" || flag == "--decay-steps" ||
-                    flag == "--min-level" || flag == "--root-skip"))
+                    flag == "--min-level" || flag == "--skip-error"))
       continue;
     if (a.has(ignored))
       std::fprintf(stderr, "fusion-train: %s ignored: a resumed run keeps its checkpoint's\n",
@@ -375,9 +380,10 @@ Result<Started> resumed_trainer(const Flags& a, const diffusion::ExtraLosses& ex
     FUSION_ASSIGN_OR_RETURN(const int decay, a.positive("--decay-steps", kept.decay_steps));
     FUSION_ASSIGN_OR_RETURN(const int lowest, min_level(a, kept.min_level));
     trainer.restart_schedule(lr, warmup, decay, lowest);
-    if (a.has("--root-skip")) {
-      FUSION_RETURN_IF_ERROR(trainer.set_skip(kRootFeatures));
-      std::fprintf(stderr, "fusion-train: the root's features through the skip path from here\n");
+    if (a.has("--skip-error")) {
+      FUSION_ASSIGN_OR_RETURN(const double s, skip_error(a));
+      trainer.set_skip_error(s);
+      std::fprintf(stderr, "fusion-train: a skip path with F's error %.3g from here\n", s);
     }
     std::fprintf(stderr,
                  "fusion-train: schedule restarted at step %lld: peak %.3g after %d warm-up "

@@ -116,7 +116,7 @@ TEST(DenoiserTest, PerFrameLevelsAgreeWithOnePerWindow) {
   EXPECT_GT(changed[0][7].max().item<float>(), 1e-3f);
 }
 
-TEST(DenoiserTest, SkipFeaturesComeBackFromANearlyCleanInput) {
+TEST(DenoiserTest, TheSkipPathBlendsFWithTheInputByTheirErrors) {
   torch::manual_seed(6);
   DenoiserConfig c = toy_config();
   Denoiser plain(c);
@@ -124,30 +124,34 @@ TEST(DenoiserTest, SkipFeaturesComeBackFromANearlyCleanInput) {
     torch::NoGradGuard no_grad;
     for (auto& p : plain.parameters()) p.normal_(0, 0.3);
   }
-  c.skip = {{0, 2}, {4, 5}};
+  c.skip_error = 0.1;
   Denoiser skipped(c);
   ASSERT_TRUE(skipped.load_state(plain.named_state(), "plain").ok());
   const NoiseSchedule schedule;
   const at::Tensor x = torch::randn({2, 8, 6});
-  for (int t : {0, 150, 299}) {
+  for (int t : {0, 20, 150, 299}) {
     const at::Tensor level = torch::tensor({t, t}, torch::kLong);
-    const at::Tensor f = plain.forward(x, level), x0 = skipped.forward(x, level);
-    const double a = schedule.alpha_bar(t);
-    const at::Tensor expected = std::sqrt(a) * x + std::sqrt(1 - a) * f;
-    for (int d : {0, 1, 4})
-      EXPECT_TRUE(x0.select(2, d).allclose(expected.select(2, d), 1e-5, 1e-6)) << t << " " << d;
-    for (int d : {2, 3, 5}) EXPECT_TRUE(x0.select(2, d).equal(f.select(2, d))) << t << " " << d;
+    const double a = schedule.alpha_bar(t), s2 = 0.01;
+    const double gain = std::sqrt(a) * s2 / (a * s2 + 1 - a);
+    const at::Tensor expected = gain * x + (1 - gain * std::sqrt(a)) * plain.forward(x, level);
+    EXPECT_TRUE(skipped.forward(x, level).allclose(expected, 1e-5, 1e-6)) << "t = " << t;
   }
-  // At t = 0 the skip features are the input, up to sqrt(1 - abar(0)) of F.
-  const at::Tensor zero = torch::tensor({0, 0}, torch::kLong);
-  const double f_max = plain.forward(x, zero).abs().max().item<double>();
-  const double off = (skipped.forward(x, zero) - x).select(2, 0).abs().max().item<double>();
-  EXPECT_LT(off, std::sqrt(1 - schedule.alpha_bar(0)) * f_max + 1e-4);
-  EXPECT_LT(std::sqrt(1 - schedule.alpha_bar(0)), 0.02);
-  // The ranges travel with the config.
+  // At t = 0 the input decides (its noise, 0.012, is far below F's 0.1); at the stream's 275
+  // F does, within 0.3% of its x0.
+  const auto out_at = [&](int t) {
+    const at::Tensor level = torch::tensor({t, t}, torch::kLong);
+    return std::pair{skipped.forward(x, level), plain.forward(x, level)};
+  };
+  const auto [clean, f0] = out_at(0);
+  EXPECT_LT((clean - x).abs().max().item<double>(), 0.03 * (1 + f0.abs().max().item<double>()));
+  const auto [noisy, f275] = out_at(275);
+  EXPECT_LT((noisy - f275).abs().max().item<double>(),
+            3e-3 * (x.abs().max().item<double>() + f275.abs().max().item<double>()));
+  // The error travels with the config; none is written when there is no skip path.
   const auto back = denoiser_config_from_json(c.to_json(), "round trip");
   ASSERT_TRUE(back.ok()) << back.status().to_string();
-  EXPECT_EQ(back->skip, c.skip);
+  EXPECT_DOUBLE_EQ(back->skip_error, 0.1);
+  EXPECT_EQ(toy_config().to_json().find("skip_error"), std::string::npos);
 }
 
 TEST(DdimTest, FramesAtLevelZeroComeBackAsTheyWentIn) {
@@ -211,10 +215,8 @@ TEST(DenoiserTest, BadConfigsSayWhy) {
             std::string::npos);
   const auto unknown = denoiser_config_from_json(R"({"depth": 3})", "c.json");
   EXPECT_NE(unknown.status().message().find("unknown key 'depth'"), std::string::npos);
-  const auto outside = denoiser_config_from_json(R"({"skip": [[0, 15], [500, 509]]})", "c.json");
-  EXPECT_NE(outside.status().message().find("c.json: skip range [500, 509)"), std::string::npos);
-  const auto shape = denoiser_config_from_json(R"({"skip": [0, 15]})", "c.json");
-  EXPECT_NE(shape.status().message().find("list of [begin, end] feature ranges"),
+  const auto skip = denoiser_config_from_json(R"({"skip_error": 2})", "c.json");
+  EXPECT_NE(skip.status().message().find("c.json: 'skip_error' must be in [0, 1]"),
             std::string::npos);
 }
 
@@ -337,28 +339,28 @@ TEST(TrainerTest, ABranchTrainsOnlyTheNoiseLevelsFromItsMinimum) {
   EXPECT_EQ(levels.max().item<int64_t>(), kDiffusionSteps - 1);  // and up to the top
 }
 
-TEST(TrainerTest, ABranchWithASkipPathKeepsItsWeightsAndSavesTheRanges) {
+TEST(TrainerTest, ABranchWithASkipPathKeepsItsWeightsAndSavesIt) {
   testing::ScopedTempDir dir;
   torch::manual_seed(7);
   Trainer a = toy_trainer();
   const at::Tensor data = toy_data(16);
   for (int s = 0; s < 2; ++s) step_on_batch(a, data, s);
   const auto before = a.averaged_model().parameters()[0].clone();
-  ASSERT_TRUE(a.set_skip({{0, 3}}).ok());
+  const at::Tensor x = torch::randn({1, 8, 6});
+  const at::Tensor t = torch::tensor({0}, torch::kLong);
+  const at::Tensor without = a.averaged_model().forward(x, t);
+  a.set_skip_error(0.1);
   EXPECT_TRUE(torch::equal(a.averaged_model().parameters()[0], before));
-  EXPECT_FALSE(a.set_skip({{4, 7}}).ok());  // past the 6 features
+  EXPECT_FALSE(a.averaged_model().forward(x, t).allclose(without));
   ASSERT_TRUE(a.save(dir.file("c.pt"), "{}").ok());
   ASSERT_TRUE(a.export_prior(dir.file("p.pt"), "{}").ok());
   auto b = Trainer::resume(dir.file("c.pt"));
   ASSERT_TRUE(b.ok()) << b.status().to_string();
-  const std::vector<std::pair<int, int>> expected = {{0, 3}};
-  EXPECT_EQ(b->config().skip, expected);
+  EXPECT_DOUBLE_EQ(b->config().skip_error, 0.1);
   const auto prior = load_prior(dir.file("p.pt"));
   ASSERT_TRUE(prior.ok()) << prior.status().to_string();
-  EXPECT_EQ(prior->denoiser->config().skip, expected);
-  // The resumed model predicts what the branch did.
-  const at::Tensor x = torch::randn({1, 8, 6});
-  const at::Tensor t = torch::tensor({20}, torch::kLong);
+  EXPECT_DOUBLE_EQ(prior->denoiser->config().skip_error, 0.1);
+  // The loaded model predicts what the branch did.
   EXPECT_TRUE(prior->denoiser->forward(x, t).allclose(a.averaged_model().forward(x, t)));
 }
 
