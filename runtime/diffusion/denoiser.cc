@@ -86,8 +86,8 @@ struct DenoiserNet : torch::nn::Module {
     const auto level = time_table.index_select(0, t.reshape({-1})).view({t.size(0), t.size(1), -1});
     auto h = input(x) + time2(torch::silu(time1(level))) + position_table.slice(0, 0, n);
     for (auto& layer : layers) h = layer->forward(h);
-    // The output projection in FP32 even under bf16 autocast: most of x0 comes out of it whole
-    // (no skip path), and bf16's 8 bits would round a walked-off pelvis entry to centimetres.
+    // The output projection in FP32 even under bf16 autocast: x0 comes out of it whole but at the
+    // nearly clean levels, and bf16's 8 bits would round a walked-off pelvis entry to centimetres.
     const bool autocast = at::autocast::is_cpu_enabled();
     at::autocast::set_cpu_enabled(false);
     torch::Tensor x0 = output(final_norm(h).to(torch::kFloat));
