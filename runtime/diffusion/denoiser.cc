@@ -158,6 +158,7 @@ int64_t Denoiser::parameter_count() const {
 }
 
 void Denoiser::set_skip_error(double s) {
+  FUSION_CHECK(s >= 0 && s <= 1, "the skip path's error in [0, 1]");
   config_.skip_error = s;
   impl_->net->set_skip(s);
 }

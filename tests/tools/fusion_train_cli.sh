@@ -50,6 +50,13 @@ grep -q "a skip path with F's error 0.1 from here" "$out/skip.txt"
 "$bin/fusion-train" --data "$out/ds" --steps 36 --out "$out/r.pt" --resume "$out/r.pt" \
   --export "$out/r_prior.pt" 2> "$out/skip_resume.txt"
 grep -q "step 36/36" "$out/skip_resume.txt"
+grep -q "the skip path, F's error 0.1" "$out/skip_resume.txt"
+if grep -q "the skip path" "$out/train.txt"; then echo "a skip path without the flag"; exit 1; fi
+if "$bin/fusion-train" --data "$out/ds" --steps 37 --out "$out/r.pt" --resume "$out/r.pt" \
+  --restart-schedule --skip-error 2 2> "$out/bad_skip.txt"; then
+  echo "--skip-error 2 accepted"; exit 1
+fi
+grep -q -- "--skip-error 2: expected at most 1" "$out/bad_skip.txt"
 "$bin/fusion-sample" --model "$out/r_prior.pt" --count 1 --ddim-steps 1 --out "$out/s5" \
   --curve "$out/ds" --report "$out/skip_curve.json" > /dev/null
 grep -q '"mpjpe_cm"' "$out/skip_curve.json"

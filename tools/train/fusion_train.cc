@@ -619,6 +619,8 @@ Status run(const Flags& a) {
       stderr, "fusion-train: config %s, %lld parameters, %lld training windows, %lld validation\n",
       config.name.c_str(), static_cast<long long>(trainer.model().parameter_count()),
       static_cast<long long>(train_split->windows), static_cast<long long>(val_split->windows));
+  if (config.skip_error > 0)
+    std::fprintf(stderr, "fusion-train: the skip path, F's error %.3g\n", config.skip_error);
 
   // The fixed validation batch, and the logs with the rows a resume keeps.
   const at::Tensor val_batch = validation_batch(dataset, *val_split, norm);

@@ -136,6 +136,16 @@ TEST(DenoiserTest, TheSkipPathBlendsFWithTheInputByTheirErrors) {
     const at::Tensor expected = gain * x + (1 - gain * std::sqrt(a)) * plain.forward(x, level);
     EXPECT_TRUE(skipped.forward(x, level).allclose(expected, 1e-5, 1e-6)) << "t = " << t;
   }
+  // A level per frame: each frame blended at its own level.
+  const at::Tensor framed =
+      torch::tensor({0, 20, 150, 299, 5, 275, 60, 100}, torch::kLong).repeat({2, 1});
+  const at::Tensor f = plain.forward(x, framed), x0 = skipped.forward(x, framed);
+  for (int i = 0; i < 8; ++i) {
+    const double a = schedule.alpha_bar(static_cast<int>(framed[0][i].item<int64_t>()));
+    const double gain = std::sqrt(a) * 0.01 / (a * 0.01 + 1 - a);
+    const at::Tensor expected = gain * x.select(1, i) + (1 - gain * std::sqrt(a)) * f.select(1, i);
+    EXPECT_TRUE(x0.select(1, i).allclose(expected, 1e-5, 1e-6)) << "frame " << i;
+  }
   // At t = 0 the input decides (its noise, 0.012, is far below F's 0.1); at the stream's 275
   // F does, within 0.3% of its x0.
   const auto out_at = [&](int t) {
