@@ -184,8 +184,7 @@ struct Trainer::Optimizer {
 
 Trainer::Trainer(const DenoiserConfig& config, const TrainOptions& options, at::Tensor mean,
                  at::Tensor std, ExtraLosses extra)
-    : config_(config),
-      options_(options),
+    : options_(options),
       model_(std::make_unique<Denoiser>(config)),
       ema_(std::make_unique<Denoiser>(config)),
       mean_(std::move(mean)),
@@ -269,7 +268,6 @@ void Trainer::restart_schedule(double learning_rate, int warmup_steps, int decay
 void Trainer::set_skip_error(double s) {
   model_->set_skip_error(s);
   ema_->set_skip_error(s);
-  config_.skip_error = s;
 }
 
 void Trainer::update_average() {
@@ -339,11 +337,11 @@ Status save_atomically(const std::string& path,
 
 // What both kinds of file hold: version, config, options, metadata, step, statistics, and the
 // weights `model` under "model.".
-void write_prior(torch::serialize::OutputArchive& archive, const DenoiserConfig& config,
-                 const TrainOptions& options, const std::string& metadata_json, int64_t step,
-                 const Denoiser& model, const at::Tensor& mean, const at::Tensor& std) {
+void write_prior(torch::serialize::OutputArchive& archive, const TrainOptions& options,
+                 const std::string& metadata_json, int64_t step, const Denoiser& model,
+                 const at::Tensor& mean, const at::Tensor& std) {
   archive.write("fusion_checkpoint_version", c10::IValue(static_cast<int64_t>(kCheckpointVersion)));
-  archive.write("config", c10::IValue(config.to_json()));
+  archive.write("config", c10::IValue(model.config().to_json()));
   archive.write("train_options", c10::IValue(options.to_json()));
   archive.write("metadata", c10::IValue(metadata_json));
   archive.write("step", c10::IValue(step));
@@ -356,7 +354,7 @@ void write_prior(torch::serialize::OutputArchive& archive, const DenoiserConfig&
 
 Status Trainer::save(const std::string& path, const std::string& metadata_json) const {
   return save_atomically(path, [&](torch::serialize::OutputArchive& archive) {
-    write_prior(archive, config_, options_, metadata_json, step_, *model_, mean_, std_);
+    write_prior(archive, options_, metadata_json, step_, *model_, mean_, std_);
     for (const auto& [name, tensor] : ema_->named_state()) archive.write("ema." + name, tensor);
     archive.write("rng", at::detail::getDefaultCPUGenerator().get_state());
     torch::serialize::OutputArchive optimizer;
@@ -367,7 +365,7 @@ Status Trainer::save(const std::string& path, const std::string& metadata_json) 
 
 Status Trainer::export_prior(const std::string& path, const std::string& metadata_json) const {
   return save_atomically(path, [&](torch::serialize::OutputArchive& archive) {
-    write_prior(archive, config_, options_, metadata_json, step_, *ema_, mean_, std_);
+    write_prior(archive, options_, metadata_json, step_, *ema_, mean_, std_);
   });
 }
 

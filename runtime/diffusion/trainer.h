@@ -115,7 +115,6 @@ class Trainer {
   // Gives the trained and the averaged model the skip path with this error
   // (DenoiserConfig::skip_error), weights kept: a branch. Saved with the checkpoint's config.
   void set_skip_error(double s);
-  const DenoiserConfig& config() const { return config_; }
   const at::Tensor& mean() const { return mean_; }
   const at::Tensor& std() const { return std_; }
 
@@ -133,7 +132,6 @@ class Trainer {
   void update_average();
 
   struct Optimizer;
-  DenoiserConfig config_;
   TrainOptions options_;
   NoiseSchedule schedule_;
   std::unique_ptr<Denoiser> model_;

@@ -85,6 +85,14 @@ TEST(DdimTest, FollowsTheClosedFormUpdate) {
   }
 }
 
+// A denoiser whose F has something to say: weights drawn from N(0, 0.3).
+Denoiser with_random_weights(const DenoiserConfig& c) {
+  Denoiser model(c);
+  torch::NoGradGuard no_grad;
+  for (auto& p : model.parameters()) p.normal_(0, 0.3);
+  return model;
+}
+
 TEST(DenoiserTest, UntrainedModelPredictsTheDataMean) {
   // The output layer starts at zero: x0 = 0, the normalised data's mean, at every level.
   const Denoiser model(toy_config());
@@ -98,13 +106,7 @@ TEST(DenoiserTest, UntrainedModelPredictsTheDataMean) {
 
 TEST(DenoiserTest, PerFrameLevelsAgreeWithOnePerWindow) {
   torch::manual_seed(5);
-  DenoiserConfig c = toy_config();
-  Denoiser model(c);
-  // Give F something to say.
-  {
-    torch::NoGradGuard no_grad;
-    for (auto& p : model.parameters()) p.normal_(0, 0.3);
-  }
+  const Denoiser model = with_random_weights(toy_config());
   const at::Tensor x = torch::randn({2, 8, 6});
   const at::Tensor one = torch::tensor({40, 210}, torch::kLong);
   const at::Tensor framed = one.unsqueeze(1).expand({2, 8});
@@ -119,31 +121,30 @@ TEST(DenoiserTest, PerFrameLevelsAgreeWithOnePerWindow) {
 TEST(DenoiserTest, TheSkipPathBlendsFWithTheInputByTheirErrors) {
   torch::manual_seed(6);
   DenoiserConfig c = toy_config();
-  Denoiser plain(c);
-  {
-    torch::NoGradGuard no_grad;
-    for (auto& p : plain.parameters()) p.normal_(0, 0.3);
-  }
+  const Denoiser plain = with_random_weights(c);
   c.skip_error = 0.1;
   Denoiser skipped(c);
   ASSERT_TRUE(skipped.load_state(plain.named_state(), "plain").ok());
   const NoiseSchedule schedule;
   const at::Tensor x = torch::randn({2, 8, 6});
+  // The formula, frame by frame (x and f: (B, D) at level t).
+  const auto blend = [&](const at::Tensor& x_t, const at::Tensor& f, int t) {
+    const double a = schedule.alpha_bar(t);
+    const double gain = std::sqrt(a) * 0.01 / (a * 0.01 + 1 - a);
+    return gain * x_t + (1 - gain * std::sqrt(a)) * f;
+  };
+  // One level a window, and one per frame.
+  const std::vector<int64_t> levels = {0, 20, 150, 299, 5, 275, 60, 100};
   for (int t : {0, 20, 150, 299}) {
     const at::Tensor level = torch::tensor({t, t}, torch::kLong);
-    const double a = schedule.alpha_bar(t), s2 = 0.01;
-    const double gain = std::sqrt(a) * s2 / (a * s2 + 1 - a);
-    const at::Tensor expected = gain * x + (1 - gain * std::sqrt(a)) * plain.forward(x, level);
-    EXPECT_TRUE(skipped.forward(x, level).allclose(expected, 1e-5, 1e-6)) << "t = " << t;
+    EXPECT_TRUE(
+        skipped.forward(x, level).allclose(blend(x, plain.forward(x, level), t), 1e-5, 1e-6))
+        << "t = " << t;
   }
-  // A level per frame: each frame blended at its own level.
-  const at::Tensor framed =
-      torch::tensor({0, 20, 150, 299, 5, 275, 60, 100}, torch::kLong).repeat({2, 1});
+  const at::Tensor framed = torch::tensor(levels, torch::kLong).repeat({2, 1});
   const at::Tensor f = plain.forward(x, framed), x0 = skipped.forward(x, framed);
   for (int i = 0; i < 8; ++i) {
-    const double a = schedule.alpha_bar(static_cast<int>(framed[0][i].item<int64_t>()));
-    const double gain = std::sqrt(a) * 0.01 / (a * 0.01 + 1 - a);
-    const at::Tensor expected = gain * x.select(1, i) + (1 - gain * std::sqrt(a)) * f.select(1, i);
+    const at::Tensor expected = blend(x.select(1, i), f.select(1, i), static_cast<int>(levels[i]));
     EXPECT_TRUE(x0.select(1, i).allclose(expected, 1e-5, 1e-6)) << "frame " << i;
   }
   // At t = 0 the input decides (its noise, 0.012, is far below F's 0.1); at the stream's 275
@@ -366,7 +367,7 @@ TEST(TrainerTest, ABranchWithASkipPathKeepsItsWeightsAndSavesIt) {
   ASSERT_TRUE(a.export_prior(dir.file("p.pt"), "{}").ok());
   auto b = Trainer::resume(dir.file("c.pt"));
   ASSERT_TRUE(b.ok()) << b.status().to_string();
-  EXPECT_DOUBLE_EQ(b->config().skip_error, 0.1);
+  EXPECT_DOUBLE_EQ(b->model().config().skip_error, 0.1);
   const auto prior = load_prior(dir.file("p.pt"));
   ASSERT_TRUE(prior.ok()) << prior.status().to_string();
   EXPECT_DOUBLE_EQ(prior->denoiser->config().skip_error, 0.1);
