@@ -53,6 +53,24 @@ Sequence merge_hands(const Sequence& body, const HandClip& right, int right_star
   return out;
 }
 
+Sequence compose_arm(const Sequence& body, const Sequence& donor, Side side) {
+  const bool left = side == Side::kLeft;
+  std::array<int, 4 + kNumHandJoints> joints{};
+  joints[0] = left ? kLeftCollar : kRightCollar;
+  joints[1] = left ? kLeftShoulder : kRightShoulder;
+  joints[2] = left ? kLeftElbow : kRightElbow;
+  joints[3] = left ? kLeftWrist : kRightWrist;
+  for (int k = 0; k < kNumHandJoints; ++k) joints[4 + k] = (left ? kLeftIndex1 : kRightIndex1) + k;
+  Sequence out = body;
+  out.has_hands = body.has_hands || donor.has_hands;
+  const int n = std::min(body.num_frames(), donor.num_frames());
+  for (int f = 0; f < n; ++f)
+    for (const int j : joints)
+      out.frames[static_cast<size_t>(f)].axis_angle[j] =
+          donor.frames[static_cast<size_t>(f)].axis_angle[j];
+  return out;
+}
+
 PenetrationTest::PenetrationTest(std::shared_ptr<const BodyModel> model)
     : model_(std::move(model)) {
   const auto& capsules = model_->capsules();

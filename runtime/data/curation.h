@@ -25,6 +25,13 @@ int ping_pong(int i, int n);
 Sequence merge_hands(const Sequence& body, const HandClip& right, int right_start,
                      const HandClip& left, int left_start);
 
+// `body` with one arm from `donor`, frame for frame over the frames both have: the local
+// rotations of that side's collar, shoulder, elbow, wrist and 15 finger joints. Everything else
+// (root, translation, spine, legs, the other arm) stays `body`'s. Arms of different captures make
+// upper-body content of a standing person that no single capture holds (both hands up, from two
+// one-hand raises), the way the hands of another capture make the fingers (prepare.h, arm_swaps).
+Sequence compose_arm(const Sequence& body, const Sequence& donor, Side side);
+
 // Finger keypoints inside body capsules other than their own hand's and forearm's.
 //
 // The capsules are a coarse body: real captures already bring the hands within a centimetre or

@@ -5,7 +5,8 @@
 //   DIR/<split>.f32           float32, little-endian, C order, (windows, frames, 508) raw
 //                             features (motion/features.h), one file per split: train, val, test
 //   DIR/<split>_windows.csv   one row per window: take, mirrored, first frame, padded frames,
-//                             hand clips merged into it
+//                             hand clips merged into it; a composite's arm and the window it
+//                             came from (prepare.h, arm_swaps)
 //   DIR/source_files.txt      every file read (path, or archive:member), one per line
 //   DIR/splits/<split>.txt    the takes of each split, one per line (split by take, never by
 //                             window)

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cctype>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -314,6 +315,57 @@ std::map<std::string, int> split_takes(Preparing& c, const std::vector<Sequence>
   return split_of;
 }
 
+// The pelvis's mean speed along the floor over a clip, m/s.
+double floor_speed_m_s(const Sequence& s) {
+  double path = 0;
+  for (size_t f = 1; f < s.frames.size(); ++f) {
+    const Eigen::Vector3f d = s.frames[f].translation - s.frames[f - 1].translation;
+    path += std::hypot(static_cast<double>(d.x()), static_cast<double>(d.z()));
+  }
+  return s.frames.size() < 2 ? 0 : path * s.fps / static_cast<double>(s.frames.size() - 1);
+}
+
+// A training window where the person stands, and its windows.csv row (from the take on).
+struct StandingWindow {
+  Sequence window;
+  std::string row;
+};
+
+// arm_swaps' composites of `standing` (prepare.h), each given to `add` with its windows.csv row:
+// the target's row with the arm and the donor's row in the last column. Draws come from their
+// own generator, so that the splits' hand merges are the same with and without composites.
+void compose_arms(const PrepareParams& params, const std::vector<StandingWindow>& standing,
+                  const PenetrationTest& penetration, PrepareReport* report,
+                  const std::function<void(const Sequence&, const std::string&)>& add) {
+  report->standing_windows += static_cast<int>(standing.size());
+  if (params.arm_swaps <= 0 || standing.size() < 2) return;
+  std::mt19937_64 rng(params.seed ^ 0x6172'6d73'7761'7073ull);  // "armswaps"
+  std::uniform_int_distribution<size_t> pick(0, standing.size() - 1);
+  const auto count =
+      static_cast<int64_t>(std::llround(params.arm_swaps * static_cast<double>(standing.size())));
+  for (int64_t i = 0; i < count; ++i) {
+    const StandingWindow& target = standing[pick(rng)];
+    const Side side = rng() % 2 == 0 ? Side::kLeft : Side::kRight;
+    const std::vector<float> baseline =
+        penetration.depths(target.window, params.merge.check_stride);
+    bool added = false;
+    for (int draw = 0; draw < std::max(params.merge.max_draws, 1) && !added; ++draw) {
+      const StandingWindow& donor = standing[pick(rng)];
+      if (&donor == &target) continue;
+      const Sequence composite = compose_arm(target.window, donor.window, side);
+      const PenetrationTest::Result check = penetration.check(
+          composite, baseline, params.merge.tolerance_m, params.merge.check_stride);
+      if (check.frames > 0) continue;
+      // The donor's row, its commas as semicolons, in the one column.
+      std::string from = donor.row;
+      std::replace(from.begin(), from.end(), ',', ';');
+      add(composite, cat(target.row, ",", side == Side::kLeft ? "left" : "right", " arm: ", from));
+      added = true;
+    }
+    (added ? report->composites : report->composites_dropped) += 1;
+  }
+}
+
 // 4-6. One split: mirror, merge hands, cut windows, encode; training windows feed `fit`.
 Status write_split(Preparing& c, int s, const std::vector<Sequence>& bodies,
                    const std::vector<HandClip>& pool, std::map<std::string, int>& split_of,
@@ -329,10 +381,11 @@ Status write_split(Preparing& c, int s, const std::vector<Sequence>& bodies,
                          cat("'", params.out_dir, "': cannot write ", name, ".f32"));
   if (s == 0) writer.fit_into(fit);
   std::ofstream csv(fs::path(params.out_dir) / (name + "_windows.csv"));
-  csv << "window,take,mirrored,start,padded,right_hand,right_start,left_hand,left_start\n";
+  csv << "window,take,mirrored,start,padded,right_hand,right_start,left_hand,left_start,arm_from\n";
   auto& counts = report.splits[s];
   int64_t window_index = 0;
   int64_t next_report = 1000;
+  std::vector<StandingWindow> standing;  // training windows arm_swaps composes
   for (const Sequence& body : bodies) {
     if (split_of[body.name] != s) continue;
     for (const bool mirror : {false, true}) {
@@ -361,9 +414,12 @@ Status write_split(Preparing& c, int s, const std::vector<Sequence>& bodies,
         const auto hand = [&](int i) {
           return i >= 0 ? pool[static_cast<size_t>(i)].name : std::string("captured");
         };
-        csv << window_index++ << "," << body.name << "," << (mirror ? 1 : 0) << "," << w.start
-            << "," << w.padded << "," << hand(merge.right_clip) << "," << merge.right_start << ","
-            << hand(merge.left_clip) << "," << merge.left_start << "\n";
+        std::string row = cat(body.name, ",", mirror ? 1 : 0, ",", w.start, ",", w.padded, ",",
+                              hand(merge.right_clip), ",", merge.right_start, ",",
+                              hand(merge.left_clip), ",", merge.left_start);
+        csv << window_index++ << "," << row << ",\n";
+        if (s == 0 && params.arm_swaps > 0 && floor_speed_m_s(window) < params.standing_speed_m_s)
+          standing.push_back({std::move(window), std::move(row)});
       }
     }
     if (counts.clips >= next_report) {
@@ -371,6 +427,11 @@ Status write_split(Preparing& c, int s, const std::vector<Sequence>& bodies,
       next_report += 1000;
     }
   }
+  compose_arms(params, standing, penetration, &report,
+               [&](const Sequence& w, const std::string& row) {
+                 writer.add(w);
+                 csv << window_index++ << "," << row << "\n";
+               });
   FUSION_RETURN_IF_ERROR(writer.finish((fs::path(params.out_dir) / (name + ".f32")).string()));
   counts.windows = writer.windows();
   c.say(cat(name, ": ", counts.takes, " takes, ", counts.clips, " clips, ", counts.windows,
@@ -480,6 +541,11 @@ Result<PrepareReport> prepare_dataset(const PrepareParams& params,
         {"merges_forced", report.merges_forced},
         {"penetration_tolerance_m", params.merge.tolerance_m},
         {"max_draws", params.merge.max_draws},
+        {"arm_swaps", params.arm_swaps},
+        {"standing_speed_m_s", params.standing_speed_m_s},
+        {"standing_training_windows", report.standing_windows},
+        {"composites", report.composites},
+        {"composites_dropped", report.composites_dropped},
         {"dropped_short_clips", report.dropped_short}}},
       {"contacts",
        {{"floor_height_m", features.floor_height_m},

@@ -7,7 +7,8 @@
 //  3. Takes are split train / val / test (shuffled with the seed, by take, never by window).
 //  4. Every body clip without captured fingers gets a random right-hand clip and the mirror of
 //     another; a merge whose fingers penetrate the body is rejected and drawn again.
-//  5. Clips are cut into windows; clips shorter than a window but longer than min_frames, that
+//  5. Clips are cut into windows (training windows where the person stands also composed, arms
+//     from two of them: arm_swaps); clips shorter than a window but longer than min_frames, that
 //     start and end at rest, are padded by holding their first and last frames.
 //  6. Features (with foot contacts from height and speed) are written per split; normalisation
 //     statistics come from the training split only.
@@ -47,6 +48,13 @@ struct PrepareParams {
   int min_frames = 45;         // shorter clips are dropped
   double pad_speed_m_s = 0.3;  // a short clip is padded only if its pelvis is slower at both ends
   bool mirror = true;
+  // Composite training windows: arm_swaps of them for each training window where the person
+  // stands (the pelvis's mean speed along the floor under standing_speed_m_s), each such a window
+  // with one arm, drawn at random, from another standing training window (compose_arm in
+  // data/curation.h); a draw whose fingers penetrate the body is drawn again, at most
+  // merge.max_draws times, then dropped. Validation and test windows are never composed. 0: none.
+  double arm_swaps = 0;
+  double standing_speed_m_s = 0.25;
   MergeParams merge;
   std::function<void(const std::string&)> progress;  // status lines; null for quiet
 };
@@ -60,6 +68,8 @@ struct PrepareReport {
   int failed_files = 0;
   std::vector<std::string> failures;  // "file: message", the first few
   int merges_accepted = 0, merges_rejected = 0, merges_forced = 0;
+  int standing_windows = 0;                    // training windows that can be composed
+  int composites = 0, composites_dropped = 0;  // arm_swaps' windows; draws that all penetrated
   int dropped_short = 0;
   double seconds = 0;
 };

@@ -24,6 +24,11 @@ grep -q "<svg" "$out/f.svg"
 "$tool" prepare --body "$data/bandai2" --hands "$data/manipnet" --out "$out/ds" --limit 5 \
   | tee "$out/prepare.txt"
 grep -q '"format": "fusion-dataset"' "$out/ds/dataset.json"
+# Composite arms: the report says how many, the header keeps it.
+"$tool" prepare --body "$data/bandai2" --hands "$data/manipnet" --out "$out/arms" --limit 5 \
+  --arm-swaps 1 | tee "$out/arms.txt"
+grep -q "composites [1-9][0-9]* for [1-9][0-9]* standing training windows" "$out/arms.txt"
+grep -q '"arm_swaps": 1.0' "$out/arms/dataset.json"
 
 # Bad arguments: exit code 2 and a message; a bad file: exit code 1 naming it.
 set +e
@@ -32,5 +37,10 @@ set +e
 printf 'HIERARCHY\nROOT Hips\n{\nOFFSET 0 zero 0\n' > "$out/bad.bvh"
 "$tool" convert "$out/bad.bvh" --out "$out/bad.npz" 2> "$out/err.txt"
 [ $? -eq 1 ] && grep -q "bad.bvh:4: expected a number, found 'zero'" "$out/err.txt" \
+  || { cat "$out/err.txt"; exit 1; }
+# A bad value: exit code 1 and the flag.
+"$tool" prepare --body "$data/bandai2" --hands "$data/manipnet" --out "$out/bad" \
+  --arm-swaps -1 2> "$out/err.txt"
+[ $? -eq 1 ] && grep -q "arm-swaps: '-1' is not a number >= 0" "$out/err.txt" \
   || { cat "$out/err.txt"; exit 1; }
 echo "fusion-data CLI: ok"

@@ -2,6 +2,7 @@
 //
 //   fusion-data prepare --body PATH... --hands PATH... --out DIR [--limit N] [--seed S]
 //                       [--split-all train|val|test] [--window N] [--stride N] [--no-mirror]
+//                       [--arm-swaps F]
 //                       [--joint-map FILE] [--exclude NAME...] [--only NAME...]
 //   fusion-data convert IN --out OUT [--joint-map FILE] [--fps F] [--session ID] [--up y|z]
 //   fusion-data fidelity FILE... [--joint-map FILE] [--up y|z]
@@ -55,6 +56,8 @@ constexpr Flag kFlags[] = {
     {"--window", "N", "prepare: frames a window (default 120)"},
     {"--stride", "N", "prepare: frames between windows"},
     {"--no-mirror", nullptr, "prepare: no mirrored copies"},
+    {"--arm-swaps", "F",
+     "prepare: F composite training windows for each standing one, an arm from another"},
     {"--joint-map", "FILE", "a JSON joint map for a skeleton not recognised"},
     {"--exclude", "NAME", "prepare: leave out body files whose name contains one", false, true},
     {"--only", "NAME", "prepare: read only body files whose name contains one", false, true},
@@ -103,6 +106,7 @@ Status run_prepare(const Flags& a) {
   p.joint_map = a.get("--joint-map");
   p.split_all = a.get("--split-all");
   p.mirror = !a.has("--no-mirror");
+  FUSION_ASSIGN_OR_RETURN(p.arm_swaps, a.number("--arm-swaps", p.arm_swaps));
   auto integer = [&](const char* flag, long fallback) -> Result<long> {
     return a.has(flag) ? to_long(flag, a.get(flag)) : Result<long>(fallback);
   };
@@ -131,6 +135,10 @@ Status run_prepare(const Flags& a) {
   }
   std::printf("  merges accepted %d, draws rejected %d, forced %d; short clips dropped %d\n",
               r.merges_accepted, r.merges_rejected, r.merges_forced, r.dropped_short);
+  if (p.arm_swaps > 0)
+    std::printf(
+        "  composites %d for %d standing training windows, %d dropped (every draw penetrated)\n",
+        r.composites, r.standing_windows, r.composites_dropped);
   return ok_status();
 }
 

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <set>
 
 #include "core/rotation.h"
 
@@ -44,6 +45,35 @@ TEST(CurationTest, PingPongNeverJumps) {
   const int expected[] = {0, 1, 2, 3, 2, 1, 0, 1, 2};
   for (int i = 0; i < 9; ++i) EXPECT_EQ(ping_pong(i, 4), expected[i]);
   EXPECT_EQ(ping_pong(5, 1), 0);
+}
+
+TEST(CurationTest, AComposedArmIsTheDonorsAndTheRestTheBodys) {
+  const Sequence body = walking_body(12);
+  Sequence donor = walking_body(15);  // the same draws as the body's: turned, to tell them apart
+  for (Pose& p : donor.frames)
+    for (Vector3f& aa : p.axis_angle) aa += Vector3f(0.1f, -0.2f, 0.3f);
+  const int left_arm[] = {kLeftCollar, kLeftShoulder, kLeftElbow, kLeftWrist};
+  for (const Side side : {Side::kLeft, Side::kRight}) {
+    const Sequence composed = compose_arm(body, donor, side);
+    ASSERT_EQ(composed.num_frames(), body.num_frames());
+    std::set<int> arm;
+    for (const int j : left_arm) arm.insert(side == Side::kLeft ? j : j + 1);  // right follows left
+    for (int k = 0; k < kNumHandJoints; ++k)
+      arm.insert((side == Side::kLeft ? kLeftIndex1 : kRightIndex1) + k);
+    ASSERT_EQ(arm.size(), 19u);
+    for (int f = 0; f < composed.num_frames(); ++f) {
+      EXPECT_EQ(composed.frames[f].translation, body.frames[f].translation);
+      for (int j = 0; j < kNumJoints; ++j)
+        EXPECT_EQ(composed.frames[f].axis_angle[j],
+                  (arm.count(j) ? donor : body).frames[f].axis_angle[j])
+            << "frame " << f << ", joint " << j;
+    }
+  }
+  // A shorter donor: the frames past its end stay the body's.
+  donor.frames.resize(5);
+  const Sequence shorter = compose_arm(body, donor, Side::kLeft);
+  EXPECT_EQ(shorter.frames[4].axis_angle[kLeftShoulder], donor.frames[4].axis_angle[kLeftShoulder]);
+  EXPECT_EQ(shorter.frames[8].axis_angle[kLeftShoulder], body.frames[8].axis_angle[kLeftShoulder]);
 }
 
 TEST(CurationTest, MergedClipKeepsTheBodysWristsExactly) {

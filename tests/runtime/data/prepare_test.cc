@@ -111,6 +111,50 @@ TEST(PrepareTest, SameSeedSameDataset) {
   }
 }
 
+std::string file_bytes(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
+TEST(PrepareTest, ArmSwapsAddCompositeTrainingWindowsAndLeaveTheOtherSplitsAlone) {
+  FUSION_REQUIRE_CAPTURES();
+  testing::ScopedTempDir dir;
+  PrepareParams plain = small(dir), composed = small(dir);
+  composed.out_dir = dir.file("composed");
+  composed.arm_swaps = 0.5;
+  const auto a = prepare_dataset(plain, body::BodyModel::default_body());
+  const auto b = prepare_dataset(composed, body::BodyModel::default_body());
+  ASSERT_TRUE(a.ok()) << a.status().to_string();
+  ASSERT_TRUE(b.ok()) << b.status().to_string();
+  EXPECT_EQ(a->composites, 0);
+  // Standing windows are looked for only to be composed; half as many composites as there are.
+  ASSERT_GT(b->standing_windows, 1);
+  EXPECT_LT(b->standing_windows, b->splits[0].windows);
+  EXPECT_EQ(a->standing_windows, 0);
+  EXPECT_EQ(b->composites + b->composites_dropped, (b->standing_windows + 1) / 2);
+  EXPECT_GT(b->composites, 0);
+  EXPECT_EQ(b->splits[0].windows, a->splits[0].windows + b->composites);
+  // Validation and test are the same bytes, and so are the training windows before the
+  // composites: the composites' draws do not disturb the hand merges.
+  for (const char* f : {"val.f32", "test.f32", "splits/train.txt", "splits/val.txt"})
+    EXPECT_EQ(file_bytes(fs::path(plain.out_dir) / f), file_bytes(fs::path(composed.out_dir) / f))
+        << f;
+  const std::string plain_train = file_bytes(fs::path(plain.out_dir) / "train.f32");
+  const std::string composed_train = file_bytes(fs::path(composed.out_dir) / "train.f32");
+  ASSERT_EQ(composed_train.size(),
+            plain_train.size() / a->splits[0].windows * b->splits[0].windows);
+  EXPECT_EQ(composed_train.substr(0, plain_train.size()), plain_train);
+  // Each composite's row names its arm and the window it came from.
+  const auto rows = lines(fs::path(composed.out_dir) / "train_windows.csv");
+  int composite_rows = 0;
+  for (const auto& row : rows) composite_rows += row.find(" arm: ") != std::string::npos ? 1 : 0;
+  EXPECT_EQ(composite_rows, b->composites);
+  std::ifstream in(fs::path(composed.out_dir) / "dataset.json");
+  const auto header = nlohmann::json::parse(in);
+  EXPECT_EQ(header["curation"]["composites"], b->composites);
+  EXPECT_EQ(header["curation"]["arm_swaps"], 0.5);
+}
+
 TEST(PrepareTest, SplitAllPutsEveryTakeInOneSplit) {
   FUSION_REQUIRE_CAPTURES();
   testing::ScopedTempDir dir;
