@@ -12,6 +12,9 @@
 # figure's mean over them, with the ratio's range (one take's figures move with the feedback
 # between ticks: a comparison of priors or settings needs several). ONLY="wave raise" streams
 # only the contents named (a quick look; the comparisons in the README stream them all).
+# ONLY=held streams the held-out categories instead (every style's take 003 of the two-hand wave
+# and raise, 14 takes; test-split takes of build/datasets/unseen, to compare priors on content
+# they were not trained on: never to choose settings).
 # REPLAY=BINARY streams with another build of fusion-replay (an earlier commit's, to compare code
 # rather than settings; name its config differently, the reports are named after the config).
 #
@@ -35,8 +38,8 @@ take() {  # the K-th validation take of that content
 only=${ONLY:-windows walk run turn wave raise}
 wanted() { [[ " $only " == *" $1 "* ]]; }
 for label in $only; do
-  [[ " windows walk run turn wave raise " == *" $label "* ]] ||
-    { echo "ONLY: unknown content '$label' (windows walk run turn wave raise)"; exit 2; }
+  [[ " windows walk run turn wave raise held " == *" $label "* ]] ||
+    { echo "ONLY: unknown content '$label' (windows walk run turn wave raise held)"; exit 2; }
 done
 clips=()
 if wanted windows; then clips+=("windows:build/datasets/seen:3.9:8:1"); fi
@@ -48,7 +51,18 @@ for k in $(seq "$takes"); do
     clips+=("${content%%:*}:$f:6:1:$k")
   done
 done
-echo "model: $model; validation split, in process, 30 Hz, head + wrists + fingertips"
+if wanted held; then
+  k=0
+  for category in wave-both-hands raise-up-both-hands; do
+    for style in active elderly exhausted feminine masculine normal youthful; do
+      f=$(find build/data/bandai2 -name "dataset-2_${category}_${style}_003.bvh" | sed -n 1p)
+      [ -n "$f" ] || { echo "unpack the captures first (tools/test.sh does)"; exit 1; }
+      k=$((k + 1))
+      clips+=("held:$f:6:1:$k")
+    done
+  done
+fi
+echo "model: $model; validation split (held: the held-out categories), in process, 30 Hz, head + wrists + fingertips"
 echo
 echo "| steps | config | clips | lower / standing | lower cm | skating % | jitter / capture's | window newest: lower cm | legs vs pelvis cm (standing) | head cm | tick ms |"
 echo "|---|---|---|---|---|---|---|---|---|---|---|"
@@ -67,7 +81,8 @@ import json, statistics, sys
 steps, name, prefix, takes, only = sys.argv[1:]
 for label in only.split():
     rs = [json.load(open(f"{prefix}-{label}-{k}.json"))
-          for k in range(1, 2 if label == "windows" else int(takes) + 1)]
+          for k in ([1] if label == "windows" else range(1, 15) if label == "held"
+                    else range(1, int(takes) + 1))]
     mean = lambda f: statistics.mean(f(r) for r in rs)
     ratios = [r["mpjpe_lower_cm"] / r["mpjpe_lower_standing_cm"] for r in rs]
     ratio = "%.2f" % statistics.mean(ratios)
