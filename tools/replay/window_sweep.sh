@@ -51,14 +51,14 @@ for k in $(seq "$takes"); do
     clips+=("${content%%:*}:$f:6:1:$k")
   done
 done
+held=0
 if wanted held; then
-  k=0
   for category in wave-both-hands raise-up-both-hands; do
     for style in active elderly exhausted feminine masculine normal youthful; do
       f=$(find build/data/bandai2 -name "dataset-2_${category}_${style}_003.bvh" | sed -n 1p)
       [ -n "$f" ] || { echo "unpack the captures first (tools/test.sh does)"; exit 1; }
-      k=$((k + 1))
-      clips+=("held:$f:6:1:$k")
+      held=$((held + 1))
+      clips+=("held:$f:6:1:$held")
     done
   done
 fi
@@ -76,13 +76,13 @@ for run_spec in "$@"; do
       --in-process "$config" --model "$model" --steps "$steps" --rate 30 --seconds "$seconds" \
       --hands tips --out "$json" > /dev/null
   done
-  python3 - "$steps" "$name" "$out/$name-$steps" "$takes" "$only" << 'PY'
+  python3 - "$steps" "$name" "$out/$name-$steps" "$takes" "$only" "$held" << 'PY'
 import json, statistics, sys
-steps, name, prefix, takes, only = sys.argv[1:]
+steps, name, prefix, takes, only, held = sys.argv[1:]
 for label in only.split():
     rs = [json.load(open(f"{prefix}-{label}-{k}.json"))
-          for k in ([1] if label == "windows" else range(1, 15) if label == "held"
-                    else range(1, int(takes) + 1))]
+          for k in range(1, 2 if label == "windows" else
+                         int(held if label == "held" else takes) + 1)]
     mean = lambda f: statistics.mean(f(r) for r in rs)
     ratios = [r["mpjpe_lower_cm"] / r["mpjpe_lower_standing_cm"] for r in rs]
     ratio = "%.2f" % statistics.mean(ratios)

@@ -27,6 +27,11 @@ std::set<std::string> lines(const fs::path& file) {
   return out;
 }
 
+std::string file_bytes(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
 PrepareParams small(const testing::ScopedTempDir& dir) {
   PrepareParams p;
   p.body_paths = {(testing::data_dir() / "bandai2").string()};
@@ -102,18 +107,8 @@ TEST(PrepareTest, SameSeedSameDataset) {
   b.out_dir = dir.file("ds2");
   ASSERT_TRUE(prepare_dataset(a, body::BodyModel::default_body()).ok());
   ASSERT_TRUE(prepare_dataset(b, body::BodyModel::default_body()).ok());
-  for (const char* f : {"train.f32", "train_windows.csv", "splits/train.txt"}) {
-    std::ifstream x(fs::path(a.out_dir) / f, std::ios::binary),
-        y(fs::path(b.out_dir) / f, std::ios::binary);
-    const std::string sx((std::istreambuf_iterator<char>(x)), {}),
-        sy((std::istreambuf_iterator<char>(y)), {});
-    EXPECT_EQ(sx, sy) << f;
-  }
-}
-
-std::string file_bytes(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), {}};
+  for (const char* f : {"train.f32", "train_windows.csv", "splits/train.txt"})
+    EXPECT_EQ(file_bytes(fs::path(a.out_dir) / f), file_bytes(fs::path(b.out_dir) / f)) << f;
 }
 
 TEST(PrepareTest, ArmSwapsAddCompositeTrainingWindowsAndLeaveTheOtherSplitsAlone) {
