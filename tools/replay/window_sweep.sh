@@ -16,7 +16,8 @@
 # and raise, 14 takes; test-split takes of build/datasets/unseen, to compare priors on content
 # they were not trained on: never to choose settings).
 # REPLAY=BINARY streams with another build of fusion-replay (an earlier commit's, to compare code
-# rather than settings; name its config differently, the reports are named after the config).
+# rather than settings; name its config differently, the reports are named after the model and
+# the config).
 #
 #   [TAKES=N] tools/replay/window_sweep.sh [MODEL] STEPS:CONFIG...
 #
@@ -69,14 +70,15 @@ echo "|---|---|---|---|---|---|---|---|---|---|---|"
 for run_spec in "$@"; do
   steps=${run_spec%%:*} config=${run_spec#*:}
   name=$(basename "$config" .json)
+  prefix=$out/$(basename "$model" .pt)-$name-$steps
   for clip in "${clips[@]}"; do
     IFS=: read -r label source seconds sessions k <<< "$clip"
-    json="$out/$name-$steps-$label-$k.json"
+    json="$prefix-$label-$k.json"
     "${REPLAY:-build/bin/fusion-replay}" --source "$source" --split val --sessions "$sessions" \
       --in-process "$config" --model "$model" --steps "$steps" --rate 30 --seconds "$seconds" \
       --hands tips --out "$json" > /dev/null
   done
-  python3 - "$steps" "$name" "$out/$name-$steps" "$takes" "$only" "$held" << 'PY'
+  python3 - "$steps" "$name" "$prefix" "$takes" "$only" "$held" << 'PY'
 import json, statistics, sys
 steps, name, prefix, takes, only, held = sys.argv[1:]
 for label in only.split():
