@@ -535,8 +535,7 @@ body::Pose Session::held_pose_locked(const Observation& o) const {
   const StreamParams& params = model_.params();
   const int64_t newest_us =
       answer_from_us_ + static_cast<int64_t>(answer_frames_.size() - 1) * kFrameUs;
-  if (params.head_yaw_follow <= 0 || !(o.parts & kPartHead) || o.time_us <= newest_us)
-    return pose;
+  if (params.head_yaw_follow <= 0 || !(o.parts & kPartHead) || o.time_us <= newest_us) return pose;
   const Observation then = buffer_.sample(newest_us, static_cast<int64_t>(params.max_gap_s * 1e6));
   if (!(then.parts & kPartHead)) return pose;
   float turn = heading_angle<float>(o.head_rotation) - heading_angle<float>(then.head_rotation);

@@ -851,8 +851,8 @@ TEST_F(SolverTest, BetweenTicksTheHeldBodyTurnsWithTheHead) {
       return heading_angle<float>(axis_angle_to_matrix<float>(f.pose.axis_angle[body::kPelvis]));
     };
     const float before = heading(send(s, 3 * kFrameUs));
-    const BodyFrame after = s.observe(tracker_input(model.body(), turned, kVr, 4 * kFrameUs),
-                                      4 * kFrameUs);
+    const BodyFrame after =
+        s.observe(tracker_input(model.body(), turned, kVr, 4 * kFrameUs), 4 * kFrameUs);
     const float moved = std::remainder(heading(after) - before, 2 * static_cast<float>(M_PI));
     EXPECT_NEAR(moved, static_cast<float>(follow) * turn, 0.05f) << "follow " << follow;
     // Either way the head is where the headset says.
