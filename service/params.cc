@@ -137,7 +137,6 @@ Status apply_config(const std::string& path, ServeParams* p) {
     run(get(js, "ramp_frames", &sp.ramp_frames, &stream_seen));
     run(get(js, "bf16", &sp.bf16, &stream_seen));
     run(get(js, "lookahead_frames", &sp.lookahead_frames, &stream_seen));
-    run(get(js, "head_yaw_follow", &sp.head_yaw_follow, &stream_seen));
     run(get(js, "recentre_m", &sp.recentre_m, &stream_seen));
     run(get(js, "foot_lock", &sp.foot_lock, &stream_seen));
     run(get(js, "foot_plant_m", &sp.foot_plant_m, &stream_seen));
@@ -182,13 +181,13 @@ Status validate(const ServeParams& p) {
       !(s.foot_plant_m < s.foot_release_m) || s.foot_release_s < 0 || !(s.foot_follow_mps >= 0) ||
       !(s.foot_step_m >= 0) || s.foot_step_m > 0.5 || !(s.foot_reach >= 1.0) ||
       s.foot_reach > 1.5 || !(s.speed_fit >= 0) || s.speed_fit > 2 || !(s.speed_fit_min_mps >= 0) ||
-      s.speed_fit_min_mps > 2 || !(s.head_yaw_follow >= 0) || s.head_yaw_follow > 1)
+      s.speed_fit_min_mps > 2)
     return bad(cat("stream: noise_t must be in [1, ", diffusion::kDiffusionSteps - 1,
                    "], past_noise_t in [0, noise_t], ramp_frames in [1, window] and ",
                    "lookahead_frames in [0, window - 2 hop], recentre_m positive, foot_plant_m ",
                    "below foot_release_m, foot_release_s and foot_follow_mps at least 0, ",
                    "foot_step_m in [0, 0.5], foot_reach in [1, 1.5], speed_fit and "
-                   "speed_fit_min_mps in [0, 2], head_yaw_follow in [0, 1]"));
+                   "speed_fit_min_mps in [0, 2]"));
   if (!(s.smoothing.min_cutoff_hz > 0) || !(s.smoothing.beta >= 0))
     return bad("stream: smoothing_min_cutoff_hz must be positive, smoothing_beta at least 0");
   for (const float b : p.betas)

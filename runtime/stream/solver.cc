@@ -367,7 +367,7 @@ BodyFrame Session::observe(const TrackerInput& input, int64_t now_us) {
         (user.parts & before.parts & kPartHead)
             ? (user.head - before.head).norm() / (static_cast<float>(kHeadSpeedUs) * 1e-6f)
             : 0.0f;
-    base = pose_filter_.filter(held_pose_locked(o), head_speed, o.time_us, params.smoothing);
+    base = pose_filter_.filter(pose_at(o.time_us), head_speed, o.time_us, params.smoothing);
   } else {
     base = standing_under(model_, o);
   }
@@ -527,22 +527,6 @@ body::Pose Session::pose_at(int64_t time_us) const {
   for (int j = 0; j < body::kNumJoints; ++j)
     pose.axis_angle[j] =
         quaternion_to_axis_angle<float>(a.rotations[j].slerp(w, b.rotations[j]).coeffs());
-  return pose;
-}
-
-body::Pose Session::held_pose_locked(const Observation& o) const {
-  body::Pose pose = pose_at(o.time_us);
-  const StreamParams& params = model_.params();
-  const int64_t newest_us =
-      answer_from_us_ + static_cast<int64_t>(answer_frames_.size() - 1) * kFrameUs;
-  if (params.head_yaw_follow <= 0 || !(o.parts & kPartHead) || o.time_us <= newest_us) return pose;
-  const Observation then = buffer_.sample(newest_us, static_cast<int64_t>(params.max_gap_s * 1e6));
-  if (!(then.parts & kPartHead)) return pose;
-  float turn = heading_angle<float>(o.head_rotation) - heading_angle<float>(then.head_rotation);
-  turn = std::remainder(turn, 2 * static_cast<float>(M_PI));
-  const Matrix3f root = yaw_matrix<float>(static_cast<float>(params.head_yaw_follow) * turn) *
-                        axis_angle_to_matrix<float>(pose.axis_angle[body::kPelvis]);
-  pose.axis_angle[body::kPelvis] = matrix_to_axis_angle<float>(root);
   return pose;
 }
 

@@ -109,10 +109,6 @@ struct StreamParams {
   // 0 (answers between ticks hold the newest solved frame): with today's prior the guessed
   // frames raise the answered stream's skating (README, streaming designs).
   int lookahead_frames = 0;
-  // Between ticks the answers hold the window's newest frame; this fraction of the tracked
-  // head's turn about the vertical since that frame turns the held body with it (0: off), so a
-  // body that turns does not lag its head by up to a hop. The same for a predicted display time.
-  double head_yaw_follow = 0;
   // A head that moves further than this between two frames, and faster than a person can
   // (10 m/s), was moved by the app (an OpenXR reference-space recentre, a teleport): the
   // session re-anchors, dropping its window and history, and starts again where the head is.
@@ -311,8 +307,6 @@ class Session {
   std::vector<AnswerFrame> answer_frames_;
   int64_t answer_from_us_ = 0;
   body::Pose pose_at(int64_t time_us) const;
-  // pose_at(o.time_us), turned with the head since the window's newest frame (head_yaw_follow).
-  body::Pose held_pose_locked(const Observation& o) const;
   Timings solve_;
   int64_t solved_at_us_ = 0;
   std::array<int64_t, 2> wrist_since_us_{-1, -1};  // when each wrist was regained

@@ -825,41 +825,6 @@ TEST_F(SolverTest, FramesAreAnsweredFromTheWindowAtTheirOwnTime) {
   }
 }
 
-TEST_F(SolverTest, BetweenTicksTheHeldBodyTurnsWithTheHead) {
-  // The body turns half a radian on the spot after the window was solved. The answers hold the
-  // window's newest frame until the next tick: following the head, its pelvis turns with the
-  // head; not following, it stays where the window had it (only the head joint turns).
-  const float turn = 0.5f;
-  const Matrix3f r = yaw_matrix<float>(turn);
-  body::FkFrame turned = truth_;
-  const Vector3f about = truth_.positions[body::kHead];
-  for (int k = 0; k < body::kNumKeypoints; ++k) {
-    turned.positions[k] = r * (truth_.positions[k] - about) + about;
-    turned.rotations[k] = r * truth_.rotations[k];
-  }
-  for (const double follow : {1.0, 0.0}) {
-    StreamParams params = model_->params();
-    params.head_yaw_follow = follow;
-    params.foot_lock = false;
-    params.smoothing.enabled = false;
-    const StreamModel model(testing::standing_prior(0.1), body::BodyModel::default_body(), params);
-    Session s(model, 0, 1);
-    for (int i = 0; i < 4; ++i) send(s, i * kFrameUs);
-    Session* batch[] = {&s};
-    ASSERT_EQ(tick(model, batch, 1, 0).sessions, 1);
-    const auto heading = [](const BodyFrame& f) {
-      return heading_angle<float>(axis_angle_to_matrix<float>(f.pose.axis_angle[body::kPelvis]));
-    };
-    const float before = heading(send(s, 3 * kFrameUs));
-    const BodyFrame after =
-        s.observe(tracker_input(model.body(), turned, kVr, 4 * kFrameUs), 4 * kFrameUs);
-    const float moved = std::remainder(heading(after) - before, 2 * static_cast<float>(M_PI));
-    EXPECT_NEAR(moved, static_cast<float>(follow) * turn, 0.05f) << "follow " << follow;
-    // Either way the head is where the headset says.
-    EXPECT_LT((after.keypoints[body::kHead] - turned.positions[body::kHead]).norm(), 0.01f);
-  }
-}
-
 TEST(StepController, FewerStepsWhenTicksOverrunMoreWhenFast) {
   StreamParams p;
   p.min_steps = 1;
