@@ -98,9 +98,17 @@ Result<nlohmann::json> reconstruction_curve(const diffusion::Prior& prior,
   // levels: (n) or (n, scored).
   auto measure = [&](const std::string& name, const at::Tensor& levels) {
     torch::NoGradGuard no_grad;
-    const at::Tensor predicted =
-        prior.denoiser->forward(schedule.add_noise(x0, noise, levels), levels);
+    const at::Tensor noised = schedule.add_noise(x0, noise, levels);
+    const at::Tensor predicted = prior.denoiser->forward(noised, levels);
     const at::Tensor denormalised = predicted * prior.std + prior.mean;
+    // The noised input's own estimate of x0, x_t / sqrt(abar): what a network that passed its
+    // input through would give (the floor of the nearly clean levels for any skip path).
+    at::Tensor root_abar =
+        schedule.alpha_bar().index_select(0, levels.flatten()).sqrt().to(noised.scalar_type());
+    root_abar = root_abar.view(levels.dim() == 1 ? std::vector<int64_t>{n, 1, 1}
+                                                 : std::vector<int64_t>{n, scored, 1});
+    const motion::ReconstructionErrors input =
+        motion::reconstruction_errors(body, noised / root_abar * prior.std + prior.mean, clean);
     std::optional<motion::ReconstructionErrors> in_context;
     if (crop > 0) {
       // The rest of the window at the last frame's level.
@@ -151,12 +159,13 @@ Result<nlohmann::json> reconstruction_curve(const diffusion::Prior& prior,
                     {"last_frame_cm", e.last_frame_cm},
                     {"true_root_mpjpe_cm", pose.mpjpe_cm},
                     {"true_root_body_mpjpe_cm", pose.body_mpjpe_cm},
+                    {"input_mpjpe_cm", input.mpjpe_cm},
                     {"block_mse", blocks}});
     std::printf(
         "  %-10s MPJPE %6.2f cm  body %6.2f  root-relative %6.2f  last frame %6.2f  "
-        "true root %6.2f (body %6.2f)\n             normalised MSE:%s\n",
+        "true root %6.2f (body %6.2f)  the input's own %6.2f\n             normalised MSE:%s\n",
         name.c_str(), e.mpjpe_cm, e.body_mpjpe_cm, e.root_relative_cm, e.last_frame_cm,
-        pose.mpjpe_cm, pose.body_mpjpe_cm, block_text.c_str());
+        pose.mpjpe_cm, pose.body_mpjpe_cm, input.mpjpe_cm, block_text.c_str());
     if (in_context) {
       rows.back()["in_context_mpjpe_cm"] = in_context->mpjpe_cm;
       rows.back()["in_context_body_mpjpe_cm"] = in_context->body_mpjpe_cm;
