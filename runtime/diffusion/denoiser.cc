@@ -163,6 +163,22 @@ void Denoiser::set_skip_error(double s) {
   impl_->net->set_skip(s);
 }
 
+std::array<at::Tensor, 3> Denoiser::feature_projections() const {
+  const DenoiserNet& net = *impl_->net;
+  return {net.input->weight, net.output->weight, net.output->bias};
+}
+
+void Denoiser::rescale_features(const at::Tensor& k) {
+  FUSION_CHECK(k.dim() == 1 && k.size(0) == config_.feature_dim && (k > 0).all().item<bool>(),
+               "one positive factor per feature");
+  torch::NoGradGuard no_grad;
+  const auto [in, out, bias] = feature_projections();
+  const at::Tensor f = k.to(in.options());
+  in.div_(f.unsqueeze(0));
+  out.mul_(f.unsqueeze(1));
+  bias.mul_(f);
+}
+
 void Denoiser::train(bool on) { impl_->net->train(on); }
 bool Denoiser::is_training() const { return impl_->net->is_training(); }
 

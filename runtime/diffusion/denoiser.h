@@ -26,6 +26,7 @@
 
 #include <ATen/core/Tensor.h>
 
+#include <array>
 #include <memory>
 #include <string>
 #include <vector>
@@ -50,6 +51,13 @@ class Denoiser {
 
   // Replaces the config's skip_error (a branch of a trained model: the weights stay).
   void set_skip_error(double s);
+  // The same function of the unnormalised motion when feature d is normalised by std_d / k_d
+  // instead of std_d (k: (D,) positive): the input projection's column d divided by k_d, the
+  // output projection's row d and bias multiplied by it.
+  void rescale_features(const at::Tensor& k);
+  // The input projection's weight (width, D) and the output projection's weight (D, width) and
+  // bias (D): what rescale_features() changes.
+  std::array<at::Tensor, 3> feature_projections() const;
   std::vector<at::Tensor> parameters() const;
   int64_t parameter_count() const;
   // Training mode turns dropout on; evaluation (the default after loading) turns it off.

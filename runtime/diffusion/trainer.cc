@@ -270,6 +270,30 @@ void Trainer::set_skip_error(double s) {
   ema_->set_skip_error(s);
 }
 
+void Trainer::rescale_features(const at::Tensor& k) {
+  torch::NoGradGuard no_grad;
+  model_->rescale_features(k);
+  ema_->rescale_features(k);
+  std_ = std_ / k.to(std_.options());
+  // A weight w becomes c w (c = 1/k on the input's columns, k on the output's rows): its
+  // gradient becomes g / c, so Adam's first moment is divided by c and its second by c^2.
+  const auto [in, out, bias] = model_->feature_projections();
+  const at::Tensor f = k.to(in.options());
+  const std::pair<at::Tensor, at::Tensor> changed[] = {
+      {in, f.unsqueeze(0)}, {out, 1 / f.unsqueeze(1)}, {bias, 1 / f}};
+  auto& states = optimizer_->adam.state();
+  int scaled = 0;
+  for (const auto& [weight, gradient_gain] : changed) {
+    const auto found = states.find(c10::guts::to_string(weight.unsafeGetTensorImpl()));
+    if (found == states.end()) continue;  // no step yet
+    auto& state = static_cast<torch::optim::AdamWParamState&>(*found->second);
+    state.exp_avg().mul_(gradient_gain);
+    state.exp_avg_sq().mul_(gradient_gain * gradient_gain);
+    ++scaled;
+  }
+  FUSION_CHECK(step_ == 0 || scaled == 3, "AdamW's moments of the rescaled projections");
+}
+
 void Trainer::update_average() {
   torch::NoGradGuard no_grad;
   const double n = static_cast<double>(step_);

@@ -76,6 +76,9 @@ constexpr Flag kFlags[] = {
     {"--min-level", "T", "train only noise levels T and up (on a resume: with --restart-schedule)"},
     {"--skip-error", "S",
      "a skip path for the nearly clean levels, F's error S (on a resume: with --restart-schedule)"},
+    {"--rescale-root", "K",
+     "the pelvis's place normalised by its spread / K from here (a resume with "
+     "--restart-schedule; once per branch)"},
 };
 constexpr int kValidationWindows = 128;
 constexpr int kCurveWindows = 32;  // of the validation batch, for the reconstruction curve
@@ -356,11 +359,12 @@ Result<Started> fresh_trainer(const Flags& a, const data::Dataset& dataset,
 Result<Started> resumed_trainer(const Flags& a, const diffusion::ExtraLosses& extra) {
   const std::string path = a.get("--resume");
   const bool restart = a.has("--restart-schedule");
-  for (const char* ignored : {"--config", "--batch", "--lr", "--seed", "--warmup", "--decay-steps",
-                              "--frame-noise", "--precision", "--min-level", "--skip-error"}) {
+  for (const char* ignored :
+       {"--config", "--batch", "--lr", "--seed", "--warmup", "--decay-steps", "--frame-noise",
+        "--precision", "--min-level", "--skip-error", "--rescale-root"}) {
     const std::string_view flag = ignored;
     if (restart && (flag == "--lr" || flag == "--warmup" || flag == "--decay-steps" ||
-                    flag == "--min-level" || flag == "--skip-error"))
+                    flag == "--min-level" || flag == "--skip-error" || flag == "--rescale-root"))
       continue;
     if (a.has(ignored))
       std::fprintf(stderr, "fusion-train: %s ignored: a resumed run keeps its checkpoint's\n",
@@ -384,6 +388,18 @@ Result<Started> resumed_trainer(const Flags& a, const diffusion::ExtraLosses& ex
       FUSION_ASSIGN_OR_RETURN(const double s, skip_error(a));
       trainer.set_skip_error(s);
       std::fprintf(stderr, "fusion-train: a skip path with F's error %.3g from here\n", s);
+    }
+    if (a.has("--rescale-root")) {
+      // The pelvis's place in the window's canonical frame (the joint positions' entry 0): its
+      // spread is the window's travel, so at a given level its noise is metres' worth where the
+      // rest of the body's is centimetres'; a finer scale keeps the root path more of its signal.
+      FUSION_ASSIGN_OR_RETURN(const double k, a.positive_number("--rescale-root", 1));
+      at::Tensor factor = torch::ones({trainer.mean().size(0)});
+      factor.slice(0, motion::kJointPositions, motion::kJointPositions + 3).fill_(k);
+      trainer.rescale_features(factor);
+      std::fprintf(stderr,
+                   "fusion-train: the pelvis's place normalised by its spread / %.3g from here\n",
+                   k);
     }
     std::fprintf(stderr,
                  "fusion-train: schedule restarted at step %lld: peak %.3g after %d warm-up "

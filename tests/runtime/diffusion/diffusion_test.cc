@@ -375,6 +375,40 @@ TEST(TrainerTest, ABranchWithASkipPathKeepsItsWeightsAndSavesIt) {
   EXPECT_TRUE(prior->denoiser->forward(x, t).allclose(a.averaged_model().forward(x, t)));
 }
 
+TEST(TrainerTest, RescaledFeaturesAreTheSameFunctionOfTheMotionAndAreSaved) {
+  testing::ScopedTempDir dir;
+  torch::manual_seed(8);
+  TrainOptions o;
+  o.batch = 8;
+  const at::Tensor mean = torch::randn({6}), std = torch::rand({6}) + 0.5;
+  Trainer a(toy_config(), o, mean, std);
+  a.set_skip_error(0.1);
+  const at::Tensor data = toy_data(16);
+  for (int s = 0; s < 2; ++s) step_on_batch(a, data, s);
+  // x0 of a noised motion, in the motion's own units, at a nearly clean and a noisy level.
+  const at::Tensor motion = torch::randn({2, 8, 6});
+  const at::Tensor t = torch::tensor({3, 200}, torch::kLong);
+  const auto x0 = [&](const Trainer& tr, const Denoiser& d) {
+    return d.forward((motion - tr.mean()) / tr.std(), t) * tr.std() + tr.mean();
+  };
+  const at::Tensor trained = x0(a, a.model()), averaged = x0(a, a.averaged_model());
+  const at::Tensor k = torch::tensor({1.0f, 3.0f, 1.0f, 1.0f, 0.5f, 1.0f});
+  a.rescale_features(k);
+  EXPECT_TRUE(a.std().allclose(std / k));
+  EXPECT_TRUE(x0(a, a.model()).allclose(trained, 1e-5, 1e-5));
+  EXPECT_TRUE(x0(a, a.averaged_model()).allclose(averaged, 1e-5, 1e-5));
+  // It trains on, and the scale is the checkpoint's and the inference file's.
+  EXPECT_TRUE(std::isfinite(step_on_batch(a, data, 0)));
+  ASSERT_TRUE(a.save(dir.file("c.pt"), "{}").ok());
+  ASSERT_TRUE(a.export_prior(dir.file("p.pt"), "{}").ok());
+  auto b = Trainer::resume(dir.file("c.pt"));
+  ASSERT_TRUE(b.ok()) << b.status().to_string();
+  EXPECT_TRUE(b->std().allclose(std / k));
+  const auto prior = load_prior(dir.file("p.pt"));
+  ASSERT_TRUE(prior.ok()) << prior.status().to_string();
+  EXPECT_TRUE(prior->std.allclose(std / k));
+}
+
 TEST(TrainerTest, PriorsUseTheAveragedWeights) {
   testing::ScopedTempDir dir;
   torch::manual_seed(6);
