@@ -118,8 +118,8 @@ class Trainer {
   // Feature d normalised by std_d / k_d from here (k: (D,) positive; a branch): the statistics,
   // the trained and the averaged model (Denoiser::rescale_features: the same function of the
   // motion) and AdamW's moments of the changed weights (to their new gradients' scale) change
-  // together. The x0 loss then weighs feature d k_d^2 times as
-  // much, and the noise at a level is 1 / k_d of what it was in the feature's own units.
+  // together. The x0 loss then weighs feature d k_d^2 times as much, and the noise at a level
+  // is 1 / k_d of what it was in the feature's own units.
   void rescale_features(const at::Tensor& k);
   const at::Tensor& mean() const { return mean_; }
   const at::Tensor& std() const { return std_; }

@@ -338,6 +338,10 @@ Result<double> skip_error(const Flags& a) {
 // A new trainer: the --config denoiser on the dataset's normalisation, with the flags' options.
 Result<Started> fresh_trainer(const Flags& a, const data::Dataset& dataset,
                               const diffusion::ExtraLosses& extra) {
+  if (a.has("--rescale-root"))
+    return Status::error(ErrorCode::kInvalidArgument,
+                         "--rescale-root: only a branch of a trained run (--resume with "
+                         "--restart-schedule); a fresh run's statistics are its dataset's");
   FUSION_ASSIGN_OR_RETURN(diffusion::DenoiserConfig config,
                           diffusion::denoiser_config(a.get("--config")));
   if (a.has("--skip-error")) {
