@@ -65,6 +65,17 @@ if "$bin/fusion-train" --data "$out/ds" --steps 35 --out "$out/m.pt" --resume "$
   echo "--min-level 300 accepted"; exit 1
 fi
 grep -q -- "--min-level 300: expected a whole level below 300" "$out/bad_level.txt"
+# A branch with the pelvis at a finer scale; a fresh run, whose statistics are its dataset's,
+# refuses it.
+"$bin/fusion-train" --data "$out/ds" --steps 35 --out "$out/rs.pt" --resume "$out/m.pt" \
+  --restart-schedule --rescale-root 2 2> "$out/rescale.txt"
+grep -q "the pelvis's place normalised by its spread / 2 from here" "$out/rescale.txt"
+grep -q "step 35/35" "$out/rescale.txt"
+if "$bin/fusion-train" --data "$out/ds" --config tiny --steps 2 --out "$out/rf.pt" --batch 4 \
+  --rescale-root 2 2> "$out/bad_rescale.txt"; then
+  echo "--rescale-root accepted on a fresh run"; exit 1
+fi
+grep -q -- "--rescale-root: only a branch of a trained run" "$out/bad_rescale.txt"
 # Sub-window steps (--crop-frames): the flags are kept in the checkpoint, and a resume without
 # them goes on with them; the 40-frame curve is measured alone and in context.
 "$bin/fusion-train" --data "$out/ds" --config tiny --steps 6 --out "$out/c.pt" --batch 4 \
