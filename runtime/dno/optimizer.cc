@@ -25,6 +25,8 @@ double learning_rate(const Stage& s, int step) {
   return lr;
 }
 
+constexpr double kFastFootWeight = 100;
+
 Stage stage(int steps, int k, double lr, int warmup, int decay, double prior_weight,
             double foot_weight = -1) {
   Stage s;
@@ -57,15 +59,25 @@ Schedule fast_schedule() {
   // tracked points was 6.9x as jerky as the capture (validation, 8 windows); at 100 it is 1.7x,
   // the tracked points 1.11 cm against 1.03 and the lower body level. Smoothing the first stage
   // too cost tracking and legs for little less jitter (README, "Smoothness").
-  Stage refine = stage(80, 2, 1e-2, 10, 20, 0.1);
+  // The foot-skating term is a mean square velocity in m^2 a frame^2: a foot sliding at 0.5 m/s
+  // scores 3e-4 where a tracked point 2 cm off scores 0.02, so at the paper's 0.5 and 0.1 it
+  // weighed nothing and bodies that only their hands steer slid their feet (objects 27%). At
+  // 100 in both stages the validation VR task skated 0.3% (3.7%) for the same errors, and a
+  // single wrist 3.8% (12.8%) for 1 cm more on the legs; 300 lost the tracked points (README,
+  // "The foot-skating weight").
+  Stage refine = stage(80, 2, 1e-2, 10, 20, 0.1, kFastFootWeight);
   refine.weights[kSmoothness] = 100;
-  return {"fast", {stage(80, 2, 4e-2, 5, 20, 0.5), refine}, 0};
+  return {"fast", {stage(80, 2, 4e-2, 5, 20, 0.5, kFastFootWeight), refine}, 0};
 }
 
 Schedule plans_schedule() {
-  // `fast` with the foot-skating term at 5 in both stages: with no tracked feet a plan's body
-  // otherwise sways. Chosen over 2 and fast's 0.5/0.1 on half of the plan library (README).
-  return {"plans", {stage(80, 2, 4e-2, 5, 20, 0.5, 5), stage(80, 2, 1e-2, 10, 20, 0.1, 5)}, 0};
+  // `fast` without the smoothness term: with no tracked feet a plan's body otherwise sways. The
+  // foot weight was 5 (chosen over 2 and 0.5/0.1 on half of the plan library); 100, fast's,
+  // met as many plans on that half (9 of 12) and took its skating from 1.4% to 0.1% (README).
+  return {"plans",
+          {stage(80, 2, 4e-2, 5, 20, 0.5, kFastFootWeight),
+           stage(80, 2, 1e-2, 10, 20, 0.1, kFastFootWeight)},
+          0};
 }
 
 Result<Schedule> schedule(const std::string& name_or_file) {

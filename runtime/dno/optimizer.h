@@ -53,10 +53,10 @@ struct Schedule {
 // 0.5/0.5/0.5/1 then 0.1/0.1/0.1/1 (decorrelation 1, other task terms 1 in both).
 Schedule paper_schedule();
 // The same shape with 1/50 of the network passes: 2 stages of 80 steps at K = 2, the second
-// with the smoothness term at 100.
+// with the smoothness term at 100, and the foot-skating term at 100 in both.
 Schedule fast_schedule();
-// `fast`'s stages without the smoothness term and with the foot-skating weight at 5 in both,
-// for the applications (self-contact plans), whose feet nothing tracks.
+// `fast`'s stages without the smoothness term, for the applications (self-contact plans, objects),
+// whose feet nothing tracks.
 Schedule plans_schedule();
 // "paper", "fast", "plans", or a JSON file: {"name": ..., "tolerance": ..., "bf16": ...,
 // "stages": [{"steps": ..., "ddim_steps": ..., "learning_rate": ..., "warmup": ..., "decay": ...,

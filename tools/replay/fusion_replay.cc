@@ -498,7 +498,7 @@ const std::array<JitterPart, kJitterParts>& jitter_parts() {
 struct StreamQuality {
   double skating = 0, capture_skating = 0, jitter = 0, capture_jitter = 0;
   std::array<double, kJitterParts> part_jitter{}, capture_part_jitter{};
-  double contact_height_sum_m = 0;
+  double contact_height_sum_m = 0, contact_height_signed_sum_m = 0;
   int64_t frames = 0, contact_frames = 0;
 
   void merge(const StreamQuality& q) {
@@ -517,6 +517,7 @@ struct StreamQuality {
       capture_part_jitter[i] = weighted(capture_part_jitter[i], q.capture_part_jitter[i]);
     }
     contact_height_sum_m += q.contact_height_sum_m;
+    contact_height_signed_sum_m += q.contact_height_signed_sum_m;
     frames += q.frames;
     contact_frames += q.contact_frames;
   }
@@ -558,7 +559,9 @@ StreamQuality stream_quality(
       const Eigen::Vector3f& c = captured[i][foot];
       const double speed = static_cast<double>((c - captured[i - 1][foot]).norm()) * rate;
       if (c.y() >= 0.08f || speed >= 0.3) continue;
-      q.contact_height_sum_m += std::abs(static_cast<double>(answered[i][foot].y() - c.y()));
+      const double above_m = static_cast<double>(answered[i][foot].y() - c.y());
+      q.contact_height_sum_m += std::abs(above_m);
+      q.contact_height_signed_sum_m += above_m;
       ++q.contact_frames;
     }
   }
@@ -906,6 +909,9 @@ json figures(const SessionReport& all, const StreamQuality& quality, const Optio
   }
   report["foot_contact_height_error_cm"] =
       mean_cm(quality.contact_height_sum_m, quality.contact_frames);
+  // Its sign: positive where the answered feet are above the capture's on average.
+  report["foot_contact_height_bias_cm"] =
+      mean_cm(quality.contact_height_signed_sum_m, quality.contact_frames);
   // The body height the answers were at: the truth is the clip's body at --scale.
   const double truth_m = o.scale * model.height_m();
   report["look_ahead_ms"] = 1e3 * o.look_ahead_s;
@@ -1229,14 +1235,15 @@ void print_summary(const json& report, const Merged& m, int sessions) {
   std::printf(
       "%lld frames sent, %lld poses back; latency p50 %.2f ms p99 %.2f ms; tracked %.2f cm, "
       "MPJPE %.2f cm (body %.2f, lower %.2f cm; standing legs %.2f cm); skating %.1f%% "
-      "(capture %.1f%%), jitter %.0f (capture %.0f), feet in contact off by %.2f cm\n",
+      "(capture %.1f%%), jitter %.0f (capture %.0f), feet in contact off by %.2f cm (mean %+.2f)\n",
       static_cast<long long>(m.all.sent), static_cast<long long>(m.all.received),
       report["latency_ms_p50"].get<double>(), report["latency_ms_p99"].get<double>(),
       report["tracked_error_cm"].get<double>(), report["mpjpe_cm"].get<double>(),
       report["mpjpe_body_cm"].get<double>(), report["mpjpe_lower_cm"].get<double>(),
       report["mpjpe_lower_standing_cm"].get<double>(), 100 * m.quality.skating,
       100 * m.quality.capture_skating, m.quality.jitter, m.quality.capture_jitter,
-      report["foot_contact_height_error_cm"].get<double>());
+      report["foot_contact_height_error_cm"].get<double>(),
+      report["foot_contact_height_bias_cm"].get<double>());
 }
 
 // In process: the solved windows' lower body against the capture at a few frame ages, on stdout.

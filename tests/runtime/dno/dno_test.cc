@@ -173,13 +173,15 @@ TEST(OptimizerTest, SchedulesAreData) {
   for (const auto& st : paper->stages) paper_passes += st.steps * st.ddim_steps;
   for (const auto& st : fast->stages) fast_passes += st.steps * st.ddim_steps;
   EXPECT_LE(fast_passes * 50, paper_passes);
+  // fast weighs the feet's slide at 100 in both stages, the paper at its own 0.5 then 0.1.
+  for (const auto& st : fast->stages) EXPECT_DOUBLE_EQ(st.weights.at("foot"), 100);
   // Only fast's second stage smooths; the paper's schedule and the plans' do not.
   EXPECT_EQ(fast->stages[0].weights.count("smoothness"), 0u);
   EXPECT_DOUBLE_EQ(fast->stages[1].weights.at("smoothness"), 100);
   for (const auto& st : paper->stages) EXPECT_EQ(st.weights.count("smoothness"), 0u);
   const auto plans = schedule("plans");
   ASSERT_TRUE(plans.ok());
-  EXPECT_DOUBLE_EQ(plans->stages[1].weights.at("foot"), 5);
+  EXPECT_DOUBLE_EQ(plans->stages[1].weights.at("foot"), fast->stages[1].weights.at("foot"));
   EXPECT_EQ(plans->stages[1].ddim_steps, fast->stages[1].ddim_steps);
   EXPECT_EQ(plans->stages[1].weights.count("smoothness"), 0u);
   EXPECT_NE(schedule("slow").status().message().find("not paper, fast, plans"), std::string::npos);
