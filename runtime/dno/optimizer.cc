@@ -64,7 +64,7 @@ Schedule fast_schedule() {
   // weighed nothing and bodies that only their hands steer slid their feet (objects 27%). At
   // 100 in both stages the validation VR task skated 0.3% (3.7%) for the same errors, and a
   // single wrist 3.8% (12.8%) for 1 cm more on the legs; 300 lost the tracked points (README,
-  // "The foot-skating weight").
+  // "Feet that slide under DNO").
   Stage refine = stage(80, 2, 1e-2, 10, 20, 0.1, kFastFootWeight);
   refine.weights[kSmoothness] = 100;
   return {"fast", {stage(80, 2, 4e-2, 5, 20, 0.5, kFastFootWeight), refine}, 0};
