@@ -19,6 +19,12 @@ head -3 "$out/walk_smplx.bvh" | grep -q "ROOT pelvis"
 "$tool" fidelity "$out/walk_smplx.bvh" | tee "$out/fidelity.txt"
 awk '/legs|arms|spine/ { if ($NF + 0 > 0.05) { print "error too large: " $0; exit 1 } }' \
   "$out/fidelity.txt"
+# A captured walk: the pelvis at walking pace, the feet planted (low, and not sliding while low).
+"$tool" feet "$out/walk_smplx.bvh" | tee "$out/feet.txt"
+feet=$(sed -n 's/.*skating \([0-9.]*\)%, feet below 5 cm on \([0-9]*\)% .* the pelvis \([0-9.]*\) cm.*/\1 \2 \3/p' \
+  "$out/feet.txt")
+[ -n "$feet" ] || { echo "feet: no figures"; exit 1; }
+echo "$feet" | awk '{ if (!($1 < 2 && $2 > 20 && $3 > 50 && $3 < 200)) { print "feet: " $0; exit 1 } }'
 "$tool" render "$take" --hands "$data/manipnet/cup1/leftHand.bvh" --frames 0,10 --out "$out/f.svg"
 grep -q "<svg" "$out/f.svg"
 "$tool" prepare --body "$data/bandai2" --hands "$data/manipnet" --out "$out/ds" --limit 5 \

@@ -6,11 +6,16 @@
 //                       [--joint-map FILE] [--exclude NAME...] [--only NAME...]
 //   fusion-data convert IN --out OUT [--joint-map FILE] [--fps F] [--session ID] [--up y|z]
 //   fusion-data fidelity FILE... [--joint-map FILE] [--up y|z]
+//   fusion-data feet DIR|FILE... [--joint-map FILE] [--up y|z]
 //   fusion-data render IN --out FILE.svg [--frames A,B,...] [--hands HAND.bvh] [--joint-map FILE]
 //
 // PATH: a folder or a .tar.xz of .bvh (or AMASS-style .npz) files. IN: .bvh, .npz or a recording
 // of a session's poses (.fsnrec, from fusion-serve --record-dir or fusion-replay --record; the
 // session named by --session, else the first). OUT: .bvh or .npz.
+#include <ATen/ATen.h>
+
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -30,6 +35,7 @@
 #include "data/motion_file.h"
 #include "data/prepare.h"
 #include "data/retarget.h"
+#include "motion/metrics.h"
 #include "protocol/record.h"
 #include "stick_figure.h"
 
@@ -43,6 +49,7 @@ constexpr const char* kSynopsis[] = {
     "prepare --body PATH... --hands PATH... --out DIR [flags]",
     "convert IN --out OUT [--joint-map FILE] [--fps F] [--up y|z] [--session ID]",
     "fidelity FILE... [--joint-map FILE] [--up y|z]",
+    "feet DIR|FILE... [--joint-map FILE] [--up y|z]",
     "render IN --out FILE.svg [--frames A,B,...] [--hands HAND.bvh] [--joint-map FILE]",
     "(PATH: a folder or .tar.xz of .bvh / AMASS-style .npz files; IN, OUT: .bvh, .npz or, to",
     " convert, a .fsnrec recording)"};
@@ -256,6 +263,71 @@ Status run_fidelity(const Flags& a) {
   return ok_status();
 }
 
+// How the feet of motion files move, per folder (its .bvh files; the tools write an .npz of the
+// same motion beside each) or file: the skating ratio (motion::skating_ratio), the share of foot
+// steps low enough for it to look at, and the feet's and the pelvis's speed along the floor. A low
+// skating ratio is feet that stay put only when the feet are low: feet that float above the
+// metric's 5 cm slide unseen.
+Status run_feet(const Flags& a) {
+  if (a.positional().empty())
+    return Status::error(ErrorCode::kInvalidArgument, "feet: expected DIR|FILE...");
+  auto model = body::BodyModel::default_body();
+  MotionFileOptions options;
+  options.joint_map = a.get("--joint-map");
+  options.fps = 0;  // the file's own rate: speeds are per second
+  FUSION_ASSIGN_OR_RETURN(options.up, parse_up_axis(a.get("--up", "detect"), "--up"));
+  constexpr int kFeet[] = {body::kLeftFoot, body::kRightFoot};
+  for (const std::string& where : a.positional()) {
+    std::vector<std::string> files;
+    if (fs::is_directory(where)) {
+      for (const auto& e : fs::directory_iterator(where))
+        if (e.path().extension() == ".bvh") files.push_back(e.path().string());
+      std::sort(files.begin(), files.end());
+    } else {
+      files.push_back(where);
+    }
+    double skating_steps = 0, seconds = 0, pelvis_m = 0, feet_m = 0;
+    int64_t steps = 0, low = 0;
+    for (const std::string& path : files) {
+      FUSION_ASSIGN_OR_RETURN(const Sequence seq, load_motion(path, model, options));
+      const int n = seq.num_frames();
+      if (n < 2) continue;
+      at::Tensor positions = at::zeros({n, body::kNumKeypoints, 3});
+      auto p = positions.accessor<float, 3>();
+      body::FkFrame fk;
+      for (int t = 0; t < n; ++t) {
+        body::forward_kinematics(*model, seq.frames[static_cast<size_t>(t)], &fk);
+        for (int k = 0; k < body::kNumKeypoints; ++k)
+          for (int c = 0; c < 3; ++c) p[t][k][c] = fk.positions[k][c];
+      }
+      const auto along_floor = [&](int t, int k) {
+        return std::hypot(p[t][k][0] - p[t - 1][k][0], p[t][k][2] - p[t - 1][k][2]);
+      };
+      for (int t = 1; t < n; ++t) {
+        pelvis_m += along_floor(t, body::kPelvis);
+        for (int foot : kFeet) {
+          feet_m += along_floor(t, foot) / 2;
+          low += p[t - 1][foot][1] < 0.05f && p[t][foot][1] < 0.05f;
+        }
+      }
+      skating_steps += motion::skating_ratio(positions, seq.fps) * (n - 1);
+      steps += n - 1;
+      seconds += (n - 1) / seq.fps;
+    }
+    if (steps == 0) {
+      std::printf("%s: no motion files of two frames or more\n", where.c_str());
+      continue;
+    }
+    std::printf(
+        "%s: %zu files, %lld steps; skating %.1f%%, feet below 5 cm on %.0f%% of foot steps; "
+        "along the floor the pelvis %.1f cm/s, the feet %.1f cm/s\n",
+        where.c_str(), files.size(), static_cast<long long>(steps), 100 * skating_steps / steps,
+        100.0 * static_cast<double>(low) / static_cast<double>(2 * steps), 100 * pelvis_m / seconds,
+        100 * feet_m / seconds);
+  }
+  return ok_status();
+}
+
 Status run_render(const Flags& a) {
   if (a.positional().size() != 1 || a.get("--out").empty())
     return Status::error(ErrorCode::kInvalidArgument, "render: expected IN --out FILE.svg");
@@ -331,6 +403,8 @@ int main(int argc, char** argv) {
     status = run_convert(*args);
   } else if (command == "fidelity") {
     status = run_fidelity(*args);
+  } else if (command == "feet") {
+    status = run_feet(*args);
   } else if (command == "render") {
     status = run_render(*args);
   } else {
