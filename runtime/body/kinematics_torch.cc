@@ -85,4 +85,23 @@ at::Tensor site_positions(const TorchBody& body, const FkTensors& fk) {
   return pos + at::matmul(rot, body.site_offsets().unsqueeze(-1)).squeeze(-1);
 }
 
+at::Tensor keypoint_tensor(const std::vector<Keypoints>& frames) {
+  at::Tensor out = at::empty({static_cast<int64_t>(frames.size()), kNumKeypoints, 3});
+  auto a = out.accessor<float, 3>();
+  for (size_t t = 0; t < frames.size(); ++t)
+    for (int k = 0; k < kNumKeypoints; ++k)
+      for (int c = 0; c < 3; ++c) a[static_cast<int64_t>(t)][k][c] = frames[t][k][c];
+  return out;
+}
+
+at::Tensor keypoint_tensor(const BodyModel& body, const std::vector<Pose>& poses) {
+  std::vector<Keypoints> frames(poses.size());
+  FkFrame fk;
+  for (size_t t = 0; t < poses.size(); ++t) {
+    forward_kinematics(body, poses[t], &fk);
+    frames[t] = fk.positions;
+  }
+  return keypoint_tensor(frames);
+}
+
 }  // namespace fusion::body

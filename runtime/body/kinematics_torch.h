@@ -8,9 +8,11 @@
 #include <ATen/core/Tensor.h>
 #include <c10/core/ScalarType.h>
 
+#include <array>
 #include <vector>
 
 #include "body/body_model.h"
+#include "body/kinematics.h"
 
 namespace fusion::body {
 
@@ -53,5 +55,14 @@ FkTensors forward_kinematics(const TorchBody& body, const at::Tensor& local_rota
 
 // (..., S, 3) world positions of the contact sites.
 at::Tensor site_positions(const TorchBody& body, const FkTensors& fk);
+
+// One frame's world keypoints, as the per-frame path holds them.
+using Keypoints = std::array<Eigen::Vector3f, kNumKeypoints>;
+
+// Frames of keypoints as one (T, 65, 3) float tensor, the motion metrics' input.
+at::Tensor keypoint_tensor(const std::vector<Keypoints>& frames);
+
+// Poses through forward_kinematics (kinematics.h): (T, 65, 3) float world keypoints.
+at::Tensor keypoint_tensor(const BodyModel& body, const std::vector<Pose>& poses);
 
 }  // namespace fusion::body

@@ -69,7 +69,7 @@ double skating_ratio(const at::Tensor& positions, double fps, double floor_heigh
       positions.index_select(1, at::tensor({int64_t{body::kLeftFoot}, int64_t{body::kRightFoot}}))
           .to(at::kDouble);
   const at::Tensor height = feet.select(2, 1) - floor_height_m;  // (T, 2)
-  const at::Tensor low = (height.slice(0, 0, -1) < 0.05) & (height.slice(0, 1) < 0.05);
+  const at::Tensor low = (height.slice(0, 0, -1) < kFootLowM) & (height.slice(0, 1) < kFootLowM);
   const at::Tensor step = feet.slice(0, 1) - feet.slice(0, 0, -1);
   const at::Tensor speed = (step.select(2, 0).pow(2) + step.select(2, 2).pow(2)).sqrt() * fps;
   // Centred 5-frame average of the speed (shorter at the ends).

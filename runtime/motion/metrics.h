@@ -15,9 +15,13 @@
 
 namespace fusion::motion {
 
+// A foot (joint 10 or 11) at most this high above the floor may skate: the height both skating
+// measures below and the data tools' "foot low" share use.
+inline constexpr double kFootLowM = 0.05;
+
 struct SkatingParams {
   double floor_height_m = 0;
-  double max_height_m = 0.05;
+  double max_height_m = kFootLowM;
   double min_slide_m = 0.025;  // per frame
 };
 

@@ -57,6 +57,10 @@ assert r["head_wrists_error_cm"] < 2.0, r
 for k in ("latency_ms_p50", "latency_ms_p95", "latency_ms_p99", "latency_ms_max", "mpjpe_cm",
           "mpjpe_lower_cm", "tracked_error_cm", "dropped", "sessions"):
     assert k in r, k
+# The walk's feet touch the floor: their height error there is measured, and its sign is a mean
+# of the same errors, so never larger.
+error, bias = r["foot_contact_height_error_cm"], r["foot_contact_height_bias_cm"]
+assert 0 < error < 10 and abs(bias) <= error + 1e-9, (error, bias)
 PY
   # The recording played back over WebSocket, with two sessions.
   "$bin/fusion-replay" --source "$out/live.fsnrec" --endpoint "ws://$http" --sessions 2 \

@@ -124,6 +124,24 @@ grep -q '| ik |' "$out/eval/report.md" && grep -q '| sequential |' "$out/eval/re
   && grep -q '| short |' "$out/eval/report.md"
 grep -q '"mpjpe_lower_cm"' "$out/eval/report.json" && grep -q '"capture_jitter"' "$out/eval/report.json"
 grep -q "jitter (capture)" "$out/eval/report.md"
+# Every window's figures are listed, by its row in the split's windows.csv, and the worst named.
+python3 -c 'import json, sys
+r = json.load(open(sys.argv[1]))["results"]["vr"]["ik"]["per_window"]
+assert [w["window"] > 0 for w in r] == [False, True] and all("avg_error_cm" in w for w in r), r' \
+  "$out/eval/report.json"
+grep -Eq -- "- ik: worst window [0-9]+, avg error" "$out/eval/report.md"
+# One window again, by that number: its figures are the list's.
+last=$(python3 -c 'import json, sys
+print(json.load(open(sys.argv[1]))["results"]["vr"]["ik"]["per_window"][1]["window"])' \
+  "$out/eval/report.json")
+"$bin/fusion-eval" --model "$out/m.pt" --data "$out/ds" --split train --task vr --method ik \
+  --window "$last" --out "$out/one/report.json" 2> /dev/null
+python3 -c 'import json, sys
+a = json.load(open(sys.argv[1]))["results"]["vr"]["ik"]["per_window"][1]
+b = json.load(open(sys.argv[2]))["results"]["vr"]["ik"]
+assert b["windows"] == 1 and b["per_window"][0]["window"] == a["window"], b
+assert abs(b["avg_error_cm"] - a["avg_error_cm"]) < 1e-6, (a, b)' \
+  "$out/eval/report.json" "$out/one/report.json"
 
 # Errors: a missing dataset, a wrong config, a corrupt checkpoint.
 set +e
@@ -147,4 +165,8 @@ echo "garbage" > "$out/bad.pt"
 "$bin/fusion-eval" --model "$out/m.pt" --data "$out/ds" --task knee --method ik \
   --out "$out/e.json" 2> "$out/e4.txt"
 [ $? -eq 1 ] && grep -q "unknown task 'knee'" "$out/e4.txt" || { cat "$out/e4.txt"; exit 1; }
+"$bin/fusion-eval" --model "$out/m.pt" --data "$out/ds" --split train --task vr --method ik \
+  --window 100000 --out "$out/e.json" 2> "$out/e7.txt"
+[ $? -eq 1 ] && grep -q -- "--window 100000: not a window of split 'train'" "$out/e7.txt" \
+  || { cat "$out/e7.txt"; exit 1; }
 echo "fusion-train / fusion-sample / fusion-eval CLI: ok"

@@ -25,6 +25,7 @@
 #include <string>
 #include <vector>
 
+#include "body/kinematics_torch.h"
 #include "core/flags.h"
 #include "core/strings.h"
 #include "data/amass.h"
@@ -292,14 +293,8 @@ Status run_feet(const Flags& a) {
       FUSION_ASSIGN_OR_RETURN(const Sequence seq, load_motion(path, model, options));
       const int n = seq.num_frames();
       if (n < 2) continue;
-      at::Tensor positions = at::zeros({n, body::kNumKeypoints, 3});
+      const at::Tensor positions = body::keypoint_tensor(*model, seq.frames);
       auto p = positions.accessor<float, 3>();
-      body::FkFrame fk;
-      for (int t = 0; t < n; ++t) {
-        body::forward_kinematics(*model, seq.frames[static_cast<size_t>(t)], &fk);
-        for (int k = 0; k < body::kNumKeypoints; ++k)
-          for (int c = 0; c < 3; ++c) p[t][k][c] = fk.positions[k][c];
-      }
       const auto along_floor = [&](int t, int k) {
         return std::hypot(p[t][k][0] - p[t - 1][k][0], p[t][k][2] - p[t - 1][k][2]);
       };
@@ -307,7 +302,7 @@ Status run_feet(const Flags& a) {
         pelvis_m += along_floor(t, body::kPelvis);
         for (int foot : kFeet) {
           feet_m += along_floor(t, foot) / 2;
-          low += p[t - 1][foot][1] < 0.05f && p[t][foot][1] < 0.05f;
+          low += p[t - 1][foot][1] < motion::kFootLowM && p[t][foot][1] < motion::kFootLowM;
         }
       }
       skating_steps += motion::skating_ratio(positions, seq.fps) * (n - 1);

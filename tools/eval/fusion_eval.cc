@@ -1,7 +1,7 @@
 // fusion-eval: the paper's keypoint-tracking evaluation on a prepared split.
 //
 //   fusion-eval --model FILE --data DIR --split test --task TASK --method METHOD
-//               [--max-windows N] [--batch B] [--seed S] [--schedule FILE]
+//               [--max-windows N | --window I] [--batch B] [--seed S] [--schedule FILE]
 //               [--precision fp32|bf16|mixed] --out report.json
 //
 // TASK: pelvis head left_wrist right_wrist left_foot right_foot all_joints fingertips vr.
@@ -9,10 +9,13 @@
 // from the fingertips, then the body from the resulting wrists; paper schedule unless
 // --schedule), paper, fast (DNO schedules; --schedule FILE replaces the method's).
 // The JSON report accumulates: an existing report.json keeps its other task/method entries;
-// report.md next to it is rewritten from the whole report as the paper's Table 1.
+// report.md next to it is rewritten from the whole report as the paper's Table 1. Each method's
+// entry also lists every window's figures ("per_window", by its row in DIR/<split>_windows.csv),
+// and report.md names the worst.
 #include <torch/torch.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -53,6 +56,7 @@ constexpr Flag kFlags[] = {
      true},
     {"--method", "METHOD", "ik, sequential, paper or fast", true},
     {"--max-windows", "N", "at most this many windows (default all)"},
+    {"--window", "I", "only window I of the split (a report's per_window \"window\")"},
     {"--batch", "B", "windows optimised together"},
     {"--seed", "S", "of the initial noise"},
     {"--schedule", "FILE", "a DNO schedule in JSON instead of the method's"},
@@ -63,6 +67,27 @@ constexpr Flag kFlags[] = {
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Under a task's table, each method's worst window by its tracked points' error (reports
+// written before the per-window list have none).
+std::string worst_windows(const json& methods) {
+  std::string md;
+  for (const auto& [method, m] : methods.items()) {
+    const auto it = m.find("per_window");
+    if (it == m.end() || !it->is_array() || it->empty()) continue;
+    const json* worst = &it->front();
+    for (const json& w : *it)
+      if (w.value("avg_error_cm", 0.0) > worst->value("avg_error_cm", 0.0)) worst = &w;
+    char line[200];
+    std::snprintf(line, sizeof line,
+                  "- %s: worst window %lld, avg error %.3g cm, lower %.3g cm, jitter %.3g\n",
+                  method.c_str(), static_cast<long long>(worst->value("window", int64_t{-1})),
+                  worst->value("avg_error_cm", 0.0), worst->value("mpjpe_lower_cm", 0.0),
+                  worst->value("jitter", 0.0));
+    md += line;
+  }
+  return md.empty() ? md : "\n" + md;
 }
 
 // The paper's Table 1 shape: one table per task, a row per method.
@@ -104,6 +129,7 @@ std::string markdown(const json& report) {
       }
       md += "\n";
     }
+    md += worst_windows(methods);
   }
   return md;
 }
@@ -129,15 +155,8 @@ at::Tensor ik_positions(const body::BodyModel& model, const dno::TaskSpec& spec,
         frames[f].rotations.push_back(rot);
       }
     }
-    const auto poses = dno::solve_ik(model, {spec.positions, spec.orientations}, frames);
-    at::Tensor out = torch::zeros({p.size(1), body::kNumKeypoints, 3});
-    body::FkFrame fk;
-    for (size_t f = 0; f < poses.size(); ++f) {
-      body::forward_kinematics(model, poses[f], &fk);
-      for (int k = 0; k < body::kNumKeypoints; ++k)
-        for (int c = 0; c < 3; ++c) out[static_cast<int64_t>(f)][k][c] = fk.positions[k][c];
-    }
-    windows.push_back(out);
+    windows.push_back(body::keypoint_tensor(
+        model, dno::solve_ik(model, {spec.positions, spec.orientations}, frames)));
   }
   return torch::stack(windows);
 }
@@ -308,12 +327,25 @@ struct ErrorSums {
   }
 };
 
+// One window's headline figures in the report's "per_window" list: `window` is its row in
+// DIR/<split>_windows.csv (the take it comes from), so a failure can be found and replayed.
+json window_entry(int64_t window, const motion::WindowErrors& e) {
+  return {{"window", window},
+          {"avg_error_cm", e.avg_error_cm},
+          {"loc_err_10", 100 * e.loc_fail[1]},
+          {"mpjpe_cm", e.mpjpe_cm},
+          {"mpjpe_lower_cm", e.mpjpe_lower_cm},
+          {"jitter", e.jitter},
+          {"skating_ratio", 100 * e.skating_ratio}};
+}
+
 // Every window of `order` predicted and scored, `batch` at a time, with a progress line after
 // each batch: the report's figures for the method.
 json evaluate(const Evaluation& ev, const data::Dataset& dataset, const data::Dataset::Split& split,
               const at::Tensor& order, int batch, int seed) {
   const int64_t n = order.size(0);
   ErrorSums sums;
+  json per_window = json::array();
   const auto t0 = std::chrono::steady_clock::now();
   for (int64_t start = 0; start < n; start += batch) {
     const int64_t count = std::min<int64_t>(batch, n - start);
@@ -323,9 +355,11 @@ json evaluate(const Evaluation& ev, const data::Dataset& dataset, const data::Da
         ev, features, truth, static_cast<uint64_t>(seed) * 1000003 + static_cast<uint64_t>(start));
     torch::NoGradGuard no_grad;
     for (int64_t i = 0; i < count; ++i) {
-      sums.add(motion::window_errors(predicted[i], truth.fk.positions[i], ev.spec.positions,
-                                     dataset.fps()));
+      const motion::WindowErrors e = motion::window_errors(predicted[i], truth.fk.positions[i],
+                                                           ev.spec.positions, dataset.fps());
+      sums.add(e);
       sums.add_capture(truth.fk.positions[i], dataset.fps());
+      per_window.push_back(window_entry(order[start + i].item<int64_t>(), e));
     }
     const double elapsed = seconds_since(t0);
     const int64_t done = start + count;
@@ -336,6 +370,7 @@ json evaluate(const Evaluation& ev, const data::Dataset& dataset, const data::Da
   json m = sums.means(n);
   m["seconds_per_window"] = seconds_since(t0) / n;
   m["windows"] = n;
+  m["per_window"] = per_window;
   return m;
 }
 
@@ -386,9 +421,21 @@ Status run(const Flags& a) {
                           a.positive("--max-windows", static_cast<int>(split->windows)));
   FUSION_ASSIGN_OR_RETURN(const int batch, a.positive("--batch", 8));
   FUSION_ASSIGN_OR_RETURN(const int seed, a.positive("--seed", 1));
-  const int64_t n = std::min<int64_t>(max_windows, split->windows);
-  const at::Tensor order =
+  int64_t n = std::min<int64_t>(max_windows, split->windows);
+  at::Tensor order =
       torch::linspace(0, static_cast<double>(split->windows - 1), n).to(torch::kLong);
+  if (a.has("--window")) {
+    if (a.has("--max-windows"))
+      return Status::error(ErrorCode::kInvalidArgument,
+                           "--window and --max-windows exclude each other");
+    FUSION_ASSIGN_OR_RETURN(const double window, a.number("--window", 0));
+    if (window != std::floor(window) || window >= static_cast<double>(split->windows))
+      return Status::error(ErrorCode::kInvalidArgument,
+                           cat("--window ", a.get("--window"), ": not a window of split '",
+                               split_name, "' (0 to ", split->windows - 1, ")"));
+    n = 1;
+    order = torch::tensor({static_cast<int64_t>(window)});
+  }
 
   // Every window predicted and scored.
   const auto model = body::BodyModel::default_body();

@@ -43,6 +43,7 @@
 #include <thread>
 
 #include "body/kinematics.h"
+#include "body/kinematics_torch.h"
 #include "body/skeleton.h"
 #include "core/clock.h"
 #include "core/flags.h"
@@ -334,7 +335,7 @@ struct SessionReport {
   int64_t tracked_n = 0, compared = 0, tips_n = 0;
   // The answered stream and the capture at the same times, in the order answered: for the
   // figures of the motion as a whole (skating, foot contact, jitter).
-  std::vector<std::array<Eigen::Vector3f, body::kNumKeypoints>> answered, captured;
+  std::vector<body::Keypoints> answered, captured;
   std::vector<double> contact_m;      // per answered pose at a planned contact time
   std::vector<double> window_age_ms;  // how old the window each pose came from was
   std::vector<double> steps;  // optimiser steps of the tick each warm pose's window came from
@@ -419,9 +420,7 @@ body::FkFrame standing_under(const body::BodyModel& model, const body::FkFrame& 
 
 // Mean distance over the eight lower-body joints, metres; relative: each pose's pelvis at the
 // origin (the legs' shape alone).
-double lower_error(const std::array<Eigen::Vector3f, body::kNumKeypoints>& a,
-                   const std::array<Eigen::Vector3f, body::kNumKeypoints>& b,
-                   bool relative = false) {
+double lower_error(const body::Keypoints& a, const body::Keypoints& b, bool relative = false) {
   const Eigen::Vector3f offset =
       relative ? Eigen::Vector3f(a[body::kPelvis] - b[body::kPelvis]) : Eigen::Vector3f::Zero();
   double sum = 0;
@@ -430,8 +429,7 @@ double lower_error(const std::array<Eigen::Vector3f, body::kNumKeypoints>& a,
 }
 
 // One answered pose against the capture at its time.
-void score(const body::BodyModel& model, const Options& o,
-           const std::array<Eigen::Vector3f, body::kNumKeypoints>& answer,
+void score(const body::BodyModel& model, const Options& o, const body::Keypoints& answer,
            const body::FkFrame& truth, SessionReport* report) {
   const auto err = [&](int k) {
     return static_cast<double>((answer[k] - truth.positions[k]).norm());
@@ -523,21 +521,12 @@ struct StreamQuality {
   }
 };
 
-StreamQuality stream_quality(
-    const std::vector<std::array<Eigen::Vector3f, body::kNumKeypoints>>& answered,
-    const std::vector<std::array<Eigen::Vector3f, body::kNumKeypoints>>& captured, double rate) {
+StreamQuality stream_quality(const std::vector<body::Keypoints>& answered,
+                             const std::vector<body::Keypoints>& captured, double rate) {
   StreamQuality q;
   const auto n = static_cast<int64_t>(answered.size());
   if (n < 6) return q;
-  const auto tensor = [&](const auto& frames) {  // (n, 65, 3)
-    at::Tensor t = at::empty({n, body::kNumKeypoints, 3});
-    auto a = t.accessor<float, 3>();
-    for (int64_t i = 0; i < n; ++i)
-      for (int k = 0; k < body::kNumKeypoints; ++k)
-        for (int c = 0; c < 3; ++c) a[i][k][c] = frames[static_cast<size_t>(i)][k][c];
-    return t;
-  };
-  const at::Tensor mine = tensor(answered), theirs = tensor(captured);
+  const at::Tensor mine = body::keypoint_tensor(answered), theirs = body::keypoint_tensor(captured);
   q.frames = n;
   q.skating = motion::skating_ratio(mine, rate);
   q.capture_skating = motion::skating_ratio(theirs, rate);
@@ -779,7 +768,7 @@ class ReplaySession {
   // Only a pose of every keypoint can be scored, and only against a clip (not a recording).
   void score_against_clip(const protocol::PoseFrame& pose, double clip_time) {
     if (clip_ == nullptr || pose.joints.size() != static_cast<size_t>(body::kNumKeypoints)) return;
-    std::array<Eigen::Vector3f, body::kNumKeypoints> answer;
+    body::Keypoints answer;
     std::copy(pose.joints.begin(), pose.joints.end(), answer.begin());
     score(model_, o_, answer, truth_at(*clip_, clip_time, o_), report_);
     report_->heights.emplace_back(clip_time, pose.body_height_m);

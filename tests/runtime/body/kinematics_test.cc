@@ -57,6 +57,23 @@ TEST_F(KinematicsTest, TorchMatchesEigenOnRandomPoses) {
   EXPECT_LT(worst_site, 1e-5);
 }
 
+TEST_F(KinematicsTest, KeypointTensorStacksEachFramesKeypointsInOrder) {
+  const int64_t frames = 5;
+  const auto aa = torch::randn({frames, kNumJoints, 3}) * 0.8;
+  const auto trans = torch::randn({frames, 3});
+  std::vector<Pose> poses(frames);
+  for (int64_t f = 0; f < frames; ++f) {
+    for (int c = 0; c < 3; ++c) poses[f].translation[c] = trans[f][c].item<float>();
+    for (int j = 0; j < kNumJoints; ++j)
+      for (int c = 0; c < 3; ++c) poses[f].axis_angle[j][c] = aa[f][j][c].item<float>();
+  }
+  const auto batched = forward_kinematics(TorchBody(*body_), axis_angle_to_matrix(aa), trans);
+  const at::Tensor stacked = keypoint_tensor(*body_, poses);
+  ASSERT_EQ(stacked.sizes(), (std::vector<int64_t>{frames, kNumKeypoints, 3}));
+  EXPECT_LT((stacked - batched.positions).abs().max().item<double>(), 1e-5);
+  EXPECT_EQ(keypoint_tensor(std::vector<Keypoints>{}).size(0), 0);
+}
+
 TEST_F(KinematicsTest, TorchGradientMatchesFiniteDifference) {
   const TorchBody tb(*body_, torch::kFloat64);
   auto aa = (torch::randn({2, kNumJoints, 3}, torch::kFloat64) * 0.5).requires_grad_(true);
