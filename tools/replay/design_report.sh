@@ -15,6 +15,9 @@
 # and a one-hand wave and a one-hand raise besides (people who stand, as in the held-out
 # categories), each row one take, and prints the ratio's mean per design and content after the
 # table: through a real-time service one take's figures move between runs.
+# RUNS=N streams every clip N times over (the service started once per design) and prints each
+# clip's median over the runs, with the range, after the table: one run of a 12 s clip moves by
+# up to 0.15 in the ratio between runs of the same prior, so a figure near a target needs several.
 # Needs build/datasets/seen and build/datasets/unseen (models/README.md says how they are made).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -38,6 +41,7 @@ test_take() {  # test_take CONTENT [K]: the K-th (default first) take of that co
 }
 takes=${TAKES:-1}
 [ "$split" = val ] || takes=1
+runs=${RUNS:-1}
 walk=$(test_take walk) run=$(test_take run) turn=$(test_take walk-turn-left)
 wave=$(take '*wave-both-hands_normal_001.bvh') raise=$(take '*raise-up-both-hands_normal_001.bvh')
 for f in "$walk" "$run" "$turn" "$wave" "$raise"; do
@@ -71,10 +75,12 @@ for design in "${designs[@]}"; do
   fi
   [ "$split" = test ] && clips+=("unseen wave:$wave" "unseen raise:$raise"
                                  "unseen windows:build/datasets/unseen")
+  for repeat in $(seq "$runs"); do
   for clip in "${clips[@]}"; do
     label=${clip%%:*} source=${clip#*:}
     if [ -n "${CLIPS:-}" ] && [[ ",$CLIPS," != *",$label,"* ]]; then continue; fi
     json="$out/$name-${label// /-}.json"
+    [ "$runs" -gt 1 ] && json="$out/$name-${label// /-}-run$repeat.json"
     echo "+ $name: fusion-replay --source $source --rate 90 --hands tips --seconds $seconds" >&2
     "$bin/fusion-replay" --source "$source" --endpoint "$zin" --rate 90 --sessions 1 \
       --hands tips --seconds "$seconds" --split "$split" --out "$json" >&2
@@ -88,6 +94,7 @@ print("| %s | %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.1f 
     100 * r["skating_ratio"], 100 * r["capture_skating_ratio"], r["jitter"], r["capture_jitter"],
     r["foot_contact_height_error_cm"], r["window_age_ms_p99"]))
 PY
+  done
   done
   kill "$pid" 2> /dev/null || true
   wait "$pid" 2> /dev/null || true
@@ -107,6 +114,25 @@ print("|---|---|---|")
 for (design, clip), r in ratios.items():
     print("| %s | %s x%d | %.2f (%.2f-%.2f) |" % (design, clip, len(r), statistics.mean(r),
                                                   min(r), max(r)))
+PY
+fi
+if [ "$runs" -gt 1 ]; then
+  python3 - "$out/report.md" "$runs" >> "$out/report.md" << 'PY'
+import collections, statistics, sys
+rows = collections.defaultdict(list)
+for line in open(sys.argv[1]):
+    cells = [c.strip() for c in line.strip().strip("|").split("|")]
+    if len(cells) != 14 or cells[0] in ("design", "---"):
+        continue
+    rows[(cells[0], cells[1])].append((float(cells[9]), float(cells[12]), float(cells[2])))
+print()
+print("| design | clip | runs | lower / standing, median (range) | feet in contact cm, median (range) | p99 ms, median |")
+print("|---|---|---|---|---|---|")
+for (design, clip), r in rows.items():
+    ratio, feet, p99 = zip(*r)
+    print("| %s | %s | %d | %.2f (%.2f-%.2f) | %.2f (%.2f-%.2f) | %.2f |" % (
+        design, clip, len(r), statistics.median(ratio), min(ratio), max(ratio),
+        statistics.median(feet), min(feet), max(feet), statistics.median(p99)))
 PY
 fi
 cat "$out/report.md"

@@ -16,6 +16,8 @@
 # ONLY=held streams the held-out categories instead (every style's take 003 of the two-hand wave
 # and raise, 14 takes; test-split takes of build/datasets/unseen, to compare priors on content
 # they were not trained on: never to choose settings).
+# RATE=HZ sends the trackers at that rate instead of 30 (the service's tables stream at 90; the
+# feet's plant depends on the answer rate).
 # REPLAY=BINARY streams with another build of fusion-replay (an earlier commit's, to compare code
 # rather than settings; name its config differently, the reports are named after the model and
 # the config).
@@ -64,7 +66,8 @@ if wanted held; then
     done
   done
 fi
-echo "model: $model; validation split (held: the held-out categories), in process, 30 Hz, head + wrists + fingertips"
+rate=${RATE:-30}
+echo "model: $model; validation split (held: the held-out categories), in process, $rate Hz, head + wrists + fingertips"
 echo
 echo "| steps | config | clips | lower / standing | lower cm | skating % | jitter / capture's | window newest: lower cm | legs vs pelvis cm (standing) | head cm | feet in contact cm (bias) | tick ms |"
 echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
@@ -72,11 +75,12 @@ for run_spec in "$@"; do
   steps=${run_spec%%:*} config=${run_spec#*:}
   name=$(basename "$config" .json)
   prefix=$out/$(basename "$model" .pt)-$name-$steps
+  [ "$rate" = 30 ] || prefix=$prefix-${rate}hz
   for clip in "${clips[@]}"; do
     IFS=: read -r label source seconds sessions k <<< "$clip"
     json="$prefix-$label-$k.json"
     "${REPLAY:-build/bin/fusion-replay}" --source "$source" --split val --sessions "$sessions" \
-      --in-process "$config" --model "$model" --steps "$steps" --rate 30 --seconds "$seconds" \
+      --in-process "$config" --model "$model" --steps "$steps" --rate "$rate" --seconds "$seconds" \
       --hands tips --out "$json" > /dev/null
   done
   python3 - "$steps" "$name" "$prefix" "$takes" "$only" "$held" << 'PY'
