@@ -127,6 +127,7 @@ Status apply_config(const std::string& path, ServeParams* p) {
     run(get(js, "speed_fit", &sp.speed_fit, &stream_seen));
     run(get(js, "speed_fit_min_mps", &sp.speed_fit_min_mps, &stream_seen));
     run(get(js, "prior_weight", &sp.prior_weight, &stream_seen));
+    run(get(js, "orientation_weight", &sp.orientation_weight, &stream_seen));
     run(get(js, "max_gap_s", &sp.max_gap_s, &stream_seen));
     run(get(js, "arm_blend_s", &sp.arm_blend_s, &stream_seen));
     run(get(js, "contact_weight", &sp.contact_weight, &stream_seen));

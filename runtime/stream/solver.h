@@ -82,7 +82,13 @@ struct StreamParams {
   double speed_fit = 1.0;
   double speed_fit_min_mps = 0.4;
   double prior_weight = 0.1;  // likelihood, foot and foot-height weights
-  double orientation_weight = 1.0;
+  // The tracked head's and wrists' rotations against the window's (a squared rotation-matrix
+  // difference, beside the positions' L1 in metres at 1). Validation split, in process, 90 Hz,
+  // 3 steps a tick, 12 takes of each content: legs over standing legs' 0.650 at 1 -> 0.642 at 10
+  // (mean of six), the run's 0.737 -> 0.701 (nearer on 10 of 12 takes: the legs' shape, not the
+  // pelvis's place); 5 and 20 no nearer than 10 on three takes of each (README, "Where the
+  // streamed legs' error is").
+  double orientation_weight = 10.0;
   double contact_weight = 1.0;  // L_contact of a live action, against close's 1
   double action_lead_s = 0.4;   // the hands leave their tracked targets this early for an action
   double action_tail_s = 0.4;   // and come back this long after it

@@ -132,6 +132,12 @@ ages = a["window_lower_by_age"]
 assert ages[0]["age_frames"] == 0 and len(ages) >= 20, ages[:3]
 assert all(x["lower_cm"] > 0 and x["standing_cm"] > 0 and x["head_cm"] >= 0 for x in ages), ages
 assert a["head_wrists_error_cm"] < 2.0, a
+# The legs' error split into their shape (pelvis at the capture's) and the pelvis's place: each
+# joint's distance is at most its shape's plus the pelvis's, so the means are too.
+lower, rel, pelvis = a["mpjpe_lower_cm"], a["mpjpe_lower_relative_cm"], a["pelvis_error_cm"]
+assert 0 < rel and 0 < pelvis and lower <= rel + pelvis + 1e-6, (lower, rel, pelvis)
+assert 0 <= a["pelvis_height_error_cm"] <= pelvis + 1e-6, a
+assert a["mpjpe_lower_standing_relative_cm"] > 0, a
 # The jitter by part of the body, the answered stream's and the capture's, both positive.
 parts = ("legs", "trunk", "arms", "fingers")
 for key in ("jitter_by_part", "capture_jitter_by_part"):

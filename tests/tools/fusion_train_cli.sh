@@ -126,8 +126,12 @@ grep -q '"mpjpe_lower_cm"' "$out/eval/report.json" && grep -q '"capture_jitter"'
 grep -q "jitter (capture)" "$out/eval/report.md"
 # Every window's figures are listed, by its row in the split's windows.csv, and the worst named.
 python3 -c 'import json, sys
-r = json.load(open(sys.argv[1]))["results"]["vr"]["ik"]["per_window"]
-assert [w["window"] > 0 for w in r] == [False, True] and all("avg_error_cm" in w for w in r), r' \
+m = json.load(open(sys.argv[1]))["results"]["vr"]["ik"]
+r = m["per_window"]
+assert [w["window"] > 0 for w in r] == [False, True], r
+# Each window has every figure of the method, whose means are the figures of the method.
+for k in ("avg_error_cm", "loc_err_5", "skating_ratio", "mpjpe_hands_cm", "mpjve_cm_s", "jitter"):
+    assert abs(sum(w[k] for w in r) / len(r) - m[k]) < 1e-6 * max(1, abs(m[k])), (k, m[k], r)' \
   "$out/eval/report.json"
 grep -Eq -- "- ik: worst window [0-9]+, avg error" "$out/eval/report.md"
 # One window again, by that number: its figures are the list's.

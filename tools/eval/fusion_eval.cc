@@ -290,24 +290,30 @@ at::Tensor predict(const Evaluation& ev, const at::Tensor& features, const motio
   return motion::decode_canonical(ev.body, predicted).fk.positions;
 }
 
+// One window's figures by report key, shares in percent (whether its track fails, traj_err_*, is
+// a window's yes or no: ErrorSums counts it).
+std::map<std::string, double> window_figures(const motion::WindowErrors& e) {
+  return {{"avg_error_cm", e.avg_error_cm},
+          {"loc_err_50", 100 * e.loc_fail[0]},
+          {"loc_err_10", 100 * e.loc_fail[1]},
+          {"loc_err_5", 100 * e.loc_fail[2]},
+          {"skating_ratio", 100 * e.skating_ratio},
+          {"mpjpe_cm", e.mpjpe_cm},
+          {"mpjpe_body_cm", e.mpjpe_body_cm},
+          {"mpjpe_lower_cm", e.mpjpe_lower_cm},
+          {"mpjpe_hands_cm", e.mpjpe_hands_cm},
+          {"mpjve_cm_s", e.mpjve_cm_s},
+          {"jitter", e.jitter}};
+}
+
 // The errors summed over the windows scored so far.
 struct ErrorSums {
   std::map<std::string, double> sums;  // by report key; shares in percent
   double traj[3] = {0, 0, 0};          // 100 for each window whose track fails at 50, 10, 5 cm
 
   void add(const motion::WindowErrors& e) {
-    sums["avg_error_cm"] += e.avg_error_cm;
-    sums["loc_err_50"] += 100 * e.loc_fail[0];
-    sums["loc_err_10"] += 100 * e.loc_fail[1];
-    sums["loc_err_5"] += 100 * e.loc_fail[2];
+    for (const auto& [k, v] : window_figures(e)) sums[k] += v;
     for (int k = 0; k < 3; ++k) traj[k] += e.traj_fail[k] ? 100 : 0;
-    sums["skating_ratio"] += 100 * e.skating_ratio;
-    sums["mpjpe_cm"] += e.mpjpe_cm;
-    sums["mpjpe_body_cm"] += e.mpjpe_body_cm;
-    sums["mpjpe_lower_cm"] += e.mpjpe_lower_cm;
-    sums["mpjpe_hands_cm"] += e.mpjpe_hands_cm;
-    sums["mpjve_cm_s"] += e.mpjve_cm_s;
-    sums["jitter"] += e.jitter;
   }
   // The captured motion's own figures on the same window, (T, 65, 3): what the jitter and
   // skating targets are relative to.
@@ -327,16 +333,12 @@ struct ErrorSums {
   }
 };
 
-// One window's headline figures in the report's "per_window" list: `window` is its row in
+// One window's figures in the report's "per_window" list: `window` is its row in
 // DIR/<split>_windows.csv (the take it comes from), so a failure can be found and replayed.
 json window_entry(int64_t window, const motion::WindowErrors& e) {
-  return {{"window", window},
-          {"avg_error_cm", e.avg_error_cm},
-          {"loc_err_10", 100 * e.loc_fail[1]},
-          {"mpjpe_cm", e.mpjpe_cm},
-          {"mpjpe_lower_cm", e.mpjpe_lower_cm},
-          {"jitter", e.jitter},
-          {"skating_ratio", 100 * e.skating_ratio}};
+  json entry(window_figures(e));
+  entry["window"] = window;
+  return entry;
 }
 
 // Every window of `order` predicted and scored, `batch` at a time, with a progress line after

@@ -332,6 +332,11 @@ struct SessionReport {
   double tracked_sum = 0, mpjpe_sum = 0, lower_sum = 0, head_wrists_sum = 0, tips_sum = 0;
   double rest_lower_sum = 0;  // the same for legs standing at rest under the head
   double body_sum = 0;        // the 22 body joints
+  // Where the legs' error is: their shape (each pose's pelvis at the capture's), the standing
+  // legs' the same way, and the pelvis's own distance (how far the correction placed the root),
+  // of it the height alone.
+  double lower_relative_sum = 0, rest_lower_relative_sum = 0, pelvis_sum = 0;
+  double pelvis_height_sum = 0;
   int64_t tracked_n = 0, compared = 0, tips_n = 0;
   // The answered stream and the capture at the same times, in the order answered: for the
   // figures of the motion as a whole (skating, foot contact, jitter).
@@ -373,6 +378,9 @@ struct SessionReport {
     tracked_sum += r.tracked_sum, tracked_n += r.tracked_n, mpjpe_sum += r.mpjpe_sum;
     head_wrists_sum += r.head_wrists_sum, tips_sum += r.tips_sum, tips_n += r.tips_n;
     lower_sum += r.lower_sum, rest_lower_sum += r.rest_lower_sum, body_sum += r.body_sum;
+    lower_relative_sum += r.lower_relative_sum;
+    rest_lower_relative_sum += r.rest_lower_relative_sum, pelvis_sum += r.pelvis_sum;
+    pelvis_height_sum += r.pelvis_height_sum;
     compared += r.compared;
     if (ages.size() < r.ages.size()) ages.resize(r.ages.size());
     for (size_t k = 0; k < r.ages.size(); ++k) ages[k].add(r.ages[k]);
@@ -452,11 +460,16 @@ void score(const body::BodyModel& model, const Options& o, const body::Keypoints
   for (int k = 0; k < kNumBodyJoints; ++k) body_joints += err(k);
   report->answered.push_back(answer);
   report->captured.push_back(truth.positions);
-  report->rest_lower_sum +=
-      lower_error(standing_under(model, truth, o.scale).positions, truth.positions);
+  const body::FkFrame standing = standing_under(model, truth, o.scale);
+  report->rest_lower_sum += lower_error(standing.positions, truth.positions);
+  report->rest_lower_relative_sum += lower_error(standing.positions, truth.positions, true);
   report->mpjpe_sum += all / body::kNumJoints;
   report->body_sum += body_joints / kNumBodyJoints;
   report->lower_sum += lower_error(answer, truth.positions);
+  report->lower_relative_sum += lower_error(answer, truth.positions, true);
+  report->pelvis_sum += err(body::kPelvis);
+  report->pelvis_height_sum +=
+      std::abs(static_cast<double>(answer[body::kPelvis].y() - truth.positions[body::kPelvis].y()));
   ++report->compared;
 }
 
@@ -887,6 +900,10 @@ json figures(const SessionReport& all, const StreamQuality& quality, const Optio
   report["mpjpe_cm"] = mean_cm(all.mpjpe_sum, all.compared);
   report["mpjpe_lower_cm"] = mean_cm(all.lower_sum, all.compared);
   report["mpjpe_lower_standing_cm"] = mean_cm(all.rest_lower_sum, all.compared);
+  report["mpjpe_lower_relative_cm"] = mean_cm(all.lower_relative_sum, all.compared);
+  report["mpjpe_lower_standing_relative_cm"] = mean_cm(all.rest_lower_relative_sum, all.compared);
+  report["pelvis_error_cm"] = mean_cm(all.pelvis_sum, all.compared);
+  report["pelvis_height_error_cm"] = mean_cm(all.pelvis_height_sum, all.compared);
   report["mpjpe_body_cm"] = mean_cm(all.body_sum, all.compared);
   report["skating_ratio"] = quality.skating;
   report["capture_skating_ratio"] = quality.capture_skating;
