@@ -129,7 +129,7 @@ python3 -c 'import json, sys
 m = json.load(open(sys.argv[1]))["results"]["vr"]["ik"]
 r = m["per_window"]
 assert [w["window"] > 0 for w in r] == [False, True], r
-# Each window has every figure of the method, whose means are the figures of the method.
+# Each window has every per-window figure, whose means are the figures of the method.
 for k in ("avg_error_cm", "loc_err_5", "skating_ratio", "mpjpe_hands_cm", "mpjve_cm_s", "jitter"):
     assert abs(sum(w[k] for w in r) / len(r) - m[k]) < 1e-6 * max(1, abs(m[k])), (k, m[k], r)' \
   "$out/eval/report.json"
