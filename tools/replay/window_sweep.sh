@@ -6,9 +6,10 @@
 # would go on past its end) and validation walk, run, turn, one-hand wave and one-hand raise
 # takes (6 s each; the last two stand, as the held-out categories do), at 30 Hz with head, wrists
 # and fingertips. Prints a markdown table: the answered stream's lower body against standing legs,
-# its skating and its jitter over the capture's, the solved window's newest frame (world and
-# pelvis-relative legs, head), the toes' height error where the capture's feet are down (and its
-# sign: + above the capture's) and the median tick.
+# the answered legs' shape (each pose's pelvis on the capture's, and the standing legs' the same
+# way) and the answered pelvis's distance, its skating and its jitter over the capture's, the
+# solved window's newest frame (world and pelvis-relative legs, head), the toes' height error
+# where the capture's feet are down (and its sign: + above the capture's) and the median tick.
 # TAKES=N streams the first N validation takes of each content instead of one and gives each
 # figure's mean over them, with the ratio's range (one take's figures move with the feedback
 # between ticks: a comparison of priors or settings needs several). ONLY="wave raise" streams
@@ -69,8 +70,8 @@ fi
 rate=${RATE:-30}
 echo "model: $model; validation split (held: the held-out categories), in process, $rate Hz, head + wrists + fingertips"
 echo
-echo "| steps | config | clips | lower / standing | lower cm | skating % | jitter / capture's | window newest: lower cm | legs vs pelvis cm (standing) | head cm | feet in contact cm (bias) | tick ms |"
-echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
+echo "| steps | config | clips | lower / standing | lower cm | answered: legs vs pelvis cm (standing) | pelvis cm | skating % | jitter / capture's | window newest: lower cm | legs vs pelvis cm (standing) | head cm | feet in contact cm (bias) | tick ms |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 for run_spec in "$@"; do
   steps=${run_spec%%:*} config=${run_spec#*:}
   name=$(basename "$config" .json)
@@ -95,9 +96,13 @@ for label in only.split():
     ratio = "%.2f" % statistics.mean(ratios)
     if len(rs) > 1: ratio += " (%.2f-%.2f)" % (min(ratios), max(ratios))
     newest = lambda key: mean(lambda r: r["window_lower_by_age"][0][key])
-    print("| %s | %s | %s | %s | %.2f | %.1f | %.2f | %.1f | %.1f (%.1f) | %.1f | %.2f (%+.2f) | %.0f |" % (
+    # Reports written before the answered legs' split have none of it: nan.
+    answered = lambda key: mean(lambda r: r.get(key, float("nan")))
+    print("| %s | %s | %s | %s | %.2f | %.1f (%.1f) | %.1f | %.1f | %.2f | %.1f | %.1f (%.1f) | %.1f | %.2f (%+.2f) | %.0f |" % (
         steps, name, label if len(rs) == 1 else f"{label} x{len(rs)}", ratio,
-        mean(lambda r: r["mpjpe_lower_cm"]), 100 * mean(lambda r: r["skating_ratio"]),
+        mean(lambda r: r["mpjpe_lower_cm"]), answered("mpjpe_lower_relative_cm"),
+        answered("mpjpe_lower_standing_relative_cm"), answered("pelvis_error_cm"),
+        100 * mean(lambda r: r["skating_ratio"]),
         mean(lambda r: r["jitter"] / max(r["capture_jitter"], 1e-9)),
         newest("lower_cm"), newest("lower_relative_cm"), newest("standing_relative_cm"),
         newest("head_cm"), mean(lambda r: r["foot_contact_height_error_cm"]),
