@@ -52,9 +52,23 @@ Result<Dataset> Dataset::open(const std::string& dir) {
       Split split;
       split.name = name;
       split.windows = s.at("windows").get<int64_t>();
+      if (s.contains("partial")) {
+        for (const auto& p : s.at("partial")) {
+          Split::Partial part{p.at(0).get<int>(), p.at(1).get<int>()};
+          if (part.first < 0 || part.count < 2 || part.first + part.count > d.frames_) {
+            return Status::error(
+                ErrorCode::kInvalidArgument,
+                cat(header_path, ": splits.", name, ".partial[", split.partial.size(),
+                    "]: frames [", part.first, ", ", part.first + part.count,
+                    ") are not within a window of ", d.frames_));
+          }
+          split.partial.push_back(part);
+        }
+      }
+      const int64_t stored = split.windows + static_cast<int64_t>(split.partial.size());
       const std::string file = dir + "/" + s.at("file").get<std::string>();
-      const int64_t bytes = split.windows * d.frames_ * d.feature_dim_ * 4;
-      if (split.windows > 0) {
+      const int64_t bytes = stored * d.frames_ * d.feature_dim_ * 4;
+      if (stored > 0) {
         const int fd = ::open(file.c_str(), O_RDONLY);
         if (fd < 0) return Status::error(ErrorCode::kNotFound, cat("'", file, "': cannot open"));
         struct stat st {};
@@ -63,7 +77,7 @@ Result<Dataset> Dataset::open(const std::string& dir) {
           ::close(fd);
           return Status::error(ErrorCode::kInvalidArgument,
                                cat("'", file, "': ", st.st_size, " bytes, expected ", bytes, " (",
-                                   split.windows, " windows of ", d.frames_, " x ", d.feature_dim_,
+                                   stored, " windows of ", d.frames_, " x ", d.feature_dim_,
                                    " float32) as dataset.json says"));
         }
         auto mapping = std::make_shared<Mapping>();

@@ -6,7 +6,7 @@
 //                             features (motion/features.h), one file per split: train, val, test
 //   DIR/<split>_windows.csv   one row per window: take, mirrored, first frame, padded frames,
 //                             hand clips merged into it; a composite's arm and the window it
-//                             came from (prepare.h, arm_swaps)
+//                             came from (prepare.h, arm_swaps); the partial windows' rows last
 //   DIR/source_files.txt      every file read (path, or archive:member), one per line
 //   DIR/splits/<split>.txt    the takes of each split, one per line (split by take, never by
 //                             window)
@@ -36,8 +36,18 @@ class Dataset {
  public:
   struct Split {
     std::string name;
-    int64_t windows = 0;
-    const float* data = nullptr;  // windows * frames * feature_dim floats
+    int64_t windows = 0;          // full windows: every frame is motion
+    const float* data = nullptr;  // (windows + partial.size()) * frames * feature_dim floats
+    // Partial windows, after the full ones in the file (window(split, windows + i)): cut from
+    // a clip shorter than a window that moves at an end (most runs), held past its last frame,
+    // so only frames [first, first + count) are motion; they train as sub-windows within those
+    // frames only. dataset.json's optional "partial" per split, [[first, count], ...]; absent
+    // in datasets prepared before it (stop 47), which read as having none.
+    struct Partial {
+      int first = 0;
+      int count = 0;
+    };
+    std::vector<Partial> partial;
   };
 
   // Reads DIR/dataset.json and maps the split files; errors name the file and the field.
@@ -50,7 +60,7 @@ class Dataset {
   std::string normalization_path() const { return dir_ + "/normalization.npz"; }
   // The split called `name` (empty when the dataset has no windows there), or kNotFound.
   Result<const Split*> split(std::string_view name) const;
-  // One window: frames() * feature_dim() floats.
+  // One window (a partial one from split.windows on): frames() * feature_dim() floats.
   const float* window(const Split& split, int64_t i) const {
     return split.data + i * static_cast<int64_t>(frames_) * feature_dim_;
   }

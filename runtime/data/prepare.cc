@@ -3,6 +3,7 @@
 #include <torch/torch.h>
 
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <chrono>
 #include <cmath>
@@ -13,6 +14,7 @@
 #include <numeric>
 #include <random>
 #include <set>
+#include <utility>
 
 #include "body/kinematics_torch.h"
 #include "core/rotation.h"
@@ -50,7 +52,10 @@ struct Source {
 struct Window {
   int clip;    // index into the split's clips
   int start;   // first frame; negative when padded in front
-  int padded;  // frames held at the ends (half before, half after)
+  int padded;  // frames held at the ends (half before, half after; all after when partial)
+  // Cut from a clip that moves at an end: held past its last frame, so only the clip's own
+  // frames are motion (Dataset::Split::partial).
+  bool partial = false;
 };
 
 std::set<std::string> to_set(const std::vector<std::string>& v) { return {v.begin(), v.end()}; }
@@ -61,8 +66,9 @@ void note_failure(PrepareReport* report, const std::string& what) {
     report->failures.push_back(what);
 }
 
-// Windows of one clip; empty when it is too short (or too short and not at rest).
-std::vector<Window> cut(const Sequence& s, int clip, const PrepareParams& p) {
+// Windows of one clip; empty when it is too short (or too short and not at rest, unless
+// `partial`: then one window of the clip from its first frame, held past its last, marked so).
+std::vector<Window> cut(const Sequence& s, int clip, const PrepareParams& p, bool partial) {
   std::vector<Window> out;
   const int n = s.num_frames();
   if (n >= p.window) {
@@ -82,6 +88,8 @@ std::vector<Window> cut(const Sequence& s, int clip, const PrepareParams& p) {
   if (speed(0, 5) < p.pad_speed_m_s && speed(n - 6, n - 1) < p.pad_speed_m_s) {
     const int pad = p.window - n;
     out.push_back({clip, -(pad / 2), pad});
+  } else if (partial) {
+    out.push_back({clip, 0, p.window - n, true});
   }
   return out;
 }
@@ -386,12 +394,17 @@ Status write_split(Preparing& c, int s, const std::vector<Sequence>& bodies,
   int64_t window_index = 0;
   int64_t next_report = 1000;
   std::vector<StandingWindow> standing;  // training windows arm_swaps composes
+  // Partial windows (training split only), written after every full one: their frames and rows.
+  std::vector<std::pair<Sequence, std::string>> partial;
+  std::vector<std::array<int, 2>> partial_frames;
+  const bool keep_partial = s == 0 && params.partial_windows;
+  std::mt19937_64 partial_rng(params.seed ^ 0x7061'7274'6961'6c73ull);  // "partials"
   for (const Sequence& body : bodies) {
     if (split_of[body.name] != s) continue;
     for (const bool mirror : {false, true}) {
       if (mirror && !params.mirror) continue;
       const Sequence clip = mirror ? mirrored(body) : body;
-      const std::vector<Window> windows = cut(clip, 0, params);
+      const std::vector<Window> windows = cut(clip, 0, params, keep_partial);
       if (windows.empty()) {
         ++report.dropped_short;
         continue;
@@ -404,19 +417,28 @@ Status write_split(Preparing& c, int s, const std::vector<Sequence>& bodies,
         Sequence window = window_of(clip, w.start, params.window);
         MergeOutcome merge;
         if (!clip.has_hands) {
-          merge = merge_random_hands(window, pool, penetration, params.merge, rng);
+          // The partial windows draw from their own generator: the full ones' hands are those
+          // of a dataset prepared without them.
+          merge = merge_random_hands(window, pool, penetration, params.merge,
+                                     w.partial ? partial_rng : rng);
           window = std::move(merge.sequence);
           report.merges_rejected += merge.rejected;
           (merge.forced ? report.merges_forced : report.merges_accepted) += 1;
         }
-        writer.add(window);
-        counts.padded_windows += w.padded > 0 ? 1 : 0;
         const auto hand = [&](int i) {
           return i >= 0 ? pool[static_cast<size_t>(i)].name : std::string("captured");
         };
         std::string row = cat(body.name, ",", mirror ? 1 : 0, ",", w.start, ",", w.padded, ",",
                               hand(merge.right_clip), ",", merge.right_start, ",",
                               hand(merge.left_clip), ",", merge.left_start);
+        if (w.partial) {
+          // The last frame is left out too: its contacts see the held frame after it as still.
+          partial_frames.push_back({0, params.window - w.padded - 1});
+          partial.emplace_back(std::move(window), std::move(row));
+          continue;
+        }
+        writer.add(window);
+        counts.padded_windows += w.padded > 0 ? 1 : 0;
         csv << window_index++ << "," << row << ",\n";
         if (s == 0 && params.arm_swaps > 0 && floor_speed_m_s(window) < params.standing_speed_m_s)
           standing.push_back({std::move(window), std::move(row)});
@@ -432,8 +454,17 @@ Status write_split(Preparing& c, int s, const std::vector<Sequence>& bodies,
                  writer.add(w);
                  csv << window_index++ << "," << row << "\n";
                });
+  // Partial windows stay out of the normalisation: a model trained before them keeps its own.
+  writer.flush();
+  writer.fit_into(nullptr);
+  const int64_t full_windows = writer.windows();
+  for (auto& [window, row] : partial) {
+    writer.add(window);
+    csv << window_index++ << "," << row << ",\n";
+  }
   FUSION_RETURN_IF_ERROR(writer.finish((fs::path(params.out_dir) / (name + ".f32")).string()));
-  counts.windows = writer.windows();
+  counts.windows = full_windows;
+  counts.partial_windows = static_cast<int64_t>(partial.size());
   c.say(cat(name, ": ", counts.takes, " takes, ", counts.clips, " clips, ", counts.windows,
             " windows"));
   (*split_json)[name] = {{"file", name + ".f32"},
@@ -445,6 +476,7 @@ Status write_split(Preparing& c, int s, const std::vector<Sequence>& bodies,
                          {"clip_frames", counts.frames},
                          {"window_frames", counts.windows * params.window},
                          {"padded_windows", counts.padded_windows}};
+  if (!partial.empty()) (*split_json)[name]["partial"] = partial_frames;
   return ok_status();
 }
 

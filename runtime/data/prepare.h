@@ -9,7 +9,10 @@
 //     another; a merge whose fingers penetrate the body is rejected and drawn again.
 //  5. Clips are cut into windows (training windows where the person stands also composed, arms
 //     from two of them: arm_swaps); clips shorter than a window but longer than min_frames, that
-//     start and end at rest, are padded by holding their first and last frames.
+//     start and end at rest, are padded by holding their first and last frames. Those that move
+//     at an end (most runs: a runner crosses the capture volume in 2-3 s) become partial
+//     training windows (data/dataset.h), held past their last frame, trained on only within
+//     their own frames; validation and test drop them.
 //  6. Features (with foot contacts from height and speed) are written per split; normalisation
 //     statistics come from the training split only.
 //
@@ -44,9 +47,10 @@ struct PrepareParams {
   double test_fraction = 0.1;
   double fps = 30;
   int window = 120;
-  int stride = 120;            // window starts; the tail of a clip always gets a window too
-  int min_frames = 45;         // shorter clips are dropped
-  double pad_speed_m_s = 0.3;  // a short clip is padded only if its pelvis is slower at both ends
+  int stride = 120;             // window starts; the tail of a clip always gets a window too
+  int min_frames = 45;          // shorter clips are dropped
+  double pad_speed_m_s = 0.3;   // a short clip is padded only if its pelvis is slower at both ends
+  bool partial_windows = true;  // else short clips that move at an end are dropped
   bool mirror = true;
   // Composite training windows: arm_swaps of them for each training window where the person
   // stands (the pelvis's mean speed along the floor under standing_speed_m_s), each such a window
@@ -62,6 +66,7 @@ struct PrepareParams {
 struct PrepareReport {
   struct SplitCounts {
     int64_t takes = 0, clips = 0, windows = 0, frames = 0, padded_windows = 0;
+    int64_t partial_windows = 0;  // after the `windows` full ones
   };
   SplitCounts splits[3];  // train, val, test
   int body_files = 0, hand_files = 0, hand_clips = 0;

@@ -82,6 +82,9 @@ grep -q -- "--rescale-root: only a branch of a trained run" "$out/bad_rescale.tx
   --val-every 3 --save-every 3 --crop-frames 40 --crop-share 1 2> "$out/crop.txt"
 grep -q "100% of the steps on sub-windows of 40 frames" "$out/crop.txt"
 grep -q "step 6/6" "$out/crop.txt"
+# The small set's short runs are partial windows, and the sub-window steps draw from them.
+grep -Eq "[1-9][0-9]* of [1-9][0-9]* partial training windows \(short clips that move\)" \
+  "$out/crop.txt"
 "$bin/fusion-train" --data "$out/ds" --steps 8 --out "$out/c.pt" --resume "$out/c.pt" \
   2> "$out/crop_resume.txt"
 grep -q "100% of the steps on sub-windows of 40 frames" "$out/crop_resume.txt"

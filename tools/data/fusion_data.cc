@@ -2,7 +2,7 @@
 //
 //   fusion-data prepare --body PATH... --hands PATH... --out DIR [--limit N] [--seed S]
 //                       [--split-all train|val|test] [--window N] [--stride N] [--no-mirror]
-//                       [--arm-swaps F]
+//                       [--arm-swaps F] [--no-partial]
 //                       [--joint-map FILE] [--exclude NAME...] [--only NAME...]
 //   fusion-data convert IN --out OUT [--joint-map FILE] [--fps F] [--session ID] [--up y|z]
 //   fusion-data fidelity FILE... [--joint-map FILE] [--up y|z]
@@ -64,6 +64,8 @@ constexpr Flag kFlags[] = {
     {"--window", "N", "prepare: frames a window (default 120)"},
     {"--stride", "N", "prepare: frames between windows"},
     {"--no-mirror", nullptr, "prepare: no mirrored copies"},
+    {"--no-partial", nullptr,
+     "prepare: drop short clips that move at an end (else partial training windows)"},
     {"--arm-swaps", "F",
      "prepare: F composite training windows for each standing one, an arm from another"},
     {"--joint-map", "FILE", "a JSON joint map for a skeleton not recognised"},
@@ -114,6 +116,7 @@ Status run_prepare(const Flags& a) {
   p.joint_map = a.get("--joint-map");
   p.split_all = a.get("--split-all");
   p.mirror = !a.has("--no-mirror");
+  p.partial_windows = !a.has("--no-partial");
   FUSION_ASSIGN_OR_RETURN(p.arm_swaps, a.number("--arm-swaps", p.arm_swaps));
   auto integer = [&](const char* flag, long fallback) -> Result<long> {
     return a.has(flag) ? to_long(flag, a.get(flag)) : Result<long>(fallback);
@@ -136,10 +139,12 @@ Status run_prepare(const Flags& a) {
   static constexpr const char* kNames[] = {"train", "val", "test"};
   for (int s = 0; s < 3; ++s) {
     const auto& c = r.splits[s];
-    std::printf("  %-5s takes %5lld clips %5lld windows %6lld (padded %lld) clip frames %lld\n",
-                kNames[s], static_cast<long long>(c.takes), static_cast<long long>(c.clips),
-                static_cast<long long>(c.windows), static_cast<long long>(c.padded_windows),
-                static_cast<long long>(c.frames));
+    std::printf(
+        "  %-5s takes %5lld clips %5lld windows %6lld (padded %lld) partial %lld clip frames "
+        "%lld\n",
+        kNames[s], static_cast<long long>(c.takes), static_cast<long long>(c.clips),
+        static_cast<long long>(c.windows), static_cast<long long>(c.padded_windows),
+        static_cast<long long>(c.partial_windows), static_cast<long long>(c.frames));
   }
   std::printf("  merges accepted %d, draws rejected %d, forced %d; short clips dropped %d\n",
               r.merges_accepted, r.merges_rejected, r.merges_forced, r.dropped_short);

@@ -334,9 +334,11 @@ struct SessionReport {
   double body_sum = 0;        // the 22 body joints
   // Where the legs' error is: their shape (each pose's pelvis at the capture's), the standing
   // legs' the same way, and the pelvis's own distance (how far the correction placed the root),
-  // of it the height alone.
+  // of it the height alone, and its signed offset along the true head's heading and to its left
+  // (whether the answered body leans or stands off one way).
   double lower_relative_sum = 0, rest_lower_relative_sum = 0, pelvis_sum = 0;
-  double pelvis_height_sum = 0;
+  double pelvis_height_sum = 0, pelvis_forward_sum = 0, pelvis_left_sum = 0;
+  double lean_sum = 0, capture_lean_sum = 0;  // the head ahead of the pelvis, along the heading
   int64_t tracked_n = 0, compared = 0, tips_n = 0;
   // The answered stream and the capture at the same times, in the order answered: for the
   // figures of the motion as a whole (skating, foot contact, jitter).
@@ -381,6 +383,8 @@ struct SessionReport {
     lower_relative_sum += r.lower_relative_sum;
     rest_lower_relative_sum += r.rest_lower_relative_sum, pelvis_sum += r.pelvis_sum;
     pelvis_height_sum += r.pelvis_height_sum;
+    pelvis_forward_sum += r.pelvis_forward_sum, pelvis_left_sum += r.pelvis_left_sum;
+    lean_sum += r.lean_sum, capture_lean_sum += r.capture_lean_sum;
     compared += r.compared;
     if (ages.size() < r.ages.size()) ages.resize(r.ages.size());
     for (size_t k = 0; k < r.ages.size(); ++k) ages[k].add(r.ages[k]);
@@ -470,6 +474,15 @@ void score(const body::BodyModel& model, const Options& o, const body::Keypoints
   report->pelvis_sum += err(body::kPelvis);
   report->pelvis_height_sum +=
       std::abs(static_cast<double>(answer[body::kPelvis].y() - truth.positions[body::kPelvis].y()));
+  const Eigen::Matrix3f heading =
+      yaw_matrix<float>(heading_angle<float>(truth.rotations[body::kHead]));
+  const Eigen::Vector3f off = answer[body::kPelvis] - truth.positions[body::kPelvis];
+  report->pelvis_forward_sum += static_cast<double>(off.dot(heading.col(2)));
+  report->pelvis_left_sum += static_cast<double>(off.dot(heading.col(0)));
+  report->lean_sum +=
+      static_cast<double>((answer[body::kHead] - answer[body::kPelvis]).dot(heading.col(2)));
+  report->capture_lean_sum += static_cast<double>(
+      (truth.positions[body::kHead] - truth.positions[body::kPelvis]).dot(heading.col(2)));
   ++report->compared;
 }
 
@@ -904,6 +917,10 @@ json figures(const SessionReport& all, const StreamQuality& quality, const Optio
   report["mpjpe_lower_standing_relative_cm"] = mean_cm(all.rest_lower_relative_sum, all.compared);
   report["pelvis_error_cm"] = mean_cm(all.pelvis_sum, all.compared);
   report["pelvis_height_error_cm"] = mean_cm(all.pelvis_height_sum, all.compared);
+  report["pelvis_forward_bias_cm"] = mean_cm(all.pelvis_forward_sum, all.compared);
+  report["pelvis_left_bias_cm"] = mean_cm(all.pelvis_left_sum, all.compared);
+  report["lean_cm"] = mean_cm(all.lean_sum, all.compared);
+  report["capture_lean_cm"] = mean_cm(all.capture_lean_sum, all.compared);
   report["mpjpe_body_cm"] = mean_cm(all.body_sum, all.compared);
   report["skating_ratio"] = quality.skating;
   report["capture_skating_ratio"] = quality.capture_skating;

@@ -461,6 +461,9 @@ struct LoopInputs {
   const body::TorchBody& torch_body;
   const Normalization& norm;
   at::Tensor val_batch;  // (V, N, D) normalised; undefined without validation windows
+  // The training split's partial windows with at least crop_frames frames of motion (indices
+  // into train_split.partial): a sub-window step draws from them beside the full windows.
+  std::vector<int64_t> croppable = {};
 };
 
 // What the training loop writes.
@@ -474,18 +477,47 @@ struct LoopState {
   std::optional<diffusion::StepLosses> last_val = std::nullopt;  // the latest validation's
 };
 
+// A sub-window step's batch: windows drawn from the full ones and the croppable partial ones
+// alike, each cropped at a random offset within its frames of motion.
+at::Tensor cropped_batch(const LoopInputs& in, int64_t batch) {
+  torch::NoGradGuard no_grad;
+  const data::Dataset::Split& split = in.train_split;
+  const int64_t crop = in.options.crop_frames;
+  const auto pool = split.windows + static_cast<int64_t>(in.croppable.size());
+  const at::Tensor draw = torch::randint(pool, {batch}, torch::kLong);
+  const at::Tensor where = torch::rand({batch}, torch::kDouble);
+  at::Tensor idx = torch::empty({batch}, torch::kLong);
+  at::Tensor offsets = torch::empty({batch}, torch::kLong);
+  const auto* d = draw.data_ptr<int64_t>();
+  const auto* u = where.data_ptr<double>();
+  auto* to_window = idx.data_ptr<int64_t>();
+  auto* to_offset = offsets.data_ptr<int64_t>();
+  for (int64_t b = 0; b < batch; ++b) {
+    int64_t window = d[b], first = 0, frames = in.dataset.frames();
+    if (window >= split.windows) {
+      const int64_t p = in.croppable[static_cast<size_t>(window - split.windows)];
+      window = split.windows + p;
+      first = split.partial[static_cast<size_t>(p)].first;
+      frames = split.partial[static_cast<size_t>(p)].count;
+    }
+    to_window[b] = window;
+    to_offset[b] = first + static_cast<int64_t>(u[b] * static_cast<double>(frames - crop + 1));
+  }
+  return motion::crop_windows(in.torch_body, gather(in.dataset, split, idx), offsets, crop);
+}
+
 // One optimisation step on a random batch; an error once the loss is no longer finite.
 Result<diffusion::StepLosses> train_step(const LoopInputs& in, diffusion::Trainer& trainer) {
-  const at::Tensor idx =
-      torch::randint(in.train_split.windows, {trainer.options().batch}, torch::kLong);
-  at::Tensor windows = gather(in.dataset, in.train_split, idx);
   const RunOptions& o = in.options;
-  if (o.crop_frames > 0 && o.crop_frames < windows.size(1) &&
+  const int64_t size = trainer.options().batch;
+  at::Tensor windows;
+  if (o.crop_frames > 0 && o.crop_frames < in.dataset.frames() &&
       torch::rand({1}).item<double>() < o.crop_share) {
-    torch::NoGradGuard no_grad;
-    const at::Tensor offsets =
-        torch::randint(windows.size(1) - o.crop_frames + 1, {windows.size(0)}, torch::kLong);
-    windows = motion::crop_windows(in.torch_body, windows, offsets, o.crop_frames);
+    windows = cropped_batch(in, size);
+  } else {
+    // Full windows only: a partial one's held frames are not motion.
+    const at::Tensor idx = torch::randint(in.train_split.windows, {size}, torch::kLong);
+    windows = gather(in.dataset, in.train_split, idx);
   }
   const at::Tensor batch = in.norm.normalize(windows);
   const diffusion::StepLosses l = trainer.step(batch);
@@ -550,6 +582,7 @@ std::string metadata(const LoopInputs& in, const LoopState& st) {
   const int64_t step = st.trainer.steps_done();
   nlohmann::json m = {{"data", in.options.data},
                       {"train_windows", in.train_split.windows},
+                      {"partial_windows", in.croppable.size()},
                       {"window_frames", in.dataset.frames()},
                       {"val_windows", in.val_split.windows},
                       {"steps", step},
@@ -649,7 +682,15 @@ Status run(const Flags& a) {
   // Training until --steps or SIGINT / SIGTERM, which save a checkpoint and stop.
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  const LoopInputs in{options, dataset, *train_split, *val_split, torch_body, norm, val_batch};
+  LoopInputs in{options, dataset, *train_split, *val_split, torch_body, norm, val_batch};
+  for (size_t i = 0; i < train_split->partial.size(); ++i)
+    if (options.crop_frames > 0 && train_split->partial[i].count >= options.crop_frames)
+      in.croppable.push_back(static_cast<int64_t>(i));
+  if (!train_split->partial.empty())
+    std::fprintf(stderr,
+                 "fusion-train: %zu of %zu partial training windows (short clips that move) train "
+                 "as sub-windows\n",
+                 in.croppable.size(), train_split->partial.size());
   LoopState st{trainer, started.history, std::move(logs)};
   return train(in, st);
 }

@@ -81,7 +81,8 @@ TEST(PrepareTest, SmallDatasetIsConsistentAndReadable) {
     for (const auto& t : takes) EXPECT_TRUE(seen.insert(t).second) << t << " in two splits";
     const auto rows =
         lines(fs::path(params.out_dir) / (std::string(kSplitNames[s]) + "_windows.csv"));
-    EXPECT_EQ(static_cast<int64_t>(rows.size()), 1 + (*split)->windows);
+    EXPECT_EQ(static_cast<int64_t>(rows.size()),
+              1 + (*split)->windows + static_cast<int64_t>((*split)->partial.size()));
   }
   EXPECT_GT(windows, 0);
   EXPECT_EQ(seen.size(), 24u);
@@ -129,16 +130,23 @@ TEST(PrepareTest, ArmSwapsAddCompositeTrainingWindowsAndLeaveTheOtherSplitsAlone
   EXPECT_EQ(b->composites + b->composites_dropped, (b->standing_windows + 1) / 2);
   EXPECT_GT(b->composites, 0);
   EXPECT_EQ(b->splits[0].windows, a->splits[0].windows + b->composites);
+  EXPECT_EQ(b->splits[0].partial_windows, a->splits[0].partial_windows);
   // Validation and test are the same bytes, and so are the training windows before the
   // composites: the composites' draws do not disturb the hand merges.
   for (const char* f : {"val.f32", "test.f32", "splits/train.txt", "splits/val.txt"})
     EXPECT_EQ(file_bytes(fs::path(plain.out_dir) / f), file_bytes(fs::path(composed.out_dir) / f))
         << f;
+  // The partial windows come after the composites.
   const std::string plain_train = file_bytes(fs::path(plain.out_dir) / "train.f32");
   const std::string composed_train = file_bytes(fs::path(composed.out_dir) / "train.f32");
-  ASSERT_EQ(composed_train.size(),
-            plain_train.size() / a->splits[0].windows * b->splits[0].windows);
-  EXPECT_EQ(composed_train.substr(0, plain_train.size()), plain_train);
+  const size_t window_bytes = 120 * motion::kFeatureDim * sizeof(float);
+  const auto full = [&](const PrepareReport& r) {
+    return static_cast<size_t>(r.splits[0].windows) * window_bytes;
+  };
+  ASSERT_EQ(plain_train.size(), full(*a) + a->splits[0].partial_windows * window_bytes);
+  ASSERT_EQ(composed_train.size(), full(*b) + b->splits[0].partial_windows * window_bytes);
+  EXPECT_EQ(composed_train.substr(0, full(*a)), plain_train.substr(0, full(*a)));
+  EXPECT_EQ(composed_train.substr(full(*b)), plain_train.substr(full(*a)));
   // Each composite's row names its arm and the window it came from.
   const auto rows = lines(fs::path(composed.out_dir) / "train_windows.csv");
   int composite_rows = 0;
@@ -148,6 +156,60 @@ TEST(PrepareTest, ArmSwapsAddCompositeTrainingWindowsAndLeaveTheOtherSplitsAlone
   const auto header = nlohmann::json::parse(in);
   EXPECT_EQ(header["curation"]["composites"], b->composites);
   EXPECT_EQ(header["curation"]["arm_swaps"], 0.5);
+}
+
+TEST(PrepareTest, ShortClipsThatMoveBecomePartialTrainingWindows) {
+  FUSION_REQUIRE_CAPTURES();
+  testing::ScopedTempDir dir;
+  PrepareParams with = small(dir), without = small(dir);
+  without.out_dir = dir.file("without");
+  without.partial_windows = false;
+  const auto a = prepare_dataset(with, body::BodyModel::default_body());
+  const auto b = prepare_dataset(without, body::BodyModel::default_body());
+  ASSERT_TRUE(a.ok()) << a.status().to_string();
+  ASSERT_TRUE(b.ok()) << b.status().to_string();
+  // The small set's short runs: kept for training, dropped from validation and test.
+  const int64_t partial = a->splits[0].partial_windows;
+  ASSERT_GT(partial, 0);
+  EXPECT_EQ(a->splits[1].partial_windows + a->splits[2].partial_windows, 0);
+  EXPECT_EQ(b->splits[0].partial_windows, 0);
+  EXPECT_EQ(b->dropped_short, a->dropped_short + partial);
+  EXPECT_EQ(a->splits[0].windows, b->splits[0].windows);
+  // The full windows and the normalisation are those of a dataset without them.
+  const std::string with_train = file_bytes(fs::path(with.out_dir) / "train.f32");
+  const std::string without_train = file_bytes(fs::path(without.out_dir) / "train.f32");
+  EXPECT_EQ(with_train.substr(0, without_train.size()), without_train);
+  const auto na = motion::Normalizer::load(with.out_dir + "/normalization.npz");
+  const auto nb = motion::Normalizer::load(without.out_dir + "/normalization.npz");
+  ASSERT_TRUE(na.ok() && nb.ok());
+  EXPECT_TRUE(na->mean().equal(nb->mean()) && na->std().equal(nb->std()));
+  // Each is its clip from the first frame, held past the last: after its motion the body is one
+  // pose standing still (its merged fingers go on).
+  const auto dataset = Dataset::open(with.out_dir);
+  ASSERT_TRUE(dataset.ok()) << dataset.status().to_string();
+  const Dataset::Split& train = **dataset->split("train");
+  ASSERT_EQ(static_cast<int64_t>(train.partial.size()), partial);
+  for (size_t i = 0; i < train.partial.size(); ++i) {
+    const Dataset::Split::Partial& p = train.partial[i];
+    EXPECT_EQ(p.first, 0);
+    EXPECT_GE(p.count, with.min_frames - 1);
+    EXPECT_LT(p.count, 120);
+    const float* x = dataset->window(train, train.windows + static_cast<int64_t>(i));
+    const auto frame = [&](int f) { return x + static_cast<ptrdiff_t>(f) * motion::kFeatureDim; };
+    const auto body_still = [&](int f) {  // no root velocity, the body joints as at frame 119
+      const int rotations_end = motion::kLocalRotations + 21 * 6;  // joints 1-21
+      return std::all_of(frame(f), frame(f) + 3, [](float v) { return v == 0.0f; }) &&
+             std::equal(frame(f) + motion::kLocalRotations, frame(f) + rotations_end,
+                        frame(119) + motion::kLocalRotations);
+    };
+    if (p.count + 2 < 120) {
+      EXPECT_TRUE(body_still(p.count + 1));
+    }
+    EXPECT_FALSE(body_still(1));
+  }
+  std::ifstream in(fs::path(with.out_dir) / "dataset.json");
+  EXPECT_EQ(nlohmann::json::parse(in)["splits"]["train"]["partial"].size(),
+            static_cast<size_t>(partial));
 }
 
 TEST(PrepareTest, SplitAllPutsEveryTakeInOneSplit) {
@@ -283,6 +345,18 @@ TEST(DatasetTest, OpenErrorsNameTheFile) {
   EXPECT_NE(truncated.status().message().find("train.f32': 5 bytes, expected 487680"),
             std::string::npos)
       << truncated.status().message();
+  // A partial window's frames must lie within a window.
+  std::ofstream(dir.file("ds/dataset.json"))
+      << R"({"format": "fusion-dataset", "version": 2, "window": {"frames": 120, "feature_dim": 508,
+             "fps": 30}, "splits": {"train": {"file": "train.f32", "windows": 2,
+             "partial": [[0, 70], [60, 70]]}, "val": {"file": "val.f32", "windows": 0},
+             "test": {"file": "test.f32", "windows": 0}}})";
+  const auto bad_partial = Dataset::open(dir.file("ds"));
+  ASSERT_FALSE(bad_partial.ok());
+  EXPECT_NE(bad_partial.status().message().find(
+                "splits.train.partial[1]: frames [60, 130) are not within a window of 120"),
+            std::string::npos)
+      << bad_partial.status().message();
   std::ofstream(dir.file("ds/dataset.json")) << R"({"format": "fusion-dataset", "version": 2})";
   const auto incomplete = Dataset::open(dir.file("ds"));
   ASSERT_FALSE(incomplete.ok());
