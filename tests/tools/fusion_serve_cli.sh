@@ -138,6 +138,13 @@ lower, rel, pelvis = a["mpjpe_lower_cm"], a["mpjpe_lower_relative_cm"], a["pelvi
 assert 0 < rel and 0 < pelvis and lower <= rel + pelvis + 1e-6, (lower, rel, pelvis)
 assert 0 <= a["pelvis_height_error_cm"] <= pelvis + 1e-6, a
 assert a["mpjpe_lower_standing_relative_cm"] > 0, a
+# The pelvis's signed offsets along the heading and to its left are means of projections of
+# its distance, so neither exceeds it; the answered lean less the captured one is the head's
+# forward miss less the pelvis's, and the head is tracked to within head_wrists_error_cm * 3.
+for key in ("pelvis_forward_bias_cm", "pelvis_left_bias_cm"):
+    assert abs(a[key]) <= pelvis + 1e-6, (key, a[key], pelvis)
+head_forward = a["lean_cm"] - a["capture_lean_cm"] + a["pelvis_forward_bias_cm"]
+assert abs(head_forward) <= 3 * a["head_wrists_error_cm"] + 1e-6, (head_forward, a)
 # The jitter by part of the body, the answered stream's and the capture's, both positive.
 parts = ("legs", "trunk", "arms", "fingers")
 for key in ("jitter_by_part", "capture_jitter_by_part"):
