@@ -128,6 +128,7 @@ Status apply_config(const std::string& path, ServeParams* p) {
     run(get(js, "speed_fit_min_mps", &sp.speed_fit_min_mps, &stream_seen));
     run(get(js, "prior_weight", &sp.prior_weight, &stream_seen));
     run(get(js, "orientation_weight", &sp.orientation_weight, &stream_seen));
+    run(get(js, "fingertip_weight", &sp.fingertip_weight, &stream_seen));
     run(get(js, "max_gap_s", &sp.max_gap_s, &stream_seen));
     run(get(js, "arm_blend_s", &sp.arm_blend_s, &stream_seen));
     run(get(js, "contact_weight", &sp.contact_weight, &stream_seen));
@@ -189,6 +190,8 @@ Status validate(const ServeParams& p) {
                    "below foot_release_m, foot_release_s and foot_follow_mps at least 0, ",
                    "foot_step_m in [0, 0.5], foot_reach in [1, 1.5], speed_fit and "
                    "speed_fit_min_mps in [0, 2]"));
+  if (!(s.fingertip_weight >= 0) || s.fingertip_weight > 10)
+    return bad("stream.fingertip_weight must be in [0, 10]");
   if (!(s.smoothing.min_cutoff_hz > 0) || !(s.smoothing.beta >= 0))
     return bad("stream: smoothing_min_cutoff_hz must be positive, smoothing_beta at least 0");
   for (const float b : p.betas)

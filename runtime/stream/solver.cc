@@ -736,7 +736,7 @@ void TickAccess::targets(const StreamModel& model, const Snapshot& snap, Prepare
       if (!(o.parts & tracked_part(k))) continue;
       const Vector3f c = unyaw * (tracked_position(o, k) - p->origin);
       for (int a = 0; a < 3; ++a) t[i][k][a] = c[a];
-      m[i][k] = 1;
+      m[i][k] = k < 3 ? 1.0f : static_cast<float>(model.params().fingertip_weight);
     }
     for (int k = 0; k < 3; ++k) {
       if (!(o.parts & tracked_part(k))) continue;

@@ -89,6 +89,9 @@ struct StreamParams {
   // pelvis's place); 5 and 20 no nearer than 10 on three takes of each (README, "Where the
   // streamed legs' error is").
   double orientation_weight = 10.0;
+  // Each tracked fingertip's weight in the window's position term, against the head's and the
+  // wrists' 1 (the answers reach the fingertips anyway, by the correction's CCD).
+  double fingertip_weight = 1.0;
   double contact_weight = 1.0;  // L_contact of a live action, against close's 1
   double action_lead_s = 0.4;   // the hands leave their tracked targets this early for an action
   double action_tail_s = 0.4;   // and come back this long after it

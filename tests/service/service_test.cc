@@ -894,6 +894,17 @@ TEST(Params, FlagsConfigAndLoopbackRules) {
               std::string::npos);
   }
 
+  // And the fingertips' weight in the tick.
+  std::ofstream(config) << R"({"stream": {"fingertip_weight": 0.1}})";
+  p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
+  ASSERT_TRUE(p.ok()) << p.status().message();
+  EXPECT_DOUBLE_EQ(p.value().stream.fingertip_weight, 0.1);
+  std::ofstream(config) << R"({"stream": {"fingertip_weight": -1}})";
+  p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
+  ASSERT_FALSE(p.ok());
+  EXPECT_NE(p.status().message().find("stream.fingertip_weight must be in [0, 10]"),
+            std::string::npos);
+
   std::ofstream(config) << R"({"max_sesions": 3})";
   p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
   ASSERT_FALSE(p.ok());

@@ -543,6 +543,35 @@ TEST_F(SolverTest, AWindowIsMovedAlongTheFloorToMeetTheHead) {
   }
 }
 
+TEST_F(SolverTest, TheTrackedFingertipsWeighInTheWindowAsTheirWeightSays) {
+  // A prior with random weights, so that the optimised noise moves the window. At weight 0 the
+  // window is the one solved for a session that tracks no fingertips; at 1 they pull it.
+  auto solved = [&](double weight, uint32_t parts) {
+    StreamParams params = model_->params();
+    params.fingertip_weight = weight;
+    const StreamModel model(testing::standing_prior(0.1, 0.5), body::BodyModel::default_body(),
+                            params);
+    Session s(model, 0, 7);
+    for (int i = 0; i < params.window; ++i)
+      s.observe(tracker_input(model.body(), truth_, parts, i * kFrameUs), i * kFrameUs);
+    Session* batch[] = {&s};
+    EXPECT_EQ(tick(model, batch, 3, 0).sessions, 1);
+    int64_t end = 0;
+    return s.window_keypoints(&end);
+  };
+  constexpr uint32_t kNoTips = kPartHead | kPartLeftWrist | kPartRightWrist;
+  const auto none = solved(1.0, kNoTips), zero = solved(0.0, kVr), one = solved(1.0, kVr);
+  ASSERT_EQ(none.size(), one.size());
+  float zero_moved = 0, one_moved = 0;
+  for (size_t i = 0; i < none.size(); ++i)
+    for (int j = 0; j < body::kNumJoints; ++j) {
+      zero_moved = std::max(zero_moved, (zero[i][j] - none[i][j]).norm());
+      one_moved = std::max(one_moved, (one[i][j] - none[i][j]).norm());
+    }
+  EXPECT_LT(zero_moved, 1e-5f);
+  EXPECT_GT(one_moved, 1e-3f);
+}
+
 TEST_F(SolverTest, AWindowIsGivenTheTrackedSpeedWhenTheHeadTravels) {
   // The head goes `metres` along +x over the window, and the untrained prior answers with a body
   // standing still. Aligned alone, the window's head is where the tracked head is on average
