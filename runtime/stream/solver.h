@@ -9,8 +9,8 @@
 // training windows are), and noised again per frame, from past_noise_t on the frames already
 // solved up to noise_t on the newest (the previous noise shifted, fresh noise for the new
 // frames). A few Adam steps on that noise, through a one-pass (or K-pass) chain with per-frame
-// noise levels, pull the decoded motion towards the observations (head, wrists and fingertips
-// by position, head and wrists by orientation). Each frame stays in the window for window / hop
+// noise levels, pull the decoded motion towards the observations (head and wrists by position
+// and orientation; fingertips at fingertip_weight, 0 by default). Each frame stays in the window for window / hop
 // ticks, so it is refined many times.
 //
 // Every tracker frame is answered at once (Session::observe): the newest decoded frame, made to
@@ -90,8 +90,13 @@ struct StreamParams {
   // streamed legs' error is").
   double orientation_weight = 10.0;
   // Each tracked fingertip's weight in the window's position term, against the head's and the
-  // wrists' 1 (the answers reach the fingertips anyway, by the correction's CCD).
-  double fingertip_weight = 1.0;
+  // wrists' 1. The answers reach the fingertips anyway, by the correction's CCD. At 1 the ten
+  // fingertips were 10 of the term's 13 points, and the more steps a tick took the further back
+  // they leaned the people who stand (the answered head behind the pelvis): validation split, in
+  // process, 12 takes of each content, legs over standing legs' mean of six at 3 / 5 / 8 steps a
+  // tick 0.642 / 0.637 / 0.627 at 1, 0.643 / 0.623 / 0.607 at 0, the one-hand raise nearer on 12
+  // of 12 takes at 8 steps (README, "The fingertips in the tick").
+  double fingertip_weight = 0.0;
   double contact_weight = 1.0;  // L_contact of a live action, against close's 1
   double action_lead_s = 0.4;   // the hands leave their tracked targets this early for an action
   double action_tail_s = 0.4;   // and come back this long after it
