@@ -10,8 +10,8 @@
 // solved up to noise_t on the newest (the previous noise shifted, fresh noise for the new
 // frames). A few Adam steps on that noise, through a one-pass (or K-pass) chain with per-frame
 // noise levels, pull the decoded motion towards the observations (head and wrists by position
-// and orientation; fingertips at fingertip_weight, 0 by default). Each frame stays in the window for window / hop
-// ticks, so it is refined many times.
+// and orientation; fingertips at fingertip_weight, 0 by default). Each frame stays in the window
+// for window / hop ticks, so it is refined many times.
 //
 // Every tracker frame is answered at once (Session::observe): the newest decoded frame, made to
 // meet that frame by the analytic correction (correction.h). Nothing queues: a tick always
