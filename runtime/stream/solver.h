@@ -91,11 +91,12 @@ struct StreamParams {
   double orientation_weight = 10.0;
   // Each tracked fingertip's weight in the window's position term, against the head's and the
   // wrists' 1. The answers reach the fingertips anyway, by the correction's CCD. At 1 the ten
-  // fingertips were 10 of the term's 13 points, and the more steps a tick took the further back
-  // they leaned the people who stand (the answered head behind the pelvis): validation split, in
-  // process, 12 takes of each content, legs over standing legs' mean of six at 3 / 5 / 8 steps a
-  // tick 0.642 / 0.637 / 0.627 at 1, 0.643 / 0.623 / 0.607 at 0, the one-hand raise nearer on 12
-  // of 12 takes at 8 steps (README, "The fingertips in the tick").
+  // fingertips were 10 of the term's 13 points; at 0 the head's and wrists' positions weigh 13/3
+  // times their old share against the orientation and prior terms, and those who stand no longer
+  // lean back (at 1 the answered head was behind the pelvis, the more so the more steps):
+  // validation split, in process, 12 takes of each content, legs over standing legs' mean of six at
+  // 3 / 5 / 8 steps a tick 0.642 / 0.637 / 0.627 at 1, 0.643 / 0.623 / 0.607 at 0, the one-hand
+  // raise nearer on 12 of 12 takes at 8 steps (README, "The fingertips in the tick").
   double fingertip_weight = 0.0;
   double contact_weight = 1.0;  // L_contact of a live action, against close's 1
   double action_lead_s = 0.4;   // the hands leave their tracked targets this early for an action
