@@ -81,7 +81,14 @@ struct StreamParams {
   // window at the tracked speed").
   double speed_fit = 1.0;
   double speed_fit_min_mps = 0.4;
-  double prior_weight = 0.1;  // likelihood, foot and foot-height weights
+  // The likelihood, foot and foot-height weights. With the orientation weight, a flat optimum at
+  // fingertip_weight 0: validation split, in process, 5 steps a tick, 12 takes of each content,
+  // ten balances (prior 0.05-1, orientation 5-43) within 0.607-0.635 of standing legs' error
+  // (mean of six; 0.623 here). The orientation weight is what leans those who stand back (the
+  // one-hand raise's answered head 0.53 cm behind the pelvis at 43, 0.08 ahead at 5); orientation
+  // 5 with prior 1 was 0.000-0.016 nearer at 3-8 steps with more jitter, and is not the default
+  // (README, "The balance of the tick's terms").
+  double prior_weight = 0.1;
   // The tracked head's and wrists' rotations against the window's (a squared rotation-matrix
   // difference, beside the positions' L1 in metres at 1). Validation split, in process, 90 Hz,
   // 3 steps a tick, 12 takes of each content: legs over standing legs' 0.650 at 1 -> 0.642 at 10
