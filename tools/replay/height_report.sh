@@ -7,7 +7,9 @@
 # answers, and the feet's height error while the capture's foot is in contact, with the
 # estimate and with the estimate off (the default body's height, as before issue 19).
 #
-#   tools/replay/height_report.sh [MODEL [SECONDS]]   (default models/fusion-stream.pt, 8 s)
+#   [SPLIT=val] tools/replay/height_report.sh [MODEL [SECONDS]]   (default models/fusion-stream.pt, 8 s)
+#
+# SPLIT=val streams validation takes instead (test_clips.sh): the run to choose a setting on.
 #
 # Needs build/datasets/seen and the unpacked captures (models/README.md).
 set -euo pipefail
@@ -18,12 +20,12 @@ out=build/height_report
 mkdir -p "$out"
 echo '{"stream": {"calibrate_height": false}}' > "$out/fixed.json"
 source tools/replay/test_clips.sh
-echo "model: $model; in process, 30 Hz, head + wrists + fingertips, no height at SessionOpen"
+echo "model: $model; $split split; in process, 30 Hz, head + wrists + fingertips, no height at SessionOpen"
 echo
 echo "| eye height m | clip | true height m | estimate at 5 s m | error at 5 s % | error, last second % | largest step mm | feet in contact cm (default body) | lower / standing (default body) |"
 echo "|---|---|---|---|---|---|---|---|---|"
 for eye in ${EYES:-1.45 1.65 1.85}; do
-  for clip in "seen walk:$walk" "seen turn:$turn" "seen run:$run" "unseen raise:$raise"; do
+  for clip in "${clips[@]}"; do
     label=${clip%%:*} source=${clip#*:}
     json="$out/${label// /_}-$eye.json"
     for config in default "$out/fixed.json"; do

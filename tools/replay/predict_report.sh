@@ -6,7 +6,9 @@
 # current pose, the baseline), for look-aheads of 20 and 40 ms. In process (the same figures
 # every run; 4 steps a tick), then once through fusion-serve on loopback for the latency.
 #
-#   tools/replay/predict_report.sh [MODEL [SECONDS]]   (default models/fusion-stream.pt, 8 s)
+#   [SPLIT=val] tools/replay/predict_report.sh [MODEL [SECONDS]]   (default models/fusion-stream.pt, 8 s)
+#
+# SPLIT=val streams validation takes instead (test_clips.sh): the run to choose a setting on.
 #
 # Needs build/datasets/seen and the unpacked captures (models/README.md).
 set -euo pipefail
@@ -16,12 +18,12 @@ seconds=${2:-8}
 out=build/predict_report
 mkdir -p "$out"
 source tools/replay/test_clips.sh
-echo "model: $model; in process, 90 Hz, head + wrists + fingertips; error against the capture at the display time"
+echo "model: $model; $split split; in process, 90 Hz, head + wrists + fingertips; error against the capture at the display time"
 echo
 echo "| look-ahead ms | clip | MPJPE cm: predicted (current) | ratio | head + wrists cm: predicted (current) | ratio | jitter: predicted (current) | ratio |"
 echo "|---|---|---|---|---|---|---|---|"
 for look in 20 40; do
-  for clip in "seen walk:$walk" "seen turn:$turn" "seen run:$run" "unseen raise:$raise"; do
+  for clip in "${clips[@]}"; do
     label=${clip%%:*} source=${clip#*:}
     base="$out/${label// /_}-$look"
     for predict in yes no; do
@@ -47,11 +49,11 @@ source tools/replay/serve_lib.sh
 start_service "$out/serve.log" --model "$model"
 build/bin/fusion-replay --source "$walk" --endpoint "$zin" --rate 90 --seconds "$seconds" \
   --hands tips --look-ahead-ms 40 --out "$out/service.json" > /dev/null
-python3 - "$out/service.json" << 'PY'
+python3 - "$out/service.json" "${clips[0]%%:*}" << 'PY'
 import json, sys
 r = json.load(open(sys.argv[1]))
-print("Through fusion-serve (seen walk, 40 ms ahead, 90 Hz): %d of %d answered, latency p50 "
-      "%.2f ms, p99 %.2f ms; MPJPE at the display time %.2f cm" % (
+print("Through fusion-serve (%s, 40 ms ahead, 90 Hz): %d of %d answered, latency p50 "
+      "%.2f ms, p99 %.2f ms; MPJPE at the display time %.2f cm" % (sys.argv[2],
           r["poses_received"], r["frames_sent"], r["latency_ms_p50"], r["latency_ms_p99"],
           r["mpjpe_cm"]))
 PY
