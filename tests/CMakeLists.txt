@@ -10,6 +10,9 @@ add_test(NAME fusion_data_cli
 add_test(NAME fusion_train_cli
   COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/fusion_train_cli.sh ${PROJECT_BINARY_DIR}/bin
           ${PROJECT_SOURCE_DIR}/build/data)
+add_test(NAME device_pack_cli
+  COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/device_pack_cli.sh ${PROJECT_BINARY_DIR}/bin
+          ${PROJECT_SOURCE_DIR}/build/data)
 add_test(NAME fusion_serve_cli
   COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/fusion_serve_cli.sh ${PROJECT_BINARY_DIR}/bin
           ${PROJECT_SOURCE_DIR}/build/data)

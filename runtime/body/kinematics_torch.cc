@@ -16,7 +16,8 @@ at::Tensor to_tensor(const std::array<Eigen::Vector3f, kNumKeypoints>& points,
 
 }  // namespace
 
-TorchBody::TorchBody(const BodyModel& body, c10::ScalarType dtype) : dtype_(dtype) {
+TorchBody::TorchBody(const BodyModel& body, c10::ScalarType dtype, c10::Device device)
+    : dtype_(dtype) {
   offsets_ = to_tensor(body.rest_offsets(), dtype);
   rest_ = to_tensor(body.rest_positions(), dtype);
 
@@ -45,9 +46,14 @@ TorchBody::TorchBody(const BodyModel& body, c10::ScalarType dtype) : dtype_(dtyp
       parent_slots.push_back(parents[k] < 0 ? 0 : slot[parents[k]]);
       order[k] = position++;
     }
-    levels_.push_back({at::tensor(joints, at::kLong), at::tensor(parent_slots, at::kLong)});
+    levels_.push_back(
+        {at::tensor(joints, at::kLong).to(device), at::tensor(parent_slots, at::kLong).to(device)});
   }
-  level_order_ = at::tensor(order, at::kLong);
+  level_order_ = at::tensor(order, at::kLong).to(device);
+  offsets_ = offsets_.to(device);
+  rest_ = rest_.to(device);
+  site_joints_ = site_joints_.to(device);
+  site_offsets_ = site_offsets_.to(device);
 }
 
 FkTensors forward_kinematics(const TorchBody& body, const at::Tensor& local_rotations,

@@ -1,11 +1,13 @@
 // Batched, differentiable forward kinematics in LibTorch, for training losses and noise
 // optimisation. The same maths as kinematics.h.
 //
-// TorchBody holds the body's rest data as tensors of one dtype; it is immutable and may be shared
-// between threads. The functions are thread-safe.
+// TorchBody holds the body's rest data as tensors of one dtype on one device (the tensors it is
+// used with live there); it is immutable and may be shared between threads. The functions are
+// thread-safe.
 #pragma once
 
 #include <ATen/core/Tensor.h>
+#include <c10/core/Device.h>
 #include <c10/core/ScalarType.h>
 
 #include <array>
@@ -18,7 +20,8 @@ namespace fusion::body {
 
 class TorchBody {
  public:
-  explicit TorchBody(const BodyModel& body, c10::ScalarType dtype = c10::kFloat);
+  explicit TorchBody(const BodyModel& body, c10::ScalarType dtype = c10::kFloat,
+                     c10::Device device = c10::kCPU);
 
   // (65, 3) rest offsets of keypoints from their parents (pelvis: its rest position).
   const at::Tensor& rest_offsets() const { return offsets_; }

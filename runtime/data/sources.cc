@@ -1,7 +1,9 @@
 #include "data/sources.h"
 
+#if FUSION_HAVE_LIBARCHIVE
 #include <archive.h>
 #include <archive_entry.h>
+#endif
 
 #include <algorithm>
 #include <cctype>
@@ -37,6 +39,14 @@ bool is_archive(const std::string& path) {
          n.ends_with(".tgz") || n.ends_with(".tar");
 }
 
+#if !FUSION_HAVE_LIBARCHIVE
+// Without libarchive (the device machine's build) an archive is refused with what to do instead.
+Status no_archives(const std::string& path) {
+  return Status::error(ErrorCode::kUnsupported,
+                       cat("'", path, "': this build reads folders only (it has no libarchive): ",
+                           "unpack the archive and give its folder"));
+}
+#else
 struct ArchiveCloser {
   void operator()(archive* a) const { archive_read_free(a); }
 };
@@ -71,6 +81,7 @@ Result<bool> next_member(archive* a, const std::string& path,
     if (wanted(fs::path(*member).filename().string(), suffixes)) return true;
   }
 }
+#endif
 
 }  // namespace
 
@@ -106,6 +117,9 @@ Status for_each_source_file(const std::string& path, std::span<const std::string
     return Status::error(ErrorCode::kInvalidArgument,
                          cat("'", path, "': not a folder or a .tar.xz/.tar.gz/.tar archive"));
   }
+#if !FUSION_HAVE_LIBARCHIVE
+  return no_archives(path);
+#else
   FUSION_ASSIGN_OR_RETURN(ArchivePtr a, open_archive(path));
   archive_entry* entry = nullptr;
   std::string member;
@@ -130,6 +144,7 @@ Status for_each_source_file(const std::string& path, std::span<const std::string
     FUSION_RETURN_IF_ERROR(visit(std::move(source)));
   }
   return ok_status();
+#endif
 }
 
 Result<std::vector<std::string>> list_source_files(const std::string& path,
@@ -148,6 +163,9 @@ Result<std::vector<std::string>> list_source_files(const std::string& path,
     FUSION_RETURN_IF_ERROR(
         for_each_source_file(path, suffixes, [](SourceFile&&) { return ok_status(); }));
   }
+#if !FUSION_HAVE_LIBARCHIVE
+  return no_archives(path);
+#else
   FUSION_ASSIGN_OR_RETURN(ArchivePtr a, open_archive(path));
   archive_entry* entry = nullptr;
   std::string member;
@@ -158,6 +176,7 @@ Result<std::vector<std::string>> list_source_files(const std::string& path,
     archive_read_data_skip(a.get());
   }
   return members;
+#endif
 }
 
 std::vector<std::string> spread_evenly(const std::vector<std::string>& members, int count) {

@@ -7,6 +7,7 @@
 #include <map>
 
 #include "core/strings.h"
+#include "diffusion/autocast.h"
 #include "diffusion/schedule.h"
 
 namespace fusion::diffusion {
@@ -88,10 +89,11 @@ struct DenoiserNet : torch::nn::Module {
     for (auto& layer : layers) h = layer->forward(h);
     // The output projection in FP32 even under bf16 autocast: x0 comes out of it whole but at the
     // nearly clean levels, and bf16's 8 bits would round a walked-off pelvis entry to centimetres.
-    const bool autocast = at::autocast::is_cpu_enabled();
-    at::autocast::set_cpu_enabled(false);
+    const c10::DeviceType device = x.device().type();
+    const bool autocast = autocast_enabled(device);
+    set_autocast(device, false);
     torch::Tensor x0 = output(final_norm(h).to(torch::kFloat));
-    at::autocast::set_cpu_enabled(autocast);
+    set_autocast(device, autocast);
     if (!skip_in.defined()) return x0;
     const auto flat = t.reshape({-1});
     const auto gain_in = skip_in.to(x.device()).index_select(0, flat).view({t.size(0), n, 1});
@@ -178,6 +180,8 @@ void Denoiser::rescale_features(const at::Tensor& k) {
   out.mul_(f.unsqueeze(1));
   bias.mul_(f);
 }
+
+void Denoiser::to(c10::Device device) { impl_->net->to(device); }
 
 void Denoiser::train(bool on) { impl_->net->train(on); }
 bool Denoiser::is_training() const { return impl_->net->is_training(); }

@@ -25,6 +25,7 @@
 #pragma once
 
 #include <ATen/core/Tensor.h>
+#include <c10/core/Device.h>
 
 #include <array>
 #include <memory>
@@ -60,6 +61,9 @@ class Denoiser {
   std::array<at::Tensor, 3> feature_projections() const;
   std::vector<at::Tensor> parameters() const;
   int64_t parameter_count() const;
+  // Moves the weights and buffers to `device` (in place: tensors that hold them, such as an
+  // optimiser's, stay valid). forward() then takes inputs on that device.
+  void to(c10::Device device);
   // Training mode turns dropout on; evaluation (the default after loading) turns it off.
   void train(bool on);
   bool is_training() const;

@@ -28,7 +28,8 @@ at::Tensor NoiseSchedule::add_noise(const at::Tensor& x0, const at::Tensor& nois
   // t (B,) or (B, N): one level per window or per frame.
   std::vector<int64_t> shape(static_cast<size_t>(x0.dim()), 1);
   for (int64_t i = 0; i < t.dim(); ++i) shape[static_cast<size_t>(i)] = t.size(i);
-  const at::Tensor a = alpha_bar_.index_select(0, t.reshape({-1})).to(x0.scalar_type()).view(shape);
+  const at::Tensor a =
+      alpha_bar_.to(t.device()).index_select(0, t.reshape({-1})).to(x0.scalar_type()).view(shape);
   return a.sqrt() * x0 + (1 - a).sqrt() * noise;
 }
 

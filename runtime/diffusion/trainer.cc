@@ -6,9 +6,13 @@
 #include <cmath>
 #include <filesystem>
 #include <functional>
+#include <mutex>
 #include <nlohmann/json.hpp>
+#include <sstream>
+#include <type_traits>
 
 #include "core/strings.h"
+#include "diffusion/autocast.h"
 
 namespace fusion::diffusion {
 namespace {
@@ -84,7 +88,7 @@ Result<torch::serialize::InputArchive> open_archive(const std::string& path) {
     return Status::error(ErrorCode::kNotFound, cat("'", path, "': no such checkpoint"));
   torch::serialize::InputArchive archive;
   try {
-    archive.load_from(path);
+    archive.load_from(path, torch::Device(torch::kCPU));  // whatever device wrote it
   } catch (const c10::Error& e) {
     return corrupt(path, e.what_without_backtrace());
   }
@@ -166,6 +170,7 @@ Result<Prior> load_prior(const std::string& path) {
   prior.mean = loaded.mean;
   prior.std = loaded.std;
   prior.step = loaded.step;
+  prior.options_json = loaded.options_json;
   prior.metadata_json = loaded.metadata_json;
   prior.freeze();
   return prior;
@@ -194,6 +199,30 @@ Trainer::Trainer(const DenoiserConfig& config, const TrainOptions& options, at::
   optimizer_ = std::make_unique<Optimizer>(*model_, options_);
 }
 
+namespace {
+
+// AdamW's moments moved to `device` (new tensors; the parameters they belong to are keyed by
+// their TensorImpl, which a module's to() keeps).
+void move_state(torch::optim::AdamW& adam, c10::Device device) {
+  for (auto& [key, state] : adam.state()) {
+    auto& s = static_cast<torch::optim::AdamWParamState&>(*state);
+    s.exp_avg(s.exp_avg().to(device));
+    s.exp_avg_sq(s.exp_avg_sq().to(device));
+    if (s.max_exp_avg_sq().defined()) s.max_exp_avg_sq(s.max_exp_avg_sq().to(device));
+  }
+}
+
+}  // namespace
+
+void Trainer::to(c10::Device device) {
+  model_->to(device);
+  ema_->to(device);
+  move_state(optimizer_->adam, device);
+  mean_ = mean_.to(device);
+  std_ = std_.to(device);
+  device_ = device;
+}
+
 Trainer::~Trainer() = default;
 Trainer::Trainer(Trainer&&) noexcept = default;
 Trainer& Trainer::operator=(Trainer&&) noexcept = default;
@@ -205,17 +234,19 @@ StepLosses Trainer::losses(const Denoiser& model, const at::Tensor& x0, const at
   {
     // bf16 matrix products under autocast; the loss and everything after it in FP32.
     const bool autocast = options_.bf16 && model.is_training();
-    at::autocast::set_cpu_enabled(autocast);
-    at::autocast::set_autocast_cpu_dtype(at::kBFloat16);
+    const c10::DeviceType device = x0.device().type();
+    set_autocast(device, autocast);
+    set_autocast_dtype(device, at::kBFloat16);
     predicted = model.forward(x_t, t).to(torch::kFloat);
-    at::autocast::set_cpu_enabled(false);
+    set_autocast(device, false);
     if (autocast) at::autocast::clear_cache();
   }
   // Each frame's x0 error weighted by 1 + min(SNR_t, cap), SNR = abar / (1 - abar): EDM's
   // weighting 1 + SNR, capped as in min-SNR weighting so the nearly clean levels do not swamp
   // the rest.
   const at::Tensor levels = t.dim() == 1 ? t.unsqueeze(1).expand({x0.size(0), x0.size(1)}) : t;
-  const at::Tensor a = schedule_.alpha_bar().index_select(0, levels.reshape({-1}));
+  const at::Tensor a =
+      schedule_.alpha_bar().to(levels.device()).index_select(0, levels.reshape({-1}));
   const at::Tensor weight =
       (1 + (a / (1 - a)).clamp_max(options_.snr_weight_cap)).to(torch::kFloat).view(levels.sizes());
   const at::Tensor error = (predicted - x0).pow(2).mean(-1);  // (B, N)
@@ -270,6 +301,23 @@ void Trainer::set_skip_error(double s) {
   ema_->set_skip_error(s);
 }
 
+namespace {
+
+// An optimiser's key for a parameter's state: its TensorImpl's address, printed (LibTorch 1.13)
+// or as it is (later versions key the map by the pointer).
+template <typename States>
+typename States::key_type state_key(const States&, const at::Tensor& parameter) {
+  if constexpr (std::is_same_v<typename States::key_type, std::string>) {
+    std::ostringstream key;
+    key << parameter.unsafeGetTensorImpl();
+    return key.str();
+  } else {
+    return static_cast<typename States::key_type>(parameter.unsafeGetTensorImpl());
+  }
+}
+
+}  // namespace
+
 void Trainer::rescale_features(const at::Tensor& k) {
   torch::NoGradGuard no_grad;
   model_->rescale_features(k);
@@ -284,7 +332,7 @@ void Trainer::rescale_features(const at::Tensor& k) {
   auto& states = optimizer_->adam.state();
   int scaled = 0;
   for (const auto& [weight, gradient_gain] : changed) {
-    const auto found = states.find(c10::guts::to_string(weight.unsafeGetTensorImpl()));
+    const auto found = states.find(state_key(states, weight));
     if (found == states.end()) continue;  // no step yet
     auto& state = static_cast<torch::optim::AdamWParamState&>(*found->second);
     state.exp_avg().mul_(gradient_gain);
@@ -305,8 +353,22 @@ void Trainer::update_average() {
 
 StepLosses Trainer::step(const at::Tensor& x0) {
   model_->train(true);
-  const at::Tensor t = draw_levels(x0.size(0), x0.size(1));
-  const at::Tensor noise = torch::randn_like(x0);
+  const at::Tensor t = draw_levels(x0.size(0), x0.size(1)).to(x0.device());
+  at::Tensor noise;
+  if (x0.is_cpu()) {
+    noise = torch::randn_like(x0);
+  } else {
+    // On a GPU the noise (and dropout) come from the device's generator, seeded each step from
+    // the CPU's: a batch's noise drawn on the CPU would be the step's bottleneck, and the seed
+    // keeps the run reproducible and its resume exact, since the CPU generator is saved.
+    const int64_t seed = torch::randint(int64_t{1} << 62, {1}, torch::kLong).item<int64_t>();
+    at::Generator generator = at::globalContext().defaultGenerator(x0.device());
+    {
+      std::lock_guard<std::mutex> lock(generator.mutex());
+      generator.set_current_seed(static_cast<uint64_t>(seed));
+    }
+    noise = torch::randn(x0.sizes(), x0.options());
+  }
   at::Tensor total;
   StepLosses out = losses(*model_, x0, t, noise, &total);
   auto& group = optimizer_->adam.param_groups()[0];
@@ -322,9 +384,11 @@ StepLosses Trainer::step(const at::Tensor& x0) {
 StepLosses Trainer::evaluate(const at::Tensor& x0, uint64_t seed) const {
   torch::InferenceMode inference;
   auto generator = at::make_generator<at::CPUGeneratorImpl>(seed);
-  const at::Tensor t = torch::randint(schedule_.steps(), {x0.size(0)}, generator,
-                                      torch::TensorOptions(torch::kLong));
-  const at::Tensor noise = torch::randn(x0.sizes(), generator, x0.options());
+  const at::Tensor t =
+      torch::randint(schedule_.steps(), {x0.size(0)}, generator, torch::TensorOptions(torch::kLong))
+          .to(x0.device());
+  const at::Tensor noise =
+      torch::randn(x0.sizes(), generator, x0.options().device(torch::kCPU)).to(x0.device());
   at::Tensor total;
   return losses(*ema_, x0, t, noise, &total);
 }
@@ -332,8 +396,9 @@ StepLosses Trainer::evaluate(const at::Tensor& x0, uint64_t seed) const {
 at::Tensor Trainer::reconstruct(const at::Tensor& x0, int t, uint64_t seed) const {
   torch::InferenceMode inference;
   auto generator = at::make_generator<at::CPUGeneratorImpl>(seed);
-  const at::Tensor noise = torch::randn(x0.sizes(), generator, x0.options());
-  const at::Tensor steps = torch::full({x0.size(0)}, t, torch::kLong);
+  const at::Tensor noise =
+      torch::randn(x0.sizes(), generator, x0.options().device(torch::kCPU)).to(x0.device());
+  const at::Tensor steps = torch::full({x0.size(0)}, t, x0.options().dtype(torch::kLong));
   return ema_->forward(schedule_.add_noise(x0, noise, steps), steps);
 }
 
@@ -369,9 +434,10 @@ void write_prior(torch::serialize::OutputArchive& archive, const TrainOptions& o
   archive.write("train_options", c10::IValue(options.to_json()));
   archive.write("metadata", c10::IValue(metadata_json));
   archive.write("step", c10::IValue(step));
-  for (const auto& [name, tensor] : model.named_state()) archive.write("model." + name, tensor);
-  archive.write("normalization.mean", mean);
-  archive.write("normalization.std", std);
+  for (const auto& [name, tensor] : model.named_state())
+    archive.write("model." + name, tensor.cpu());
+  archive.write("normalization.mean", mean.cpu());
+  archive.write("normalization.std", std.cpu());
 }
 
 }  // namespace
@@ -379,10 +445,18 @@ void write_prior(torch::serialize::OutputArchive& archive, const TrainOptions& o
 Status Trainer::save(const std::string& path, const std::string& metadata_json) const {
   return save_atomically(path, [&](torch::serialize::OutputArchive& archive) {
     write_prior(archive, options_, metadata_json, step_, *model_, mean_, std_);
-    for (const auto& [name, tensor] : ema_->named_state()) archive.write("ema." + name, tensor);
+    for (const auto& [name, tensor] : ema_->named_state())
+      archive.write("ema." + name, tensor.cpu());
     archive.write("rng", at::detail::getDefaultCPUGenerator().get_state());
+    // The moments as CPU tensors (copies, on a GPU run), so that any build can resume the file.
     torch::serialize::OutputArchive optimizer;
-    optimizer_->adam.save(optimizer);
+    if (device_.is_cpu()) {
+      optimizer_->adam.save(optimizer);
+    } else {
+      move_state(optimizer_->adam, torch::kCPU);
+      optimizer_->adam.save(optimizer);
+      move_state(optimizer_->adam, device_);
+    }
     archive.write("optimizer", optimizer);
   });
 }
@@ -391,6 +465,17 @@ Status Trainer::export_prior(const std::string& path, const std::string& metadat
   return save_atomically(path, [&](torch::serialize::OutputArchive& archive) {
     write_prior(archive, options_, metadata_json, step_, *ema_, mean_, std_);
   });
+}
+
+Trainer Trainer::from_prior(const Prior& prior, TrainOptions options, ExtraLosses extra) {
+  options.schedule_start = prior.step;
+  Trainer trainer(prior.denoiser->config(), options, prior.mean.clone(), prior.std.clone(),
+                  std::move(extra));
+  const auto weights = prior.denoiser->named_state();
+  FUSION_CHECK(trainer.model_->load_state(weights, "prior").ok(), "the prior's weights");
+  FUSION_CHECK(trainer.ema_->load_state(weights, "prior").ok(), "the prior's weights");
+  trainer.step_ = prior.step;
+  return trainer;
 }
 
 Result<Trainer> Trainer::resume(const std::string& path, ExtraLosses extra) {

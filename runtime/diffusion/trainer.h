@@ -12,8 +12,13 @@
 //    restarted its schedule: Trainer::restart_schedule).
 //  - An exponential moving average of the weights (decay min(ema_decay, (1 + n) / (10 + n))
 //    after n steps) is what evaluate(), the reconstruction curve and load_prior() use.
-//  - `bf16`: the forward and backward passes under LibTorch's CPU autocast (bf16 matrix
-//    products), FP32 master weights, optimiser and loss.
+//  - `bf16`: the forward and backward passes under LibTorch's autocast (bf16 matrix products),
+//    FP32 master weights, optimiser and loss.
+//  - Device: the CPU unless to() moves the trainer to a GPU (a LibTorch built with CUDA). The
+//    levels and the data order come from the CPU's generator either way; on a GPU the noise and
+//    the dropout masks come from the device's generator, seeded each step from the CPU's, so a
+//    GPU run is reproducible and resumes exactly there too, but draws other numbers than a CPU
+//    run. A checkpoint is written for the CPU: a run moves between machines by its checkpoint.
 //
 // A checkpoint is one file (LibTorch archive) with the weights, their average, the optimiser
 // state, the step, the denoiser config, the training options, the normalisation statistics, the
@@ -23,6 +28,7 @@
 #pragma once
 
 #include <ATen/core/Tensor.h>
+#include <c10/core/Device.h>
 
 #include <functional>
 #include <memory>
@@ -77,6 +83,7 @@ struct Prior {
   std::unique_ptr<Denoiser> denoiser;
   at::Tensor mean, std;  // (D,) float32 normalisation statistics
   int64_t step = 0;
+  std::string options_json;  // the training options it was trained under (TrainOptions)
   std::string metadata_json;
   void freeze() const;
 };
@@ -101,6 +108,11 @@ class Trainer {
 
   // The noise levels (batch, frames) a step draws for its windows (the header's mix).
   at::Tensor draw_levels(int64_t batch, int64_t frames) const;
+
+  // Moves the weights, their average, the optimiser's state and the statistics to `device`;
+  // step(), evaluate() and reconstruct() then take windows there.
+  void to(c10::Device device);
+  c10::Device device() const { return device_; }
 
   int64_t steps_done() const { return step_; }
   const Denoiser& model() const { return *model_; }
@@ -128,6 +140,11 @@ class Trainer {
   // checkpoint is never half-written.
   Status save(const std::string& path, const std::string& metadata_json) const;
   static Result<Trainer> resume(const std::string& path, ExtraLosses extra = nullptr);
+  // A new run from a trained prior: its averaged weights as both the trained and the averaged
+  // ones, its statistics and its step, with a fresh optimiser under `options` (whose schedule
+  // counts from the prior's step). A run that goes on from an exported file, where the
+  // checkpoint with the optimiser's state does not travel.
+  static Trainer from_prior(const Prior& prior, TrainOptions options, ExtraLosses extra = nullptr);
   // The inference file: config, statistics, step, metadata and the averaged weights; no
   // optimiser state (about a quarter of the checkpoint). load_prior() reads both kinds.
   Status export_prior(const std::string& path, const std::string& metadata_json) const;
@@ -145,6 +162,7 @@ class Trainer {
   std::unique_ptr<Optimizer> optimizer_;
   at::Tensor mean_, std_;
   ExtraLosses extra_;
+  c10::Device device_ = c10::kCPU;
   int64_t step_ = 0;
 };
 

@@ -19,7 +19,8 @@ GeometryTerms geometry_terms(const body::TorchBody& body, const at::Tensor& pred
   out.geometry = (p.fk.positions - true_positions).pow(2).sum(-1).mean();
   // Velocities of the contact joints between consecutive frames, where the truth is in contact.
   const at::Tensor joints =
-      at::tensor(std::vector<int64_t>(body::kContactJoints.begin(), body::kContactJoints.end()));
+      at::tensor(std::vector<int64_t>(body::kContactJoints.begin(), body::kContactJoints.end()))
+          .to(predicted.device());
   const at::Tensor feet = p.fk.positions.index_select(-2, joints);  // (B, N, 4, 3)
   const at::Tensor velocity = feet.slice(-3, 1) - feet.slice(-3, 0, -1);
   const at::Tensor contact =

@@ -60,6 +60,34 @@ grep -q -- "--skip-error 2: expected at most 1" "$out/bad_skip.txt"
 "$bin/fusion-sample" --model "$out/r_prior.pt" --count 1 --ddim-steps 1 --out "$out/s5" \
   --curve "$out/ds" --report "$out/skip_curve.json" > /dev/null
 grep -q '"mpjpe_cm"' "$out/skip_curve.json"
+# --init: a new run from an exported prior (r_prior.pt, step 36, with its skip path), at its
+# step, under a fresh optimiser and the flags' schedule; the checkpoint it writes resumes.
+"$bin/fusion-train" --data "$out/ds" --init "$out/r_prior.pt" --steps 39 --out "$out/i.pt" \
+  --lr 1e-4 --warmup 2 --decay-steps 10 2> "$out/init.txt"
+grep -q "a new run from .*r_prior.pt at step 36: peak 0.0001 after 2 warm-up steps, cosine to step 46" \
+  "$out/init.txt"
+grep -q "step 39/39" "$out/init.txt" && grep -q "the skip path, F's error 0.1" "$out/init.txt"
+"$bin/fusion-train" --data "$out/ds" --steps 40 --out "$out/i.pt" --resume "$out/i.pt" \
+  2> "$out/init_resume.txt"
+grep -q "resumed .* at step 39" "$out/init_resume.txt" && grep -q "step 40/40" "$out/init_resume.txt"
+if "$bin/fusion-train" --data "$out/ds" --init "$out/r_prior.pt" --resume "$out/i.pt" --steps 41 \
+  --out "$out/i.pt" 2> "$out/bad_init.txt"; then
+  echo "--init with --resume accepted"; exit 1
+fi
+grep -q -- "--init and --resume: one or the other" "$out/bad_init.txt"
+# --device: one it does not know is named; cuda either trains (a CUDA LibTorch with a GPU) or says
+# why not.
+if "$bin/fusion-train" --data "$out/ds" --steps 35 --out "$out/d.pt" --resume "$out/m.pt" \
+  --device tpu 2> "$out/bad_device.txt"; then
+  echo "--device tpu accepted"; exit 1
+fi
+grep -q -- "--device 'tpu': expected cpu or cuda" "$out/bad_device.txt"
+if "$bin/fusion-train" --data "$out/ds" --steps 37 --out "$out/d.pt" --resume "$out/m.pt" \
+  --device cuda 2> "$out/cuda.txt"; then
+  grep -q "step 37/37" "$out/cuda.txt"
+else
+  grep -q -- "--device cuda: this build's LibTorch sees no CUDA device" "$out/cuda.txt"
+fi
 if "$bin/fusion-train" --data "$out/ds" --steps 35 --out "$out/m.pt" --resume "$out/m.pt" \
   --restart-schedule --min-level 300 2> "$out/bad_level.txt"; then
   echo "--min-level 300 accepted"; exit 1

@@ -37,7 +37,9 @@
 #include "data/prepare.h"
 #include "data/retarget.h"
 #include "motion/metrics.h"
+#if !FUSION_NO_RECORDINGS
 #include "protocol/record.h"
+#endif
 #include "stick_figure.h"
 
 namespace fs = std::filesystem;
@@ -158,6 +160,13 @@ Status run_prepare(const Flags& a) {
 // The pose frames of one session in a recording, sampled at `fps` (each output frame takes the
 // newest pose at or before its time).
 Result<Sequence> sequence_from_recording(const std::string& path, std::string session, double fps) {
+#if FUSION_NO_RECORDINGS
+  // The device machine's build has no protocol module (tools/device).
+  (void)session;
+  (void)fps;
+  return Status::error(ErrorCode::kUnsupported,
+                       cat("'", path, "': this build (FUSION_TRAINER_ONLY) reads no recordings"));
+#else
   FUSION_ASSIGN_OR_RETURN(const auto records, protocol::read_recording(path));
   std::vector<const protocol::PoseFrame*> poses;
   std::set<std::string> others;
@@ -194,6 +203,7 @@ Result<Sequence> sequence_from_recording(const std::string& path, std::string se
     seq.frames.push_back(pose);
   }
   return seq;
+#endif
 }
 
 Status run_convert(const Flags& a) {

@@ -4,7 +4,7 @@
 //                [--batch B] [--lr LR] [--seed S] [--val-every N] [--save-every N]
 //                [--warmup N] [--decay-steps N] [--frame-noise F] [--precision fp32|bf16]
 //                [--export FILE] [--crop-frames N] [--crop-share P] [--restart-schedule]
-//                [--min-level T]
+//                [--min-level T] [--device cpu|cuda]
 //
 // Writes FILE (checkpoint), FILE.csv (losses), FILE.svg (their plot) and FILE.recon.csv (the
 // reconstruction curve of the averaged weights at each validation: keypoint error of x0
@@ -14,7 +14,9 @@
 // and --min-level, training only noise levels T and up from there).
 // The log says "plateau" when the validation loss has not improved by 0.5% for 5,000 steps (the
 // checkpoint's metadata keeps the best and its step). --export writes the inference file (the
-// averaged weights, no optimiser state) at every checkpoint.
+// averaged weights, no optimiser state) at every checkpoint. --device cuda runs the steps on a GPU
+// (a build against a LibTorch with CUDA: tools/device/train.sh); its checkpoints are the CPU's, so
+// a run resumes on either.
 #include <torch/torch.h>
 
 #include <atomic>
@@ -52,13 +54,17 @@ using namespace fusion;
 namespace {
 
 constexpr const char* kSynopsis[] = {"--data DIR --config NAME|FILE --steps N --out FILE [flags]",
-                                     "--data DIR --resume FILE --steps N --out FILE [flags]"};
+                                     "--data DIR --resume FILE --steps N --out FILE [flags]",
+                                     "--data DIR --init PRIOR --steps N --out FILE [flags]"};
 constexpr Flag kFlags[] = {
     {"--data", "DIR", "a prepared dataset (fusion-data prepare)", true},
     {"--config", "NAME|FILE", "paper, stream, tiny or a JSON denoiser config (unless --resume)"},
     {"--steps", "N", "train up to this step", true},
     {"--out", "FILE", "the checkpoint (with FILE.csv, FILE.svg, FILE.recon.csv)", true},
     {"--resume", "FILE", "go on from this checkpoint, with its options"},
+    {"--init", "PRIOR",
+     "a new run from a prior's averaged weights, statistics, step and options (an exported "
+     "file), a fresh optimiser, the flags' schedule"},
     {"--restart-schedule", nullptr,
      "with --resume: a new warm-up and cosine from the checkpoint's step"},
     {"--batch", "B", "windows a step"},
@@ -74,6 +80,7 @@ constexpr Flag kFlags[] = {
     {"--crop-frames", "N", "a share of the steps train on sub-windows of N frames"},
     {"--crop-share", "P", "that share of the steps (0-1; default 0.5)"},
     {"--min-level", "T", "train only noise levels T and up (on a resume: with --restart-schedule)"},
+    {"--device", "cpu|cuda", "where the steps run (cuda: a CUDA LibTorch); files are the same"},
     {"--skip-error", "S",
      "a skip path for the nearly clean levels, F's error S (on a resume: with --restart-schedule)"},
     {"--rescale-root", "K",
@@ -188,6 +195,7 @@ struct RunOptions {
   // Kept in the checkpoint's metadata; a resume without the flags goes on with them.
   int crop_frames = 0;
   double crop_share = 0.5;
+  torch::Device device = torch::kCPU;  // --device
 };
 
 Result<RunOptions> run_options(const Flags& a) {
@@ -199,6 +207,17 @@ Result<RunOptions> run_options(const Flags& a) {
   o.out = a.get("--out");
   o.resume = a.get("--resume");
   o.export_path = a.get("--export");
+  const std::string device = a.get("--device", "cpu");
+  if (device == "cuda") {
+    if (!torch::cuda::is_available())
+      return Status::error(ErrorCode::kFailedPrecondition,
+                           "--device cuda: this build's LibTorch sees no CUDA device (build "
+                           "against a CUDA LibTorch on a GPU machine: tools/device/train.sh)");
+    o.device = torch::kCUDA;
+  } else if (device != "cpu") {
+    return Status::error(ErrorCode::kInvalidArgument,
+                         cat("--device '", device, "': expected cpu or cuda"));
+  }
   if (a.has("--crop-frames")) {
     FUSION_ASSIGN_OR_RETURN(o.crop_frames, a.positive("--crop-frames", 0));
   }
@@ -216,6 +235,7 @@ struct Normalization {
   at::Tensor mean, std_dev;
   at::Tensor normalize(const at::Tensor& x) const { return (x - mean) / std_dev; }
   at::Tensor denormalize(const at::Tensor& x) const { return x * std_dev + mean; }
+  c10::Device device() const { return mean.device(); }  // the trainer's
 };
 
 // Geometry and foot skating on the default body, weights 1 (the paper's 1/1/1). The terms read
@@ -266,10 +286,9 @@ struct History {
   double crop_share = 0.5;
 };
 
-Result<History> read_history(const std::string& path) {
-  FUSION_ASSIGN_OR_RETURN(const diffusion::Prior prior, diffusion::load_prior(path));
+History history_of(const std::string& metadata_json) {
   History h;
-  const auto meta = nlohmann::json::parse(prior.metadata_json, nullptr, false);
+  const auto meta = nlohmann::json::parse(metadata_json, nullptr, false);
   if (meta.is_object() && meta.contains("wall_seconds"))
     h.previous_seconds = meta["wall_seconds"].get<double>();
   if (meta.is_object() && meta.contains("best_val_loss")) {
@@ -281,6 +300,11 @@ Result<History> read_history(const std::string& path) {
     h.crop_share = meta["crop_share"].get<double>();
   }
   return h;
+}
+
+Result<History> read_history(const std::string& path) {
+  FUSION_ASSIGN_OR_RETURN(const diffusion::Prior prior, diffusion::load_prior(path));
+  return history_of(prior.metadata_json);
 }
 
 // A trainer ready for its next step, with the history it continues (empty for a fresh one).
@@ -300,9 +324,10 @@ Result<int> min_level(const Flags& a, int fallback) {
   return static_cast<int>(level);
 }
 
-// The options of a fresh run: TrainOptions' defaults, replaced by the flags given.
-Result<diffusion::TrainOptions> train_options(const Flags& a) {
-  diffusion::TrainOptions options;
+// The options of a new run: `options` (TrainOptions' defaults, or a prior's), replaced by the
+// flags given.
+Result<diffusion::TrainOptions> train_options(const Flags& a,
+                                              diffusion::TrainOptions options = {}) {
   FUSION_ASSIGN_OR_RETURN(options.batch, a.positive("--batch", options.batch));
   FUSION_ASSIGN_OR_RETURN(const int seed, a.positive("--seed", static_cast<int>(options.seed)));
   options.seed = static_cast<uint64_t>(seed);
@@ -318,7 +343,7 @@ Result<diffusion::TrainOptions> train_options(const Flags& a) {
       return Status::error(ErrorCode::kInvalidArgument,
                            cat("--frame-noise '", text, "': expected a number in [0, 1]"));
   }
-  const std::string precision = a.get("--precision", "fp32");
+  const std::string precision = a.get("--precision", options.bf16 ? "bf16" : "fp32");
   if (precision != "fp32" && precision != "bf16")
     return Status::error(ErrorCode::kInvalidArgument,
                          cat("--precision '", precision, "': expected fp32 or bf16"));
@@ -354,6 +379,37 @@ Result<Started> fresh_trainer(const Flags& a, const data::Dataset& dataset,
   torch::manual_seed(options.seed);  // the initial weights, the data order and the noise
   return Started{diffusion::Trainer(config, options, normalizer.mean(), normalizer.std(), extra),
                  {}};
+}
+
+// A new run from the --init prior: its weights as the trained and the averaged ones, its
+// statistics (which its weights were trained on, whatever the dataset's), its step and its
+// training options, which the flags replace where given; a fresh optimiser, whose schedule
+// (--lr, --warmup, --decay-steps) counts from the prior's step.
+Result<Started> initialised_trainer(const Flags& a, const diffusion::ExtraLosses& extra) {
+  for (const char* refused : {"--config", "--restart-schedule", "--rescale-root", "--skip-error"}) {
+    if (a.has(refused))
+      return Status::error(ErrorCode::kInvalidArgument,
+                           cat(refused, ": not with --init (the prior brings its network)"));
+  }
+  const std::string path = a.get("--init");
+  FUSION_ASSIGN_OR_RETURN(const diffusion::Prior prior, diffusion::load_prior(path));
+  FUSION_ASSIGN_OR_RETURN(
+      diffusion::TrainOptions kept,
+      diffusion::TrainOptions::from_json(prior.options_json, path + ": train_options"));
+  FUSION_ASSIGN_OR_RETURN(const diffusion::TrainOptions options, train_options(a, kept));
+  torch::manual_seed(options.seed);  // the data order and the noise
+  std::fprintf(stderr,
+               "fusion-train: a new run from %s at step %lld: peak %.3g after %d warm-up steps, "
+               "cosine to step %lld, batch %d\n",
+               path.c_str(), static_cast<long long>(prior.step), options.learning_rate,
+               options.warmup_steps, static_cast<long long>(prior.step + options.decay_steps),
+               options.batch);
+  // The prior's sub-windows (unless the flags give others); a new run's own clock and plateau.
+  const History was = history_of(prior.metadata_json);
+  History history;
+  history.crop_frames = was.crop_frames;
+  history.crop_share = was.crop_share;
+  return Started{diffusion::Trainer::from_prior(prior, options, extra), history};
 }
 
 // The --resume checkpoint's trainer, which keeps its options: flags that would change them are
@@ -430,7 +486,7 @@ at::Tensor validation_batch(const data::Dataset& dataset, const data::Dataset::S
   if (split.windows == 0) return {};
   const int64_t n = std::min<int64_t>(kValidationWindows, split.windows);
   const auto idx = torch::linspace(0, static_cast<double>(split.windows - 1), n).to(torch::kLong);
-  return norm.normalize(gather(dataset, split, idx));
+  return norm.normalize(gather(dataset, split, idx).to(norm.device()));
 }
 
 // Training losses summed over the steps since the last row of the loss log.
@@ -464,7 +520,17 @@ struct LoopInputs {
   // The training split's partial windows with at least crop_frames frames of motion (indices
   // into train_split.partial): a sub-window step draws from them beside the full windows.
   std::vector<int64_t> croppable = {};
+  // On a GPU, the whole training split (full and partial windows) copied there once, (W, N, D)
+  // raw: a batch is an index_select there rather than a copy out of the mapping and across the
+  // bus each step. Undefined on the CPU.
+  at::Tensor resident = {};
 };
+
+// The raw training windows `idx` (B,) as (B, N, D) on the trainer's device.
+at::Tensor training_windows(const LoopInputs& in, const at::Tensor& idx) {
+  if (in.resident.defined()) return in.resident.index_select(0, idx.to(in.resident.device()));
+  return gather(in.dataset, in.train_split, idx).to(in.norm.device());
+}
 
 // What the training loop writes.
 struct LoopState {
@@ -503,7 +569,8 @@ at::Tensor cropped_batch(const LoopInputs& in, int64_t batch) {
     to_window[b] = window;
     to_offset[b] = first + static_cast<int64_t>(u[b] * static_cast<double>(frames - crop + 1));
   }
-  return motion::crop_windows(in.torch_body, gather(in.dataset, split, idx), offsets, crop);
+  return motion::crop_windows(in.torch_body, training_windows(in, idx),
+                              offsets.to(in.norm.device()), crop);
 }
 
 // One optimisation step on a random batch; an error once the loss is no longer finite.
@@ -517,7 +584,7 @@ Result<diffusion::StepLosses> train_step(const LoopInputs& in, diffusion::Traine
   } else {
     // Full windows only: a partial one's held frames are not motion.
     const at::Tensor idx = torch::randint(in.train_split.windows, {size}, torch::kLong);
-    windows = gather(in.dataset, in.train_split, idx);
+    windows = training_windows(in, idx);
   }
   const at::Tensor batch = in.norm.normalize(windows);
   const diffusion::StepLosses l = trainer.step(batch);
@@ -588,6 +655,7 @@ std::string metadata(const LoopInputs& in, const LoopState& st) {
                       {"steps", step},
                       {"wall_seconds", st.history.previous_seconds + seconds_since(st.t0)},
                       {"threads", torch::get_num_threads()},
+                      {"device", in.norm.device().str()},
                       {"crop_frames", in.options.crop_frames},
                       {"crop_share", in.options.crop_share}};
   if (st.window.count > 0) m["last_train_loss"] = st.window.mean();
@@ -649,15 +717,19 @@ Status run(const Flags& a) {
 
   // The body-aware loss terms, on the trainer's normalisation once it is built.
   const auto body = body::BodyModel::default_body();
-  const body::TorchBody torch_body(*body);
+  const body::TorchBody torch_body(*body, c10::kFloat, options.device);
   Normalization norm;
   const diffusion::ExtraLosses extra = body_losses(torch_body, norm);
 
-  // A fresh trainer, or the checkpoint's with the history its metadata carries.
-  FUSION_ASSIGN_OR_RETURN(Started started, options.resume.empty() ? fresh_trainer(a, dataset, extra)
-                                                                  : resumed_trainer(a, extra));
+  // A fresh trainer, one from a prior, or the checkpoint's with the history its metadata carries.
+  if (a.has("--init") && !options.resume.empty())
+    return Status::error(ErrorCode::kInvalidArgument,
+                         "--init and --resume: one or the other (a new run, or the same run on)");
+  FUSION_ASSIGN_OR_RETURN(Started started, !options.resume.empty() ? resumed_trainer(a, extra)
+                                           : a.has("--init")       ? initialised_trainer(a, extra)
+                                                             : fresh_trainer(a, dataset, extra));
   diffusion::Trainer& trainer = started.trainer;
-  if (!options.resume.empty() && !a.has("--crop-frames")) {
+  if ((!options.resume.empty() || a.has("--init")) && !a.has("--crop-frames")) {
     options.crop_frames = started.history.crop_frames;
     if (!a.has("--crop-share")) options.crop_share = started.history.crop_share;
     FUSION_RETURN_IF_ERROR(check_crop(options.crop_frames));
@@ -665,6 +737,7 @@ Status run(const Flags& a) {
   if (options.crop_frames > 0)
     std::fprintf(stderr, "fusion-train: %.0f%% of the steps on sub-windows of %d frames\n",
                  100 * options.crop_share, options.crop_frames);
+  trainer.to(options.device);
   norm = {trainer.mean(), trainer.std()};
   const auto& config = trainer.model().config();
   FUSION_RETURN_IF_ERROR(check_fits(config, dataset));
@@ -683,6 +756,15 @@ Status run(const Flags& a) {
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   LoopInputs in{options, dataset, *train_split, *val_split, torch_body, norm, val_batch};
+  if (!options.device.is_cpu()) {
+    const int64_t all = train_split->windows + static_cast<int64_t>(train_split->partial.size());
+    in.resident = torch::from_blob(const_cast<float*>(train_split->data),
+                                   {all, dataset.frames(), dataset.feature_dim()})
+                      .to(options.device);
+    std::fprintf(stderr, "fusion-train: %lld training windows on %s (%.2f GB)\n",
+                 static_cast<long long>(all), options.device.str().c_str(),
+                 static_cast<double>(in.resident.nbytes()) / 1e9);
+  }
   for (size_t i = 0; i < train_split->partial.size(); ++i)
     if (options.crop_frames > 0 && train_split->partial[i].count >= options.crop_frames)
       in.croppable.push_back(static_cast<int64_t>(i));
@@ -699,9 +781,9 @@ Status run(const Flags& a) {
 
 int main(int argc, char** argv) {
   return run_tool("fusion-train", kSynopsis, kFlags, argc, argv, [](const Flags& a) -> Status {
-    if (!a.has("--config") && !a.has("--resume"))
+    if (!a.has("--config") && !a.has("--resume") && !a.has("--init"))
       return Status::error(ErrorCode::kInvalidArgument,
-                           "--config is required unless --resume is given");
+                           "--config is required unless --resume or --init is given");
     return run(a);
   });
 }

@@ -294,6 +294,79 @@ TEST(TrainerTest, ResumeGivesBitIdenticalNextSteps) {
   EXPECT_FALSE(prior->denoiser->is_training());
 }
 
+// A new run from an exported prior starts from its averaged weights (as both the trained and
+// the averaged ones), its statistics and its step, with its schedule counted from there.
+TEST(TrainerTest, ARunFromAPriorStartsAtItsAveragedWeightsAndStep) {
+  testing::ScopedTempDir dir;
+  torch::manual_seed(5);
+  Trainer a = toy_trainer();
+  const at::Tensor data = toy_data(64);
+  for (int s = 0; s < 3; ++s) step_on_batch(a, data, s);
+  ASSERT_TRUE(a.export_prior(dir.file("p.pt"), "{}").ok());
+  auto prior = load_prior(dir.file("p.pt"));
+  ASSERT_TRUE(prior.ok()) << prior.status().to_string();
+  TrainOptions options;
+  options.batch = 8;
+  options.warmup_steps = 4;
+  Trainer b = Trainer::from_prior(*prior, options);
+  EXPECT_EQ(b.steps_done(), 3);
+  EXPECT_EQ(b.options().schedule_start, 3);
+  const auto averaged = a.averaged_model().parameters(), trained = b.model().parameters(),
+             started = b.averaged_model().parameters();
+  for (size_t i = 0; i < averaged.size(); ++i) {
+    EXPECT_TRUE(torch::equal(averaged[i], trained[i]));
+    EXPECT_TRUE(torch::equal(averaged[i], started[i]));
+  }
+  // The first step is the warm-up's first: a quarter of the peak.
+  EXPECT_DOUBLE_EQ(b.options().learning_rate_at(b.steps_done()), options.learning_rate / 4);
+  EXPECT_TRUE(std::isfinite(step_on_batch(b, data, 3)));
+  EXPECT_EQ(b.steps_done(), 4);
+  EXPECT_FALSE(torch::equal(b.model().parameters()[0], averaged[0]));
+}
+
+// A run moved to a GPU is reproducible there (its noise and dropout come from the device's
+// generator, seeded each step from the CPU's), and its checkpoint resumes on the CPU with the
+// weights it had. Runs where LibTorch has CUDA: the device machine's build
+// (tools/device/train.sh builds and runs this suite there); skipped on a CPU LibTorch.
+TEST(TrainerTest, ARunOnAGpuIsReproducibleAndSavesForTheCpu) {
+  if (!torch::cuda::is_available()) GTEST_SKIP() << "this LibTorch sees no CUDA device";
+  testing::ScopedTempDir dir;
+  torch::manual_seed(3);
+  Trainer a = toy_trainer();
+  const at::Tensor data = toy_data(64);
+  for (int s = 0; s < 2; ++s) step_on_batch(a, data, s);
+  ASSERT_TRUE(a.save(dir.file("c.pt"), "{}").ok());
+  const at::Tensor on_gpu = data.to(torch::kCUDA);
+  std::vector<double> first, second;
+  std::vector<at::Tensor> saved;  // the first run's weights at its save, on the CPU
+  for (std::vector<double>* losses : {&first, &second}) {
+    auto b = Trainer::resume(dir.file("c.pt"));  // restores the CPU generator
+    ASSERT_TRUE(b.ok()) << b.status().to_string();
+    b->to(torch::kCUDA);
+    for (int s = 2; s < 5; ++s) losses->push_back(step_on_batch(*b, on_gpu, s));
+    if (losses == &first) {
+      ASSERT_TRUE(b->save(dir.file("g.pt"), "{}").ok());
+      for (const auto& p : b->model().parameters()) saved.push_back(p.cpu().clone());
+    }
+    EXPECT_TRUE(b->model().parameters()[0].is_cuda());
+  }
+  for (size_t i = 0; i < first.size(); ++i) {
+    EXPECT_TRUE(std::isfinite(first[i]));
+    EXPECT_NEAR(first[i], second[i], 1e-5 * std::abs(first[i]));
+  }
+  auto c = Trainer::resume(dir.file("g.pt"));
+  ASSERT_TRUE(c.ok()) << c.status().to_string();
+  EXPECT_EQ(c->steps_done(), 5);
+  const auto resumed = c->model().parameters();
+  ASSERT_EQ(resumed.size(), saved.size());
+  for (size_t i = 0; i < saved.size(); ++i) {
+    EXPECT_TRUE(resumed[i].is_cpu());
+    EXPECT_TRUE(torch::equal(resumed[i], saved[i]));
+  }
+  // The resumed file goes on on the CPU, its AdamW moments with it.
+  EXPECT_TRUE(std::isfinite(step_on_batch(*c, data, 5)));
+}
+
 TEST(TrainerTest, LearningRateWarmsUpThenFollowsACosine) {
   TrainOptions o;
   o.learning_rate = 1e-3;
