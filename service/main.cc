@@ -10,13 +10,13 @@
 // Loopback only unless --bind (or an endpoint) says otherwise, and then only with a token.
 // SIGTERM drains (the balancer takes the instance out, clients are told to reconnect elsewhere,
 // then it stops: service/server.h); SIGINT, or a second signal during a drain, stops at once.
-#include <ATen/Parallel.h>
 
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
 
 #include "core/log.h"
+#include "core/threads.h"
 #include "service/params.h"
 #include "service/server.h"
 #include "stream/solver.h"
@@ -62,7 +62,7 @@ int serve(int argc, char** argv) {
   sigaddset(&signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
-  at::set_num_threads(params.threads);
+  set_compute_threads(params.threads);  // LibTorch's and OpenBLAS's (core/threads.h)
   Result<std::unique_ptr<stream::StreamModel>> model = service::load_model(params);
   if (!model.ok()) {
     std::fprintf(stderr, "fusion-serve: cannot load the model: %s\n",

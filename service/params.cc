@@ -256,7 +256,7 @@ std::span<const Flag> serve_flags() {
       {"--idle-timeout", "S", "a session without frames this long closes (default 10)"},
       {"--drain-notice", "S", "SIGTERM: not ready this long before clients move (default 1)"},
       {"--drain-timeout", "S", "then wait at most this long for them to go (default 10)"},
-      {"--threads", "N", "LibTorch threads for the optimiser (default 1)"},
+      {"--threads", "N", "LibTorch's and OpenBLAS's threads for the optimiser (default 1)"},
       {"--vmc", "HOST:PORT", "a VMC receiver (OSC over UDP) to drive"},
       {"--vmc-session", "ID", "the session that drives it (default: the first)"},
       {"--record-dir", "DIR", "every session's poses to DIR/<session>.fsnrec"},

@@ -28,7 +28,7 @@ struct ServeParams {
   double drain_timeout_s = 10;
   int max_message_bytes = 64 * 1024;
   double max_frame_rate_hz = 240;  // per session; frames beyond it are dropped and counted
-  int threads = 1;                 // LibTorch intra-op threads for the optimiser
+  int threads = 1;                 // the optimiser's compute threads (LibTorch's and OpenBLAS's)
   std::string vmc;                 // HOST:PORT of a VMC receiver (OSC over UDP); empty: none
   std::string vmc_session;         // the session that drives it; empty: the first with a pose
   std::string record_dir;          // every session's poses to DIR/<session>.fsnrec; empty: none

@@ -1,5 +1,5 @@
 fusion_test(NAME core_test
-  SOURCES core/status_test.cc core/fixed_vector_test.cc core/rotation_test.cc core/rotation_torch_test.cc core/npz_test.cc
+  SOURCES core/status_test.cc core/fixed_vector_test.cc core/rotation_test.cc core/rotation_torch_test.cc core/npz_test.cc core/threads_test.cc
   DEPS fusion::core)
 
 add_library(fusion_test_support STATIC ../support/test_smplx.cc)
