@@ -220,7 +220,6 @@ void Trainer::to(c10::Device device) {
   move_state(optimizer_->adam, device);
   mean_ = mean_.to(device);
   std_ = std_.to(device);
-  device_ = device;
 }
 
 Trainer::~Trainer() = default;
@@ -450,12 +449,12 @@ Status Trainer::save(const std::string& path, const std::string& metadata_json) 
     archive.write("rng", at::detail::getDefaultCPUGenerator().get_state());
     // The moments as CPU tensors (copies, on a GPU run), so that any build can resume the file.
     torch::serialize::OutputArchive optimizer;
-    if (device_.is_cpu()) {
+    if (device().is_cpu()) {
       optimizer_->adam.save(optimizer);
     } else {
       move_state(optimizer_->adam, torch::kCPU);
       optimizer_->adam.save(optimizer);
-      move_state(optimizer_->adam, device_);
+      move_state(optimizer_->adam, device());
     }
     archive.write("optimizer", optimizer);
   });

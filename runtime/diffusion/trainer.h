@@ -112,7 +112,7 @@ class Trainer {
   // Moves the weights, their average, the optimiser's state and the statistics to `device`;
   // step(), evaluate() and reconstruct() then take windows there.
   void to(c10::Device device);
-  c10::Device device() const { return device_; }
+  c10::Device device() const { return mean_.device(); }
 
   int64_t steps_done() const { return step_; }
   const Denoiser& model() const { return *model_; }
@@ -162,7 +162,6 @@ class Trainer {
   std::unique_ptr<Optimizer> optimizer_;
   at::Tensor mean_, std_;
   ExtraLosses extra_;
-  c10::Device device_ = c10::kCPU;
   int64_t step_ = 0;
 };
 

@@ -15,9 +15,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 a=$1 b=$2 rounds=${3:-2} seconds=${4:-12} sessions=${5:-1}
-out=$(mktemp -d)
-trap 'rm -rf "$out"' EXIT
-port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
+out=build/quality_ab  # one JSON per build, clip and round, and each round's /metrics
+rm -rf "$out" && mkdir -p "$out"
+source tools/replay/serve_lib.sh
 take() { (find build/data/bandai2 -name "$1" || true) | sort | sed -n 1p; }
 test_take() { take "$(grep "_$1_" build/datasets/seen/splits/test.txt | sed -n 1p).bvh"; }
 if [ "$sessions" -gt 1 ]; then
@@ -31,10 +31,7 @@ for c in "${clips[@]}"; do
   [ -e "${c#*:}" ] || { echo "unpack the captures and prepare the datasets first (tools/test.sh)"; exit 1; }
 done
 run() {  # BIN NAME ROUND
-  local zin=tcp://127.0.0.1:$(port) zout=tcp://127.0.0.1:$(port) http=127.0.0.1:$(port)
-  "$1/fusion-serve" --zmq-in "$zin" --zmq-out "$zout" --http "$http" 2> "$out/serve.log" &
-  local pid=$!
-  for _ in $(seq 100); do grep -q "ready: open" "$out/serve.log" && break; sleep 0.2; done
+  SERVE_BIN=$1 start_service "$out/serve.log"
   for c in "${clips[@]}"; do
     build/bin/fusion-replay --source "${c#*:}" --endpoint "$zin" --rate "$rate" \
       --sessions "$sessions" --hands tips --seconds "$seconds" --split test \
