@@ -138,6 +138,7 @@ Status apply_config(const std::string& path, ServeParams* p) {
     run(get(js, "past_noise_t", &sp.past_noise_t, &stream_seen));
     run(get(js, "ramp_frames", &sp.ramp_frames, &stream_seen));
     run(get(js, "bf16", &sp.bf16, &stream_seen));
+    run(get(js, "carry_moments", &sp.carry_moments, &stream_seen));
     run(get(js, "lookahead_frames", &sp.lookahead_frames, &stream_seen));
     run(get(js, "recentre_m", &sp.recentre_m, &stream_seen));
     run(get(js, "foot_lock", &sp.foot_lock, &stream_seen));

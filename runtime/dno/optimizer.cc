@@ -175,15 +175,29 @@ Evaluation evaluate(const diffusion::Prior& prior, const body::TorchBody& body, 
 }
 
 DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, const Task& task,
-                   const at::Tensor& z0, const Schedule& schedule, const WarmStart* warm) {
+                   const at::Tensor& z0, const Schedule& schedule, const WarmStart* warm,
+                   AdamMoments* moments) {
+  FUSION_CHECK(moments == nullptr || schedule.stages.size() == 1,
+               "optimize: Adam's moments are carried through one stage");
   bool sites = false;
   for (const auto& o : task) sites = sites || o->needs_sites();
   DnoResult result;
   at::Tensor best = z0.detach().clone(), best_features;
   double best_loss = std::numeric_limits<double>::infinity();
+  // Adam (torch::optim::Adam's defaults, its update written out so that its moments and counts
+  // can be carried frame by frame).
+  constexpr double kBeta1 = 0.9, kBeta2 = 0.999, kEpsilon = 1e-8;
   for (const Stage& st : schedule.stages) {
     at::Tensor z = best.clone().requires_grad_(true);
-    torch::optim::Adam adam({z}, torch::optim::AdamOptions(st.learning_rate));
+    at::Tensor m, v, count;
+    {
+      torch::NoGradGuard guard;
+      const bool carried = moments != nullptr && moments->m.defined();
+      m = carried ? moments->m.clone() : at::zeros_like(best);
+      v = carried ? moments->v.clone() : at::zeros_like(best);
+      count = carried ? moments->steps.clone()
+                      : at::zeros({best.size(0), best.size(1), 1}, best.options());
+    }
     best_loss = std::numeric_limits<double>::infinity();  // each stage judges by its own weights
     // steps + 1 evaluations: the last one scores the final update and takes no gradient.
     for (int step = 0; step <= st.steps; ++step) {
@@ -208,18 +222,21 @@ DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, c
       if (last || (schedule.tolerance > 0 && value < schedule.tolerance)) break;
       if (!loss.requires_grad()) break;  // the stage weights none of the task's objectives
       ++result.steps;
-      adam.zero_grad();
+      if (z.grad().defined()) z.mutable_grad().zero_();
       loss.backward();
-      {
-        torch::NoGradGuard guard;
-        // Unit gradient per window.
-        const auto norm = z.grad().flatten(1).norm(2, 1).clamp_min(1e-12).view({-1, 1, 1});
-        z.grad().div_(norm);
-      }
-      for (auto& group : adam.param_groups())
-        static_cast<torch::optim::AdamOptions&>(group.options()).lr(learning_rate(st, step));
-      adam.step();
+      torch::NoGradGuard guard;
+      at::Tensor g = z.grad();
+      // Unit gradient per window.
+      g.div_(g.flatten(1).norm(2, 1).clamp_min(1e-12).view({-1, 1, 1}));
+      count.add_(1);
+      m.mul_(kBeta1).add_(g, 1 - kBeta1);
+      v.mul_(kBeta2).addcmul_(g, g, 1 - kBeta2);
+      const at::Tensor bias1 = 1 - at::pow(kBeta1, count);
+      const at::Tensor bias2 = 1 - at::pow(kBeta2, count);
+      const at::Tensor denominator = (v.sqrt() / bias2.sqrt()).add_(kEpsilon);
+      z.sub_(learning_rate(st, step) * (m / bias1) / denominator);
     }
+    if (moments != nullptr) *moments = {m, v, count};
     if (schedule.tolerance > 0 && best_loss < schedule.tolerance) break;
   }
   result.z = best;

@@ -85,10 +85,19 @@ Evaluation evaluate(const diffusion::Prior& prior, const body::TorchBody& body, 
                     int ddim_steps, bool sites, int start_t = -1, const WarmStart* warm = nullptr,
                     bool bf16 = false);
 
+// Adam's moments of z, carried from one optimize() to the next (the streaming tick's, which
+// shifts them with its window): m and v (B, N, D) as z, and each frame's update count (B, N, 1),
+// which its bias correction counts from. Undefined tensors start at zero: Adam's own start.
+struct AdamMoments {
+  at::Tensor m, v, steps;
+};
+
 // Adam on the noise z (B, N, D) from z0 through each stage of the schedule, keeping the best
 // evaluation of each stage. The prior is frozen (diffusion::Prior::freeze; load_prior's is):
-// gradients flow to z alone.
+// gradients flow to z alone. With `moments` (a one-stage schedule), Adam starts from them and
+// leaves its last moments there.
 DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, const Task& task,
-                   const at::Tensor& z0, const Schedule& schedule, const WarmStart* warm = nullptr);
+                   const at::Tensor& z0, const Schedule& schedule, const WarmStart* warm = nullptr,
+                   AdamMoments* moments = nullptr);
 
 }  // namespace fusion::dno

@@ -212,6 +212,7 @@ struct TickAccess {
     at::Tensor translation, rotations;           // the last decoded world motion (window, 3) and
                                                  // (window, 55, 3, 3); undefined before one
     at::Tensor z;                                // (window, D) its noise
+    at::Tensor adam_m, adam_v, adam_steps;       // its moments; undefined when not carried
     at::Tensor features;                         // (window, D) its normalised features
     Vector3f head_over_root = Vector3f::Zero();  // its last frame's head minus translation
     std::vector<dno::ContactPair> contacts;      // window -1 until tick() knows its batch index
@@ -220,10 +221,12 @@ struct TickAccess {
     Session* session;
     int64_t anchor;
     int64_t end_us;
-    at::Tensor x0;             // (window, D) normalised warm start, in its canonical frame
-    at::Tensor levels;         // (window,) int64 noise level per frame
-    at::Tensor z;              // (window, D) the initial noise
-    at::Tensor targets, mask;  // (window, 13, 3) canonical, (window, 13)
+    at::Tensor x0;      // (window, D) normalised warm start, in its canonical frame
+    at::Tensor levels;  // (window,) int64 noise level per frame
+    at::Tensor z;       // (window, D) the initial noise
+    // Adam's moments, if carried: (window, D), (window, D) and (window, 1) update counts.
+    at::Tensor adam_m, adam_v, adam_steps;
+    at::Tensor targets, mask;             // (window, 13, 3) canonical, (window, 13)
     at::Tensor rotations, rotation_mask;  // (window, 3, 3, 3) canonical, (window, 3)
     float yaw;        // the canonical frame: heading of the window's first frame
     Vector3f origin;  // and the ground point under its pelvis, world
@@ -236,8 +239,8 @@ struct TickAccess {
                          Prepared* p);
   static void targets(const StreamModel& model, const Snapshot& snap, Prepared* p);
   static void finish(Session* s, const Prepared& p, const at::Tensor& z,
-                     const at::Tensor& normalized, const motion::Decoded& world, int64_t b,
-                     const Timings& solve, int64_t now_us);
+                     const dno::AdamMoments* moments, const at::Tensor& normalized,
+                     const motion::Decoded& world, int64_t b, const Timings& solve, int64_t now_us);
 };
 
 StreamModel::StreamModel(diffusion::Prior prior, std::shared_ptr<const body::BodyModel> body,
@@ -648,6 +651,9 @@ bool TickAccess::snapshot(const StreamModel& model, Session* s, Snapshot* snap) 
     snap->rotations = s->motion_rotations_;
     snap->features = s->features_;
     snap->z = s->z_;
+    snap->adam_m = s->adam_m_;
+    snap->adam_v = s->adam_v_;
+    snap->adam_steps = s->adam_steps_;
     const auto k = s->window_keypoints_.accessor<float, 3>();
     const auto tr = s->motion_translation_.accessor<float, 2>();
     for (int a = 0; a < 3; ++a) snap->head_over_root[a] = k[n - 1][body::kHead][a] - tr[n - 1][a];
@@ -684,6 +690,11 @@ void TickAccess::warm_start(const StreamModel& model, const Snapshot& snap,
     p->x0 = model.standing_features().unsqueeze(0).expand({n, d}).contiguous();
     p->z = at::randn({n, d}, generator);
     p->levels = at::full({n}, params.noise_t, at::kLong);
+    if (params.carry_moments) {  // Adam's own start
+      p->adam_m = at::zeros({n, d});
+      p->adam_v = at::zeros({n, d});
+      p->adam_steps = at::zeros({n, 1});
+    }
     return;
   } else {
     const std::span<const Observation> newest(snap.observed.data() + (n - snap.shift),
@@ -692,6 +703,16 @@ void TickAccess::warm_start(const StreamModel& model, const Snapshot& snap,
                  &rotations);
     p->z = at::cat(
         {snap.z.narrow(0, snap.shift, n - snap.shift), at::randn({snap.shift, d}, generator)});
+    if (params.carry_moments) {  // shifted with the noise; the new frames at Adam's start
+      const auto shifted = [&](const at::Tensor& t, int64_t width) {
+        const at::Tensor fresh = at::zeros({snap.shift, width});
+        return t.defined() ? at::cat({t.narrow(0, snap.shift, n - snap.shift), fresh})
+                           : at::cat({at::zeros({n - snap.shift, width}), fresh});
+      };
+      p->adam_m = shifted(snap.adam_m, d);
+      p->adam_v = shifted(snap.adam_v, d);
+      p->adam_steps = shifted(snap.adam_steps, 1);
+    }
   }
   p->x0 = encoded_motion(model, translation, rotations, &p->yaw, &p->origin);
   if (!first_window && snap.features.defined()) {
@@ -753,8 +774,9 @@ void TickAccess::targets(const StreamModel& model, const Snapshot& snap, Prepare
 }
 
 void TickAccess::finish(Session* s, const Prepared& p, const at::Tensor& z,
-                        const at::Tensor& normalized, const motion::Decoded& world, int64_t b,
-                        const Timings& solve, int64_t now_us) {
+                        const dno::AdamMoments* moments, const at::Tensor& normalized,
+                        const motion::Decoded& world, int64_t b, const Timings& solve,
+                        int64_t now_us) {
   const int n = static_cast<int>(z.size(1));
   const at::Tensor rotations = world.motion.local_rotations[b].contiguous();  // (N, 55, 3, 3)
   const at::Tensor translation = world.motion.translation[b].contiguous();    // (N, 3)
@@ -777,6 +799,11 @@ void TickAccess::finish(Session* s, const Prepared& p, const at::Tensor& z,
   std::lock_guard lock(s->mutex_);
   if (s->anchor_ != p.anchor) return;  // re-anchored while this tick ran: its window is elsewhere
   s->z_ = z[b].clone();
+  if (moments != nullptr) {
+    s->adam_m_ = moments->m[b].clone();
+    s->adam_v_ = moments->v[b].clone();
+    s->adam_steps_ = moments->steps[b].clone();
+  }
   s->end_us_ = p.end_us;
   s->answer_frames_ = std::move(frames);
   s->answer_from_us_ = p.end_us - (count - 1) * kFrameUs;
@@ -844,8 +871,19 @@ TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int
                    {dno::kOrientation, params.orientation_weight},
                    {dno::kContact, params.contact_weight}};
   const dno::WarmStart warm{at::stack(x0), at::stack(levels)};
+  dno::AdamMoments moments;
+  if (params.carry_moments) {
+    std::vector<at::Tensor> m, v, counts;
+    for (const auto& p : prepared) {
+      m.push_back(p.adam_m);
+      v.push_back(p.adam_v);
+      counts.push_back(p.adam_steps);
+    }
+    moments = {at::stack(m), at::stack(v), at::stack(counts)};
+  }
   const dno::DnoResult result = dno::optimize(model.prior(), model.torch_body(), task, at::stack(z),
-                                              {"stream", {stage}, 0, params.bf16}, &warm);
+                                              {"stream", {stage}, 0, params.bf16}, &warm,
+                                              params.carry_moments ? &moments : nullptr);
   // What the tick keeps (the decoded window, its features) is only read again, never part of a
   // graph: inference tensors, without autograd's version counting. The warm start and the
   // chain's inputs stay ordinary tensors, since the next optimise step saves them for backward.
@@ -864,7 +902,8 @@ TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int
   stats.duration_us = steady_now_us() - t0;
   const Timings solve{0, 0, stats.duration_us, stats.steps};
   for (size_t b = 0; b < prepared.size(); ++b)
-    TickAccess::finish(prepared[b].session, prepared[b], result.z, normalized, world,
+    TickAccess::finish(prepared[b].session, prepared[b], result.z,
+                       params.carry_moments ? &moments : nullptr, normalized, world,
                        static_cast<int64_t>(b), solve, now_us + stats.duration_us);
   return stats;
 }

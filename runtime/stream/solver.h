@@ -66,7 +66,9 @@ struct StreamParams {
   int ddim_steps = 1;  // K of the chain inside the loop
   int min_steps = 1;   // optimiser steps per tick, adapted between these
   int max_steps = 8;
-  double learning_rate = 0.2;  // measured best of 0.05, 0.1 and 0.2 (README, streaming designs)
+  // Measured best of 0.05, 0.1 and 0.2 (README, streaming designs); with the moments carried
+  // (below), 0.4 was no nearer (README, "Adam's moments carried from tick to tick").
+  double learning_rate = 0.2;
   // Each solved window is moved along the floor so that its head meets the tracked head on
   // average (the prior does not see where a window stands; see tick()).
   bool align_window = true;
@@ -125,6 +127,14 @@ struct StreamParams {
   int past_noise_t = 275;
   int ramp_frames = 30;
   bool bf16 = false;  // the tick's network passes in bf16 (dno::Schedule::bf16)
+  // Adam's moments of each frame's noise carried from tick to tick, shifted with the window (a
+  // frame enters with none and its own count), instead of a fresh optimiser each tick, whose
+  // first updates move every coordinate by the learning rate whatever its gradient. Validation
+  // split, in process, 3 steps a tick, 12 takes of each content: legs over standing legs' mean
+  // of six 0.642 fresh, 0.618 carried (the walk nearer on 11 of 12 takes, the turn and the
+  // one-hand raise on 10), the jitter lower on all six; through the service 0.648 against 0.632
+  // (README, "Adam's moments carried from tick to tick").
+  bool carry_moments = true;
   // The window reaches this many frames past the newest observation: the prior's own guess of
   // what comes next (no targets there, the highest noise level), so frames that arrive between
   // ticks are answered from the window at their own time instead of from a frozen last frame.
@@ -316,6 +326,8 @@ class Session {
   int64_t end_us_ = 0;  // time of the window's last frame, on the client's clock (lookahead
                         // frames past the newest observation it was solved with)
   at::Tensor z_;        // (window, D) the noise that decoded the window
+  // Adam's moments of z_ (StreamParams::carry_moments): (window, D), (window, D), (window, 1).
+  at::Tensor adam_m_, adam_v_, adam_steps_;
   at::Tensor window_keypoints_;    // (window, 65, 3) world, model size
   at::Tensor motion_translation_;  // (window, 3) the decoded world motion
   at::Tensor motion_rotations_;    // (window, 55, 3, 3)

@@ -237,6 +237,83 @@ void BM_DnoIteration(benchmark::State& state) {
 }
 BENCHMARK(BM_DnoIteration)->Arg(1)->Arg(2)->Arg(4)->Arg(10)->Unit(benchmark::kMillisecond);
 
+// The parts of one optimiser step of the streaming tick (N = 40, batch 1, the warm start's
+// levels at 275), each forward and backward to its input (range): 0, the denoiser's one DDIM step
+// from the warm start; 1, the decoding of features to canonical keypoints (rotations, root, FK);
+// 2, the tick's terms on a decoded window; 3, all of it with Adam's update (one step); 4, the
+// same with the network's passes in bf16 (StreamParams::bf16).
+void BM_TickStepParts(benchmark::State& state) {
+  const auto config = *diffusion::denoiser_config("stream");
+  const int part = static_cast<int>(state.range(0));
+  static const char* kNames[] = {"denoiser", "decode", "terms", "whole step", "whole step, bf16"};
+  state.SetLabel(kNames[part]);
+  torch::manual_seed(6);
+  diffusion::Prior prior;
+  prior.denoiser = std::make_unique<diffusion::Denoiser>(config);
+  prior.mean = torch::zeros({config.feature_dim});
+  prior.std = torch::ones({config.feature_dim});
+  prior.freeze();
+  const body::TorchBody tb(*body::BodyModel::default_body());
+  const int64_t n = 40;
+  std::vector<dno::Point> points = {{dno::Point::kKeypoint, body::kHead},
+                                    {dno::Point::kKeypoint, body::kLeftWrist},
+                                    {dno::Point::kKeypoint, body::kRightWrist}};
+  const dno::Task task = {
+      dno::likelihood(),
+      dno::decorrelation(),
+      dno::foot_skating(),
+      dno::foot_height(),
+      dno::close(points, torch::zeros({1, n, 3, 3}), torch::ones({1, n, 3})),
+      dno::orientation({body::kHead, body::kLeftWrist, body::kRightWrist},
+                       torch::eye(3).expand({1, n, 3, 3, 3}).contiguous(), torch::ones({1, n, 3}))};
+  // A plausible window to decode: the rest pose's features, encoded.
+  const at::Tensor rest_features = [&] {
+    torch::NoGradGuard guard;
+    const at::Tensor rotations = torch::eye(3).expand({1, n, body::kNumJoints, 3, 3}).contiguous();
+    const at::Tensor translation = torch::zeros({1, n, 3}) + torch::tensor({0.f, 0.9f, 0.f});
+    return motion::encode(tb, {translation, rotations}).features;
+  }();
+  const dno::WarmStart warm{torch::zeros({1, n, config.feature_dim}), torch::full({1, n}, 275L)};
+  auto z = torch::randn({1, n, config.feature_dim}).requires_grad_(true);
+  torch::optim::Adam adam({z}, torch::optim::AdamOptions(1e-2));
+  for (auto _ : state) {
+    if (part == 0) {
+      static const diffusion::NoiseSchedule schedule;
+      const at::Tensor x_t = schedule.add_noise(warm.x0, z, warm.levels);
+      diffusion::ddim_sample_levels(*prior.denoiser, schedule, x_t, warm.levels, 1)
+          .sum()
+          .backward();
+    } else if (part == 1) {
+      auto f = rest_features.clone().requires_grad_(true);
+      const motion::Decoded d = motion::decode_canonical(tb, f);
+      (d.fk.positions.sum() + d.fk.rotations.sum()).backward();
+    } else if (part == 2) {
+      auto f = rest_features.clone().requires_grad_(true);
+      dno::Evaluation e;
+      e.z = z;
+      {
+        torch::NoGradGuard guard;
+        e.decoded = motion::decode_canonical(tb, rest_features);
+      }
+      e.features = f;
+      e.decoded.fk.positions.requires_grad_(true);
+      e.decoded.fk.rotations.requires_grad_(true);
+      at::Tensor loss = torch::zeros({});
+      for (const auto& o : task) loss = loss + o->loss(e);
+      loss.backward();
+    } else {
+      const dno::Evaluation e = dno::evaluate(prior, tb, z, 1, false, -1, &warm, part == 4);
+      at::Tensor loss = torch::zeros({});
+      for (const auto& o : task) loss = loss + o->loss(e);
+      adam.zero_grad();
+      loss.backward();
+      adam.step();
+    }
+    benchmark::DoNotOptimize(z.data_ptr());
+  }
+}
+BENCHMARK(BM_TickStepParts)->DenseRange(0, 4)->Unit(benchmark::kMillisecond);
+
 // The streaming solver with a stream-size prior (random weights: the cost does not depend on
 // them). A model that answers rest-pose tracker frames at 90 Hz.
 struct StreamBench {

@@ -159,6 +159,43 @@ TEST(OptimizerTest, ReducesTheCloseLossOnATinyModel) {
       << r.losses.front() << " -> " << r.losses.back();
 }
 
+TEST(OptimizerTest, CarriedMomentsContinueAdamAcrossCalls) {
+  torch::manual_seed(6);
+  const diffusion::Prior prior = testing::standing_prior(0.1, 0.3);
+  const TorchBody tb(model());
+  const int frames = 16;
+  const at::Tensor z0 = torch::randn({1, frames, motion::kFeatureDim});
+  at::Tensor start;
+  {
+    torch::NoGradGuard no_grad;
+    start = evaluate(prior, tb, z0, 1, false).decoded.fk.positions;
+  }
+  const std::vector<Point> points = {{Point::kKeypoint, kHead}};
+  const Task task = {
+      close(points, start.select(2, kHead).unsqueeze(2) + 0.1, torch::ones({1, frames, 1}))};
+  const auto run = [&](const at::Tensor& from, int steps, AdamMoments* moments) {
+    return optimize(prior, tb, task, from,
+                    {"test", {Stage{steps, 1, 1e-2, 0, 0, {{"close", 1}}}}, 0}, nullptr, moments);
+  };
+  // Four updates in one call, and two and two with the moments carried, end on the same noise
+  // (each call keeps its best evaluation: here, its last, as every update brings the head nearer).
+  AdamMoments whole;
+  const DnoResult once = run(z0, 4, &whole);
+  for (size_t i = 1; i < once.losses.size(); ++i) ASSERT_LT(once.losses[i], once.losses[i - 1]);
+  EXPECT_TRUE(torch::equal(whole.steps, torch::full({1, frames, 1}, 4.0f)));
+  AdamMoments carried;
+  const DnoResult first = run(z0, 2, &carried);
+  const DnoResult second = run(first.z, 2, &carried);
+  EXPECT_TRUE(torch::allclose(second.z, once.z, 1e-5, 1e-6));
+  EXPECT_TRUE(torch::allclose(carried.v, whole.v, 1e-5, 1e-12));
+  // Without them the second call starts Adam afresh, and its first update moves every coordinate
+  // by about the learning rate, whatever its gradient.
+  const DnoResult fresh = run(first.z, 1, nullptr);
+  const at::Tensor moved = (fresh.z - first.z).abs();
+  EXPECT_GT(moved.min().item<float>(), 0.9e-2f);
+  EXPECT_FALSE(torch::allclose(second.z, run(first.z, 2, nullptr).z, 1e-5, 1e-6));
+}
+
 TEST(OptimizerTest, SchedulesAreData) {
   const auto paper = schedule("paper");
   ASSERT_TRUE(paper.ok());

@@ -396,6 +396,41 @@ TEST_F(SolverTest, ARecentredHeadReanchorsTheSessionAtItsNewPlace) {
   EXPECT_LT((f.keypoints[body::kHead] - back.positions[body::kHead]).norm(), 0.02f);
 }
 
+// StreamParams::carry_moments: the first tick is a fresh Adam's either way; the next ones go on
+// from the moments the window's frames brought, and a session that joins a carried batch starts
+// its own afresh.
+TEST(SolverMoments, CarriedMomentsChangeTheTicksAfterTheFirst) {
+  body::FkFrame truth;
+  std::vector<std::vector<Vector3f>> legs[2];
+  for (const bool carry : {false, true}) {
+    torch::manual_seed(3);
+    StreamParams params;
+    params.window = 30;
+    params.carry_moments = carry;
+    // Weights that read the noise, so that the optimiser's steps move the window's legs.
+    const StreamModel model(testing::standing_prior(0.1, 0.3), body::BodyModel::default_body(),
+                            params);
+    body::forward_kinematics(model.body(), test_pose(), &truth);
+    Session s(model, 0, 1), joining(model, 0, 2);
+    Session* one[] = {&s};
+    Session* both[] = {&s, &joining};
+    for (int i = 0; i < 16; ++i) {
+      const int64_t t = i * kFrameUs;
+      const BodyFrame f = s.observe(tracker_input(model.body(), truth, kVr, t), t);
+      if (i >= 10) joining.observe(tracker_input(model.body(), truth, kVr, t), t);
+      if (i == 1 || i == 4) legs[carry].push_back({f.keypoints[body::kLeftKnee]});
+      if (s.due()) tick(model, i >= 10 ? std::span<Session* const>(both) : one, 2, t);
+    }
+    const BodyFrame f =
+        joining.observe(tracker_input(model.body(), truth, kVr, 16 * kFrameUs), 16 * kFrameUs);
+    for (const auto& p : f.keypoints) EXPECT_TRUE(p.allFinite());
+  }
+  // Frame 1 is answered from the first tick's window, frame 4 from the second's.
+  ASSERT_EQ(legs[0].size(), 2u);
+  EXPECT_TRUE(legs[0][0][0].isApprox(legs[1][0][0]));
+  EXPECT_GT((legs[0][1][0] - legs[1][1][0]).norm(), 1e-5f);
+}
+
 // Six frames of the tracked body standing still, ticking when due: the session's first windows.
 // Returns the next frame's index.
 int stand_still(const StreamModel& model, Session* s, const body::FkFrame& truth) {
