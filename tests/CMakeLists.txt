@@ -25,6 +25,9 @@ add_test(NAME fusion_make_cli
 add_test(NAME web_viewer_browser
   COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/browser_test.sh ${PROJECT_BINARY_DIR}
           ${PROJECT_SOURCE_DIR}/build/data)
+# Without the unpacked captures these end with 77 (tests/tools/captures.sh): skipped, not passed.
+set_tests_properties(fusion_data_cli fusion_train_cli device_pack_cli web_viewer_browser
+  PROPERTIES SKIP_RETURN_CODE 77)
 
 # Scaling out (tools/scale): two instances behind the real HAProxy (spread, failover, drain), the
 # real Prometheus reading them back, and the deployment files against what the service serves.

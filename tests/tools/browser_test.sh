@@ -9,7 +9,7 @@ root=$(cd "$(dirname "$0")/../.." && pwd)
 clip=$( (find "$data" -name '*walk*.bvh' -path '*bandai*' 2> /dev/null || true) | sort | sed -n 1p)
 if [ -z "$clip" ]; then
   echo "captures not unpacked under $data: skipped"
-  exit 0
+  exit 77  # SKIP_RETURN_CODE (tests/CMakeLists.txt)
 fi
 if [ ! -x /usr/bin/chromium ]; then
   echo "FAIL: /usr/bin/chromium is missing (tools/setup.sh installs it)"

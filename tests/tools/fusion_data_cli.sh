@@ -4,11 +4,9 @@
 set -euo pipefail
 tool=$1
 data=$2
+source "$(dirname "$0")/captures.sh"
+require_captures "$data"
 take=$data/bandai2/data/dataset-2_walk_normal_001.bvh
-if [ ! -f "$take" ]; then
-  echo "captures not unpacked under $data (tools/test.sh unpacks ../shared/data there): skipped"
-  exit 0
-fi
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 

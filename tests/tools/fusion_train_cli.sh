@@ -6,10 +6,8 @@
 set -euo pipefail
 bin=$1
 data=$2
-if [ ! -d "$data/bandai2/data" ]; then
-  echo "captures not unpacked under $data (tools/test.sh unpacks ../shared/data there): skipped"
-  exit 0
-fi
+source "$(dirname "$0")/captures.sh"
+require_captures "$data"
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 

@@ -7,20 +7,18 @@
 #   tools/replay/latency_ab.sh BIN_A BIN_B [ROUNDS] [SECONDS] [SESSIONS] [HZ]
 #
 # BIN_A/BIN_B: folders holding a fusion-serve (e.g. a copy of build/bin before the change).
-# Prints each round and the median over rounds of p50, p99 and max, per build.
+# Prints each round and the median over rounds of p50, p99 and max, per build; the rounds' reports
+# stay in build/latency_ab.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 a=$1 b=$2 rounds=${3:-3} seconds=${4:-20} sessions=${5:-1} hz=${6:-30}
 data=build/datasets/seen
 [ -d "$data" ] || { echo "prepare the test windows first (tools/test.sh does)"; exit 1; }
-out=$(mktemp -d)
-trap 'rm -rf "$out"' EXIT
-port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
+out=build/latency_ab  # one JSON per build and round
+rm -rf "$out" && mkdir -p "$out"
+source tools/replay/serve_lib.sh
 run() {  # BIN NAME
-  local zin=tcp://127.0.0.1:$(port) zout=tcp://127.0.0.1:$(port) http=127.0.0.1:$(port)
-  "$1/fusion-serve" --zmq-in "$zin" --zmq-out "$zout" --http "$http" 2> "$out/serve.log" &
-  local pid=$!
-  for _ in $(seq 100); do grep -q "ready: open" "$out/serve.log" && break; sleep 0.2; done
+  SERVE_BIN=$1 start_service "$out/serve.log"
   build/bin/fusion-replay --source "$data" --endpoint "$zin" --rate "$hz" --sessions "$sessions" \
     --seconds "$seconds" --out "$out/$2.json" > /dev/null
   kill "$pid"; wait "$pid" || true
