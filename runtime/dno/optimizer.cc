@@ -179,17 +179,26 @@ DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, c
                    AdamMoments* moments) {
   FUSION_CHECK(moments == nullptr || schedule.stages.size() == 1,
                "optimize: Adam's moments are carried through one stage");
+  if (moments != nullptr && moments->m.defined()) {
+    const std::vector<int64_t> counts = {z0.size(0), z0.size(1), 1};
+    FUSION_CHECK(moments->v.defined() && moments->steps.defined() &&
+                     moments->m.sizes() == z0.sizes() && moments->v.sizes() == z0.sizes() &&
+                     moments->steps.sizes() == at::IntArrayRef(counts),
+                 "optimize: Adam's moments (B, N, D) like z, and their counts (B, N, 1)");
+  }
   bool sites = false;
   for (const auto& o : task) sites = sites || o->needs_sites();
   DnoResult result;
   at::Tensor best = z0.detach().clone(), best_features;
   double best_loss = std::numeric_limits<double>::infinity();
   // Adam (torch::optim::Adam's defaults, its update written out so that its moments and counts
-  // can be carried frame by frame).
+  // can be carried frame by frame). The moments handed back are the best evaluation's, the ones
+  // its noise was reached with.
   constexpr double kBeta1 = 0.9, kBeta2 = 0.999, kEpsilon = 1e-8;
   for (const Stage& st : schedule.stages) {
     at::Tensor z = best.clone().requires_grad_(true);
     at::Tensor m, v, count;
+    AdamMoments best_moments;
     {
       torch::NoGradGuard guard;
       const bool carried = moments != nullptr && moments->m.defined();
@@ -218,6 +227,7 @@ DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, c
         best_loss = value;
         best = z.detach().clone();
         best_features = e.features.detach();
+        if (moments != nullptr) best_moments = {m.clone(), v.clone(), count.clone()};
       }
       if (last || (schedule.tolerance > 0 && value < schedule.tolerance)) break;
       if (!loss.requires_grad()) break;  // the stage weights none of the task's objectives
@@ -231,12 +241,14 @@ DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, c
       count.add_(1);
       m.mul_(kBeta1).add_(g, 1 - kBeta1);
       v.mul_(kBeta2).addcmul_(g, g, 1 - kBeta2);
-      const at::Tensor bias1 = 1 - at::pow(kBeta1, count);
-      const at::Tensor bias2 = 1 - at::pow(kBeta2, count);
+      // In double, as torch's scalar corrections are: 1 - 0.999 in float is off by 1e-5.
+      const at::Tensor steps = count.to(at::kDouble);
+      const at::Tensor bias1 = (1 - at::pow(kBeta1, steps)).to(m.scalar_type());
+      const at::Tensor bias2 = (1 - at::pow(kBeta2, steps)).to(m.scalar_type());
       const at::Tensor denominator = (v.sqrt() / bias2.sqrt()).add_(kEpsilon);
       z.sub_(learning_rate(st, step) * (m / bias1) / denominator);
     }
-    if (moments != nullptr) *moments = {m, v, count};
+    if (moments != nullptr) *moments = std::move(best_moments);
     if (schedule.tolerance > 0 && best_loss < schedule.tolerance) break;
   }
   result.z = best;

@@ -212,7 +212,7 @@ struct TickAccess {
     at::Tensor translation, rotations;           // the last decoded world motion (window, 3) and
                                                  // (window, 55, 3, 3); undefined before one
     at::Tensor z;                                // (window, D) its noise
-    at::Tensor adam_m, adam_v, adam_steps;       // its moments; undefined when not carried
+    at::Tensor adam_m, adam_v, adam_steps;       // its moments; undefined before a carried one
     at::Tensor features;                         // (window, D) its normalised features
     Vector3f head_over_root = Vector3f::Zero();  // its last frame's head minus translation
     std::vector<dno::ContactPair> contacts;      // window -1 until tick() knows its batch index

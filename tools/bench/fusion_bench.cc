@@ -240,8 +240,9 @@ BENCHMARK(BM_DnoIteration)->Arg(1)->Arg(2)->Arg(4)->Arg(10)->Unit(benchmark::kMi
 // The parts of one optimiser step of the streaming tick (N = 40, batch 1, the warm start's
 // levels at 275), each forward and backward to its input (range): 0, the denoiser's one DDIM step
 // from the warm start; 1, the decoding of features to canonical keypoints (rotations, root, FK);
-// 2, the tick's terms on a decoded window; 3, all of it with Adam's update (one step); 4, the
-// same with the network's passes in bf16 (StreamParams::bf16).
+// 2, the tick's terms on a decoded window; 3, all of it with an Adam update (torch's, without the
+// tick's gradient normalisation: a few tensor operations); 4, the same with the network's passes
+// in bf16 (StreamParams::bf16).
 void BM_TickStepParts(benchmark::State& state) {
   const auto config = *diffusion::denoiser_config("stream");
   const int part = static_cast<int>(state.range(0));
@@ -274,6 +275,11 @@ void BM_TickStepParts(benchmark::State& state) {
     return motion::encode(tb, {translation, rotations}).features;
   }();
   const dno::WarmStart warm{torch::zeros({1, n, config.feature_dim}), torch::full({1, n}, 275L)};
+  motion::Decoded rest_decoded;
+  {
+    torch::NoGradGuard guard;
+    rest_decoded = motion::decode_canonical(tb, rest_features);
+  }
   auto z = torch::randn({1, n, config.feature_dim}).requires_grad_(true);
   torch::optim::Adam adam({z}, torch::optim::AdamOptions(1e-2));
   for (auto _ : state) {
@@ -291,13 +297,10 @@ void BM_TickStepParts(benchmark::State& state) {
       auto f = rest_features.clone().requires_grad_(true);
       dno::Evaluation e;
       e.z = z;
-      {
-        torch::NoGradGuard guard;
-        e.decoded = motion::decode_canonical(tb, rest_features);
-      }
+      e.decoded = rest_decoded;
+      e.decoded.fk.positions = rest_decoded.fk.positions.clone().requires_grad_(true);
+      e.decoded.fk.rotations = rest_decoded.fk.rotations.clone().requires_grad_(true);
       e.features = f;
-      e.decoded.fk.positions.requires_grad_(true);
-      e.decoded.fk.rotations.requires_grad_(true);
       at::Tensor loss = torch::zeros({});
       for (const auto& o : task) loss = loss + o->loss(e);
       loss.backward();

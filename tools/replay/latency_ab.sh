@@ -22,6 +22,7 @@ run() {  # BIN NAME
   build/bin/fusion-replay --source "$data" --endpoint "$zin" --rate "$hz" --sessions "$sessions" \
     --seconds "$seconds" --out "$out/$2.json" > /dev/null
   kill "$pid"; wait "$pid" || true
+  pid=  # gone: nothing for serve_lib.sh's exit trap to stop
 }
 for i in $(seq "$rounds"); do
   run "$a" "a$i"

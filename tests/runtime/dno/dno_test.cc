@@ -187,7 +187,24 @@ TEST(OptimizerTest, CarriedMomentsContinueAdamAcrossCalls) {
   const DnoResult first = run(z0, 2, &carried);
   const DnoResult second = run(first.z, 2, &carried);
   EXPECT_TRUE(torch::allclose(second.z, once.z, 1e-5, 1e-6));
+  EXPECT_TRUE(torch::equal(carried.steps, whole.steps));
+  EXPECT_TRUE(torch::allclose(carried.m, whole.m, 1e-5, 1e-9));
   EXPECT_TRUE(torch::allclose(carried.v, whole.v, 1e-5, 1e-12));
+  // The update is torch::optim::Adam's: the same four steps on the unit gradient through it.
+  {
+    at::Tensor z = z0.clone().requires_grad_(true);
+    torch::optim::Adam adam({z}, torch::optim::AdamOptions(1e-2));
+    for (int step = 0; step < 4; ++step) {
+      adam.zero_grad();
+      task[0]->loss(evaluate(prior, tb, z, 1, false)).backward();
+      {
+        torch::NoGradGuard guard;
+        z.grad().div_(z.grad().norm());
+      }
+      adam.step();
+    }
+    EXPECT_TRUE(torch::allclose(z.detach(), once.z, 1e-5, 1e-6));
+  }
   // Without them the second call starts Adam afresh, and its first update moves every coordinate
   // by about the learning rate, whatever its gradient.
   const DnoResult fresh = run(first.z, 1, nullptr);

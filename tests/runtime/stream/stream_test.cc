@@ -397,8 +397,8 @@ TEST_F(SolverTest, ARecentredHeadReanchorsTheSessionAtItsNewPlace) {
 }
 
 // StreamParams::carry_moments: the first tick is a fresh Adam's either way; the next ones go on
-// from the moments the window's frames brought, and a session that joins a carried batch starts
-// its own afresh.
+// from the moments the window's frames brought; a session that joins a carried batch is answered
+// (its moments start at zero, which this test does not see).
 TEST(SolverMoments, CarriedMomentsChangeTheTicksAfterTheFirst) {
   body::FkFrame truth;
   std::vector<std::vector<Vector3f>> legs[2];
@@ -427,6 +427,7 @@ TEST(SolverMoments, CarriedMomentsChangeTheTicksAfterTheFirst) {
   }
   // Frame 1 is answered from the first tick's window, frame 4 from the second's.
   ASSERT_EQ(legs[0].size(), 2u);
+  ASSERT_EQ(legs[1].size(), 2u);
   EXPECT_TRUE(legs[0][0][0].isApprox(legs[1][0][0]));
   EXPECT_GT((legs[0][1][0] - legs[1][1][0]).norm(), 1e-5f);
 }
