@@ -131,9 +131,9 @@ struct StreamParams {
   // frame enters with none and its own count), instead of a fresh optimiser each tick, whose
   // first updates move every coordinate by the learning rate whatever its gradient. Validation
   // split, in process, 3 steps a tick, 12 takes of each content: legs over standing legs' mean
-  // of six 0.642 fresh, 0.618 carried (the walk nearer on 11 of 12 takes, the turn and the
-  // one-hand raise on 10), the jitter lower on all six; through the service 0.648 against 0.632
-  // (README, "Adam's moments carried from tick to tick").
+  // of six 0.638 fresh, 0.620 carried (the walk nearer on 10 of 12 takes), the jitter lower on
+  // all six; through the service 0.648 against 0.632 (README, "Adam's moments carried from tick
+  // to tick").
   bool carry_moments = true;
   // The window reaches this many frames past the newest observation: the prior's own guess of
   // what comes next (no targets there, the highest noise level), so frames that arrive between
