@@ -34,6 +34,17 @@ body::Pose random_pose(unsigned seed) {
   return pose;
 }
 
+// A prior of `config`'s shape with random weights and unit statistics, frozen: what the timings
+// need (a pass costs the same whatever the weights).
+diffusion::Prior random_prior(const diffusion::DenoiserConfig& config) {
+  diffusion::Prior prior;
+  prior.denoiser = std::make_unique<diffusion::Denoiser>(config);
+  prior.mean = torch::zeros({config.feature_dim});
+  prior.std = torch::ones({config.feature_dim});
+  prior.freeze();
+  return prior;
+}
+
 // One frame, 55 joints + 10 fingertips, from axis-angle: the per-frame path.
 void BM_EigenFkOneFrame(benchmark::State& state) {
   const auto body = body::BodyModel::default_body();
@@ -208,11 +219,7 @@ void BM_DnoIteration(benchmark::State& state) {
   const auto config = *diffusion::denoiser_config("stream");
   const int k = static_cast<int>(state.range(0));
   torch::manual_seed(6);
-  diffusion::Prior prior;
-  prior.denoiser = std::make_unique<diffusion::Denoiser>(config);
-  prior.mean = torch::zeros({config.feature_dim});
-  prior.std = torch::ones({config.feature_dim});
-  prior.freeze();
+  const diffusion::Prior prior = random_prior(config);
   const body::TorchBody tb(*body::BodyModel::default_body());
   std::vector<dno::Point> points = {{dno::Point::kKeypoint, body::kHead},
                                     {dno::Point::kKeypoint, body::kLeftWrist},
@@ -249,11 +256,7 @@ void BM_TickStepParts(benchmark::State& state) {
   static const char* kNames[] = {"denoiser", "decode", "terms", "whole step", "whole step, bf16"};
   state.SetLabel(kNames[part]);
   torch::manual_seed(6);
-  diffusion::Prior prior;
-  prior.denoiser = std::make_unique<diffusion::Denoiser>(config);
-  prior.mean = torch::zeros({config.feature_dim});
-  prior.std = torch::ones({config.feature_dim});
-  prior.freeze();
+  const diffusion::Prior prior = random_prior(config);
   const body::TorchBody tb(*body::BodyModel::default_body());
   const int64_t n = 40;
   std::vector<dno::Point> points = {{dno::Point::kKeypoint, body::kHead},
@@ -328,12 +331,8 @@ struct StreamBench {
   explicit StreamBench(int count, stream::StreamParams params = {}) {
     const auto config = *diffusion::denoiser_config("stream");
     torch::manual_seed(7);
-    diffusion::Prior prior;
-    prior.denoiser = std::make_unique<diffusion::Denoiser>(config);
-    prior.mean = torch::zeros({config.feature_dim});
-    prior.std = torch::ones({config.feature_dim});
-    model = std::make_unique<stream::StreamModel>(std::move(prior), body::BodyModel::default_body(),
-                                                  params);
+    model = std::make_unique<stream::StreamModel>(random_prior(config),
+                                                  body::BodyModel::default_body(), params);
     body::forward_kinematics(model->body(), body::Pose::rest(), &rest);
     for (int i = 0; i < count; ++i)
       sessions.push_back(std::make_unique<stream::Session>(*model, 0, i + 1));
