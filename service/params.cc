@@ -139,6 +139,9 @@ Status apply_config(const std::string& path, ServeParams* p) {
     run(get(js, "ramp_frames", &sp.ramp_frames, &stream_seen));
     run(get(js, "bf16", &sp.bf16, &stream_seen));
     run(get(js, "carry_moments", &sp.carry_moments, &stream_seen));
+    run(get(js, "adam_beta1", &sp.adam_beta1, &stream_seen));
+    run(get(js, "adam_beta2", &sp.adam_beta2, &stream_seen));
+    run(get(js, "inherit_second_moment", &sp.inherit_second_moment, &stream_seen));
     run(get(js, "lookahead_frames", &sp.lookahead_frames, &stream_seen));
     run(get(js, "recentre_m", &sp.recentre_m, &stream_seen));
     run(get(js, "foot_lock", &sp.foot_lock, &stream_seen));
@@ -191,6 +194,8 @@ Status validate(const ServeParams& p) {
                    "below foot_release_m, foot_release_s and foot_follow_mps at least 0, ",
                    "foot_step_m in [0, 0.5], foot_reach in [1, 1.5], speed_fit and "
                    "speed_fit_min_mps in [0, 2]"));
+  if (!(s.adam_beta1 >= 0 && s.adam_beta1 < 1 && s.adam_beta2 >= 0 && s.adam_beta2 < 1))
+    return bad("stream: adam_beta1 and adam_beta2 must be in [0, 1)");
   if (!(s.fingertip_weight >= 0) || s.fingertip_weight > 10)
     return bad("stream.fingertip_weight must be in [0, 10]");
   if (!(s.smoothing.min_cutoff_hz > 0) || !(s.smoothing.beta >= 0))

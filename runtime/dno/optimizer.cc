@@ -114,14 +114,16 @@ Result<Schedule> schedule(const std::string& name_or_file) {
     s.tolerance = j.value("tolerance", 0.0);
     s.bf16 = j.value("bf16", false);
     for (const auto& js : j.at("stages")) {
-      FUSION_RETURN_IF_ERROR(unknown(
-          js,
-          {"steps", "ddim_steps", "learning_rate", "warmup", "start_t", "decay", "bf16", "weights"},
-          cat("stages[", s.stages.size(), "]")));
+      FUSION_RETURN_IF_ERROR(unknown(js,
+                                     {"steps", "ddim_steps", "learning_rate", "beta1", "beta2",
+                                      "warmup", "start_t", "decay", "bf16", "weights"},
+                                     cat("stages[", s.stages.size(), "]")));
       Stage st;
       st.steps = js.at("steps").get<int>();
       st.ddim_steps = js.at("ddim_steps").get<int>();
       st.learning_rate = js.at("learning_rate").get<double>();
+      st.beta1 = js.value("beta1", st.beta1);
+      st.beta2 = js.value("beta2", st.beta2);
       st.warmup = js.value("warmup", 0);
       st.start_t = js.value("start_t", -1);
       st.decay = js.value("decay", 0);
@@ -139,6 +141,10 @@ Result<Schedule> schedule(const std::string& name_or_file) {
         return Status::error(ErrorCode::kInvalidArgument,
                              cat(name_or_file, ": a stage needs steps >= 1 and ddim_steps in 1..",
                                  diffusion::kDiffusionSteps));
+      if (!(st.beta1 >= 0 && st.beta1 < 1 && st.beta2 >= 0 && st.beta2 < 1))
+        return Status::error(
+            ErrorCode::kInvalidArgument,
+            cat(name_or_file, ": stages[", s.stages.size(), "]: beta1 and beta2 in [0, 1)"));
       s.stages.push_back(st);
     }
     if (s.stages.empty())
@@ -191,10 +197,10 @@ DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, c
   DnoResult result;
   at::Tensor best = z0.detach().clone(), best_features;
   double best_loss = std::numeric_limits<double>::infinity();
-  // Adam (torch::optim::Adam's defaults, its update written out so that its moments and counts
-  // can be carried frame by frame). The moments handed back are the best evaluation's, the ones
-  // its noise was reached with.
-  constexpr double kBeta1 = 0.9, kBeta2 = 0.999, kEpsilon = 1e-8;
+  // Adam (torch::optim::Adam's, its update written out so that its moments and counts can be
+  // carried frame by frame). The moments handed back are the best evaluation's, the ones its
+  // noise was reached with.
+  constexpr double kEpsilon = 1e-8;
   for (const Stage& st : schedule.stages) {
     at::Tensor z = best.clone().requires_grad_(true);
     at::Tensor m, v, count;
@@ -239,12 +245,12 @@ DnoResult optimize(const diffusion::Prior& prior, const body::TorchBody& body, c
       // Unit gradient per window.
       g.div_(g.flatten(1).norm(2, 1).clamp_min(1e-12).view({-1, 1, 1}));
       count.add_(1);
-      m.mul_(kBeta1).add_(g, 1 - kBeta1);
-      v.mul_(kBeta2).addcmul_(g, g, 1 - kBeta2);
+      m.mul_(st.beta1).add_(g, 1 - st.beta1);
+      v.mul_(st.beta2).addcmul_(g, g, 1 - st.beta2);
       // In double, as torch's scalar corrections are: 1 - 0.999 in float is off by 1e-5.
       const at::Tensor steps = count.to(at::kDouble);
-      const at::Tensor bias1 = (1 - at::pow(kBeta1, steps)).to(m.scalar_type());
-      const at::Tensor bias2 = (1 - at::pow(kBeta2, steps)).to(m.scalar_type());
+      const at::Tensor bias1 = (1 - at::pow(st.beta1, steps)).to(m.scalar_type());
+      const at::Tensor bias2 = (1 - at::pow(st.beta2, steps)).to(m.scalar_type());
       const at::Tensor denominator = (v.sqrt() / bias2.sqrt()).add_(kEpsilon);
       z.sub_(learning_rate(st, step) * (m / bias1) / denominator);
     }

@@ -35,6 +35,9 @@ struct Stage {
   // on FP32 passes, which decide what the optimisation returns (unless a tolerance stops it in
   // an earlier stage).
   std::optional<bool> bf16 = std::nullopt;
+  // Adam's decay rates of its first and second moments (torch::optim::Adam's defaults).
+  double beta1 = 0.9;
+  double beta2 = 0.999;
 };
 
 struct Schedule {
@@ -60,7 +63,7 @@ Schedule fast_schedule();
 Schedule plans_schedule();
 // "paper", "fast", "plans", or a JSON file: {"name": ..., "tolerance": ..., "bf16": ...,
 // "stages": [{"steps": ..., "ddim_steps": ..., "learning_rate": ..., "warmup": ..., "decay": ...,
-// "bf16": ..., "weights": {...}}]}.
+// "beta1": ..., "beta2": ..., "bf16": ..., "weights": {...}}]}.
 Result<Schedule> schedule(const std::string& name_or_file);
 
 // A warm start in motion space: z is then the noise of a known clean motion noised part of the

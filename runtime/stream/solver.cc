@@ -703,15 +703,19 @@ void TickAccess::warm_start(const StreamModel& model, const Snapshot& snap,
                  &rotations);
     p->z = at::cat(
         {snap.z.narrow(0, snap.shift, n - snap.shift), at::randn({snap.shift, d}, generator)});
-    if (params.carry_moments) {  // shifted with the noise; the new frames at Adam's start
-      const auto shifted = [&](const at::Tensor& t, int64_t width) {
-        const at::Tensor fresh = at::zeros({snap.shift, width});
-        return t.defined() ? at::cat({t.narrow(0, snap.shift, n - snap.shift), fresh})
-                           : at::cat({at::zeros({n - snap.shift, width}), fresh});
+    if (params.carry_moments) {
+      // Shifted with the noise; the new frames at Adam's start, or with the newest solved
+      // frame's second moment and count (inherit_second_moment).
+      const auto shifted = [&](const at::Tensor& t, int64_t width, bool inherit) {
+        if (!t.defined()) return at::zeros({n, width});
+        const at::Tensor fresh = inherit ? t.narrow(0, n - 1, 1).expand({snap.shift, width})
+                                         : at::zeros({snap.shift, width});
+        return at::cat({t.narrow(0, snap.shift, n - snap.shift), fresh});
       };
-      p->adam_m = shifted(snap.adam_m, d);
-      p->adam_v = shifted(snap.adam_v, d);
-      p->adam_steps = shifted(snap.adam_steps, 1);
+      const bool inherit = params.inherit_second_moment;
+      p->adam_m = shifted(snap.adam_m, d, false);
+      p->adam_v = shifted(snap.adam_v, d, inherit);
+      p->adam_steps = shifted(snap.adam_steps, 1, inherit);
     }
   }
   p->x0 = encoded_motion(model, translation, rotations, &p->yaw, &p->origin);
@@ -861,6 +865,8 @@ TickStats tick(const StreamModel& model, std::span<Session* const> sessions, int
   stage.steps = std::max(1, steps);
   stage.ddim_steps = params.ddim_steps;
   stage.learning_rate = params.learning_rate;
+  stage.beta1 = params.adam_beta1;
+  stage.beta2 = params.adam_beta2;
   stage.warmup = 0;
   stage.decay = 0;
   stage.weights = {{dno::kLikelihood, params.prior_weight},

@@ -135,6 +135,14 @@ struct StreamParams {
   // all six; through the service 0.648 against 0.632 (README, "Adam's moments carried from tick
   // to tick").
   bool carry_moments = true;
+  // Adam's decay rates of its first and second moments (dno::Stage::beta1, beta2).
+  double adam_beta1 = 0.9;
+  double adam_beta2 = 0.999;
+  // With the moments carried, a frame entering the window starts from the newest solved frame's
+  // second moment and update count (its first moment at zero) rather than at Adam's start, so
+  // its first update is scaled by its neighbour's gradients instead of being the learning rate
+  // times the gradient's sign.
+  bool inherit_second_moment = false;
   // The window reaches this many frames past the newest observation: the prior's own guess of
   // what comes next (no targets there, the highest noise level), so frames that arrive between
   // ticks are answered from the window at their own time instead of from a frozen last frame.

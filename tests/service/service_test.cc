@@ -905,6 +905,21 @@ TEST(Params, FlagsConfigAndLoopbackRules) {
   EXPECT_NE(p.status().message().find("stream.fingertip_weight must be in [0, 10]"),
             std::string::npos);
 
+  // And Adam's decay rates in the tick.
+  std::ofstream(config) << R"({"stream": {"adam_beta1": 0.8, "adam_beta2": 0.99}})";
+  p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
+  ASSERT_TRUE(p.ok()) << p.status().message();
+  EXPECT_DOUBLE_EQ(p.value().stream.adam_beta1, 0.8);
+  EXPECT_DOUBLE_EQ(p.value().stream.adam_beta2, 0.99);
+  for (const char* bad :
+       {R"({"stream": {"adam_beta1": 1}})", R"({"stream": {"adam_beta2": -0.1}})"}) {
+    std::ofstream(config) << bad;
+    p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
+    ASSERT_FALSE(p.ok()) << bad;
+    EXPECT_NE(p.status().message().find("stream: adam_beta1 and adam_beta2 must be in [0, 1)"),
+              std::string::npos);
+  }
+
   std::ofstream(config) << R"({"max_sesions": 3})";
   p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
   ASSERT_FALSE(p.ok());

@@ -205,6 +205,26 @@ TEST(OptimizerTest, CarriedMomentsContinueAdamAcrossCalls) {
     }
     EXPECT_TRUE(torch::allclose(z.detach(), once.z, 1e-5, 1e-6));
   }
+  // A stage's own decay rates are torch's betas.
+  {
+    Stage st{4, 1, 1e-2, 0, 0, {{"close", 1}}};
+    st.beta1 = 0.5;
+    st.beta2 = 0.9;
+    const DnoResult own = optimize(prior, tb, task, z0, {"test", {st}, 0});
+    at::Tensor z = z0.clone().requires_grad_(true);
+    torch::optim::Adam adam({z}, torch::optim::AdamOptions(1e-2).betas({0.5, 0.9}));
+    for (int step = 0; step < 4; ++step) {
+      adam.zero_grad();
+      task[0]->loss(evaluate(prior, tb, z, 1, false)).backward();
+      {
+        torch::NoGradGuard guard;
+        z.grad().div_(z.grad().norm());
+      }
+      adam.step();
+    }
+    EXPECT_TRUE(torch::allclose(z.detach(), own.z, 1e-5, 1e-6));
+    EXPECT_FALSE(torch::allclose(own.z, once.z, 1e-5, 1e-6));
+  }
   // Without them the second call starts Adam afresh, and its first update moves every coordinate
   // by about the learning rate, whatever its gradient.
   const DnoResult fresh = run(first.z, 1, nullptr);
@@ -253,6 +273,17 @@ TEST(OptimizerTest, ScheduleFilesAreReadStrictly) {
   const std::string stage =
       R"("steps": 2, "ddim_steps": 1, "learning_rate": 0.04, "weights": {"close": 1})";
   ASSERT_TRUE(read("ok.json", "{\"stages\": [{" + stage + "}]}").ok());
+  const auto betas =
+      read("betas.json", "{\"stages\": [{\"beta1\": 0.5, \"beta2\": 0.9, " + stage + "}]}");
+  ASSERT_TRUE(betas.ok()) << betas.status().to_string();
+  EXPECT_DOUBLE_EQ(betas->stages[0].beta1, 0.5);
+  EXPECT_DOUBLE_EQ(betas->stages[0].beta2, 0.9);
+  EXPECT_DOUBLE_EQ(read("ok.json", "{\"stages\": [{" + stage + "}]}")->stages[0].beta2, 0.999);
+  const auto beta = read("beta.json", "{\"stages\": [{\"beta2\": 1, " + stage + "}]}");
+  ASSERT_FALSE(beta.ok());
+  EXPECT_NE(beta.status().message().find("beta.json: stages[0]: beta1 and beta2 in [0, 1)"),
+            std::string::npos)
+      << beta.status().message();
   // A stage may choose its own precision; one that does not follows the schedule.
   const auto mixed = read("mixed.json", "{\"bf16\": true, \"stages\": [{" + stage + "}, {" + stage +
                                             ", \"bf16\": false}]}");
