@@ -141,7 +141,6 @@ Status apply_config(const std::string& path, ServeParams* p) {
     run(get(js, "carry_moments", &sp.carry_moments, &stream_seen));
     run(get(js, "adam_beta1", &sp.adam_beta1, &stream_seen));
     run(get(js, "adam_beta2", &sp.adam_beta2, &stream_seen));
-    run(get(js, "inherit_second_moment", &sp.inherit_second_moment, &stream_seen));
     run(get(js, "lookahead_frames", &sp.lookahead_frames, &stream_seen));
     run(get(js, "recentre_m", &sp.recentre_m, &stream_seen));
     run(get(js, "foot_lock", &sp.foot_lock, &stream_seen));

@@ -704,18 +704,16 @@ void TickAccess::warm_start(const StreamModel& model, const Snapshot& snap,
     p->z = at::cat(
         {snap.z.narrow(0, snap.shift, n - snap.shift), at::randn({snap.shift, d}, generator)});
     if (params.carry_moments) {
-      // Shifted with the noise; the new frames at Adam's start, or with the newest solved
-      // frame's second moment and count (inherit_second_moment).
-      const auto shifted = [&](const at::Tensor& t, int64_t width, bool inherit) {
+      // Shifted with the noise; the new frames at Adam's start (starting them from the newest
+      // solved frame's second moment and count was measured and put every moving clip further:
+      // README, "Adam's decay rates, a new frame's moments and the window's noise level").
+      const auto shifted = [&](const at::Tensor& t, int64_t width) {
         if (!t.defined()) return at::zeros({n, width});
-        const at::Tensor fresh = inherit ? t.narrow(0, n - 1, 1).expand({snap.shift, width})
-                                         : at::zeros({snap.shift, width});
-        return at::cat({t.narrow(0, snap.shift, n - snap.shift), fresh});
+        return at::cat({t.narrow(0, snap.shift, n - snap.shift), at::zeros({snap.shift, width})});
       };
-      const bool inherit = params.inherit_second_moment;
-      p->adam_m = shifted(snap.adam_m, d, false);
-      p->adam_v = shifted(snap.adam_v, d, inherit);
-      p->adam_steps = shifted(snap.adam_steps, 1, inherit);
+      p->adam_m = shifted(snap.adam_m, d);
+      p->adam_v = shifted(snap.adam_v, d);
+      p->adam_steps = shifted(snap.adam_steps, 1);
     }
   }
   p->x0 = encoded_motion(model, translation, rotations, &p->yaw, &p->origin);

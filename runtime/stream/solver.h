@@ -135,14 +135,12 @@ struct StreamParams {
   // all six; through the service 0.648 against 0.632 (README, "Adam's moments carried from tick
   // to tick").
   bool carry_moments = true;
-  // Adam's decay rates of its first and second moments (dno::Stage::beta1, beta2).
+  // Adam's decay rates of its first and second moments (dno::Stage::beta1, beta2): torch's.
+  // Validation split, in process, 3 steps a tick, 12 takes of each content: mean of six 0.622
+  // here, 0.626 with beta1 0.95, 0.624 with beta2 0.99 (README, "Adam's decay rates, a new
+  // frame's moments and the window's noise level").
   double adam_beta1 = 0.9;
   double adam_beta2 = 0.999;
-  // With the moments carried, a frame entering the window starts from the newest solved frame's
-  // second moment and update count (its first moment at zero) rather than at Adam's start, so
-  // its first update is scaled by its neighbour's gradients instead of being the learning rate
-  // times the gradient's sign.
-  bool inherit_second_moment = false;
   // The window reaches this many frames past the newest observation: the prior's own guess of
   // what comes next (no targets there, the highest noise level), so frames that arrive between
   // ticks are answered from the window at their own time instead of from a frozen last frame.
