@@ -53,13 +53,13 @@ std::span<const Flag> serve_flags();
 // JSON keys as the struct members ("betas": [numbers], "fingertip_vertices": [10 ids]);
 // "stream": {"window", "hop", "ddim_steps", "min_steps",
 // "max_steps", "learning_rate", "align_window", "speed_fit", "speed_fit_min_mps",
-// "prior_weight", "max_gap_s", "arm_blend_s", "contact_weight",
+// "prior_weight", "orientation_weight", "fingertip_weight", "max_gap_s", "arm_blend_s",
+// "contact_weight",
 // "action_lead_s", "action_tail_s", "noise_t", "past_noise_t", "ramp_frames", "bf16",
-// "lookahead_frames", "recentre_m", "foot_lock", "foot_plant_m", "foot_release_m",
-// "foot_release_s", "foot_follow_mps", "foot_step_m", "foot_reach",
-// "max_lift_m", "smooth_answers",
-// "smoothing_min_cutoff_hz", "smoothing_beta", "calibrate_height",
-// "calibration_settle_s", "calibration_tau_s"}. Unknown keys fail.
+// "carry_moments", "adam_beta1", "adam_beta2", "lookahead_frames", "recentre_m", "foot_lock",
+// "foot_plant_m", "foot_release_m", "foot_release_s", "foot_follow_mps", "foot_step_m",
+// "foot_reach", "max_lift_m", "smooth_answers", "smoothing_min_cutoff_hz", "smoothing_beta",
+// "calibrate_height", "calibration_settle_s", "calibration_tau_s"}. Unknown keys fail.
 Status apply_config(const std::string& path, ServeParams* params);
 
 // Whether a ZeroMQ URL or HOST:PORT names only this machine.

@@ -63,7 +63,7 @@ Schedule fast_schedule();
 Schedule plans_schedule();
 // "paper", "fast", "plans", or a JSON file: {"name": ..., "tolerance": ..., "bf16": ...,
 // "stages": [{"steps": ..., "ddim_steps": ..., "learning_rate": ..., "warmup": ..., "decay": ...,
-// "beta1": ..., "beta2": ..., "bf16": ..., "weights": {...}}]}.
+// "start_t": ..., "beta1": ..., "beta2": ..., "bf16": ..., "weights": {...}}]}.
 Result<Schedule> schedule(const std::string& name_or_file);
 
 // A warm start in motion space: z is then the noise of a known clean motion noised part of the

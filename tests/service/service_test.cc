@@ -917,7 +917,8 @@ TEST(Params, FlagsConfigAndLoopbackRules) {
     p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
     ASSERT_FALSE(p.ok()) << bad;
     EXPECT_NE(p.status().message().find("stream: adam_beta1 and adam_beta2 must be in [0, 1)"),
-              std::string::npos);
+              std::string::npos)
+        << p.status().message();
   }
 
   std::ofstream(config) << R"({"max_sesions": 3})";

@@ -211,6 +211,8 @@ TEST(OptimizerTest, CarriedMomentsContinueAdamAcrossCalls) {
     st.beta1 = 0.5;
     st.beta2 = 0.9;
     const DnoResult own = optimize(prior, tb, task, z0, {"test", {st}, 0});
+    // It keeps its best evaluation: its last, as every update brings the head nearer.
+    for (size_t i = 1; i < own.losses.size(); ++i) ASSERT_LT(own.losses[i], own.losses[i - 1]);
     at::Tensor z = z0.clone().requires_grad_(true);
     torch::optim::Adam adam({z}, torch::optim::AdamOptions(1e-2).betas({0.5, 0.9}));
     for (int step = 0; step < 4; ++step) {
@@ -279,11 +281,14 @@ TEST(OptimizerTest, ScheduleFilesAreReadStrictly) {
   EXPECT_DOUBLE_EQ(betas->stages[0].beta1, 0.5);
   EXPECT_DOUBLE_EQ(betas->stages[0].beta2, 0.9);
   EXPECT_DOUBLE_EQ(read("ok.json", "{\"stages\": [{" + stage + "}]}")->stages[0].beta2, 0.999);
-  const auto beta = read("beta.json", "{\"stages\": [{\"beta2\": 1, " + stage + "}]}");
-  ASSERT_FALSE(beta.ok());
-  EXPECT_NE(beta.status().message().find("beta.json: stages[0]: beta1 and beta2 in [0, 1)"),
-            std::string::npos)
-      << beta.status().message();
+  for (const char* bad : {"\"beta2\": 1", "\"beta1\": -0.5"}) {
+    const auto beta =
+        read("beta.json", "{\"stages\": [{" + std::string(bad) + ", " + stage + "}]}");
+    ASSERT_FALSE(beta.ok()) << bad;
+    EXPECT_NE(beta.status().message().find("beta.json: stages[0]: beta1 and beta2 in [0, 1)"),
+              std::string::npos)
+        << beta.status().message();
+  }
   // A stage may choose its own precision; one that does not follows the schedule.
   const auto mixed = read("mixed.json", "{\"bf16\": true, \"stages\": [{" + stage + "}, {" + stage +
                                             ", \"bf16\": false}]}");

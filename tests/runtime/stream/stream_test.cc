@@ -432,6 +432,34 @@ TEST(SolverMoments, CarriedMomentsChangeTheTicksAfterTheFirst) {
   EXPECT_GT((legs[0][1][0] - legs[1][1][0]).norm(), 1e-5f);
 }
 
+TEST(SolverMoments, TheTickUsesItsDecayRates) {
+  // Adam's first update is the gradient's sign whatever its decay rates; from the second on they
+  // weigh it: the same ticks at torch's rates and at adam_beta2 0.5 answer differently.
+  body::FkFrame truth;
+  std::vector<Vector3f> knees[2];
+  for (const int variant : {0, 1}) {
+    torch::manual_seed(3);
+    StreamParams params;
+    params.window = 30;
+    if (variant == 1) params.adam_beta2 = 0.5;
+    const StreamModel model(testing::standing_prior(0.1, 0.3), body::BodyModel::default_body(),
+                            params);
+    body::forward_kinematics(model.body(), test_pose(), &truth);
+    Session s(model, 0, 1);
+    Session* one[] = {&s};
+    for (int i = 0; i < 8; ++i) {
+      const int64_t t = i * kFrameUs;
+      const BodyFrame f = s.observe(tracker_input(model.body(), truth, kVr, t), t);
+      knees[variant].push_back(f.keypoints[body::kLeftKnee]);
+      if (s.due()) tick(model, one, 2, t);
+    }
+  }
+  float most = 0;
+  for (size_t i = 0; i < knees[0].size(); ++i)
+    most = std::max(most, (knees[0][i] - knees[1][i]).norm());
+  EXPECT_GT(most, 1e-5f);
+}
+
 // Six frames of the tracked body standing still, ticking when due: the session's first windows.
 // Returns the next frame's index.
 int stand_still(const StreamModel& model, Session* s, const body::FkFrame& truth) {
