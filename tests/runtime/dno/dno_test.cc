@@ -191,9 +191,9 @@ TEST(OptimizerTest, CarriedMomentsContinueAdamAcrossCalls) {
   EXPECT_TRUE(torch::allclose(carried.m, whole.m, 1e-5, 1e-9));
   EXPECT_TRUE(torch::allclose(carried.v, whole.v, 1e-5, 1e-12));
   // The update is torch::optim::Adam's: the same four steps on the unit gradient through it.
-  {
+  const auto torch_adam = [&](const torch::optim::AdamOptions& options) {
     at::Tensor z = z0.clone().requires_grad_(true);
-    torch::optim::Adam adam({z}, torch::optim::AdamOptions(1e-2));
+    torch::optim::Adam adam({z}, options);
     for (int step = 0; step < 4; ++step) {
       adam.zero_grad();
       task[0]->loss(evaluate(prior, tb, z, 1, false)).backward();
@@ -203,8 +203,9 @@ TEST(OptimizerTest, CarriedMomentsContinueAdamAcrossCalls) {
       }
       adam.step();
     }
-    EXPECT_TRUE(torch::allclose(z.detach(), once.z, 1e-5, 1e-6));
-  }
+    return z.detach();
+  };
+  EXPECT_TRUE(torch::allclose(torch_adam(torch::optim::AdamOptions(1e-2)), once.z, 1e-5, 1e-6));
   // A stage's own decay rates are torch's betas.
   {
     Stage st{4, 1, 1e-2, 0, 0, {{"close", 1}}};
@@ -213,18 +214,8 @@ TEST(OptimizerTest, CarriedMomentsContinueAdamAcrossCalls) {
     const DnoResult own = optimize(prior, tb, task, z0, {"test", {st}, 0});
     // It keeps its best evaluation: its last, as every update brings the head nearer.
     for (size_t i = 1; i < own.losses.size(); ++i) ASSERT_LT(own.losses[i], own.losses[i - 1]);
-    at::Tensor z = z0.clone().requires_grad_(true);
-    torch::optim::Adam adam({z}, torch::optim::AdamOptions(1e-2).betas({0.5, 0.9}));
-    for (int step = 0; step < 4; ++step) {
-      adam.zero_grad();
-      task[0]->loss(evaluate(prior, tb, z, 1, false)).backward();
-      {
-        torch::NoGradGuard guard;
-        z.grad().div_(z.grad().norm());
-      }
-      adam.step();
-    }
-    EXPECT_TRUE(torch::allclose(z.detach(), own.z, 1e-5, 1e-6));
+    EXPECT_TRUE(torch::allclose(torch_adam(torch::optim::AdamOptions(1e-2).betas({0.5, 0.9})),
+                                own.z, 1e-5, 1e-6));
     EXPECT_FALSE(torch::allclose(own.z, once.z, 1e-5, 1e-6));
   }
   // Without them the second call starts Adam afresh, and its first update moves every coordinate
