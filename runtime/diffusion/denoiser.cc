@@ -211,4 +211,30 @@ Status Denoiser::load_state(const std::vector<std::pair<std::string, at::Tensor>
   return ok_status();
 }
 
+Denoiser deepened(const Denoiser& trained, int extra) {
+  FUSION_CHECK(extra >= 1, "at least one layer more");
+  DenoiserConfig config = trained.config();
+  const int layers = config.layers;
+  config.layers += extra;
+  Denoiser deeper(config);
+  std::map<std::string, at::Tensor> kept;
+  for (const auto& [name, tensor] : trained.named_state()) kept.emplace(name, tensor);
+  torch::NoGradGuard no_grad;
+  for (auto& [name, tensor] : deeper.named_state()) {
+    const auto it = kept.find(name);
+    if (it != kept.end()) {
+      tensor.copy_(it->second);
+      continue;
+    }
+    // A new layer's tensor: "layerK.<module>.<tensor>" with K >= layers.
+    FUSION_CHECK(name.rfind("layer", 0) == 0 && std::stoi(name.substr(5)) >= layers,
+                 cat("deepened: '", name, "' is neither the trained network's nor a new layer's"));
+    const bool branch_end =
+        name.find(".projection.") != std::string::npos || name.find(".mlp2.") != std::string::npos;
+    if (branch_end) tensor.zero_();
+  }
+  if (trained.is_training()) deeper.train(true);
+  return deeper;
+}
+
 }  // namespace fusion::diffusion

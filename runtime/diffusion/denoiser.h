@@ -80,4 +80,11 @@ class Denoiser {
   std::unique_ptr<Impl> impl_;
 };
 
+// A deeper network that computes what `trained` computes: its weights, then `extra` more encoder
+// layers after its last, each of whose two residual branches ends in an output projection that
+// starts at zero (the attention's and the MLP's), so a new layer hands its input on unchanged
+// until training moves it. Their other weights are a new network's initialisation, so they get
+// gradients from the first step on.
+Denoiser deepened(const Denoiser& trained, int extra);
+
 }  // namespace fusion::diffusion

@@ -68,6 +68,18 @@ grep -q "step 39/39" "$out/init.txt" && grep -q "the skip path, F's error 0.1" "
 "$bin/fusion-train" --data "$out/ds" --steps 40 --out "$out/i.pt" --resume "$out/i.pt" \
   2> "$out/init_resume.txt"
 grep -q "resumed .* at step 39" "$out/init_resume.txt" && grep -q "step 40/40" "$out/init_resume.txt"
+# --grow-layers: the same prior two layers deeper, the checkpoint it writes the deeper one's.
+"$bin/fusion-train" --data "$out/ds" --init "$out/r_prior.pt" --grow-layers 2 --steps 37 \
+  --out "$out/g.pt" --lr 1e-4 --warmup 2 --decay-steps 10 2> "$out/grow.txt"
+grep -q "encoder layers, 2 of them new" "$out/grow.txt" && grep -q "step 37/37" "$out/grow.txt"
+"$bin/fusion-train" --data "$out/ds" --steps 38 --out "$out/g.pt" --resume "$out/g.pt" \
+  2> "$out/grow_resume.txt"
+grep -q "step 38/38" "$out/grow_resume.txt"
+if "$bin/fusion-train" --data "$out/ds" --steps 39 --out "$out/g.pt" --resume "$out/g.pt" \
+  --grow-layers 1 2> "$out/bad_grow.txt"; then
+  echo "--grow-layers with --resume accepted"; exit 1
+fi
+grep -q -- "--grow-layers: only with --init" "$out/bad_grow.txt"
 if "$bin/fusion-train" --data "$out/ds" --init "$out/r_prior.pt" --resume "$out/i.pt" --steps 41 \
   --out "$out/i.pt" 2> "$out/bad_init.txt"; then
   echo "--init with --resume accepted"; exit 1

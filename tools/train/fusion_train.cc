@@ -41,6 +41,7 @@
 #include "core/strings.h"
 #include "data/dataset.h"
 #include "diffusion/config.h"
+#include "diffusion/denoiser.h"
 #include "diffusion/trainer.h"
 #include "loss_plot.h"
 #include "motion/features.h"
@@ -65,6 +66,9 @@ constexpr Flag kFlags[] = {
     {"--init", "PRIOR",
      "a new run from a prior's averaged weights, statistics, step and options (an exported "
      "file), a fresh optimiser, the flags' schedule"},
+    {"--grow-layers", "N",
+     "with --init: N more encoder layers after the prior's, each handing its input on unchanged "
+     "at the start"},
     {"--restart-schedule", nullptr,
      "with --resume: a new warm-up and cosine from the checkpoint's step"},
     {"--batch", "B", "windows a step"},
@@ -392,7 +396,16 @@ Result<Started> initialised_trainer(const Flags& a, const diffusion::ExtraLosses
                            cat(refused, ": not with --init (the prior brings its network)"));
   }
   const std::string path = a.get("--init");
-  FUSION_ASSIGN_OR_RETURN(const diffusion::Prior prior, diffusion::load_prior(path));
+  FUSION_ASSIGN_OR_RETURN(diffusion::Prior prior, diffusion::load_prior(path));
+  if (a.has("--grow-layers")) {
+    // More depth for a prior whose curve has stopped falling: the same function at the start.
+    FUSION_ASSIGN_OR_RETURN(const int grown, a.positive("--grow-layers", 1));
+    const int layers = prior.denoiser->config().layers;
+    prior.denoiser =
+        std::make_unique<diffusion::Denoiser>(diffusion::deepened(*prior.denoiser, grown));
+    std::fprintf(stderr, "fusion-train: %d encoder layers, %d of them new\n", layers + grown,
+                 grown);
+  }
   FUSION_ASSIGN_OR_RETURN(
       diffusion::TrainOptions kept,
       diffusion::TrainOptions::from_json(prior.options_json, path + ": train_options"));
@@ -722,6 +735,9 @@ Status run(const Flags& a) {
   const diffusion::ExtraLosses extra = body_losses(torch_body, norm);
 
   // A fresh trainer, one from a prior, or the checkpoint's with the history its metadata carries.
+  if (a.has("--grow-layers") && !a.has("--init"))
+    return Status::error(ErrorCode::kInvalidArgument,
+                         "--grow-layers: only with --init (a new run from a prior)");
   if (a.has("--init") && !options.resume.empty())
     return Status::error(ErrorCode::kInvalidArgument,
                          "--init and --resume: one or the other (a new run, or the same run on)");

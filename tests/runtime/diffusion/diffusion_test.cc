@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 #include "diffusion/config.h"
 #include "diffusion/ddim.h"
@@ -116,6 +117,33 @@ TEST(DenoiserTest, PerFrameLevelsAgreeWithOnePerWindow) {
   ramp[0][7] = 290;
   const at::Tensor changed = (model.forward(x, ramp) - model.forward(x, framed)).abs();
   EXPECT_GT(changed[0][7].max().item<float>(), 1e-3f);
+}
+
+TEST(DenoiserTest, ADeepenedNetworkComputesTheSameAndItsNewLayersLearn) {
+  torch::manual_seed(6);
+  const Denoiser trained = with_random_weights(toy_config());
+  Denoiser deeper = deepened(trained, 2);
+  EXPECT_EQ(deeper.config().layers, 3);
+  EXPECT_GT(deeper.parameter_count(), trained.parameter_count());
+  const at::Tensor x = torch::randn({2, 8, 6});
+  const at::Tensor t = torch::tensor({30, 260}, torch::kLong);
+  const at::Tensor before = trained.forward(x, t);
+  EXPECT_TRUE(torch::allclose(deeper.forward(x, t), before, 1e-5, 1e-6));
+  // The new layers' branch ends start at zero and take a gradient; one step moves the output.
+  std::map<std::string, at::Tensor> state;
+  for (const auto& [name, tensor] : deeper.named_state()) state.emplace(name, tensor);
+  ASSERT_EQ(state.count("layer2.mlp2.weight"), 1u);
+  EXPECT_EQ(state["layer2.mlp2.weight"].abs().max().item<float>(), 0.0f);
+  EXPECT_GT(state["layer2.mlp1.weight"].abs().max().item<float>(), 0.0f);
+  for (const auto& p : deeper.parameters()) p.set_requires_grad(true);
+  deeper.forward(x, t).square().sum().backward();
+  EXPECT_GT(state["layer2.mlp2.weight"].grad().abs().max().item<float>(), 0.0f);
+  EXPECT_GT(state["layer1.projection.weight"].grad().abs().max().item<float>(), 0.0f);
+  {
+    torch::NoGradGuard no_grad;
+    for (const auto& p : deeper.parameters()) p.sub_(0.01 * p.grad());
+  }
+  EXPECT_FALSE(torch::allclose(deeper.forward(x, t), before, 1e-4, 1e-5));
 }
 
 TEST(DenoiserTest, TheSkipPathBlendsFWithTheInputByTheirErrors) {
