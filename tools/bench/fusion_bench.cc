@@ -114,7 +114,16 @@ void BM_MatmulPeak1024(benchmark::State& state) {
 }
 BENCHMARK(BM_MatmulPeak1024)->Unit(benchmark::kMillisecond);
 
-const char* kSizes[] = {"stream", "paper"};
+// The denoiser sizes the benchmarks take (range): 0, the streaming size; 1, the paper's; 2, the
+// streaming size two layers deeper (the deeper branch: fusion-train --grow-layers 2).
+diffusion::DenoiserConfig bench_size(int64_t i) {
+  diffusion::DenoiserConfig c = *diffusion::denoiser_config(i == 1 ? "paper" : "stream");
+  if (i == 2) {
+    c.layers += 2;
+    c.name += " +2 layers";
+  }
+  return c;
+}
 
 // Multiply-adds of one denoiser forward pass at N frames, batch 1, counted as 2 FLOPs each.
 double denoiser_flops(const diffusion::DenoiserConfig& c, int n) {
@@ -142,7 +151,7 @@ class RateCounter {
 
 // The denoiser at N = 120, batch 1: forward (evaluation mode, no gradient).
 void BM_DenoiserForward(benchmark::State& state) {
-  const auto config = *diffusion::denoiser_config(kSizes[state.range(0)]);
+  const auto config = bench_size(state.range(0));
   torch::manual_seed(3);
   const diffusion::Denoiser model(config);
   state.SetLabel(config.name + " " + std::to_string(model.parameter_count()) + " parameters");
@@ -154,11 +163,11 @@ void BM_DenoiserForward(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(model.forward(x, t).data_ptr());
   rate.finish(denoiser_flops(config, 120));
 }
-BENCHMARK(BM_DenoiserForward)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_DenoiserForward)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 
 // Forward and backward to the input (the DNO path: parameters frozen, gradient to x).
 void BM_DenoiserForwardBackward(benchmark::State& state) {
-  const auto config = *diffusion::denoiser_config(kSizes[state.range(0)]);
+  const auto config = bench_size(state.range(0));
   torch::manual_seed(4);
   diffusion::Denoiser model(config);
   state.SetLabel(config.name + " " + std::to_string(model.parameter_count()) + " parameters");
@@ -174,7 +183,7 @@ void BM_DenoiserForwardBackward(benchmark::State& state) {
   }
   rate.finish(3 * denoiser_flops(config, 120));  // backward to the input: about twice forward
 }
-BENCHMARK(BM_DenoiserForwardBackward)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_DenoiserForwardBackward)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 
 // One training step of the streaming size (batch 32, N = 120, the reconstruction term alone,
 // AdamW and the weight average): FP32 (0) against bf16 autocast (1).
@@ -249,11 +258,12 @@ BENCHMARK(BM_DnoIteration)->Arg(1)->Arg(2)->Arg(4)->Arg(10)->Unit(benchmark::kMi
 // from the warm start; 1, the decoding of features to canonical keypoints (rotations, root, FK);
 // 2, the tick's terms on a decoded window; 3, all of it with an Adam update (torch's, without the
 // tick's gradient normalisation: a few tensor operations); 4, the same with the network's passes
-// in bf16 (StreamParams::bf16).
+// in bf16 (StreamParams::bf16); 5, part 3 on the network two layers deeper.
 void BM_TickStepParts(benchmark::State& state) {
-  const auto config = *diffusion::denoiser_config("stream");
   const int part = static_cast<int>(state.range(0));
-  static const char* kNames[] = {"denoiser", "decode", "terms", "whole step", "whole step, bf16"};
+  const auto config = bench_size(part == 5 ? 2 : 0);
+  static const char* kNames[] = {"denoiser",   "decode",           "terms",
+                                 "whole step", "whole step, bf16", "whole step, 2 layers deeper"};
   state.SetLabel(kNames[part]);
   torch::manual_seed(6);
   const diffusion::Prior prior = random_prior(config);
@@ -318,7 +328,7 @@ void BM_TickStepParts(benchmark::State& state) {
     benchmark::DoNotOptimize(z.data_ptr());
   }
 }
-BENCHMARK(BM_TickStepParts)->DenseRange(0, 4)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_TickStepParts)->DenseRange(0, 5)->Unit(benchmark::kMillisecond);
 
 // The streaming solver with a stream-size prior (random weights: the cost does not depend on
 // them). A model that answers rest-pose tracker frames at 90 Hz.
