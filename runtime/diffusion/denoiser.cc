@@ -3,6 +3,7 @@
 #include <ATen/autocast_mode.h>
 #include <torch/torch.h>
 
+#include <charconv>
 #include <cmath>
 #include <map>
 
@@ -212,10 +213,11 @@ Status Denoiser::load_state(const std::vector<std::pair<std::string, at::Tensor>
 }
 
 Denoiser deepened(const Denoiser& trained, int extra) {
-  FUSION_CHECK(extra >= 1, "at least one layer more");
+  FUSION_CHECK(extra >= 1, cat("deepened: at least one layer more, not ", extra));
   DenoiserConfig config = trained.config();
   const int layers = config.layers;
   config.layers += extra;
+  config.name = cat(config.name, " +", extra, " layers");
   Denoiser deeper(config);
   std::map<std::string, at::Tensor> kept;
   for (const auto& [name, tensor] : trained.named_state()) kept.emplace(name, tensor);
@@ -227,7 +229,9 @@ Denoiser deepened(const Denoiser& trained, int extra) {
       continue;
     }
     // A new layer's tensor: "layerK.<module>.<tensor>" with K >= layers.
-    FUSION_CHECK(name.rfind("layer", 0) == 0 && std::stoi(name.substr(5)) >= layers,
+    int k = -1;
+    if (name.rfind("layer", 0) == 0) std::from_chars(name.data() + 5, name.data() + name.size(), k);
+    FUSION_CHECK(k >= layers,
                  cat("deepened: '", name, "' is neither the trained network's nor a new layer's"));
     const bool branch_end =
         name.find(".projection.") != std::string::npos || name.find(".mlp2.") != std::string::npos;

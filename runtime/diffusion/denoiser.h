@@ -83,8 +83,9 @@ class Denoiser {
 // A deeper network that computes what `trained` computes: its weights, then `extra` more encoder
 // layers after its last, each of whose two residual branches ends in an output projection that
 // starts at zero (the attention's and the MLP's), so a new layer hands its input on unchanged
-// until training moves it. Their other weights are a new network's initialisation, so they get
-// gradients from the first step on.
+// until training moves it. The zeroed projections take a gradient at the first step; the new
+// layers' other weights (a new network's initialisation, from the global generator) from the
+// second, once the projections have moved. The config's name says how many layers were added.
 Denoiser deepened(const Denoiser& trained, int extra);
 
 }  // namespace fusion::diffusion

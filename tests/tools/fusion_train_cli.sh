@@ -75,6 +75,16 @@ grep -q "encoder layers, 2 of them new" "$out/grow.txt" && grep -q "step 37/37" 
 "$bin/fusion-train" --data "$out/ds" --steps 38 --out "$out/g.pt" --resume "$out/g.pt" \
   2> "$out/grow_resume.txt"
 grep -q "step 38/38" "$out/grow_resume.txt"
+# The checkpoint is the deeper network's: more parameters than the prior's run, and the same again
+# on the resume.
+params() { grep -o "[0-9]* parameters" "$1" | sed -n 1p; }
+[ "$(params "$out/grow.txt")" != "$(params "$out/init.txt")" ] || { echo "--grow-layers: no new parameters"; exit 1; }
+[ "$(params "$out/grow.txt")" = "$(params "$out/grow_resume.txt")" ] || { echo "the deeper checkpoint resumed at another size"; exit 1; }
+if "$bin/fusion-train" --data "$out/ds" --init "$out/r_prior.pt" --grow-layers 17 --steps 37 \
+  --out "$out/g2.pt" 2> "$out/bad_grow_count.txt"; then
+  echo "--grow-layers 17 accepted"; exit 1
+fi
+grep -q -- "--grow-layers 17: expected at most 16" "$out/bad_grow_count.txt"
 if "$bin/fusion-train" --data "$out/ds" --steps 39 --out "$out/g.pt" --resume "$out/g.pt" \
   --grow-layers 1 2> "$out/bad_grow.txt"; then
   echo "--grow-layers with --resume accepted"; exit 1

@@ -92,7 +92,8 @@ constexpr Flag kFlags[] = {
      "--restart-schedule; once per branch)"},
 };
 constexpr int kValidationWindows = 128;
-constexpr int kCurveWindows = 32;  // of the validation batch, for the reconstruction curve
+constexpr int kMaxGrownLayers = 16;  // --grow-layers: more would be a new network
+constexpr int kCurveWindows = 32;    // of the validation batch, for the reconstruction curve
 constexpr int kCurveLevels[] = {0, 50, 100, 150, 200, 250, 275};  // 275: the stream's level
 constexpr int64_t kPlateauSteps = 5000;  // without a 0.5% gain on the best validation loss
 constexpr int kLogEvery = 10;
@@ -397,20 +398,24 @@ Result<Started> initialised_trainer(const Flags& a, const diffusion::ExtraLosses
   }
   const std::string path = a.get("--init");
   FUSION_ASSIGN_OR_RETURN(diffusion::Prior prior, diffusion::load_prior(path));
+  FUSION_ASSIGN_OR_RETURN(
+      diffusion::TrainOptions kept,
+      diffusion::TrainOptions::from_json(prior.options_json, path + ": train_options"));
+  FUSION_ASSIGN_OR_RETURN(const diffusion::TrainOptions options, train_options(a, kept));
+  torch::manual_seed(
+      options.seed);  // the new layers' weights, if any, the data order and the noise
   if (a.has("--grow-layers")) {
     // More depth for a prior whose curve has stopped falling: the same function at the start.
     FUSION_ASSIGN_OR_RETURN(const int grown, a.positive("--grow-layers", 1));
+    if (grown > kMaxGrownLayers)
+      return Status::error(ErrorCode::kInvalidArgument,
+                           cat("--grow-layers ", grown, ": expected at most ", kMaxGrownLayers));
     const int layers = prior.denoiser->config().layers;
     prior.denoiser =
         std::make_unique<diffusion::Denoiser>(diffusion::deepened(*prior.denoiser, grown));
     std::fprintf(stderr, "fusion-train: %d encoder layers, %d of them new\n", layers + grown,
                  grown);
   }
-  FUSION_ASSIGN_OR_RETURN(
-      diffusion::TrainOptions kept,
-      diffusion::TrainOptions::from_json(prior.options_json, path + ": train_options"));
-  FUSION_ASSIGN_OR_RETURN(const diffusion::TrainOptions options, train_options(a, kept));
-  torch::manual_seed(options.seed);  // the data order and the noise
   std::fprintf(stderr,
                "fusion-train: a new run from %s at step %lld: peak %.3g after %d warm-up steps, "
                "cosine to step %lld, batch %d\n",
