@@ -451,7 +451,12 @@ body::Pose Session::lock_feet_locked(int64_t time_us, const body::Pose& pose) {
       const float yaw_between =
           std::atan2(a.x() * b.z() - a.z() * b.x(), a.x() * b.x() + a.z() * b.z());
       const bool turned = std::abs(yaw_between) > kFootTurn;
-      if (lifted || out_of_reach || turned) {
+      // The window's foot has stepped elsewhere, low enough that it never lifted past
+      // foot_release_m on the way.
+      Vector3f away = fk.positions[ankle] - f.ankle;
+      away.y() = 0;
+      const bool stepped = params.foot_away_m > 0 && away.norm() > params.foot_away_m;
+      if (lifted || out_of_reach || turned || stepped) {
         f.planted = false;
         f.released_us = time_us;
       }
@@ -464,6 +469,11 @@ body::Pose Session::lock_feet_locked(int64_t time_us, const body::Pose& pose) {
                               : fk.positions[ankle];
       f.landing_set = false;
       f.rotation = fk.rotations[ankle];
+      if (params.foot_floor_m > 0) {
+        // No lower than the captures' feet stand (StreamParams::foot_floor_m).
+        const float toe_at = f.ankle.y() + (f.rotation * (rest[toe] - rest[ankle])).y();
+        f.ankle.y() += std::max(0.0f, static_cast<float>(params.foot_floor_m) - toe_at);
+      }
     }
     FootPlant& plant = plants[static_cast<size_t>(side)];
     plant.ankle = f.ankle;

@@ -190,8 +190,21 @@ struct StreamParams {
   // 0.641 of standing legs' averaged over six contents (0.585 -> 0.585 at 3 steps); 0.05 m
   // lets the run skate 6.0%, 0.08 m lifts feet the capture has down (README, "Feet that lift
   // before they swing"). foot_reach 1.02 since stop 33 (1.05 before; "Feet that step").
-  double foot_step_m = 0.065;
+  // 0.05 m since stop 54, with foot_floor_m: a toe that plants at 4.5 cm lifts to 9.5.
+  double foot_step_m = 0.05;
   double foot_reach = 1.02;
+  // A foot plants no lower than this (its toe joint above the floor, m at the default body's
+  // size; 0: where the window's foot is): a toe the window put lower plants that high, the
+  // ankle raised and the knee bent to hold it. The captures' toe joints stand 4.3 cm up (the
+  // validation split's standing takes, feet in contact), the default body's sites put them at
+  // 2 cm, and the window's toes come down anywhere from 8 cm under the floor to 5 cm over it.
+  // Since stop 54 (README, "Feet on the captures' floor").
+  double foot_floor_m = 0.045;
+  // A planted foot whose window foot is further than this along the floor (m; 0: never) is
+  // released to step to it: the window's foot swung low (its toe never above foot_release_m)
+  // and came down elsewhere, which held the answered foot behind until its hip was out of
+  // reach, half of the releases on a walk. Since stop 54.
+  double foot_away_m = 0.16;
   CorrectionParams correction;
   // A One Euro filter on the window's joints before the correction (smoothing.h).
   SmoothingParams smoothing;

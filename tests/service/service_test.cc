@@ -866,10 +866,10 @@ TEST(Params, FlagsConfigAndLoopbackRules) {
   ASSERT_FALSE(p.ok());
   EXPECT_NE(p.status().message().find("smoothing_min_cutoff_hz"), std::string::npos);
   // So are the feet's steps.
-  std::ofstream(config) << R"({"stream": {"foot_step_m": 0.05, "foot_reach": 1.1}})";
+  std::ofstream(config) << R"({"stream": {"foot_step_m": 0.04, "foot_reach": 1.1}})";
   p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
   ASSERT_TRUE(p.ok()) << p.status().message();
-  EXPECT_DOUBLE_EQ(p.value().stream.foot_step_m, 0.05);
+  EXPECT_DOUBLE_EQ(p.value().stream.foot_step_m, 0.04);
   EXPECT_DOUBLE_EQ(p.value().stream.foot_reach, 1.1);
   for (const char* bad :
        {R"({"stream": {"foot_reach": 0.95}})", R"({"stream": {"foot_step_m": -0.1}})"}) {
@@ -878,6 +878,21 @@ TEST(Params, FlagsConfigAndLoopbackRules) {
     ASSERT_FALSE(p.ok()) << bad;
     EXPECT_NE(p.status().message().find("foot_step_m in [0, 0.5], foot_reach in [1, 1.5]"),
               std::string::npos);
+  }
+  // The feet's floor and the step to a window foot gone elsewhere.
+  std::ofstream(config) << R"({"stream": {"foot_floor_m": 0.03, "foot_away_m": 0.2}})";
+  p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
+  ASSERT_TRUE(p.ok()) << p.status().message();
+  EXPECT_DOUBLE_EQ(p.value().stream.foot_floor_m, 0.03);
+  EXPECT_DOUBLE_EQ(p.value().stream.foot_away_m, 0.2);
+  for (const auto& [bad, says] :
+       {std::pair{R"({"stream": {"foot_floor_m": 0.06}})", "foot_floor_m must be in"},
+        std::pair{R"({"stream": {"foot_floor_m": -0.01}})", "foot_floor_m must be in"},
+        std::pair{R"({"stream": {"foot_away_m": -1}})", "foot_away_m in [0, 1]"}}) {
+    std::ofstream(config) << bad;
+    p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
+    ASSERT_FALSE(p.ok()) << bad;
+    EXPECT_NE(p.status().message().find(says), std::string::npos) << p.status().message();
   }
   // And the window's speed fit.
   std::ofstream(config) << R"({"stream": {"speed_fit": 0.5, "speed_fit_min_mps": 0.1}})";

@@ -519,11 +519,15 @@ const std::array<JitterPart, kJitterParts>& jitter_parts() {
 // answered feet (joints 10, 11) are from the capture's height while the capture's foot is in
 // contact (below 8 cm and slower than 0.3 m/s, the training data's contact rule).
 // The jitter also by part of the body (jitter_parts), the answers' and the capture's.
+constexpr double kLiftedM = 0.03;
+
 struct StreamQuality {
   double skating = 0, capture_skating = 0, jitter = 0, capture_jitter = 0;
   std::array<double, kJitterParts> part_jitter{}, capture_part_jitter{};
   double contact_height_sum_m = 0, contact_height_signed_sum_m = 0;
+  double capture_contact_height_sum_m = 0;  // the capture's own feet there
   int64_t frames = 0, contact_frames = 0;
+  int64_t lifted_frames = 0;  // of those, the answered foot over kLiftedM above the capture's
 
   void merge(const StreamQuality& q) {
     const auto weighted = [&](double a, double b) {
@@ -542,6 +546,8 @@ struct StreamQuality {
     }
     contact_height_sum_m += q.contact_height_sum_m;
     contact_height_signed_sum_m += q.contact_height_signed_sum_m;
+    capture_contact_height_sum_m += q.capture_contact_height_sum_m;
+    lifted_frames += q.lifted_frames;
     frames += q.frames;
     contact_frames += q.contact_frames;
   }
@@ -577,6 +583,8 @@ StreamQuality stream_quality(const std::vector<body::Keypoints>& answered,
       const double above_m = static_cast<double>(answered[i][foot].y() - c.y());
       q.contact_height_sum_m += std::abs(above_m);
       q.contact_height_signed_sum_m += above_m;
+      q.capture_contact_height_sum_m += static_cast<double>(c.y());
+      if (above_m > kLiftedM) ++q.lifted_frames;
       ++q.contact_frames;
     }
   }
@@ -935,6 +943,12 @@ json figures(const SessionReport& all, const StreamQuality& quality, const Optio
   // Its sign: positive where the answered feet are above the capture's on average.
   report["foot_contact_height_bias_cm"] =
       mean_cm(quality.contact_height_signed_sum_m, quality.contact_frames);
+  // The capture's feet's own height there, and the share of those frames where the answered foot
+  // is still up (over 3 cm above the capture's: stepping early or late, not planted too high).
+  report["foot_contact_capture_height_cm"] =
+      mean_cm(quality.capture_contact_height_sum_m, quality.contact_frames);
+  report["foot_contact_lifted_pct"] =
+      mean_cm(static_cast<double>(quality.lifted_frames), quality.contact_frames);
   // The body height the answers were at: the truth is the clip's body at --scale.
   const double truth_m = o.scale * model.height_m();
   report["look_ahead_ms"] = 1e3 * o.look_ahead_s;

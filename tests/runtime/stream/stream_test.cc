@@ -511,6 +511,27 @@ TEST_F(SolverTest, PlantedFeetStayWhereTheyStoodWhileTheBodySlides) {
   }
 }
 
+TEST_F(SolverTest, APlantedFootStandsNoLowerThanTheFloorHeight) {
+  // The default body stands with its toe joints 2 cm up; a floor of 3.5 cm plants them there,
+  // the knees bent to hold them, the head still where it is tracked. Without one they stay.
+  std::map<double, float> toe_of;
+  for (const double floor_m : {0.0, 0.035}) {
+    StreamParams params = model_->params();
+    params.foot_floor_m = floor_m;
+    const StreamModel standing(testing::standing_prior(0.1), body::BodyModel::default_body(),
+                               params);
+    Session s(standing, 0, 1);
+    const int i = stand_still(standing, &s, truth_);
+    const BodyFrame f =
+        s.observe(tracker_input(standing.body(), truth_, kVr, i * kFrameUs), i * kFrameUs);
+    EXPECT_LT((f.keypoints[body::kHead] - truth_.positions[body::kHead]).norm(), 0.01f);
+    toe_of[floor_m] = std::min(f.keypoints[body::kLeftFoot].y(), f.keypoints[body::kRightFoot].y());
+  }
+  EXPECT_LT(toe_of[0.0], 0.03f) << "the toes stood higher than the body's own";
+  EXPECT_GT(toe_of[0.035], 0.035f - 0.002f) << "a toe planted under the floor height";
+  EXPECT_LT(toe_of[0.035], 0.035f + 0.005f) << "the toes were lifted further than the floor";
+}
+
 TEST_F(SolverTest, AFootLeftBehindStepsAfterTheBodyInsteadOfSliding) {
   // The head walks on at 0.6 m/s with no tick, so the window's legs go with the body and a
   // planted foot falls behind until it is out of reach. Released, it goes to the window's foot
@@ -571,6 +592,38 @@ TEST_F(SolverTest, AFootLeftBehindStepsAfterTheBodyInsteadOfSliding) {
     EXPECT_EQ(skating_of[0.1], 0) << "frames the stepping toe moved along the floor";
     EXPECT_GT(skating_of[0.0], 0) << "the blended leg's foot did not slide (the check is blind)";
   }
+}
+
+TEST_F(SolverTest, AFootWhoseWindowFootWentOnStepsBeforeItIsOutOfReach) {
+  // The head walks on at 0.6 m/s with no tick, and the window's feet go with the body along the
+  // floor. A planted foot steps when the window's foot is foot_away_m from it (6 cm here), or,
+  // without that, only once its hip is out of reach (some 16 cm on).
+  std::map<double, float> stepped_after;
+  for (const double away_m : {0.0, 0.06}) {
+    StreamParams params = model_->params();
+    params.foot_away_m = away_m;
+    params.foot_follow_mps = 0;
+    params.smoothing.enabled = false;
+    const StreamModel standing(testing::standing_prior(0.1), body::BodyModel::default_body(),
+                               params);
+    Session s(standing, 0, 1);
+    const int i = stand_still(standing, &s, truth_);
+    const int64_t start = i * kFrameUs;
+    const BodyFrame first = s.observe(tracker_input(standing.body(), truth_, kVr, start), start);
+    stepped_after[away_m] = -1;
+    for (int k = 1; k <= 90 && stepped_after[away_m] < 0; ++k) {  // a second at 90 Hz
+      const int64_t t = start + k * (kFrameUs / 3);
+      const float walked = 0.6f * static_cast<float>(t - start) * 1e-6f;
+      body::FkFrame moved = truth_;
+      for (auto& p : moved.positions) p.z() += walked;
+      const BodyFrame f = s.observe(tracker_input(standing.body(), moved, kVr, t), t);
+      if (f.keypoints[body::kLeftAnkle].y() > first.keypoints[body::kLeftAnkle].y() + 0.005f)
+        stepped_after[away_m] = walked;
+    }
+  }
+  EXPECT_GT(stepped_after[0.06], 0.0f) << "the foot never stepped";
+  EXPECT_LT(stepped_after[0.06], 0.06f + 0.02f) << "it waited for the reach";
+  EXPECT_GT(stepped_after[0.0], 0.06f + 0.04f) << "without foot_away_m it stepped as early";
 }
 
 TEST_F(SolverTest, AWindowIsMovedAlongTheFloorToMeetTheHead) {
