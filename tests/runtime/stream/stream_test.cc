@@ -860,20 +860,25 @@ TEST_F(SolverTest, AnswersAreOnTheUsersOwnBody) {
 }
 
 TEST_F(SolverTest, ASessionWithoutAHeightFindsThePersonsSize) {
-  // A person 1.2 times the default body, standing: no height at SessionOpen.
-  Session estimated(*model_, 0, 1), told(*model_, 1.9f, 2);
+  // A person 1.2 times the default body, standing: no height at SessionOpen. This person stands
+  // on the default body's own foot sites, toe joints 2 cm up, not at the captures' 4.3 cm
+  // (StreamParams::foot_floor_m): no floor, so that the feet show the size alone.
+  StreamParams params = model_->params();
+  params.foot_floor_m = 0;
+  const StreamModel model(testing::standing_prior(0.1), body::BodyModel::default_body(), params);
+  Session estimated(model, 0, 1), told(model, 1.9f, 2);
   EXPECT_TRUE(estimated.height_estimated());
   EXPECT_FALSE(told.height_estimated());
   EXPECT_FLOAT_EQ(told.body_height_m(), 1.9f);
-  const float truth = 1.2f * model_->body().height_m();
+  const float truth = 1.2f * model.body().height_m();
   BodyFrame last;
   for (int i = 0; i < 30 * 6; ++i) {
     const int64_t t = i * kFrameUs;
-    last = estimated.observe(tracker_input(model_->body(), truth_, kVr, t, 1.2f), t);
-    told.observe(tracker_input(model_->body(), truth_, kVr, t, 1.2f), t);
+    last = estimated.observe(tracker_input(model.body(), truth_, kVr, t, 1.2f), t);
+    told.observe(tracker_input(model.body(), truth_, kVr, t, 1.2f), t);
     if (estimated.due()) {
       Session* batch[] = {&estimated, &told};
-      tick(*model_, batch, 1, t);
+      tick(model, batch, 1, t);
     }
   }
   EXPECT_NEAR(estimated.body_height_m() / truth, 1.0f, 0.03f);
