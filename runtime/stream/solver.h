@@ -190,9 +190,9 @@ struct StreamParams {
   // 0.641 of standing legs' averaged over six contents (0.585 -> 0.585 at 3 steps); 0.05 m
   // lets the run skate 6.0%, 0.08 m lifts feet the capture has down (README, "Feet that lift
   // before they swing"). foot_reach 1.02 since stop 33 (1.05 before; "Feet that step").
-  // With foot_floor_m and foot_away_m (stop 54), 0.05 m came nearer in contact on the validation
-  // takes, but a person of 1.45 m eye height (the body at 0.88 of its size, its planted toes
-  // 4 cm up) skated 15.5% on the test walk at 30 Hz: kept at 0.065 (0.0%).
+  // With foot_floor_m and foot_away_m 0.16 (stop 54), 0.05 m came nearer in contact in process,
+  // but a person of 1.45 m eye height (the body at 0.88 of its size, its planted toes 4 cm up)
+  // skated 15.5% on a walk at 30 Hz: kept at 0.065.
   double foot_step_m = 0.065;
   double foot_reach = 1.02;
   // A foot plants no lower than this (its toe joint above the floor, m at the default body's
@@ -205,8 +205,12 @@ struct StreamParams {
   // A planted foot whose window foot is further than this along the floor (m; 0: never) is
   // released to step to it: the window's foot swung low (its toe never above foot_release_m)
   // and came down elsewhere, which held the answered foot behind until its hip was out of
-  // reach, half of the releases on a walk. Since stop 54.
-  double foot_away_m = 0.16;
+  // reach, half of the releases on a walk. Off: at 0.16 the legs came nearer in process (the
+  // walk and the turn by 0.03-0.09 of standing legs' error), but through the service on the
+  // validation takes they were as near as without it and the feet in contact further (the
+  // walk 2.63 against 1.87 cm, the turn 2.62 against 1.99): the answered feet step more often,
+  // and at the wrong time (stop 54; README, "Feet on the captures' floor").
+  double foot_away_m = 0;
   CorrectionParams correction;
   // A One Euro filter on the window's joints before the correction (smoothing.h).
   SmoothingParams smoothing;
