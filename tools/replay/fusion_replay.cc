@@ -512,6 +512,9 @@ const std::array<JitterPart, kJitterParts>& jitter_parts() {
   return kParts;
 }
 
+// An answered foot this far above the capture's while the capture's is down is stepping.
+constexpr double kLiftedM = 0.03;
+
 // The motion as a whole, for the answered stream and for the capture at the same times:
 // skating (DESIGN.md's definition), jitter (mean jerk of the 55 joints, on every answer nearest
 // the model's 30 fps: at the sending rate the capture itself, interpolated linearly between its
@@ -519,8 +522,6 @@ const std::array<JitterPart, kJitterParts>& jitter_parts() {
 // answered feet (joints 10, 11) are from the capture's height while the capture's foot is in
 // contact (below 8 cm and slower than 0.3 m/s, the training data's contact rule).
 // The jitter also by part of the body (jitter_parts), the answers' and the capture's.
-constexpr double kLiftedM = 0.03;
-
 struct StreamQuality {
   double skating = 0, capture_skating = 0, jitter = 0, capture_jitter = 0;
   std::array<double, kJitterParts> part_jitter{}, capture_part_jitter{};
@@ -947,7 +948,7 @@ json figures(const SessionReport& all, const StreamQuality& quality, const Optio
   // is still up (over 3 cm above the capture's: stepping early or late, not planted too high).
   report["foot_contact_capture_height_cm"] =
       mean_cm(quality.capture_contact_height_sum_m, quality.contact_frames);
-  report["foot_contact_lifted_pct"] =
+  report["foot_contact_lifted_pct"] =  // mean_cm's 100 x the share is the percentage
       mean_cm(static_cast<double>(quality.lifted_frames), quality.contact_frames);
   // The body height the answers were at: the truth is the clip's body at --scale.
   const double truth_m = o.scale * model.height_m();
