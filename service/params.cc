@@ -151,7 +151,6 @@ Status apply_config(const std::string& path, ServeParams* p) {
     run(get(js, "foot_step_m", &sp.foot_step_m, &stream_seen));
     run(get(js, "foot_reach", &sp.foot_reach, &stream_seen));
     run(get(js, "foot_floor_m", &sp.foot_floor_m, &stream_seen));
-    run(get(js, "foot_away_m", &sp.foot_away_m, &stream_seen));
     run(get(js, "max_lift_m", &sp.correction.max_lift_m, &stream_seen));
     run(get(js, "smooth_answers", &sp.smoothing.enabled, &stream_seen));
     run(get(js, "smoothing_min_cutoff_hz", &sp.smoothing.min_cutoff_hz, &stream_seen));
@@ -195,9 +194,8 @@ Status validate(const ServeParams& p) {
                    "below foot_release_m, foot_release_s and foot_follow_mps at least 0, ",
                    "foot_step_m in [0, 0.5], foot_reach in [1, 1.5], speed_fit and "
                    "speed_fit_min_mps in [0, 2]"));
-  if (!(s.foot_floor_m >= 0) || s.foot_floor_m >= s.foot_plant_m || !(s.foot_away_m >= 0) ||
-      s.foot_away_m > 1)
-    return bad("stream: foot_floor_m must be in [0, foot_plant_m), foot_away_m in [0, 1]");
+  if (!(s.foot_floor_m >= 0) || s.foot_floor_m >= s.foot_plant_m)
+    return bad("stream: foot_floor_m must be in [0, foot_plant_m)");
   if (!(s.adam_beta1 >= 0 && s.adam_beta1 < 1 && s.adam_beta2 >= 0 && s.adam_beta2 < 1))
     return bad("stream: adam_beta1 and adam_beta2 must be in [0, 1)");
   if (!(s.fingertip_weight >= 0) || s.fingertip_weight > 10)

@@ -451,12 +451,7 @@ body::Pose Session::lock_feet_locked(int64_t time_us, const body::Pose& pose) {
       const float yaw_between =
           std::atan2(a.x() * b.z() - a.z() * b.x(), a.x() * b.x() + a.z() * b.z());
       const bool turned = std::abs(yaw_between) > kFootTurn;
-      // The window's foot has stepped elsewhere, low enough that it never lifted past
-      // foot_release_m on the way.
-      Vector3f away = fk.positions[ankle] - f.ankle;
-      away.y() = 0;
-      const bool stepped = params.foot_away_m > 0 && away.norm() > params.foot_away_m;
-      if (lifted || out_of_reach || turned || stepped) {
+      if (lifted || out_of_reach || turned) {
         f.planted = false;
         f.released_us = time_us;
       }
@@ -470,9 +465,9 @@ body::Pose Session::lock_feet_locked(int64_t time_us, const body::Pose& pose) {
       f.landing_set = false;
       f.rotation = fk.rotations[ankle];
       if (params.foot_floor_m > 0) {
-        // No lower than the captures' feet stand (StreamParams::foot_floor_m).
+        // Where the captures' feet stand (StreamParams::foot_floor_m).
         const float toe_at = f.ankle.y() + (f.rotation * (rest[toe] - rest[ankle])).y();
-        f.ankle.y() += std::max(0.0f, static_cast<float>(params.foot_floor_m) - toe_at);
+        f.ankle.y() += static_cast<float>(params.foot_floor_m) - toe_at;
       }
     }
     FootPlant& plant = plants[static_cast<size_t>(side)];
@@ -511,8 +506,8 @@ body::Pose Session::lock_feet_locked(int64_t time_us, const body::Pose& pose) {
         const Vector3f toe_offset = turned * foot;
         const float start_toe = f.ankle.y() + (f.rotation * foot).y();
         const float low_toe = std::min(start_toe, height);
-        const float toe_lift =
-            lift * (std::max(low_toe, 0.0f) - low_toe + static_cast<float>(params.foot_step_m));
+        const float toe_lift = lift * (std::max(low_toe, static_cast<float>(params.foot_floor_m)) -
+                                       low_toe + static_cast<float>(params.foot_step_m));
         Vector3f target = f.ankle + swing * (window_ankle - f.ankle);
         target.y() = std::max(target.y(), low_toe + toe_lift - toe_offset.y());
         plant.ankle = target;

@@ -170,7 +170,7 @@ struct StreamParams {
   double foot_follow_mps = 0.1;
   // A released foot goes to the window's foot by a step rather than along the floor: over
   // foot_release_s it lifts where it stood until its toe is this high (m) above the lower of
-  // where it stood and where it goes (or above the floor, for a toe the window put below it),
+  // where it stood and where it goes (or above foot_floor_m, for a toe the window put below it),
   // swings to the window's ankle while lifted, and comes down over the step's last 15% where
   // the window's ankle was when the landing began, and plants there: it does not move along
   // the floor at any rate (the window's foot goes on with the body meanwhile; a landing that
@@ -183,34 +183,28 @@ struct StreamParams {
   // at the answers' times, and the first answer at or past its end plants the foot where it
   // came down if the window's is down (a millisecond's slack for the frames' whole-microsecond
   // clocks, so that three frames at 30 Hz and nine at 90 Hz end it).
-  // This shape since stop 36, 0.065 m (stop 33's arc lifted the ankle 0.08 m by a sine of the
-  // swing's progress, so a foot near the floor moved along it at both ends): on the validation
-  // split, in process, 2 steps a tick, three takes of each content, skating 1.3 / 3.0 / 17.1 /
-  // 3.7% -> 0.0 / 0.0 / 3.5 / 0.0% on the windows, walk, run and turn, the legs' error 0.631 ->
-  // 0.641 of standing legs' averaged over six contents (0.585 -> 0.585 at 3 steps); 0.05 m
-  // lets the run skate 6.0%, 0.08 m lifts feet the capture has down (README, "Feet that lift
-  // before they swing"). foot_reach 1.02 since stop 33 (1.05 before; "Feet that step").
-  // With foot_floor_m and foot_away_m 0.16 (stop 54), 0.05 m came nearer in contact in process,
-  // but a person of 1.45 m eye height (the body at 0.88 of its size, its planted toes 4 cm up)
-  // skated 15.5% on a walk at 30 Hz: kept at 0.065.
-  double foot_step_m = 0.065;
+  // This shape since stop 36 (stop 33's arc lifted the ankle 0.08 m by a sine of the swing's
+  // progress, so a foot near the floor moved along it at both ends; README, "Feet that lift
+  // before they swing"); foot_reach 1.02 since stop 33 (1.05 before; "Feet that step").
+  // 0.03 m over the floor height since stop 55 (0.065 over the floor at 0 before): a step lifts
+  // while the capture's foot is often still down (a fifth of a walk's contact frames), and the
+  // lower it lifts, the nearer it stays. Measured from the floor height, a 3 cm step clears the
+  // skating metric's 5 cm even at 0.88 of the body's size, where stop 54's 5 cm over the floor
+  // at 0 skated 15.5% on a walk. Validation split, 3 takes of each content: feet in contact on
+  // the walk and the turn 1.81 / 1.72 -> 1.16 / 1.12 cm in process at 90 Hz, and 1.90 / 2.12
+  // -> 1.31 / 1.34 through the service, no skating in either (README, "Steps over the floor").
+  double foot_step_m = 0.03;
   double foot_reach = 1.02;
-  // A foot plants no lower than this (its toe joint above the floor, m at the default body's
-  // size; 0: where the window's foot is): a toe the window put lower plants that high, the
-  // ankle raised and the knee bent to hold it. The captures' toe joints stand 4.3 cm up (the
-  // validation split's standing takes, feet in contact), the default body's sites put them at
-  // 2 cm, and the window's toes come down anywhere from 8 cm under the floor to 5 cm over it.
-  // Since stop 54 (README, "Feet on the captures' floor").
+  // A foot plants with its toe joint this high above the floor (m at the default body's size;
+  // 0: where the window's foot is): a toe the window put lower is raised to it, the ankle raised
+  // and the knee bent to hold it, and one it put higher (under foot_plant_m) brought down. The
+  // captures' toe joints stand 4.3 cm up (the validation split's standing takes, feet in
+  // contact), the default body's sites put them at 2 cm, and the window's toes come down
+  // anywhere from 8 cm under the floor to 5 cm over it. No lower than this since stop 54
+  // (README, "Feet on the captures' floor"); brought down too since stop 55 (standing people's
+  // feet in contact at 30 Hz 0.81 -> 0.57 cm, the one-hand wave, in process; "Steps over the
+  // floor").
   double foot_floor_m = 0.045;
-  // A planted foot whose window foot is further than this along the floor (m; 0: never) is
-  // released to step to it: the window's foot swung low (its toe never above foot_release_m)
-  // and came down elsewhere, which held the answered foot behind until its hip was out of
-  // reach, half of the releases on a walk. Off: at 0.16 the legs came nearer in process (the
-  // walk and the turn by 0.03-0.09 of standing legs' error), but through the service on the
-  // validation takes they were as near as without it and the feet in contact further (the
-  // walk 2.63 against 1.87 cm, the turn 2.62 against 1.99): the answered feet step more often,
-  // and at the wrong time (stop 54; README, "Feet on the captures' floor").
-  double foot_away_m = 0;
   CorrectionParams correction;
   // A One Euro filter on the window's joints before the correction (smoothing.h).
   SmoothingParams smoothing;

@@ -879,16 +879,15 @@ TEST(Params, FlagsConfigAndLoopbackRules) {
     EXPECT_NE(p.status().message().find("foot_step_m in [0, 0.5], foot_reach in [1, 1.5]"),
               std::string::npos);
   }
-  // The feet's floor and the step to a window foot gone elsewhere.
-  std::ofstream(config) << R"({"stream": {"foot_floor_m": 0.03, "foot_away_m": 0.2}})";
+  // The feet's floor.
+  std::ofstream(config) << R"({"stream": {"foot_floor_m": 0.03}})";
   p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
   ASSERT_TRUE(p.ok()) << p.status().message();
   EXPECT_DOUBLE_EQ(p.value().stream.foot_floor_m, 0.03);
-  EXPECT_DOUBLE_EQ(p.value().stream.foot_away_m, 0.2);
   for (const auto& [bad, says] :
        {std::pair{R"({"stream": {"foot_floor_m": 0.06}})", "foot_floor_m must be in"},
         std::pair{R"({"stream": {"foot_floor_m": -0.01}})", "foot_floor_m must be in"},
-        std::pair{R"({"stream": {"foot_away_m": -1}})", "foot_away_m in [0, 1]"}}) {
+        std::pair{R"({"stream": {"foot_away_m": 0.16}})", "foot_away_m"}}) {
     std::ofstream(config) << bad;
     p = parse_serve_args(static_cast<int>(argv.size()), argv.data());
     ASSERT_FALSE(p.ok()) << bad;

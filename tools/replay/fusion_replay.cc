@@ -339,6 +339,9 @@ struct SessionReport {
   double lower_relative_sum = 0, rest_lower_relative_sum = 0, pelvis_sum = 0;
   double pelvis_height_sum = 0, pelvis_forward_sum = 0, pelvis_left_sum = 0;
   double lean_sum = 0, capture_lean_sum = 0;  // the head ahead of the pelvis, along the heading
+  // The pelvis ahead of the ankles' midpoint, along the heading: where the body stands over
+  // its feet (a standing person's balance).
+  double over_feet_sum = 0, capture_over_feet_sum = 0;
   int64_t tracked_n = 0, compared = 0, tips_n = 0;
   // The answered stream and the capture at the same times, in the order answered: for the
   // figures of the motion as a whole (skating, foot contact, jitter).
@@ -385,6 +388,7 @@ struct SessionReport {
     pelvis_height_sum += r.pelvis_height_sum;
     pelvis_forward_sum += r.pelvis_forward_sum, pelvis_left_sum += r.pelvis_left_sum;
     lean_sum += r.lean_sum, capture_lean_sum += r.capture_lean_sum;
+    over_feet_sum += r.over_feet_sum, capture_over_feet_sum += r.capture_over_feet_sum;
     compared += r.compared;
     if (ages.size() < r.ages.size()) ages.resize(r.ages.size());
     for (size_t k = 0; k < r.ages.size(); ++k) ages[k].add(r.ages[k]);
@@ -483,6 +487,12 @@ void score(const body::BodyModel& model, const Options& o, const body::Keypoints
       static_cast<double>((answer[body::kHead] - answer[body::kPelvis]).dot(heading.col(2)));
   report->capture_lean_sum += static_cast<double>(
       (truth.positions[body::kHead] - truth.positions[body::kPelvis]).dot(heading.col(2)));
+  const auto over_feet = [&](const body::Keypoints& k) {
+    const Eigen::Vector3f feet = 0.5f * (k[body::kLeftAnkle] + k[body::kRightAnkle]);
+    return static_cast<double>((k[body::kPelvis] - feet).dot(heading.col(2)));
+  };
+  report->over_feet_sum += over_feet(answer);
+  report->capture_over_feet_sum += over_feet(truth.positions);
   ++report->compared;
 }
 
@@ -930,6 +940,8 @@ json figures(const SessionReport& all, const StreamQuality& quality, const Optio
   report["pelvis_left_bias_cm"] = mean_cm(all.pelvis_left_sum, all.compared);
   report["lean_cm"] = mean_cm(all.lean_sum, all.compared);
   report["capture_lean_cm"] = mean_cm(all.capture_lean_sum, all.compared);
+  report["pelvis_over_feet_cm"] = mean_cm(all.over_feet_sum, all.compared);
+  report["capture_pelvis_over_feet_cm"] = mean_cm(all.capture_over_feet_sum, all.compared);
   report["mpjpe_body_cm"] = mean_cm(all.body_sum, all.compared);
   report["skating_ratio"] = quality.skating;
   report["capture_skating_ratio"] = quality.capture_skating;

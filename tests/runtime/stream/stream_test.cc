@@ -511,9 +511,11 @@ TEST_F(SolverTest, PlantedFeetStayWhereTheyStoodWhileTheBodySlides) {
   }
 }
 
-TEST_F(SolverTest, APlantedFootStandsNoLowerThanTheFloorHeight) {
+TEST_F(SolverTest, APlantedFootStandsAtTheFloorHeight) {
   // The default body stands with its toe joints 2 cm up; a floor of 3.5 cm plants them there,
   // the knees bent to hold them, the head still where it is tracked. Without one they stay.
+  // (A floor under the toes brings them down only as far as the leg reaches, and this prior's
+  // legs are straight: the validation sweeps measure that half, README "Steps over the floor".)
   std::map<double, float> toe_of;
   for (const double floor_m : {0.0, 0.035}) {
     StreamParams params = model_->params();
@@ -535,15 +537,16 @@ TEST_F(SolverTest, APlantedFootStandsNoLowerThanTheFloorHeight) {
 TEST_F(SolverTest, AFootLeftBehindStepsAfterTheBodyInsteadOfSliding) {
   // The head walks on at 0.6 m/s with no tick, so the window's legs go with the body and a
   // planted foot falls behind until it is out of reach. Released, it goes to the window's foot
-  // by a step that lifts its toe foot_step_m (the default, or 0.1 m), or slides there along the
-  // floor as the leg's joints are blended (0), which lifts it only by the swing of the blend.
+  // by a step that lifts its toe foot_step_m (the default, or 0.1 m) above the floor height
+  // (the window's toes stand lower, at the body's own 2 cm), or slides there along the floor as
+  // the leg's joints are blended (0), which lifts it only by the swing of the blend.
   // A step swings only once lifted and comes down where its landing began: at 30, 72, 90 and
   // 120 Hz its toe never moves along the floor (below the skating metric's 5 cm, faster than
   // its 0.5 m/s, motion::skating_ratio).
   const double shipped = model_->params().foot_step_m;
   for (const int64_t frame_us :
        {kFrameUs, int64_t{13'889}, kFrameUs / 3, int64_t{8'333}}) {  // 30, 72, 90, 120 Hz
-    std::map<double, float> rise_of;
+    std::map<double, float> rise_of, top_of;
     std::map<double, int> skating_of;
     for (const double step_m : {shipped, 0.1, 0.0}) {
       SCOPED_TRACE(::testing::Message()
@@ -560,7 +563,7 @@ TEST_F(SolverTest, AFootLeftBehindStepsAfterTheBodyInsteadOfSliding) {
       const int ankle = body::kLeftAnkle;
       const BodyFrame first = s.observe(tracker_input(standing.body(), truth_, kVr, start), start);
       ASSERT_LT(first.keypoints[body::kLeftFoot].y(), 0.05f) << "the toe starts off the floor";
-      float rise = 0, travelled = 0, biggest_move = 0;
+      float rise = 0, top = 0, travelled = 0, biggest_move = 0;
       Vector3f last = first.keypoints[ankle], last_toe = first.keypoints[body::kLeftFoot];
       int skating = 0;
       const auto frames = static_cast<int>(1'000'000 / frame_us);  // a second
@@ -575,6 +578,7 @@ TEST_F(SolverTest, AFootLeftBehindStepsAfterTheBodyInsteadOfSliding) {
         biggest_move = std::max(biggest_move, (a - last).norm());
         last = a;
         const Vector3f toe = f.keypoints[body::kLeftFoot];
+        top = std::max(top, toe.y());
         const float slid = Eigen::Vector2f(toe.x() - last_toe.x(), toe.z() - last_toe.z()).norm();
         if (toe.y() < 0.05f && last_toe.y() < 0.05f && slid > 0.5f * frame_us * 1e-6f) ++skating;
         last_toe = toe;
@@ -583,47 +587,19 @@ TEST_F(SolverTest, AFootLeftBehindStepsAfterTheBodyInsteadOfSliding) {
       EXPECT_GT(travelled, 0.3f) << "the foot stayed behind";
       EXPECT_LT(biggest_move, 0.2f) << "the foot jumped";
       rise_of[step_m] = rise;
+      top_of[step_m] = top;
     }
     SCOPED_TRACE(::testing::Message() << "frames of " << frame_us << " us");
     // The ankle rises with the toe (the foot keeps its turn here).
     EXPECT_GT(rise_of[0.1], rise_of[0.0] + 0.025f) << "the released foot did not step";
     EXPECT_LT(rise_of[0.1], 0.1f + 0.01f) << "it lifted higher than foot_step_m";
+    const auto floor_m = static_cast<float>(model_->params().foot_floor_m);
+    EXPECT_GT(top_of[shipped], floor_m + static_cast<float>(shipped) - 0.005f)
+        << "the toe cleared less than foot_step_m over the floor height";
     EXPECT_EQ(skating_of[shipped], 0) << "frames the stepping toe moved along the floor";
     EXPECT_EQ(skating_of[0.1], 0) << "frames the stepping toe moved along the floor";
     EXPECT_GT(skating_of[0.0], 0) << "the blended leg's foot did not slide (the check is blind)";
   }
-}
-
-TEST_F(SolverTest, AFootWhoseWindowFootWentOnStepsBeforeItIsOutOfReach) {
-  // The head walks on at 0.6 m/s with no tick, and the window's feet go with the body along the
-  // floor. A planted foot steps when the window's foot is foot_away_m from it (6 cm here), or,
-  // without that, only once its hip is out of reach (some 16 cm on).
-  std::map<double, float> stepped_after;
-  for (const double away_m : {0.0, 0.06}) {
-    StreamParams params = model_->params();
-    params.foot_away_m = away_m;
-    params.foot_follow_mps = 0;
-    params.smoothing.enabled = false;
-    const StreamModel standing(testing::standing_prior(0.1), body::BodyModel::default_body(),
-                               params);
-    Session s(standing, 0, 1);
-    const int i = stand_still(standing, &s, truth_);
-    const int64_t start = i * kFrameUs;
-    const BodyFrame first = s.observe(tracker_input(standing.body(), truth_, kVr, start), start);
-    stepped_after[away_m] = -1;
-    for (int k = 1; k <= 90 && stepped_after[away_m] < 0; ++k) {  // a second at 90 Hz
-      const int64_t t = start + k * (kFrameUs / 3);
-      const float walked = 0.6f * static_cast<float>(t - start) * 1e-6f;
-      body::FkFrame moved = truth_;
-      for (auto& p : moved.positions) p.z() += walked;
-      const BodyFrame f = s.observe(tracker_input(standing.body(), moved, kVr, t), t);
-      if (f.keypoints[body::kLeftAnkle].y() > first.keypoints[body::kLeftAnkle].y() + 0.005f)
-        stepped_after[away_m] = walked;
-    }
-  }
-  EXPECT_GT(stepped_after[0.06], 0.0f) << "the foot never stepped";
-  EXPECT_LT(stepped_after[0.06], 0.06f + 0.02f) << "it waited for the reach";
-  EXPECT_GT(stepped_after[0.0], 0.06f + 0.04f) << "without foot_away_m it stepped as early";
 }
 
 TEST_F(SolverTest, AWindowIsMovedAlongTheFloorToMeetTheHead) {
