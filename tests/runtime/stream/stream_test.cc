@@ -460,17 +460,26 @@ TEST(SolverMoments, TheTickUsesItsDecayRates) {
   EXPECT_GT(most, 1e-5f);
 }
 
-// Six frames of the tracked body standing still, ticking when due: the session's first windows.
-// Returns the next frame's index.
-int stand_still(const StreamModel& model, Session* s, const body::FkFrame& truth) {
-  Session* batch[] = {s};
-  int i = 0;
-  for (; i < 6; ++i) {
-    s->observe(tracker_input(model.body(), truth, kVr, i * kFrameUs), i * kFrameUs);
-    if (s->due()) tick(model, batch, 2, i * kFrameUs);
+// A session of the untrained standing prior with these settings, after six frames of the
+// tracked body standing still, ticking when due: its first windows, its feet planted.
+struct StandingSession {
+  StandingSession(const StreamParams& params, const body::FkFrame& truth)
+      : model(testing::standing_prior(0.1), body::BodyModel::default_body(), params),
+        session(model, 0, 1) {
+    Session* batch[] = {&session};
+    for (; next < 6; ++next) {
+      session.observe(tracker_input(model.body(), truth, kVr, next * kFrameUs), next * kFrameUs);
+      if (session.due()) tick(model, batch, 2, next * kFrameUs);
+    }
   }
-  return i;
-}
+  // The tracked body at time t_us, answered.
+  BodyFrame send(const body::FkFrame& truth, int64_t t_us) {
+    return session.observe(tracker_input(model.body(), truth, kVr, t_us), t_us);
+  }
+  StreamModel model;
+  Session session;
+  int next = 0;  // the next frame's index
+};
 
 TEST_F(SolverTest, PlantedFeetStayWhereTheyStoodWhileTheBodySlides) {
   // Between ticks the correction slides the body under the moving head; feet on the floor stay
@@ -481,18 +490,15 @@ TEST_F(SolverTest, PlantedFeetStayWhereTheyStoodWhileTheBodySlides) {
     StreamParams params = model_->params();
     params.foot_lock = feet != Feet::kFree;
     params.foot_follow_mps = feet == Feet::kFollowing ? 0.1 : 0.0;
-    const StreamModel standing(testing::standing_prior(0.1), body::BodyModel::default_body(),
-                               params);
-    Session s(standing, 0, 1);
-    const int i = stand_still(standing, &s, truth_);
-    const BodyFrame first =
-        s.observe(tracker_input(standing.body(), truth_, kVr, i * kFrameUs), i * kFrameUs);
+    StandingSession standing(params, truth_);
+    const int i = standing.next;
+    const BodyFrame first = standing.send(truth_, i * kFrameUs);
     float drift = 0;
     for (int k = 1; k <= 8; ++k) {  // the head leans 8 cm forward over 8 frames, no tick
       body::FkFrame moved = truth_;
       for (auto& p : moved.positions) p.z() += 0.01f * static_cast<float>(k);
       const int64_t t = (i + k) * kFrameUs;
-      const BodyFrame f = s.observe(tracker_input(standing.body(), moved, kVr, t), t);
+      const BodyFrame f = standing.send(moved, t);
       EXPECT_LT((f.keypoints[body::kHead] - moved.positions[body::kHead]).norm(), 0.01f);
       for (int ankle : {body::kLeftAnkle, body::kRightAnkle})
         drift = std::max(drift, (f.keypoints[ankle] - first.keypoints[ankle]).norm());
@@ -520,12 +526,8 @@ TEST_F(SolverTest, APlantedFootStandsAtTheFloorHeight) {
   for (const double floor_m : {0.0, 0.035}) {
     StreamParams params = model_->params();
     params.foot_floor_m = floor_m;
-    const StreamModel standing(testing::standing_prior(0.1), body::BodyModel::default_body(),
-                               params);
-    Session s(standing, 0, 1);
-    const int i = stand_still(standing, &s, truth_);
-    const BodyFrame f =
-        s.observe(tracker_input(standing.body(), truth_, kVr, i * kFrameUs), i * kFrameUs);
+    StandingSession standing(params, truth_);
+    const BodyFrame f = standing.send(truth_, standing.next * kFrameUs);
     EXPECT_LT((f.keypoints[body::kHead] - truth_.positions[body::kHead]).norm(), 0.01f);
     toe_of[floor_m] = std::min(f.keypoints[body::kLeftFoot].y(), f.keypoints[body::kRightFoot].y());
   }
@@ -555,13 +557,10 @@ TEST_F(SolverTest, AFootLeftBehindStepsAfterTheBodyInsteadOfSliding) {
       params.foot_step_m = step_m;
       params.foot_follow_mps = 0;
       params.smoothing.enabled = false;
-      const StreamModel standing(testing::standing_prior(0.1), body::BodyModel::default_body(),
-                                 params);
-      Session s(standing, 0, 1);
-      const int i = stand_still(standing, &s, truth_);
-      const int64_t start = i * kFrameUs;
+      StandingSession standing(params, truth_);
+      const int64_t start = standing.next * kFrameUs;
       const int ankle = body::kLeftAnkle;
-      const BodyFrame first = s.observe(tracker_input(standing.body(), truth_, kVr, start), start);
+      const BodyFrame first = standing.send(truth_, start);
       ASSERT_LT(first.keypoints[body::kLeftFoot].y(), 0.05f) << "the toe starts off the floor";
       float rise = 0, top = 0, travelled = 0, biggest_move = 0;
       Vector3f last = first.keypoints[ankle], last_toe = first.keypoints[body::kLeftFoot];
@@ -571,7 +570,7 @@ TEST_F(SolverTest, AFootLeftBehindStepsAfterTheBodyInsteadOfSliding) {
         const int64_t t = start + k * frame_us;
         body::FkFrame moved = truth_;
         for (auto& p : moved.positions) p.z() += 0.6f * static_cast<float>(t - start) * 1e-6f;
-        const BodyFrame f = s.observe(tracker_input(standing.body(), moved, kVr, t), t);
+        const BodyFrame f = standing.send(moved, t);
         const Vector3f a = f.keypoints[ankle];
         rise = std::max(rise, a.y() - first.keypoints[ankle].y());
         travelled = a.z() - first.keypoints[ankle].z();
