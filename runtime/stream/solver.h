@@ -185,7 +185,10 @@ struct StreamParams {
   // clocks, so that three frames at 30 Hz and nine at 90 Hz end it).
   // This shape since stop 36 (stop 33's arc lifted the ankle 0.08 m by a sine of the swing's
   // progress, so a foot near the floor moved along it at both ends; README, "Feet that lift
-  // before they swing"); foot_reach 1.02 since stop 33 (1.05 before; "Feet that step").
+  // before they swing"). foot_reach 1.0 since stop 55 (1.02 since stop 33, 1.05 before; "Feet
+  // that step"): a foot held until its leg is straight trails the body less on a turn, 0.69 ->
+  // 0.64 of standing legs' error through the service on the validation turns (README, "Steps
+  // over the floor").
   // 0.03 m over the floor height since stop 55 (0.065 over the floor at 0 before): a step lifts
   // while the capture's foot is often still down (a fifth of a walk's contact frames), and the
   // lower it lifts, the nearer it stays. Measured from the floor height, a 3 cm step clears the
@@ -194,7 +197,7 @@ struct StreamParams {
   // the walk and the turn 1.81 / 1.72 -> 1.16 / 1.12 cm in process at 90 Hz, and 1.90 / 2.12
   // -> 1.31 / 1.34 through the service, no skating in either (README, "Steps over the floor").
   double foot_step_m = 0.03;
-  double foot_reach = 1.02;
+  double foot_reach = 1.0;
   // A foot plants with its toe joint this high above the floor (m at the default body's size;
   // 0: where the window's foot is): a toe the window put lower is raised to it, the ankle raised
   // and the knee bent to hold it, and one it put higher (under foot_plant_m) brought down. The
